@@ -216,7 +216,9 @@ class FixedWingModel:
         speed_cmd = np.linalg.norm(v_cmd, axis=1)
         v_d = np.clip(speed_cmd, self.v_min, self.v_max)
         psi_d = np.where(h > 1e-6, np.arctan2(v_cmd[:, 1], v_cmd[:, 0]), state.track)
-        gamma_d = np.clip(np.arctan2(-v_cmd[:, 2], np.maximum(h, 1e-9)), -self.gamma_max, self.gamma_max)
+        gamma_d = np.clip(
+            np.arctan2(-v_cmd[:, 2], np.maximum(h, 1e-9)), -self.gamma_max, self.gamma_max
+        )
         gamma_d = np.where(speed_cmd > 1e-6, gamma_d, 0.0)
 
         u_v = np.clip((v_d - state.airspeed) / self.tau_v, self.a_min, self.a_max)

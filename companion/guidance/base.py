@@ -1,0 +1,251 @@
+"""The one interface every guidance law implements.
+
+A law is pure numpy: no I/O, no clock. It receives a ``FormationState`` snapshot (what one
+agent knows about the formation, or the whole fleet in the simulator) and returns velocity
+commands for the vehicles it is asked about (``who``). The simulator asks for everyone at once
+(vectorised); an agent asks for its own row only. Laws may keep per-vehicle memory between
+calls (keyed by vehicle id, never by array index), but time only enters through ``t``/``dt``.
+
+Frame: local NED metres about the mission origin (z down). Headings: 0 = north, clockwise.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+
+class GuidanceError(ValueError):
+    """Bad law name, bad parameters or an impossible problem; the message names the culprit."""
+
+
+class LawParams(BaseModel):
+    """Base of every law's parameters: unknown names are errors, defaults are the paper's."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    avoidance: bool = True
+    """Collision avoidance on (the papers' "with avoidance" runs) or off (their baselines)."""
+
+
+@dataclass
+class Obstacles:
+    """Static or moving obstacles: spheres and vertical cylinders (infinite height unless capped).
+
+    Polygonal obstacles from missions are represented by their vertices as a prism
+    (``prisms``); ``nearest`` gives the distance to each obstacle's surface.
+    """
+
+    sphere_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    sphere_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sphere_vel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    cyl_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (K, 2) north, east
+    cyl_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cyl_top_down: np.ndarray = field(
+        default_factory=lambda: np.zeros(0)
+    )  # NED z of the top (-inf: none)
+    prisms: list[np.ndarray] = field(default_factory=list)  # each (V, 2) polygon north/east
+    prism_top_down: list[float] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        return len(self.sphere_radii) + len(self.cyl_radii) + len(self.prisms)
+
+    def nearest(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Distance from each position to each obstacle surface.
+
+        Returns ``dist`` (N, M) (negative inside), ``away`` (N, M, 3) unit vectors from the
+        nearest surface point toward the position, and ``obs_vel`` (M, 3) obstacle velocities.
+        """
+        pos = np.asarray(pos, dtype=float).reshape(-1, 3)
+        dists, aways, vels = [], [], []
+        if len(self.sphere_radii):
+            diff = pos[:, None, :] - self.sphere_centers[None, :, :]
+            n = np.linalg.norm(diff, axis=2)
+            dists.append(n - self.sphere_radii[None, :])
+            aways.append(diff / np.maximum(n, 1e-9)[..., None])
+            vels.append(self.sphere_vel if len(self.sphere_vel) else np.zeros((len(n[0]), 3)))
+        if len(self.cyl_radii):
+            diff = np.zeros((len(pos), len(self.cyl_radii), 3))
+            diff[..., :2] = pos[:, None, :2] - self.cyl_centers[None, :, :]
+            n = np.linalg.norm(diff[..., :2], axis=2)
+            d = n - self.cyl_radii[None, :]
+            above = pos[:, None, 2] < self.cyl_top_down[None, :]
+            # above a capped cylinder: distance to the cap
+            d = np.where(above, np.maximum(d, self.cyl_top_down[None, :] - pos[:, None, 2]), d)
+            away = diff / np.maximum(n, 1e-9)[..., None]
+            away[above] = np.array([0.0, 0.0, -1.0])
+            dists.append(d)
+            aways.append(away)
+            vels.append(np.zeros((len(self.cyl_radii), 3)))
+        for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
+            d, away = _distance_to_polygon(pos[:, :2], poly)
+            away3 = np.zeros((len(pos), 3))
+            away3[:, :2] = away
+            above = pos[:, 2] < top
+            d = np.where(above, np.maximum(d, top - pos[:, 2]), d)
+            away3[above] = np.array([0.0, 0.0, -1.0])
+            dists.append(d[:, None])
+            aways.append(away3[:, None, :])
+            vels.append(np.zeros((1, 3)))
+        if not dists:
+            return np.zeros((len(pos), 0)), np.zeros((len(pos), 0, 3)), np.zeros((0, 3))
+        return (
+            np.concatenate(dists, axis=1),
+            np.concatenate(aways, axis=1),
+            np.concatenate(vels, axis=0),
+        )
+
+
+def _distance_to_polygon(p: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance (negative inside) and outward unit direction from a 2-D polygon."""
+    a = np.asarray(poly, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    ab = b - a  # (V, 2)
+    ap = p[:, None, :] - a[None, :, :]  # (N, V, 2)
+    t = np.clip(np.einsum("nvk,vk->nv", ap, ab) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
+    closest = a[None] + t[..., None] * ab[None]
+    diff = p[:, None, :] - closest
+    dn = np.linalg.norm(diff, axis=2)
+    k = np.argmin(dn, axis=1)
+    rows = np.arange(len(p))
+    d = dn[rows, k]
+    direction = diff[rows, k] / np.maximum(d, 1e-9)[:, None]
+    # even-odd rule for inside
+    y = p[:, 1][:, None]
+    x = p[:, 0][:, None]
+    cond = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    xint = a[None, :, 0] + (y - a[None, :, 1]) * ab[None, :, 0] / np.where(
+        ab[None, :, 1] == 0, 1e-12, ab[None, :, 1]
+    )
+    inside = (np.count_nonzero(cond & (x < xint), axis=1) % 2) == 1
+    d = np.where(inside, -d, d)
+    direction = np.where(inside[:, None], -direction, direction)
+    return d, direction
+
+
+@dataclass
+class FormationState:
+    """A snapshot of the formation as one agent (or the simulator) sees it.
+
+    Arrays have one row per known vehicle. ``slot_pos`` is each vehicle's desired position
+    now (from the formation geometry and the leader/virtual-leader reference);
+    ``slot_offset`` the same slot in the leader's body frame (forward, right, down).
+    """
+
+    t: float
+    dt: float
+    ids: np.ndarray  # (N,) vehicle ids (MAVLink sysid in flight)
+    pos: np.ndarray  # (N, 3)
+    vel: np.ndarray  # (N, 3)
+    slot_pos: np.ndarray  # (N, 3) desired positions now
+    slot_offset: np.ndarray  # (N, 3) body-frame offsets (forward, right, down)
+    leader: int = -1  # row of the leader vehicle; -1: virtual leader
+    ref_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (virtual) leader position
+    ref_vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ref_yaw: float = 0.0  # formation heading
+    waypoint: np.ndarray | None = None  # the leader's current target
+    goal: np.ndarray | None = None  # (N, 3) final targets (drone show / planner) if any
+    priority: np.ndarray | None = None  # (N,) higher = right of way
+    health: np.ndarray | None = None  # (N,) 1 = healthy, 0 = failed
+    age: np.ndarray | None = None  # (N,) seconds since each row was measured
+    adjacency: np.ndarray | None = None  # (N, N) weights a_ij; None: all within range
+    obstacles: Obstacles = field(default_factory=Obstacles)
+    fence_walls: Obstacles | None = None  # geofence boundary as obstacles (drone show APF)
+    airframe: str = "multicopter"
+    max_speed: float = 12.0
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    def row_of(self, vehicle_id: int) -> int:
+        hits = np.flatnonzero(self.ids == vehicle_id)
+        if len(hits) == 0:
+            raise GuidanceError(f"vehicle id {vehicle_id} is not in the formation state")
+        return int(hits[0])
+
+    def priorities(self) -> np.ndarray:
+        """Priority per row; default: the leader highest, then lower id first."""
+        if self.priority is not None:
+            return np.asarray(self.priority, dtype=float)
+        p = -np.asarray(self.ids, dtype=float)
+        if self.leader >= 0:
+            p[self.leader] = np.inf
+        return p
+
+
+@dataclass
+class GuidanceOutput:
+    """Velocity commands (NED m/s) for the requested rows, plus diagnostics.
+
+    ``info`` carries per-row diagnostics by name (e.g. "avoiding": bool array) that the
+    simulator logs and plots; ``yaw`` optional heading commands (rad, NaN = free).
+    """
+
+    velocity: np.ndarray  # (len(who), 3)
+    yaw: np.ndarray | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class GuidanceLaw(ABC):
+    """Base class: subclasses set ``name``, ``Params`` and implement ``compute``."""
+
+    name: ClassVar[str]
+    title: ClassVar[str] = ""
+    paper: ClassVar[str] = ""  # file name in shared/papers
+    Params: ClassVar[type[LawParams]] = LawParams
+
+    def __init__(self, params: LawParams | dict[str, Any] | None = None) -> None:
+        self.params = self.parse_params(params)
+        self.reset()
+
+    @classmethod
+    def parse_params(cls, params: LawParams | dict[str, Any] | None) -> LawParams:
+        if params is None:
+            return cls.Params()
+        if isinstance(params, cls.Params):
+            return params
+        if isinstance(params, LawParams):
+            params = params.model_dump()
+        try:
+            return cls.Params(**dict(params))
+        except ValidationError as exc:
+            problems = "; ".join(
+                f"{'.'.join(str(p) for p in e['loc']) or 'params'}: {e['msg']}"
+                for e in exc.errors()
+            )
+            raise GuidanceError(f"law {cls.name!r}: invalid parameters: {problems}") from None
+
+    def reset(self) -> None:
+        """Forget per-vehicle memory (start of a run)."""
+
+    @abstractmethod
+    def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        """Velocity commands for rows ``who`` (default: every row)."""
+
+    def __call__(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        return self.compute(state, who)
+
+
+def rows(state: FormationState, who: np.ndarray | None) -> np.ndarray:
+    """Normalise ``who`` to an integer index array."""
+    if who is None:
+        return np.arange(state.n)
+    w = np.atleast_1d(np.asarray(who))
+    if w.dtype == bool:
+        return np.flatnonzero(w)
+    return w.astype(int)
+
+
+def saturate(v: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
+    """Scale rows of ``v`` down to at most ``max_norm``."""
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    m = np.asarray(max_norm, dtype=float)
+    if m.ndim == 1:
+        m = m[:, None]
+    return np.where(n > m, v * (m / np.maximum(n, 1e-12)), v)

@@ -1,0 +1,91 @@
+"""Neighbour search shared by every law that sums over neighbours.
+
+Below ``KDTREE_MIN`` vehicles a dense pairwise difference is cheapest (numpy per-call overhead
+dominates); above it a scipy cKDTree ``query_pairs`` keeps the cost near O(N log N)
+(performance-notes.md: 1000 vehicles 2.15 ms vs 49 ms dense). No O(N^2) path above ~100.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+KDTREE_MIN = 96
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """Directed neighbour pairs (i -> j) within a radius: i is affected by j.
+
+    ``diff`` = pos[i] - pos[j] (points from the neighbour to the vehicle), ``dist`` its norm.
+    Restricted to rows ``i`` in the requested set; every j is considered.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    diff: np.ndarray
+    dist: np.ndarray
+
+    def sum_into(
+        self, values: np.ndarray, n_rows: int, row_index: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Sum per-pair vectors (P, 3) into per-row totals (n_rows, 3) by ``i``.
+
+        ``row_index`` maps a vehicle row to its output row (for a subset ``who``).
+        """
+        idx = self.i if row_index is None else row_index[self.i]
+        out = np.zeros((n_rows, values.shape[1]))
+        for k in range(values.shape[1]):
+            out[:, k] = np.bincount(idx, weights=values[:, k], minlength=n_rows)
+        return out
+
+
+def pairs_within(
+    pos: np.ndarray, radius: float, who: np.ndarray | None = None, tree: cKDTree | None = None
+) -> Pairs:
+    """All directed pairs (i, j), i in ``who``, j != i, with |pos_i - pos_j| < radius."""
+    pos = np.asarray(pos, dtype=float)
+    n = len(pos)
+    who_arr = np.arange(n) if who is None else np.asarray(who, dtype=int)
+    if n < 2 or len(who_arr) == 0 or radius <= 0:
+        e = np.zeros(0, dtype=int)
+        return Pairs(e, e, np.zeros((0, pos.shape[1] if pos.ndim == 2 else 3)), np.zeros(0))
+    if n < KDTREE_MIN or len(who_arr) * 8 < n and tree is None and len(who_arr) <= 4:
+        # dense over the requested rows only: O(len(who) * N)
+        diff = pos[who_arr, None, :] - pos[None, :, :]
+        dist = np.linalg.norm(diff, axis=2)
+        mask = dist < radius
+        mask[np.arange(len(who_arr)), who_arr] = False
+        ii, jj = np.nonzero(mask)
+        return Pairs(who_arr[ii], jj, diff[ii, jj], dist[ii, jj])
+    if tree is None:
+        tree = cKDTree(pos)
+    if who is None:
+        pairs = tree.query_pairs(radius, output_type="ndarray")
+        a, b = pairs[:, 0], pairs[:, 1]
+        i = np.concatenate([a, b])
+        j = np.concatenate([b, a])
+    else:
+        lists = tree.query_ball_point(pos[who_arr], radius)
+        counts = np.fromiter((len(x) for x in lists), dtype=int, count=len(lists))
+        i = np.repeat(who_arr, counts)
+        j = np.fromiter((k for x in lists for k in x), dtype=int, count=int(counts.sum()))
+        keep = i != j
+        i, j = i[keep], j[keep]
+    diff = pos[i] - pos[j]
+    dist = np.linalg.norm(diff, axis=1)
+    keep = dist < radius
+    return Pairs(i[keep], j[keep], diff[keep], dist[keep])
+
+
+def pairs_naive(pos: np.ndarray, radius: float) -> Pairs:
+    """Dense O(N^2) reference (tests and the benchmark's naive baseline)."""
+    pos = np.asarray(pos, dtype=float)
+    diff = pos[:, None, :] - pos[None, :, :]
+    dist = np.linalg.norm(diff, axis=2)
+    mask = dist < radius
+    np.fill_diagonal(mask, False)
+    ii, jj = np.nonzero(mask)
+    return Pairs(ii, jj, diff[ii, jj], dist[ii, jj])
