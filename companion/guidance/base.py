@@ -223,6 +223,7 @@ class GuidanceLaw(ABC):
 
     def reset(self) -> None:
         """Forget per-vehicle memory (start of a run)."""
+        return None
 
     @abstractmethod
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
