@@ -1,0 +1,228 @@
+"""The mission schema: one pydantic model read by the simulator, the agent and the uploader.
+
+Conventions in YAML (chosen for pilots, converted once here):
+- positions are ``[north, east, up]`` metres about ``origin`` (up = height above the origin);
+- formation offsets are ``[forward, right, up]`` metres in the leader's body frame;
+- speeds m/s, times s, angles degrees.
+Internally everything is NED (z down); use the ``*_ned`` helpers, never flip signs by hand.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from companion.geodesy import GeoOrigin
+
+Vec3 = tuple[float, float, float]
+Vec2 = tuple[float, float]
+
+
+class Strict(BaseModel):
+    """Unknown fields are errors (a typo must not silently change a flight)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+def neu_to_ned(p) -> np.ndarray:
+    a = np.asarray(p, dtype=float).reshape(-1, 3).copy()
+    a[:, 2] = -a[:, 2]
+    return a
+
+
+def fru_to_frd(p) -> np.ndarray:
+    return neu_to_ned(p)
+
+
+class Origin(Strict):
+    lat: float = Field(47.397742, ge=-90, le=90, description="latitude, degrees")
+    lon: float = Field(8.545594, ge=-180, le=180, description="longitude, degrees")
+    alt: float = Field(488.0, description="altitude AMSL of the local origin, m")
+
+    def geo(self) -> GeoOrigin:
+        return GeoOrigin(self.lat, self.lon, self.alt)
+
+
+class Vehicle(Strict):
+    id: int = Field(ge=1, le=254, description="MAVLink system id")
+    role: Literal["leader", "follower"] = "follower"
+    priority: float = Field(1.0, description="higher has right of way")
+    airframe: Literal["multicopter", "fixed_wing"] = "multicopter"
+    connection: str | None = Field(None, description="e.g. udpin://0.0.0.0:14540")
+    start: Vec3 = Field((0.0, 0.0, 0.0), description="[north, east, up] m")
+    start_heading: float = Field(0.0, description="deg, 0 = north")
+    start_speed: float = Field(0.0, ge=0, description="m/s along the heading (fixed-wing in air)")
+    health: float = Field(1.0, ge=0, le=1, description="1 healthy .. 0 failed (fuzzy priority)")
+    stalled_at: float | None = Field(
+        None, ge=0, description="s: the vehicle stops and hovers here (a failed drone, tests)"
+    )
+    goal: Vec3 | None = Field(None, description="[north, east, up] m: own target (planner, show)")
+
+
+class FormationChange(Strict):
+    at_time: float | None = Field(None, ge=0, description="s after the formation starts")
+    at_waypoint: int | None = Field(None, ge=0, description="when the leader reaches this index")
+    shape: str | None = None
+    spacing: float | None = Field(None, gt=0)
+    offsets: dict[int, Vec3] | None = Field(None, description="vehicle id -> [forward, right, up]")
+
+    @model_validator(mode="after")
+    def _one_trigger(self) -> FormationChange:
+        if (self.at_time is None) == (self.at_waypoint is None):
+            raise ValueError("give exactly one of at_time or at_waypoint")
+        return self
+
+
+class Formation(Strict):
+    leader: int | Literal["virtual"] = Field(
+        "virtual", description="vehicle id of the leader, or 'virtual' for a virtual leader"
+    )
+    shape: str = Field(
+        "wedge", description="line_abreast, line_astern, wedge, column, circle, grid, custom"
+    )
+    spacing: float = Field(5.0, gt=0, description="m between neighbouring slots")
+    offsets: dict[int, Vec3] | None = Field(
+        None, description="vehicle id -> [forward, right, up] m (shape 'custom' or overrides)"
+    )
+    topology: str = Field("all_to_all")
+    changes: list[FormationChange] = Field(default_factory=list)
+
+
+class Waypoint(Strict):
+    pos: Vec3 = Field(description="[north, east, up] m")
+    speed: float | None = Field(None, gt=0, description="m/s from here on")
+    hold: float = Field(0.0, ge=0, description="s to hold at the waypoint")
+    acceptance_radius: float = Field(2.0, gt=0, description="m")
+
+
+class Route(Strict):
+    """The leader's (or virtual leader's) route."""
+
+    speed: float = Field(5.0, gt=0, description="default cruise m/s")
+    start: Vec3 | None = Field(None, description="virtual leader start [north, east, up]")
+    start_heading: float = Field(0.0, description="deg")
+    waypoints: list[Waypoint] = Field(default_factory=list)
+    loop: bool = False
+
+
+class Sphere(Strict):
+    type: Literal["sphere"]
+    center: Vec3
+    radius: float = Field(gt=0)
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+
+
+class Cylinder(Strict):
+    type: Literal["cylinder"]
+    center: Vec2 = Field(description="[north, east] m")
+    radius: float = Field(gt=0)
+    top: float | None = Field(None, description="height of the top, m (None: unbounded)")
+    threat: float = Field(1.0, ge=0, description="threat weight (planner)")
+
+
+class PolygonObstacle(Strict):
+    type: Literal["polygon"]
+    vertices: list[Vec2] = Field(min_length=3)
+    top: float | None = None
+
+
+Obstacle = Annotated[Sphere | Cylinder | PolygonObstacle, Field(discriminator="type")]
+
+
+class FenceCircle(Strict):
+    center: Vec2
+    radius: float = Field(gt=0)
+
+
+class FenceZone(Strict):
+    polygon: list[Vec2] | None = Field(None, min_length=3)
+    circle: FenceCircle | None = None
+
+    @model_validator(mode="after")
+    def _one_shape(self) -> FenceZone:
+        if (self.polygon is None) == (self.circle is None):
+            raise ValueError("a fence zone is either a polygon or a circle")
+        return self
+
+
+class Geofence(Strict):
+    inclusion: list[FenceZone] = Field(default_factory=list)
+    exclusion: list[FenceZone] = Field(default_factory=list)
+    min_alt: float | None = Field(None, description="m above origin")
+    max_alt: float | None = Field(None, description="m above origin")
+    action: Literal["hold", "rtl", "land", "warn"] = "hold"
+
+
+class Guidance(Strict):
+    law: str = "vvf"
+    params: dict[str, Any] = Field(default_factory=dict)
+    rate_hz: float = Field(20.0, gt=0, le=200)
+
+
+class Safety(Strict):
+    collision_radius: float = Field(1.0, gt=0, description="m: closer than this is a collision")
+    warning_radius: float = Field(3.0, gt=0, description="m: closer is a warning-zone intrusion")
+    min_separation: float = Field(2.0, gt=0, description="m: required between formation slots")
+    max_speed_xy: float | None = Field(None, gt=0)
+    max_speed_up: float | None = Field(None, gt=0)
+    max_speed_down: float | None = Field(None, gt=0)
+    neighbour_timeout: float = Field(1.0, gt=0, description="s before a neighbour is stale")
+    neighbour_lost_action: Literal["widen", "hold"] = "widen"
+
+
+class Reference(Strict):
+    """What the paper reports, for the reproduction report (free-form numbers)."""
+
+    paper: str | None = None
+    experiment: str | None = None
+    claims: dict[str, Any] = Field(default_factory=dict)
+
+
+class Mission(Strict):
+    name: str
+    description: str = ""
+    origin: Origin = Field(default_factory=Origin)
+    vehicles: list[Vehicle] = Field(min_length=1)
+    formation: Formation = Field(default_factory=Formation)
+    route: Route = Field(default_factory=Route)
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    geofence: Geofence | None = None
+    guidance: Guidance = Field(default_factory=Guidance)
+    safety: Safety = Field(default_factory=Safety)
+    dynamics: dict[str, dict[str, float]] = Field(
+        default_factory=dict, description="airframe -> model parameter overrides"
+    )
+    takeoff_altitude: float = Field(10.0, gt=0, description="m")
+    end_action: Literal["land", "rtl", "hold"] = "land"
+    duration: float = Field(300.0, gt=0, description="s, default simulated duration")
+    seed: int = 0
+    reference: Reference | None = None
+
+    @field_validator("vehicles")
+    @classmethod
+    def _unique_ids(cls, v: list[Vehicle]) -> list[Vehicle]:
+        ids = [x.id for x in v]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise ValueError(f"vehicle ids must be unique; repeated: {dup}")
+        return v
+
+    # --- helpers used by the simulator and the agent ------------------------------------
+
+    def vehicle(self, vid: int) -> Vehicle:
+        for v in self.vehicles:
+            if v.id == vid:
+                return v
+        raise KeyError(f"mission {self.name!r} has no vehicle {vid}")
+
+    @property
+    def ids(self) -> list[int]:
+        return [v.id for v in self.vehicles]
+
+    def start_ned(self) -> np.ndarray:
+        return neu_to_ned([v.start for v in self.vehicles])
+
+    def leader_id(self) -> int | None:
+        return None if self.formation.leader == "virtual" else int(self.formation.leader)
