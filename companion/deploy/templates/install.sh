@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Install the formation companion agent for vehicle $vehicle_id on this companion computer.
+# Idempotent: run it again after changing the bundle; it only replaces what differs.
+# Usage: sudo ./install.sh            (from the bundle directory)
+set -euo pipefail
+HERE="$$(cd "$$(dirname "$$0")" && pwd)"
+USER_NAME=$user
+INSTALL_DIR=$install_dir
+CONFIG_DIR=$config_dir
+LOG_DIR=$log_dir
+PACKAGE=$package
+USE_ROUTER=$use_router
+
+if [ "$$(id -u)" -ne 0 ]; then
+  echo "install.sh: run as root (sudo ./install.sh)" >&2
+  exit 1
+fi
+
+# 1. service user, in the serial group so it can open the UART
+if ! id "$$USER_NAME" >/dev/null 2>&1; then
+  useradd --system --home-dir "$$INSTALL_DIR" --shell /usr/sbin/nologin "$$USER_NAME"
+fi
+usermod -a -G dialout "$$USER_NAME"
+
+# 2. the package in its own venv
+install -d -m 0755 "$$INSTALL_DIR"
+if [ ! -x "$$INSTALL_DIR/venv/bin/python" ]; then
+  python3 -m venv "$$INSTALL_DIR/venv"
+fi
+"$$INSTALL_DIR/venv/bin/python" -m pip install --quiet --upgrade "$$PACKAGE"
+
+# 3. configuration and logs
+install -d -m 0755 "$$CONFIG_DIR"
+install -m 0644 "$$HERE/agent.env" "$$CONFIG_DIR/agent.env"
+install -m 0644 "$$HERE/mission.yaml" "$$CONFIG_DIR/mission.yaml"
+install -m 0644 "$$HERE/README.md" "$$CONFIG_DIR/README.md"
+install -d -m 0750 -o "$$USER_NAME" -g "$$USER_NAME" "$$LOG_DIR"
+
+# 4. mavlink-router (optional)
+if [ "$$USE_ROUTER" = "1" ]; then
+  install -d -m 0755 /etc/mavlink-router
+  install -m 0644 "$$HERE/mavlink-router/main.conf" /etc/mavlink-router/main.conf
+  if systemctl list-unit-files mavlink-router.service >/dev/null 2>&1; then
+    systemctl enable mavlink-router.service
+    systemctl restart mavlink-router.service
+  else
+    echo "install.sh: mavlink-router is not installed; install it, then rerun" >&2
+  fi
+fi
+
+# 5. the agent's unit
+install -m 0644 "$$HERE/companion-agent.service" /etc/systemd/system/companion-agent.service
+systemctl daemon-reload
+systemctl enable companion-agent.service
+systemctl restart companion-agent.service
+echo "companion-agent for vehicle $vehicle_id installed; check: systemctl status companion-agent"

@@ -1,0 +1,45 @@
+# Example fleet: three PX4 multicopters, each with a Raspberry Pi wired to TELEM2.
+# Render the bundles:   companion deploy render deploy/fleet.example.yaml --out out/bundles
+# Check it only:        companion deploy check deploy/fleet.example.yaml
+fleet:
+  name: demo-fleet
+  mission: ../missions/demo.yaml      # relative to this file; copied into every bundle
+  swarm_port: 14600                   # UDP port the agents share vehicle states on
+  ground_station:                     # optional: QGroundControl on the same network
+    address: 10.42.0.100
+    port: 14550
+  log_dir: /var/log/companion
+  user: companion
+  install_dir: /opt/companion
+  config_dir: /etc/companion
+  package_source: formation-companion # pip requirement: a name, a wheel path or a git URL
+  use_mavlink_router: true            # bridge the UART to the agent and the GCS
+  control_rate_hz: 20                 # setpoints per second (20 fits a 57600-baud radio)
+  telemetry_rate: 0                   # MAV_1_RATE in B/s; 0 = half the link's capacity
+  on_signal: hold                     # what the agent commands on SIGINT/SIGTERM: hold | land
+  failsafes:
+    offboard_loss_timeout: 1.0        # COM_OF_LOSS_T, s
+    offboard_loss_action: return      # COM_OBL_RC_ACT: position|altitude|manual|return|land|hold|terminate|disarm
+    datalink_loss_action: return      # NAV_DLL_ACT: disabled|hold|return|land|terminate
+    datalink_loss_timeout: 10         # COM_DL_LOSS_T, s
+    geofence_action: return           # GF_ACTION: none|warning|hold|return|terminate|land
+
+vehicles:
+  - id: 1                             # MAVLink system id (MAV_SYS_ID), 1..254, unique
+    hostname: drone1
+    address: 10.42.0.11               # companion's address on the swarm network
+    serial: {device: /dev/ttyAMA0, baud: 921600}
+    role: leader
+    priority: 3
+  - id: 2
+    hostname: drone2
+    address: 10.42.0.12
+    serial: {device: /dev/ttyAMA0, baud: 921600}
+    role: follower
+    priority: 2
+  - id: 3
+    hostname: drone3
+    address: 10.42.0.13
+    serial: {device: /dev/ttyAMA0, baud: 921600}
+    role: follower
+    priority: 1

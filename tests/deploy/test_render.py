@@ -1,0 +1,155 @@
+"""Rendered bundles: systemd units verify, router configs parse as mavlink-router reads them,
+.params files carry the vehicle's settings, install scripts are valid bash."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from companion.deploy.fleet import load_fleet
+from companion.deploy.params_file import read_params
+from companion.deploy.render import render_fleet
+
+from .conftest import fleet_dict, write_fleet
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def parse_router_conf(text: str) -> dict[tuple[str, str], dict[str, str]]:
+    """mavlink-router's format: [Type name] sections, key = value, '#' full-line comments,
+    case-insensitive names; raises on anything it would reject."""
+    sections: dict[tuple[str, str], dict[str, str]] = {}
+    current = None
+    for n, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        m = re.fullmatch(r"\[(\w+)(?:\s+(\S+))?\]", line)
+        if m:
+            current = (m.group(1).lower(), (m.group(2) or "").lower())
+            assert current not in sections, f"line {n}: duplicate section {line}"
+            sections[current] = {}
+            continue
+        assert current is not None, f"line {n}: key outside a section"
+        assert "=" in line, f"line {n}: not key=value: {line!r}"
+        assert "#" not in line, f"line {n}: end-of-line comments are not allowed"
+        k, v = (s.strip() for s in line.split("=", 1))
+        sections[current][k.lower()] = v
+    return sections
+
+
+def render(tmp_path: Path, fleet_file: Path):
+    return render_fleet(load_fleet(fleet_file), fleet_file, tmp_path / "out")
+
+
+def test_bundle_files_and_contents(fleet_dir, tmp_path):
+    bundles = render(tmp_path, fleet_dir / "fleet.yaml")
+    assert [b.vehicle_id for b in bundles] == [1, 2, 3]
+    b2 = bundles[1].directory
+    names = {p.relative_to(b2).as_posix() for p in bundles[1].files}
+    assert names == {
+        "companion-agent.service",
+        "agent.env",
+        "mission.yaml",
+        "mavlink-router/main.conf",
+        "px4-vehicle-2.params",
+        "install.sh",
+        "README.md",
+    }
+    env = dict(
+        line.split("=", 1)
+        for line in (b2 / "agent.env").read_text().splitlines()
+        if line and not line.startswith("#")
+    )
+    assert env["COMPANION_VEHICLE"] == "2"
+    assert env["COMPANION_CONNECT"] == "udpin://127.0.0.1:14540"
+    assert env["COMPANION_PEERS"] == "10.42.0.11:14600,10.42.0.13:14600"
+    assert os.access(b2 / "install.sh", os.X_OK)
+    subprocess.run(["bash", "-n", str(b2 / "install.sh")], check=True)
+
+
+def test_params_file_has_vehicle_settings(fleet_dir, tmp_path):
+    bundles = render(tmp_path, fleet_dir / "fleet.yaml")
+    rows = {r.name: r for r in read_params(bundles[2].directory / "px4-vehicle-3.params")}
+    assert rows["MAV_SYS_ID"].value == 3 and rows["MAV_SYS_ID"].type == 6
+    assert rows["MAV_1_CONFIG"].value == 102  # TELEM 2
+    assert rows["MAV_1_MODE"].value == 2  # Onboard
+    assert rows["SER_TEL2_BAUD"].value == 921600
+    assert rows["COM_OF_LOSS_T"].value == pytest.approx(1.0) and rows["COM_OF_LOSS_T"].type == 9
+    assert rows["COM_OBL_RC_ACT"].value == 3  # return
+    assert rows["NAV_DLL_ACT"].value == 2  # return
+    assert rows["MPC_XY_VEL_MAX"].value == pytest.approx(6.0)  # mission's safety limit
+    assert rows["GF_MAX_VER_DIST"].value == pytest.approx(60.0)
+    assert all(r.sysid == 3 and r.compid == 1 for r in rows.values())
+
+
+def test_router_config_parses(fleet_dir, tmp_path):
+    bundles = render(tmp_path, fleet_dir / "fleet.yaml")
+    conf = parse_router_conf((bundles[0].directory / "mavlink-router/main.conf").read_text())
+    assert conf[("uartendpoint", "flightcontroller")]["device"] == "/dev/ttyAMA0"
+    assert int(conf[("uartendpoint", "flightcontroller")]["baud"]) == 921600
+    agent = conf[("udpendpoint", "agent")]
+    assert agent["mode"].lower() == "normal" and agent["address"] == "127.0.0.1"
+    assert int(agent["port"]) == 14540
+    gcs = conf[("udpendpoint", "gcs")]
+    assert gcs["address"] == "10.42.0.100" and int(gcs["port"]) == 14550
+    for (kind, _), keys in conf.items():
+        if kind == "udpendpoint":
+            assert keys["mode"].lower() in ("normal", "server")
+
+
+def test_direct_serial_without_router(fleet_dir, tmp_path):
+    data = fleet_dict("mission.yaml")
+    data["fleet"]["use_mavlink_router"] = False
+    path = write_fleet(fleet_dir, data)
+    bundles = render(tmp_path, path)
+    d = bundles[0].directory
+    assert not (d / "mavlink-router").exists()
+    assert "COMPANION_CONNECT=serial:///dev/ttyAMA0:921600" in (d / "agent.env").read_text()
+    unit = (d / "companion-agent.service").read_text()
+    assert (
+        "BindsTo=dev-ttyAMA0.device" in unit
+        and "After=network-online.target dev-ttyAMA0.device" in unit
+    )
+
+
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
+def test_units_pass_systemd_analyze_verify(fleet_dir, tmp_path):
+    # Point install_dir at a tree whose venv/bin/companion is this project's real entry point,
+    # so verify checks the real ExecStart binary.
+    install = tmp_path / "opt"
+    (install / "venv" / "bin").mkdir(parents=True)
+    real = Path(sys.executable).parent / "companion"
+    assert real.exists(), "the project's console script must be installed"
+    (install / "venv" / "bin" / "companion").symlink_to(real)
+    data = fleet_dict("mission.yaml")
+    data["fleet"].update(
+        install_dir=str(install), config_dir=str(tmp_path / "etc"), log_dir=str(tmp_path)
+    )
+    path = write_fleet(fleet_dir, data)
+    for b in render(tmp_path, path):
+        unit = b.directory / "companion-agent.service"
+        res = subprocess.run(
+            ["systemd-analyze", "verify", str(unit)], capture_output=True, text=True, timeout=60
+        )
+        problems = [
+            line
+            for line in res.stderr.splitlines()
+            if "companion-agent.service" in line and "Special user" not in line
+        ]
+        assert res.returncode == 0 and not problems, res.stderr
+
+
+def test_example_fleet_renders(tmp_path):
+    example = REPO / "deploy" / "fleet.example.yaml"
+    data = yaml.safe_load(example.read_text())
+    assert len(data["vehicles"]) >= 3
+    bundles = render_fleet(load_fleet(example), example, tmp_path / "out")
+    assert len(bundles) == len(data["vehicles"])
