@@ -92,22 +92,21 @@ def shape_offsets(
         if not leader_in_formation:
             out[:, 0] -= out[:, 0].mean()
     elif shape == "circle":
-        r = radius if radius is not None else spacing * max(n, 2) / (2 * math.pi)
-        if leader_in_formation and n > 1:
-            ang = 2 * math.pi * np.arange(n - 1) / (n - 1)
-            out[1:, 0] = r * np.cos(ang) - r
-            out[1:, 1] = r * np.sin(ang)
-            # centre behind the leader so the leader leads
-        else:
-            ang = 2 * math.pi * k / n
-            out[:, 0] = r * np.cos(ang)
-            out[:, 1] = r * np.sin(ang)
+        # neighbours on the circle are `spacing` apart: chord 2 r sin(pi / n)
+        r = radius if radius is not None else spacing / (2 * math.sin(math.pi / max(n, 2)))
+        ang = 2 * math.pi * k / n
+        out[:, 0] = r * np.cos(ang)
+        out[:, 1] = r * np.sin(ang)
+        if leader_in_formation:
+            out[:, 0] -= r  # the leader is the circle's front point
     elif shape == "grid":
         cols = columns or int(math.ceil(math.sqrt(n)))
         row, col = np.divmod(np.arange(n), cols)
         out[:, 0] = -row * spacing
         out[:, 1] = (col - (cols - 1) / 2.0) * spacing
-        if not leader_in_formation:
+        if leader_in_formation:
+            out -= out[0]
+        else:
             out[:, 0] -= out[:, 0].mean()
     else:
         raise GuidanceError(f"formation: unknown shape {shape!r}; known: {', '.join(SHAPES)}")
