@@ -1,40 +1,261 @@
-"""Load a mission YAML safely and report every schema error at once."""
+"""Load a mission YAML safely and report every schema error at once, with its line.
+
+Safe loading only (``yaml.SafeLoader``): a mission file is data, never code. Pydantic's error
+locations are mapped back to lines through the composed node tree, and its messages are
+reworded for pilots ("must be greater than 0, got -3" rather than "Input should be ...").
+"""
 
 from __future__ import annotations
 
+import difflib
+import re
 from pathlib import Path
+from typing import Any
 
 import yaml
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
+from .problems import LineIndex, Loc, Problem, loc_to_field
 from .schema import Mission
 
 
 class MissionError(ValueError):
-    """A mission file that cannot be flown; ``problems`` lists each as 'where: what'."""
+    """A mission file that cannot be flown.
 
-    def __init__(self, path: str, problems: list[str]) -> None:
+    ``problems`` lists each as a string 'file:line field: what'; ``details`` holds the
+    same as ``Problem`` objects (line numbers, severities) for tools.
+    """
+
+    def __init__(
+        self, path: str, problems: list[str], details: list[Problem] | None = None
+    ) -> None:
         self.path = path
         self.problems = problems
-        super().__init__(f"{path}: " + "; ".join(problems))
+        self.details = details or [Problem(path, None, "", p) for p in problems]
+        body = "\n".join(str(p) for p in self.details)
+        super().__init__(body if details else f"{path}: " + "; ".join(problems))
 
 
-def load_mission(path: str | Path) -> Mission:
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise MissionError(str(p), [f"cannot read file: {exc.strerror}"]) from None
+# --- pilot-friendly wording ---------------------------------------------------------------
+
+_UNIT_WORDS = re.compile(
+    r"^\s*[-+]?\d+(\.\d*)?\s*(m|km|cm|mm|ft|feet|mi|nm|m/s|km/h|kmh|kph|mph|kt|kts|knots|s|sec|"
+    r"min|h|ms|deg|degrees|rad|°|%)\s*$",
+    re.IGNORECASE,
+)
+_BRANCH = re.compile(r"^(int|float|str|bool|none|literal\[.*\]|tuple\[.*\]|list\[.*\])$")
+_TAGS = {"sphere", "cylinder", "polygon"}
+_COMPONENTS = {
+    "offsets": "[forward, right, up]",
+    "vertices": "[north, east]",
+    "polygon": "[north, east]",
+    "velocity": "[north, east, up] m/s",
+    "rally_points": "[north, east, up]",
+}
+
+
+def _all_field_names(model: type[BaseModel], seen: set[type] | None = None) -> set[str]:
+    """Every field name anywhere in the schema, for 'did you mean' suggestions."""
+    seen = seen if seen is not None else set()
+    if model in seen:
+        return set()
+    seen.add(model)
+    names: set[str] = set()
+    for name, f in model.model_fields.items():
+        names.add(name)
+        for sub in _models_in(f.annotation):
+            names |= _all_field_names(sub, seen)
+    return names
+
+
+def _models_in(tp: Any) -> list[type[BaseModel]]:
+    out: list[type[BaseModel]] = []
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return [tp]
+    for arg in getattr(tp, "__args__", ()) or ():
+        out += _models_in(arg)
+    meta = getattr(tp, "__metadata__", None)
+    if meta is not None:
+        out += _models_in(getattr(tp, "__origin__", None))
+    return out
+
+
+FIELD_NAMES = sorted(_all_field_names(Mission))
+
+
+def _clean_loc(loc: Loc) -> Loc:
+    """Drop pydantic's union-branch and tag markers so the path is what the pilot wrote."""
+    out: list[str | int] = []
+    for i, part in enumerate(loc):
+        if isinstance(part, str):
+            if part == "[key]" or _BRANCH.match(part):
+                continue
+            if part in _TAGS and i >= 2 and loc[0] == "obstacles" and i == 2:
+                continue
+        out.append(part)
+    return tuple(out)
+
+
+def _components(loc: Loc) -> str:
+    names = [p for p in loc if isinstance(p, str)]
+    last = names[-1] if names else ""
+    for n in reversed(names):
+        if n in _COMPONENTS:
+            return _COMPONENTS[n]
+    if last == "center" and "geofence" in names:
+        return "[north, east]"
+    if last == "center":
+        return "[north, east] (cylinder) or [north, east, up] (sphere)"
+    return "[north, east, up]"
+
+
+def _friendly(err: dict[str, Any]) -> tuple[Loc, str]:
+    """(cleaned location, message a pilot understands) for one pydantic error."""
+    raw_loc: Loc = tuple(err["loc"])
+    loc = _clean_loc(raw_loc)
+    kind = err["type"]
+    ctx = err.get("ctx") or {}
+    val = err.get("input")
+    shown = repr(val) if not isinstance(val, dict | list) else type(val).__name__
+    if kind == "extra_forbidden":
+        key = str(loc[-1]) if loc else "?"
+        close = difflib.get_close_matches(key, FIELD_NAMES, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        return loc, f"unknown field {key!r}{hint}; a misspelt field would be silently ignored"
+    if kind == "missing":
+        if loc and isinstance(loc[-1], int):
+            return loc[:-1], f"has too few numbers: write {_components(loc[:-1])}"
+        return loc, "is required but missing"
+    if kind in ("float_parsing", "int_parsing", "float_type", "int_type", "int_from_float"):
+        if "[key]" in raw_loc:
+            return loc, f"key {val!r} must be a vehicle id (a whole number)"
+        if isinstance(val, str) and _UNIT_WORDS.match(val):
+            return loc, (
+                f"write a plain number without a unit, not {val!r}: distances and heights are "
+                "metres, speeds m/s, times seconds, angles degrees"
+            )
+        if kind == "int_from_float":
+            return loc, f"must be a whole number, got {shown}"
+        return loc, f"must be a number, got {shown}"
+    if kind in ("bool_parsing", "bool_type"):
+        return loc, f"must be true or false, got {shown}"
+    if kind in ("string_type",):
+        return loc, f"must be text, got {shown}"
+    bounds = {
+        "greater_than": ("greater than", "gt"),
+        "greater_than_equal": ("at least", "ge"),
+        "less_than": ("less than", "lt"),
+        "less_than_equal": ("at most", "le"),
+    }
+    if kind in bounds:
+        word, key = bounds[kind]
+        extra = ""
+        names = [p for p in loc if isinstance(p, str)]
+        if names and names[-1] in ("lat", "lon") and isinstance(val, int | float):
+            if abs(val) > 1000:
+                extra = " (give decimal degrees, not degE7)"
+        return loc, f"must be {word} {ctx.get(key)}, got {shown}{extra}"
+    if kind == "literal_error":
+        return loc, f"must be one of {ctx.get('expected')}, got {shown}"
+    if kind == "union_tag_invalid":
+        return loc, (
+            f"unknown obstacle type {ctx.get('tag')!r}; use one of {ctx.get('expected_tags')}"
+        )
+    if kind == "union_tag_not_found":
+        return loc, "needs a 'type:' (sphere, cylinder or polygon)"
+    if kind == "too_short":
+        return loc, (
+            f"needs at least {ctx.get('min_length')} entries, got {ctx.get('actual_length')}"
+        )
+    if kind == "too_long":
+        return loc, (
+            f"has {ctx.get('actual_length')} entries, at most {ctx.get('max_length')} allowed: "
+            f"{_components(loc)}"
+        )
+    if kind in ("tuple_type", "list_type"):
+        return loc, f"must be a list like {_components(loc)}, got {shown}"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return loc, f"must be a mapping of 'field: value' lines, got {shown}"
+    if kind == "value_error":
+        return loc, str(ctx.get("error", err["msg"]))
+    if kind in ("finite_number",):
+        return loc, f"must be a finite number, got {shown}"
+    return loc, err["msg"]
+
+
+def schema_problems(exc: ValidationError, path: str, lines: LineIndex) -> list[Problem]:
+    """Pydantic errors -> Problems; a union field failing in every branch is said once."""
+    out: list[Problem] = []
+    seen: set[tuple[str, str]] = set()
+    for e in exc.errors():
+        loc, msg = _friendly(e)
+        field = loc_to_field(loc)
+        if field == "formation.leader":
+            msg = f"must be the id of a mission vehicle or 'virtual', got {e.get('input')!r}"
+        if (field, msg) in seen:
+            continue
+        seen.add((field, msg))
+        out.append(Problem(path, lines.line(loc), field, msg))
+    return out
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def _yaml_problem(exc: yaml.YAMLError, path: str) -> Problem:
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    line = mark.line + 1 if mark is not None else None
+    problem = getattr(exc, "problem", None) or str(exc)
+    if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in str(problem):
+        return Problem(
+            path,
+            line,
+            "",
+            f"YAML tags such as {problem.split('tag')[-1].strip()} are not allowed: "
+            "mission files are plain data (safe loading)",
+        )
+    context = getattr(exc, "context", None)
+    text = f"{context}, {problem}" if context else problem
+    return Problem(path, line, "", f"malformed YAML: {text}")
+
+
+def parse_mission(text: str, path: str = "<mission>") -> tuple[Mission | None, list[Problem]]:
+    """Parse and schema-check mission YAML text; returns (mission or None, problems)."""
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise MissionError(str(p), [f"malformed YAML: {exc}"]) from None
+        return None, [_yaml_problem(exc, path)]
+    lines = LineIndex.from_text(text)
     if not isinstance(data, dict):
-        raise MissionError(str(p), ["the file must be a YAML mapping (name:, vehicles:, ...)"])
+        return None, [
+            Problem(path, 1, "", "the file must be a YAML mapping (name:, vehicles:, ...)")
+        ]
+    problems = [
+        Problem(path, second, loc_to_field(loc), f"is given twice (also on line {first})")
+        for loc, first, second in lines.duplicate_keys()
+    ]
     try:
-        return Mission.model_validate(data)
+        mission = Mission.model_validate(data)
     except ValidationError as exc:
-        raise MissionError(
-            str(p),
-            [f"{'.'.join(str(x) for x in e['loc'])}: {e['msg']}" for e in exc.errors()],
-        ) from None
+        return None, problems + schema_problems(exc, path, lines)
+    return (None if problems else mission), problems
+
+
+def load_mission_text(text: str, path: str = "<mission>") -> Mission:
+    """Like ``load_mission`` for text already in memory (tests, QGC import)."""
+    mission, problems = parse_mission(text, path)
+    if mission is None:
+        raise MissionError(path, [str(p) for p in problems], problems)
+    return mission
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Load and schema-check a mission file; raises ``MissionError`` listing every problem."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) else "not a UTF-8 text file"
+        prob = Problem(str(p), None, "", f"cannot read file: {why}")
+        raise MissionError(str(p), [str(prob)], [prob]) from None
+    return load_mission_text(text, str(p))

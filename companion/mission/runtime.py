@@ -226,8 +226,12 @@ class MissionRuntime:
 
         ``pos``/``vel`` rows follow ``ids``. An agent passes itself plus its known neighbours.
         """
-        ids = self.ids if ids is None else np.asarray(ids, dtype=int)
-        rows = np.array([int(np.flatnonzero(self.ids == i)[0]) for i in ids], dtype=int)
+        if ids is None:  # the whole fleet in mission order (the simulator): no id lookup
+            ids = self.ids
+            rows = np.arange(len(self.ids))
+        else:
+            ids = np.asarray(ids, dtype=int)
+            rows = np.array([int(np.flatnonzero(self.ids == i)[0]) for i in ids], dtype=int)
         self._apply_changes(t)
         leader_rows = np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
         if self.leader_id is not None and len(leader_rows):

@@ -95,6 +95,11 @@ class Waypoint(Strict):
     speed: float | None = Field(None, gt=0, description="m/s from here on")
     hold: float = Field(0.0, ge=0, description="s to hold at the waypoint")
     acceptance_radius: float = Field(2.0, gt=0, description="m")
+    loiter_radius: float | None = Field(
+        None,
+        gt=0,
+        description="m: with hold > 0, circle here (MAV_CMD_NAV_LOITER_TIME) instead of hovering",
+    )
 
 
 class Route(Strict):
@@ -196,6 +201,9 @@ class Mission(Strict):
     )
     takeoff_altitude: float = Field(10.0, gt=0, description="m")
     end_action: Literal["land", "rtl", "hold"] = "land"
+    rally_points: list[Vec3] = Field(
+        default_factory=list, description="[north, east, up] m: safe points for RTL (rally items)"
+    )
     duration: float = Field(300.0, gt=0, description="s, default simulated duration")
     seed: int = 0
     reference: Reference | None = None
