@@ -174,14 +174,33 @@ def validate_fence_items(items: Sequence[MissionItem]) -> FenceError | None:
 # --------------------------------------------------------------------------- zones / checker
 
 
+def _point_in_polygon_xy(n: float, e: float, verts: tuple[tuple[float, float], ...]) -> bool:
+    """Scalar even-odd test in plain Python: ~20x faster than numpy for one point."""
+    inside = False
+    an, ae = verts[-1]
+    for bn, be in verts:
+        if (ae > e) != (be > e) and n < an + (e - ae) * (bn - an) / (be - ae):
+            inside = not inside
+        an, ae = bn, be
+    return inside
+
+
 @dataclass(frozen=True)
 class PolygonZone:
     vertices_ne: np.ndarray  # (M, 2) north, east metres about home
     inclusion: bool
     first_seq: int
+    _verts: tuple[tuple[float, float], ...] = field(default=(), repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        verts = tuple((float(n), float(e)) for n, e in self.vertices_ne)
+        object.__setattr__(self, "_verts", verts)
 
     def contains(self, pos_ned) -> np.ndarray | bool:
         return points_in_polygon(pos_ned, self.vertices_ne)
+
+    def contains_xy(self, n: float, e: float) -> bool:
+        return _point_in_polygon_xy(n, e, self._verts)
 
     def describe(self) -> str:
         kind = "inclusion" if self.inclusion else "exclusion"
@@ -200,6 +219,9 @@ class CircleZone:
         p, single = _as_points(pos_ned)
         inside = np.hypot(p[:, 0] - self.center_ne[0], p[:, 1] - self.center_ne[1]) <= self.radius
         return bool(inside[0]) if single else inside
+
+    def contains_xy(self, n: float, e: float) -> bool:
+        return math.hypot(n - self.center_ne[0], e - self.center_ne[1]) <= self.radius
 
     def describe(self) -> str:
         kind = "inclusion" if self.inclusion else "exclusion"
@@ -262,7 +284,23 @@ class FenceChecker:
         return bool(self.zones) or self.max_hor_dist > 0 or self.max_ver_dist > 0
 
     def breached(self, pos_ned) -> bool:
-        return self.reason(pos_ned) != ""
+        """Scalar fast path (pure Python) for one vehicle at the physics rate."""
+        n, e, d = (float(v) for v in pos_ned[:3])
+        if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(d)):
+            raise ValueError(f"position must be finite, got {[n, e, d]}")
+        has_incl = in_incl = False
+        for z in self.zones:
+            if z.inclusion:
+                has_incl = True
+                if not in_incl and z.contains_xy(n, e):
+                    in_incl = True
+            elif z.contains_xy(n, e):
+                return True
+        if has_incl and not in_incl:
+            return True
+        if self.max_hor_dist > 0 and math.hypot(n, e) > self.max_hor_dist:
+            return True
+        return self.max_ver_dist > 0 and -d > self.max_ver_dist
 
     def breached_many(self, pos_ned: np.ndarray) -> np.ndarray:
         """Vectorised breach test for (N, 3) positions (a fleet at once)."""
@@ -288,12 +326,13 @@ class FenceChecker:
         p = np.asarray(pos_ned, dtype=float).reshape(3)
         if not np.all(np.isfinite(p)):
             raise ValueError(f"position must be finite, got {p.tolist()}")
+        n, e = float(p[0]), float(p[1])
         incl = [z for z in self.zones if z.inclusion]
-        if incl and not any(z.contains(p) for z in incl):
+        if incl and not any(z.contains_xy(n, e) for z in incl):
             names = ", ".join(z.describe() for z in incl)
             return f"outside every inclusion zone ({names})"
         for z in self.zones:
-            if not z.inclusion and z.contains(p):
+            if not z.inclusion and z.contains_xy(n, e):
                 return f"inside {z.describe()}"
         hor = math.hypot(p[0], p[1])
         if self.max_hor_dist > 0 and hor > self.max_hor_dist:

@@ -172,3 +172,20 @@ def test_reason_rejects_non_finite_position():
     fc = FenceChecker.from_items(items_for_polygon(SQUARE * 10, 5001), HOME)
     with pytest.raises(ValueError, match="finite"):
         fc.reason([np.nan, 0.0, 0.0])
+
+
+def test_scalar_breached_agrees_with_vectorised_and_reason():
+    items = items_for_polygon(U_SHAPE * 10, 5001)
+    items.append(circle_item(8, 150.0, 50.0, 40.0, 5003))
+    items.append(circle_item(9, 20.0, 50.0, 8.0, 5004))
+    items += items_for_polygon(SQUARE + 40.0, 5002, start_seq=10)
+    fc = FenceChecker.from_items(items, HOME, max_hor_dist=170.0, max_ver_dist=60.0)
+    rng = np.random.default_rng(7)
+    pts = np.column_stack(
+        [rng.uniform(-30, 200, 3000), rng.uniform(-30, 130, 3000), rng.uniform(-80, 0, 3000)]
+    )
+    many = fc.breached_many(pts)
+    single = np.array([fc.breached(p) for p in pts])
+    reasons = np.array([fc.reason(p) != "" for p in pts])
+    assert np.array_equal(many, single) and np.array_equal(single, reasons)
+    assert 0.2 < single.mean() < 0.9  # the sample really exercises both outcomes
