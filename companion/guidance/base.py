@@ -48,6 +48,9 @@ class Obstacles:
     cyl_top_down: np.ndarray = field(
         default_factory=lambda: np.zeros(0)
     )  # NED z of the top (-inf: none)
+    cyl_threat: np.ndarray = field(
+        default_factory=lambda: np.zeros(0)
+    )  # (K,) threat weight per cylinder (planner); empty: all 1
     prisms: list[np.ndarray] = field(default_factory=list)  # each (V, 2) polygon north/east
     prism_top_down: list[float] = field(default_factory=list)
 

@@ -32,6 +32,7 @@ def obstacles_ned(mission: Mission) -> Obstacles:
         cyl_centers=np.array([o.center for o in cyl], dtype=float).reshape(-1, 2),
         cyl_radii=np.array([o.radius for o in cyl], dtype=float),
         cyl_top_down=np.array([-o.top if o.top is not None else INF_TOP for o in cyl], dtype=float),
+        cyl_threat=np.array([o.threat for o in cyl], dtype=float),
         prisms=[np.array(o.vertices, dtype=float) for o in pol],
         prism_top_down=[-o.top if o.top is not None else INF_TOP for o in pol],
     )
