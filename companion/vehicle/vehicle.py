@@ -1,0 +1,634 @@
+"""Async control of one PX4 vehicle over a MavLink, in the spirit of MAVSDK's Action/Offboard API.
+
+Every command waits for its COMMAND_ACK with a timeout and retries (0.5 s x 3, as MAVSDK),
+and any result other than ACCEPTED raises ``CommandDenied`` naming the result. Mode changes
+take the LAST ACK (PX4 ACKs DO_SET_MODE twice: ACCEPTED, then the verdict) and are confirmed
+from HEARTBEAT. Telemetry is the always-current ``vehicle.telemetry``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import struct
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from companion.clock import Clock
+from companion.link.mavlink_link import MavLink
+from companion.vehicle.errors import (
+    CommandDenied,
+    CommandTimeout,
+    ModeChangeFailed,
+    NotConnected,
+    ParamError,
+)
+from companion.vehicle.modes import FlightMode, main_sub, parse_mode
+from companion.vehicle.telemetry import UPDATERS, Telemetry
+from companion.vehicle.waiting import wait_future
+
+log = logging.getLogger(__name__)
+
+NAN = math.nan
+FORCE_MAGIC = 21196.0
+
+# SET_POSITION_TARGET_LOCAL_NED type masks (the values MAVSDK sends)
+MASK_POSITION = 0x9F8  # 2552, position + yaw
+MASK_VELOCITY_YAW = 0x9C7  # 2503, velocity + yaw
+MASK_VELOCITY_YAWRATE = 0x5C7  # 1479, velocity + yaw rate
+MASK_POS_VEL = 0x9C0  # 2496, position + velocity + yaw
+
+MAV_PARAM_TYPE_INT32 = mavlink.MAV_PARAM_TYPE_INT32
+MAV_PARAM_TYPE_REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+
+
+def int32_to_param_float(value: int) -> float:
+    """PX4's byte-wise encoding: the int's 4 bytes copied into the float field."""
+    return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+
+
+def param_float_to_int32(value: float) -> int:
+    return struct.unpack("<i", struct.pack("<f", value))[0]
+
+
+@dataclass
+class _Waiter:
+    msg_id: int
+    predicate: Callable[[Any], bool]
+    future: asyncio.Future[Any]
+
+
+class Subscription:
+    """Latest-first async iterator of messages; a slow reader loses old ones, never blocks the link."""
+
+    def __init__(self, owner: Vehicle, msg_ids: set[int], maxsize: int) -> None:
+        self._owner, self.msg_ids = owner, msg_ids
+        self._queue: asyncio.Queue[Any] = asyncio.Queue(maxsize)
+        self.dropped = 0
+
+    def _put(self, msg: Any) -> None:
+        if self._queue.full():
+            self._queue.get_nowait()
+            self.dropped += 1
+        self._queue.put_nowait(msg)
+
+    def __aiter__(self) -> Subscription:
+        return self
+
+    async def __anext__(self) -> Any:
+        return await self._queue.get()
+
+    async def get(self, timeout: float) -> Any:
+        return await wait_future(
+            asyncio.ensure_future(self._queue.get()), timeout, self._owner.clock
+        )
+
+    def close(self) -> None:
+        self._owner._subs = [s for s in self._owner._subs if s is not self]
+
+    def __enter__(self) -> Subscription:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Vehicle:
+    """One autopilot (``sysid``, compid 1) reached through ``link``."""
+
+    def __init__(
+        self,
+        link: MavLink,
+        sysid: int,
+        compid: int = 1,
+        *,
+        clock: Clock | None = None,
+        command_timeout_s: float = 0.5,
+        command_retries: int = 3,
+    ) -> None:
+        self.link, self.sysid, self.compid = link, sysid, compid
+        self.clock: Clock = clock or link.clock
+        self.command_timeout_s, self.command_retries = command_timeout_s, command_retries
+        self.telemetry = Telemetry(sysid)
+        self._waiters: list[_Waiter] = []
+        self._subs: list[Subscription] = []
+        self._listeners: list[Callable[[Any], None]] = []
+        self._param_types: dict[str, int] = {}
+        self._sp: Any = None  # last setpoint message (re-sent by the offboard keep-alive)
+        self._sp_since = -math.inf  # start of the current uninterrupted setpoint stream
+        self._sp_last = -math.inf
+        self._stream_task: asyncio.Task[None] | None = None
+        self.setpoints_sent = 0
+        self._remove = link.add_handler(self._on_message, sysid)
+
+    def close(self) -> None:
+        self._stop_stream()
+        self._remove()
+        for w in self._waiters:
+            w.future.cancel()
+        self._waiters.clear()
+
+    # --- receive -----------------------------------------------------------------------
+    def _on_message(self, msg: Any) -> None:
+        now = self.clock.now()
+        mid = msg.get_msgId()
+        upd = UPDATERS.get(mid)
+        if upd is not None:
+            if mid == mavlink.MAVLINK_MSG_ID_HEARTBEAT and msg.get_srcComponent() != self.compid:
+                pass  # other components of this system (cameras, companions) are not the vehicle
+            else:
+                upd(self.telemetry, msg, now)
+        if self._waiters:
+            for w in list(self._waiters):
+                if w.msg_id == mid and not w.future.done() and w.predicate(msg):
+                    w.future.set_result(msg)
+        for s in self._subs:
+            if mid in s.msg_ids:
+                s._put(msg)
+        for fn in self._listeners:
+            fn(msg)
+
+    def on_message(self, fn: Callable[[Any], None]) -> Callable[[], None]:
+        """Call ``fn(msg)`` for every message from this vehicle; returns a remover."""
+        self._listeners.append(fn)
+        return lambda: self._listeners.remove(fn) if fn in self._listeners else None
+
+    def subscribe(self, *names: str, maxsize: int = 16) -> Subscription:
+        """Async iterator of messages of these types (``"HEARTBEAT"``, ``"GLOBAL_POSITION_INT"``...)."""
+        ids = set()
+        for n in names:
+            mid = getattr(mavlink, f"MAVLINK_MSG_ID_{n.upper()}", None)
+            if mid is None:
+                raise ValueError(f"unknown MAVLink message name {n!r}")
+            ids.add(mid)
+        sub = Subscription(self, ids, maxsize)
+        self._subs.append(sub)
+        return sub
+
+    def expect(
+        self, msg_id: int, predicate: Callable[[Any], bool] = lambda m: True
+    ) -> asyncio.Future[Any]:
+        """A future for the next message ``msg_id`` satisfying ``predicate`` (register BEFORE sending)."""
+        fut: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+        w = _Waiter(msg_id, predicate, fut)
+        self._waiters.append(w)
+        fut.add_done_callback(lambda _f: self._waiters.remove(w) if w in self._waiters else None)
+        return fut
+
+    async def wait_until(
+        self, condition: Callable[[Telemetry], bool], timeout: float, what: str = "condition"
+    ) -> None:
+        """Wait until ``condition(telemetry)`` holds (checked on every message)."""
+        if condition(self.telemetry):
+            return
+        fut: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+
+        def check(_msg: Any) -> None:
+            if not fut.done() and condition(self.telemetry):
+                fut.set_result(None)
+
+        remove = self.on_message(check)
+        try:
+            await wait_future(fut, timeout, self.clock)
+        except TimeoutError:
+            raise TimeoutError(
+                f"sysid {self.sysid}: {what} not reached within {timeout:g} s"
+            ) from None
+        finally:
+            remove()
+
+    # --- connection / health -----------------------------------------------------------
+    async def wait_connected(self, timeout: float = 10.0) -> None:
+        try:
+            await self.wait_until(
+                lambda t: t.t_heartbeat > -math.inf, timeout, "HEARTBEAT from the autopilot"
+            )
+        except TimeoutError as exc:
+            raise NotConnected(str(exc)) from None
+
+    @property
+    def connected(self) -> bool:
+        return self.link.alive(self.sysid)
+
+    async def wait_ready(self, timeout: float = 20.0) -> None:
+        """Heartbeat, position, home and sensor health (asks for HOME_POSITION until it comes)."""
+        await self.wait_connected(timeout)
+        deadline = self.clock.now() + timeout
+        while not self.telemetry.health.ready_to_fly:
+            left = deadline - self.clock.now()
+            if left <= 0:
+                raise NotConnected(
+                    f"sysid {self.sysid}: not healthy within {timeout:g} s; missing: "
+                    + ", ".join(self.telemetry.health.missing())
+                )
+            if not self.telemetry.health.home_ok:
+                self.request_message(mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+            with contextlib.suppress(TimeoutError):
+                await self.wait_until(lambda t: t.health.ready_to_fly, min(1.0, left), "health")
+
+    # --- commands ------------------------------------------------------------------------
+    def _send_command_long(
+        self, command: int, params: tuple[float, ...], confirmation: int
+    ) -> None:
+        p = tuple(params) + (0.0,) * (7 - len(params))
+        self.link.send(
+            self.link.codec.command_long_encode(self.sysid, self.compid, command, confirmation, *p)
+        )
+
+    def _ack_for(self, command: int) -> asyncio.Future[Any]:
+        me_sys, me_comp = self.link.sysid, self.link.compid
+
+        def match(m: Any) -> bool:
+            ts = getattr(m, "target_system", 0)
+            tc = getattr(m, "target_component", 0)
+            return m.command == command and ts in (0, me_sys) and tc in (0, me_comp)
+
+        return self.expect(mavlink.MAVLINK_MSG_ID_COMMAND_ACK, match)
+
+    async def command(
+        self,
+        command: int,
+        *params: float,
+        timeout_s: float | None = None,
+        retries: int | None = None,
+        settle_s: float = 0.0,
+        send: Callable[[int], None] | None = None,
+    ) -> int:
+        """COMMAND_LONG with retries; returns ACCEPTED or raises CommandDenied/CommandTimeout.
+
+        ``settle_s`` > 0 keeps listening that long after the first ACK and takes the last one.
+        """
+        timeout_s = self.command_timeout_s if timeout_s is None else timeout_s
+        retries = self.command_retries if retries is None else retries
+        attempts = retries + 1
+        for attempt in range(attempts):
+            fut = self._ack_for(command)
+            if send is not None:
+                send(attempt)
+            else:
+                self._send_command_long(command, params, attempt)
+            try:
+                ack = await wait_future(fut, timeout_s, self.clock)
+            except TimeoutError:
+                continue
+            result = ack.result
+            while result == mavlink.MAV_RESULT_IN_PROGRESS:
+                fut = self._ack_for(command)
+                try:
+                    result = (await wait_future(fut, 10 * timeout_s, self.clock)).result
+                except TimeoutError:
+                    raise CommandTimeout(command, self.sysid, attempt + 1, timeout_s) from None
+            if settle_s > 0:
+                while True:
+                    fut = self._ack_for(command)
+                    try:
+                        result = (await wait_future(fut, settle_s, self.clock)).result
+                    except TimeoutError:
+                        break
+            if result != mavlink.MAV_RESULT_ACCEPTED:
+                raise CommandDenied(command, self.sysid, result, self._last_text())
+            return result
+        raise CommandTimeout(command, self.sysid, attempts, timeout_s)
+
+    async def command_int(
+        self,
+        command: int,
+        frame: int,
+        params: tuple[float, float, float, float],
+        x: int,
+        y: int,
+        z: float,
+        **kw: Any,
+    ) -> int:
+        def send(_attempt: int) -> None:
+            self.link.send(
+                self.link.codec.command_int_encode(
+                    self.sysid, self.compid, frame, command, 0, 0, *params, x, y, z
+                )
+            )
+
+        return await self.command(command, send=send, **kw)
+
+    def _last_text(self) -> str:
+        texts = self.telemetry.statustexts
+        if texts and self.clock.now() - texts[-1][0] < 2.0:
+            return texts[-1][2]
+        return ""
+
+    def request_message(self, msg_id: int) -> None:
+        """Fire-and-forget MAV_CMD_REQUEST_MESSAGE (the answer arrives as telemetry)."""
+        self._send_command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, (float(msg_id),), 0)
+
+    async def arm(self) -> None:
+        if self.telemetry.flight_mode in (FlightMode.MISSION, FlightMode.RTL):
+            await self.set_mode(FlightMode.HOLD)  # as MAVSDK: never arm into a running mission
+        await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, NAN, NAN, NAN, NAN, NAN, NAN)
+        await self.wait_until(lambda t: t.armed, 3.0, "armed")
+
+    async def disarm(self) -> None:
+        await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, NAN, NAN, NAN, NAN, NAN, NAN)
+
+    async def kill(self) -> None:
+        """Force-disarm, in the air too (motors stop)."""
+        await self.command(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, FORCE_MAGIC, NAN, NAN, NAN, NAN, NAN
+        )
+
+    async def takeoff(self, altitude_m: float | None = None) -> None:
+        """AUTO.TAKEOFF to ``altitude_m`` above home (sets MIS_TAKEOFF_ALT first, as MAVSDK)."""
+        if altitude_m is not None:
+            if not (math.isfinite(altitude_m) and altitude_m > 0):
+                raise ValueError(f"takeoff altitude must be a positive number, got {altitude_m}")
+            await self.set_param("MIS_TAKEOFF_ALT", float(altitude_m))
+        await self.command(mavlink.MAV_CMD_NAV_TAKEOFF, *(NAN,) * 7)
+
+    async def land(self) -> None:
+        await self.command(mavlink.MAV_CMD_NAV_LAND, *(NAN,) * 7)
+
+    async def return_to_launch(self) -> None:
+        await self.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, *(NAN,) * 7)
+
+    async def hold(self) -> None:
+        await self.set_mode(FlightMode.HOLD)
+
+    async def set_mode(self, mode: FlightMode | str, *, confirm_timeout_s: float = 3.0) -> None:
+        """DO_SET_MODE with PX4's custom mode; last ACK wins; confirmed from HEARTBEAT."""
+        mode = parse_mode(mode)
+        main, sub = main_sub(mode)
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.telemetry.armed:
+            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        try:
+            await self.command(
+                mavlink.MAV_CMD_DO_SET_MODE, float(base), float(main), float(sub), settle_s=0.05
+            )
+        except CommandTimeout as exc:
+            # ACKs may all have been lost on a bad link: the heartbeat is the judge
+            try:
+                await self.wait_until(lambda t: t.flight_mode is mode, confirm_timeout_s)
+            except TimeoutError:
+                raise exc from None
+            return
+        try:
+            await self.wait_until(
+                lambda t: t.flight_mode is mode, confirm_timeout_s, f"mode {mode}"
+            )
+        except TimeoutError:
+            raise ModeChangeFailed(
+                self.sysid, mode.value, self.telemetry.flight_mode.value, confirm_timeout_s
+            ) from None
+
+    async def goto(
+        self, lat_deg: float, lon_deg: float, alt_amsl_m: float, yaw_deg: float = NAN
+    ) -> None:
+        """DO_REPOSITION (as COMMAND_INT, for full lat/lon precision): Hold and fly there."""
+        await self.command_int(
+            mavlink.MAV_CMD_DO_REPOSITION,
+            mavlink.MAV_FRAME_GLOBAL,
+            (-1.0, 1.0, 0.0, math.radians(yaw_deg) if math.isfinite(yaw_deg) else NAN),
+            int(round(lat_deg * 1e7)),
+            int(round(lon_deg * 1e7)),
+            float(alt_amsl_m),
+        )
+
+    async def start_mission(self) -> None:
+        await self.set_mode(FlightMode.MISSION)
+
+    async def set_message_rate(self, msg_id: int | str, rate_hz: float) -> None:
+        """SET_MESSAGE_INTERVAL: rate_hz > 0 sets it, 0 stops the stream, < 0 restores the default."""
+        if isinstance(msg_id, str):
+            mid = getattr(mavlink, f"MAVLINK_MSG_ID_{msg_id.upper()}", None)
+            if mid is None:
+                raise ValueError(f"unknown MAVLink message name {msg_id!r}")
+            msg_id = mid
+        interval = 1e6 / rate_hz if rate_hz > 0 else (-1.0 if rate_hz == 0 else 0.0)
+        await self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), interval)
+
+    # --- offboard ------------------------------------------------------------------------
+    def _time_boot_ms(self) -> int:
+        return int(self.clock.now() * 1000) & 0xFFFFFFFF
+
+    def _send_setpoint(self, msg: Any) -> None:
+        now = self.clock.now()
+        if now - self._sp_last > 0.5:
+            self._sp_since = now
+        self._sp_last = now
+        self._sp = msg
+        self.setpoints_sent += 1
+        self.link.send(msg)
+
+    def setpoint_message(
+        self,
+        frame: int,
+        mask: int,
+        pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        vel: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        yaw: float = 0.0,
+        yaw_rate: float = 0.0,
+    ) -> Any:
+        return self.link.codec.set_position_target_local_ned_encode(
+            self._time_boot_ms(), self.sysid, self.compid, frame, mask,
+            pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], 0.0, 0.0, 0.0, yaw, yaw_rate,
+        )  # fmt: skip
+
+    def set_velocity_ned(
+        self, vn: float, ve: float, vd: float, yaw_rad: float | None = None, yaw_rate: float = 0.0
+    ) -> None:
+        """One velocity setpoint in the local NED frame (stream it > 2 Hz in offboard)."""
+        if yaw_rad is None:
+            mask, yaw = MASK_VELOCITY_YAWRATE, 0.0
+        else:
+            mask, yaw = MASK_VELOCITY_YAW, yaw_rad
+        self._send_setpoint(
+            self.setpoint_message(
+                mavlink.MAV_FRAME_LOCAL_NED, mask, vel=(vn, ve, vd), yaw=yaw, yaw_rate=yaw_rate
+            )
+        )
+
+    def set_velocity_body(
+        self, forward: float, right: float, down: float, yaw_rate: float = 0.0
+    ) -> None:
+        """Velocity in the body frame (BODY_NED: rotated by yaw), with a yaw rate in rad/s."""
+        self._send_setpoint(
+            self.setpoint_message(
+                mavlink.MAV_FRAME_BODY_NED,
+                MASK_VELOCITY_YAWRATE,
+                vel=(forward, right, down),
+                yaw_rate=yaw_rate,
+            )
+        )
+
+    def set_position_ned(self, n: float, e: float, d: float, yaw_rad: float = 0.0) -> None:
+        """Position setpoint in the vehicle's local NED frame (about its own origin)."""
+        self._send_setpoint(
+            self.setpoint_message(
+                mavlink.MAV_FRAME_LOCAL_NED, MASK_POSITION, pos=(n, e, d), yaw=yaw_rad
+            )
+        )
+
+    def set_position_velocity_ned(
+        self, pos: tuple[float, float, float], vel: tuple[float, float, float], yaw_rad: float = 0.0
+    ) -> None:
+        self._send_setpoint(
+            self.setpoint_message(
+                mavlink.MAV_FRAME_LOCAL_NED, MASK_POS_VEL, pos=pos, vel=vel, yaw=yaw_rad
+            )
+        )
+
+    @property
+    def streaming_for(self) -> float:
+        """How long setpoints have flowed without a gap > 0.5 s (0 when not streaming)."""
+        now = self.clock.now()
+        return now - self._sp_since if now - self._sp_last <= 0.5 else 0.0
+
+    async def _keep_alive(self, period: float) -> None:
+        deadline = self.clock.now()
+        while True:
+            if self._sp is None:
+                self.set_velocity_ned(0.0, 0.0, 0.0)
+            else:
+                # refresh the timestamp of the last setpoint and re-send it
+                self._sp.time_boot_ms = self._time_boot_ms()
+                self._send_setpoint(self._sp)
+            deadline += period
+            await self.clock.sleep_until(max(deadline, self.clock.now()))
+
+    def _start_stream(self, rate_hz: float) -> None:
+        if self._stream_task is None or self._stream_task.done():
+            self._stream_task = asyncio.get_running_loop().create_task(
+                self._keep_alive(1.0 / rate_hz)
+            )
+
+    def _stop_stream(self) -> None:
+        if self._stream_task is not None:
+            self._stream_task.cancel()
+            self._stream_task = None
+
+    async def start_offboard(
+        self, *, prestream_s: float = 1.0, rate_hz: float = 20.0, keep_alive: bool = False
+    ) -> None:
+        """Stream setpoints >= ``prestream_s`` (PX4 needs the stream first), then switch to OFFBOARD.
+
+        With ``keep_alive`` the last setpoint keeps being re-sent at ``rate_hz`` until
+        ``stop_offboard``; otherwise the caller must stream (the agent does, every tick).
+        """
+        self._sp = None
+        self._start_stream(rate_hz)
+        try:
+            while self.streaming_for < prestream_s:
+                await self.clock.sleep(1.0 / rate_hz)
+            await self.set_mode(FlightMode.OFFBOARD)
+        except BaseException:
+            self._stop_stream()
+            raise
+        if not keep_alive:
+            self._stop_stream()
+
+    async def stop_offboard(self, then: FlightMode | str = FlightMode.HOLD) -> None:
+        """Stop streaming and hand over to ``then`` (Hold, like MAVSDK's offboard.stop)."""
+        self._stop_stream()
+        await self.set_mode(then)
+
+    # --- parameters ----------------------------------------------------------------------
+    async def get_param(
+        self, name: str, *, timeout_s: float = 0.5, retries: int = 5
+    ) -> int | float:
+        """PARAM_REQUEST_READ by name; INT32 values decoded byte-wise."""
+        pid = name.encode()[:16]
+        if not pid:
+            raise ParamError("parameter name is empty")
+        for _ in range(retries + 1):
+            fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
+            self.link.send(
+                self.link.codec.param_request_read_encode(self.sysid, self.compid, pid, -1)
+            )
+            try:
+                m = await wait_future(fut, timeout_s, self.clock)
+            except TimeoutError:
+                continue
+            self._param_types[name] = m.param_type
+            return _decode_param(m)
+        raise ParamError(
+            f"sysid {self.sysid}: no PARAM_VALUE for {name!r} after {retries + 1} requests"
+        )
+
+    async def set_param(
+        self,
+        name: str,
+        value: int | float,
+        *,
+        param_type: int | None = None,
+        timeout_s: float = 0.5,
+        retries: int = 5,
+    ) -> None:
+        """PARAM_SET; succeeds when PX4 echoes the same type and value."""
+        if param_type is None:
+            param_type = self._param_types.get(name)
+        if param_type is None:
+            await self.get_param(name, timeout_s=timeout_s, retries=retries)
+            param_type = self._param_types[name]
+        if param_type == MAV_PARAM_TYPE_INT32:
+            if isinstance(value, float) and not value.is_integer():
+                raise ParamError(f"{name} is INT32; {value!r} is not an integer")
+            wire = int32_to_param_float(int(value))
+            want: int | float = int(value)
+        elif param_type == MAV_PARAM_TYPE_REAL32:
+            wire = float(value)
+            want = struct.unpack("<f", struct.pack("<f", wire))[0]
+        else:
+            raise ParamError(f"{name}: parameter type {param_type} not supported (INT32 or REAL32)")
+        pid = name.encode()[:16]
+        for _ in range(retries + 1):
+            fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
+            self.link.send(
+                self.link.codec.param_set_encode(self.sysid, self.compid, pid, wire, param_type)
+            )
+            try:
+                m = await wait_future(fut, timeout_s, self.clock)
+            except TimeoutError:
+                continue
+            got = _decode_param(m)
+            if m.param_type == param_type and (
+                got == want or (math.isnan(want) and math.isnan(got))
+            ):
+                return
+            raise ParamError(
+                f"sysid {self.sysid}: {name} set to {value!r} but vehicle echoed {got!r}"
+            )
+        raise ParamError(
+            f"sysid {self.sysid}: no echo for PARAM_SET {name} after {retries + 1} tries"
+        )
+
+    # --- missions (delegates to mission_transfer) ---------------------------------------
+    async def upload_mission(self, items: Iterable[Any], mission_type: int = 0, **kw: Any) -> None:
+        from companion.vehicle import mission_transfer
+
+        await mission_transfer.upload(self, list(items), mission_type, **kw)
+
+    async def download_mission(self, mission_type: int = 0, **kw: Any) -> list[Any]:
+        from companion.vehicle import mission_transfer
+
+        return await mission_transfer.download(self, mission_type, **kw)
+
+    async def clear_mission(self, mission_type: int = 0, **kw: Any) -> None:
+        from companion.vehicle import mission_transfer
+
+        await mission_transfer.clear(self, mission_type, **kw)
+
+
+def _pid(m: Any) -> str:
+    pid = m.param_id
+    if isinstance(pid, bytes):
+        pid = pid.decode(errors="replace")
+    return pid.rstrip("\x00")
+
+
+def _decode_param(m: Any) -> int | float:
+    if m.param_type == MAV_PARAM_TYPE_INT32:
+        return param_float_to_int32(m.param_value)
+    return float(m.param_value)

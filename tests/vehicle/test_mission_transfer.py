@@ -1,0 +1,105 @@
+"""Mission transfer client against the fake PX4, clean and 20 % lossy (ports 22120-22139)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from companion.link import MavLink
+from companion.vehicle import MissionItem, MissionTransferError, Vehicle
+from companion.vehicle import mission_transfer as mt
+from tests.vehicle.fake_px4 import FakePx4
+
+
+def mission(n: int, mission_type: int = 0) -> list[MissionItem]:
+    items = []
+    for i in range(n):
+        items.append(
+            MissionItem(
+                seq=i, frame=6, command=16 if mission_type == 0 else 5100, current=int(i == 0),
+                param1=float(i), param2=2.0, param4=math.nan,
+                x=473977420 + 100 * i, y=85455940 - 50 * i, z=10.0 + i, mission_type=mission_type,
+            )
+        )  # fmt: skip
+    return items
+
+
+async def setup(port: int, loss: float = 0.0):
+    fake = await FakePx4(port, loss=loss, seed=port).start()
+    link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
+    v = Vehicle(link, 1)
+    await v.wait_connected(timeout=5.0)
+    return fake, link, v
+
+
+async def test_upload_download_roundtrip_with_progress() -> None:
+    fake, link, v = await setup(22121)
+    try:
+        items = mission(6)
+        seen: list[tuple[int, int]] = []
+        await mt.upload(v, items, 0, progress=lambda d, n: seen.append((d, n)))
+        assert seen[-1] == (6, 6) and len(fake.mission[0]) == 6
+        back = await mt.download(link, 0, sysid=1)  # via the link, naming the vehicle
+        assert mt.verify(items, back) == []
+        rally = mission(2, 2)
+        await mt.upload_verified(v, rally, 2)
+        assert len(fake.mission[2]) == 2 and len(fake.mission[0]) == 6
+        await mt.clear(v, 0)
+        assert fake.mission[0] == [] and await mt.download(v, 0) == []
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
+
+
+async def test_rejected_item_names_ack_code() -> None:
+    fake, link, v = await setup(22122)
+    try:
+        items = mission(3)
+        bad = [items[0], MissionItem(seq=1, frame=9, command=16), items[2]]
+        with pytest.raises(MissionTransferError) as info:
+            await mt.upload(v, bad, 0)
+        assert info.value.code_name == "MAV_MISSION_UNSUPPORTED_FRAME"
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
+
+
+async def test_bad_input_rejected_before_sending() -> None:
+    fake, link, v = await setup(22123)
+    try:
+        with pytest.raises(ValueError, match="seq 5"):
+            await mt.upload(v, [MissionItem(seq=5, frame=6, command=16)], 0)
+        with pytest.raises(ValueError, match="mission_type 0, uploading type 1"):
+            await mt.upload(v, mission(1), 1)
+        assert fake._upload is None
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
+
+
+async def test_lossy_link_upload_and_readback() -> None:
+    fake, link, v = await setup(22124, loss=0.2)
+    try:
+        items = mission(10)
+        await mt.upload(v, items, 0, timeout_s=0.3)
+        back = await mt.download(v, 0, timeout_s=0.3)
+        assert mt.verify(items, back) == []
+        fence = mission(4, 1)
+        await mt.upload_verified(v, fence, 1, timeout_s=0.3)
+        assert len(fake.mission[1]) == 4
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
+
+
+async def test_verify_reports_differences() -> None:
+    a = mission(2)
+    b = [a[0], MissionItem(**{**a[1].__dict__, "z": 99.0})]
+    diffs = mt.verify(a, b)
+    assert diffs and "item 1: z" in diffs[0]
+    assert "count" in mt.verify(a, a[:1])[0]

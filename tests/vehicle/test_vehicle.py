@@ -1,0 +1,139 @@
+"""Vehicle API against a tiny pymavlink PX4 peer over UDP (ports 22100-22199)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from companion.link import MavLink
+from companion.vehicle import CommandDenied, CommandTimeout, FlightMode, ParamError, Vehicle
+from companion.vehicle.modes import decode_custom_mode, encode_custom_mode, parse_mode
+from companion.vehicle.vehicle import int32_to_param_float, param_float_to_int32
+from tests.vehicle.fake_px4 import FakePx4
+
+
+@pytest.fixture
+async def px4(request):
+    port = request.param if hasattr(request, "param") else 22101
+    fake = await FakePx4(port).start()
+    link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
+    v = Vehicle(link, 1)
+    await v.wait_connected(timeout=3.0)
+    yield fake, v
+    v.close()
+    await link.close()
+    fake.close()
+
+
+def test_px4_mode_table() -> None:
+    assert encode_custom_mode(FlightMode.HOLD) == 50593792
+    assert encode_custom_mode(FlightMode.OFFBOARD) == 393216
+    assert decode_custom_mode(84148224) is FlightMode.RTL
+    assert decode_custom_mode(0x03040000) is FlightMode.HOLD
+    assert parse_mode("auto.loiter") is FlightMode.HOLD
+    with pytest.raises(ValueError, match="unknown flight mode 'fly'"):
+        parse_mode("fly")
+
+
+def test_int32_bytewise_roundtrip() -> None:
+    for v in (0, 1, 2, -1, 21196, 2**31 - 1, -(2**31)):
+        assert param_float_to_int32(int32_to_param_float(v)) == v
+    assert int32_to_param_float(1) != 1.0  # bytes copied, not converted
+
+
+async def test_telemetry_is_current(px4) -> None:
+    fake, v = px4
+    await v.wait_until(lambda t: t.health.global_position_ok and t.health.local_position_ok, 2.0)
+    t = v.telemetry
+    assert t.position_ned == pytest.approx((1.0, 2.0, -3.0))
+    assert t.lat_deg == pytest.approx(47.397742) and t.relative_alt_m == pytest.approx(3.0)
+    assert t.velocity_global_ned == pytest.approx((0.1, 0.2, 0.3))
+    assert t.flight_mode is FlightMode.HOLD and not t.armed
+    assert t.battery_remaining_pct == 80
+    assert t.health.gyro_ok and t.health.prearm_ok
+    await v.wait_ready(timeout=3.0)  # requests HOME_POSITION until it comes
+    assert t.health.home_ok and t.home_alt_m == pytest.approx(488.0)
+
+
+async def test_arm_set_mode_takeoff(px4) -> None:
+    fake, v = px4
+    await v.arm()
+    assert fake.armed and v.telemetry.armed
+    await v.takeoff(5.0)
+    assert fake.params["MIS_TAKEOFF_ALT"][0] == pytest.approx(5.0)
+    await v.wait_until(lambda t: t.flight_mode is FlightMode.TAKEOFF, 2.0)
+    await v.set_mode("hold")
+    assert v.telemetry.flight_mode is FlightMode.HOLD
+
+
+async def test_offboard_needs_stream_last_ack_wins(px4) -> None:
+    fake, v = px4
+    await v.arm()
+    # no stream: PX4 ACKs ACCEPTED then TEMPORARILY_REJECTED; we must take the last
+    with pytest.raises(CommandDenied, match="TEMPORARILY_REJECTED"):
+        await v.set_mode(FlightMode.OFFBOARD)
+    t0 = asyncio.get_running_loop().time()
+    await v.start_offboard(prestream_s=1.0, rate_hz=20.0)
+    assert asyncio.get_running_loop().time() - t0 >= 1.0
+    assert fake.setpoints >= 15
+    assert v.telemetry.flight_mode is FlightMode.OFFBOARD
+    v.set_velocity_ned(1.0, 0.0, 0.0)
+    v.set_velocity_body(1.0, 0.5, 0.0, yaw_rate=0.1)
+    v.set_position_ned(1.0, 2.0, -3.0)
+    await asyncio.sleep(0.05)
+    n = fake.setpoints
+    await asyncio.sleep(0.2)
+    assert fake.setpoints == n  # no keep-alive unless asked
+
+
+async def test_denied_arm_carries_statustext(px4) -> None:
+    fake, v = px4
+    fake.deny_arm = True
+    with pytest.raises(CommandDenied) as info:
+        await v.arm()
+    assert info.value.result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+    assert "Preflight Fail" in str(info.value)
+
+
+async def test_command_timeout_after_retries(px4) -> None:
+    fake, v = px4
+    fake.silent_commands.add(mavlink.MAV_CMD_NAV_LAND)
+    with pytest.raises(CommandTimeout, match="4 attempts"):
+        await v.land()
+    assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == 4
+
+
+async def test_unsupported_command_and_goto(px4) -> None:
+    fake, v = px4
+    with pytest.raises(CommandDenied, match="UNSUPPORTED"):
+        await v.command(31000)
+    await v.goto(47.3978, 8.5456, 500.0)
+    assert mavlink.MAV_CMD_DO_REPOSITION in fake.commands
+
+
+async def test_params_int_and_float(px4) -> None:
+    fake, v = px4
+    assert await v.get_param("MIS_TAKEOFF_ALT") == pytest.approx(2.5)
+    assert await v.get_param("COM_OBL_RC_ACT") == 0
+    await v.set_param("COM_OBL_RC_ACT", 5)
+    assert param_float_to_int32(fake.params["COM_OBL_RC_ACT"][0]) == 5
+    assert await v.get_param("COM_OBL_RC_ACT") == 5
+    with pytest.raises(ParamError, match="not an integer"):
+        await v.set_param("COM_OBL_RC_ACT", 1.5)
+    with pytest.raises(ParamError, match="NO_SUCH"):
+        await v.get_param("NO_SUCH", timeout_s=0.1, retries=1)
+
+
+async def test_subscription_and_rates(px4) -> None:
+    fake, v = px4
+    with v.subscribe("HEARTBEAT", "EXTENDED_SYS_STATE") as sub:
+        got = {(await sub.get(2.0)).get_type() for _ in range(6)}
+    assert got == {"HEARTBEAT", "EXTENDED_SYS_STATE"}
+    await v.set_message_rate("LOCAL_POSITION_NED", 50)
+    assert mavlink.MAV_CMD_SET_MESSAGE_INTERVAL in fake.commands
+    with pytest.raises(ValueError, match="NOPE"):
+        v.subscribe("NOPE")
+    assert math.isfinite(v.telemetry.yaw) is False  # no ATTITUDE from this peer
