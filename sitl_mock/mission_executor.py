@@ -125,8 +125,12 @@ class MissionExecutor:
         items: Sequence[MissionItem],
         home: GeoOrigin,
         params: Mapping[str, float],
-        airframe: str,
+        airframe: str = "multicopter",
+        frame_origin: GeoOrigin | None = None,
     ) -> None:
+        """``home``: where relative altitudes and RTL refer to. Positions passed to ``start``/
+        ``step`` (and targets returned) are NED about ``frame_origin`` when given (e.g. a
+        fleet frame where home is not at 0,0,0), else about ``home`` itself."""
         problems = validate_mission(items)
         if problems:
             raise ValueError("mission not flyable: " + "; ".join(problems))
@@ -137,9 +141,12 @@ class MissionExecutor:
         else:
             raise ValueError(f"unknown airframe {airframe!r} (use 'multicopter' or 'fixed_wing')")
         self.items = list(items)
-        self.origin = home
+        self.origin = frame_origin if frame_origin is not None else home
         self.p = {k: float(params.get(k, v)) for k, v in DEFAULTS.items()}
         self.home_ned = (0.0, 0.0, 0.0)
+        if frame_origin is not None:
+            h = frame_origin.to_ned(home.lat_deg, home.lon_deg, home.alt_m).reshape(3)
+            self.home_ned = (float(h[0]), float(h[1]), float(h[2]))
         self.state = STATE_NOT_STARTED
         self.current_seq = next((it.seq for it in self.items if it.current), 0)
         self.speed: float | None = None

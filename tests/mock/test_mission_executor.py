@@ -309,3 +309,20 @@ def test_jump_loop_without_position_items_stays_bounded():
     tgt = ex.step(0.0, [0.0, 0.0, -3.0], [0.0, 0.0, 0.0])  # returns despite the endless loop
     assert ex.state == mx.STATE_ACTIVE and tgt.speed == 3.0
     assert len(ex.pop_events()) <= 3 * mx.MAX_INSTANT_ITEMS_PER_STEP
+
+
+def test_frame_origin_offsets_home_and_all_targets():
+    """A vehicle whose home is not the frame origin (a fleet frame) flies the same mission."""
+    shift = np.array([100.0, -50.0, 0.0])
+    lat, lon, alt = HOME.to_geodetic(shift)
+    home_b = GeoOrigin(float(lat), float(lon), float(alt))
+    items = [takeoff(0, 6.0), wp(1, 30.0, 10.0, 6.0), MissionItem(2, 2, 20)]
+    f_a = fly(MissionExecutor(items, HOME, PARAMS, "multicopter"))
+    ex_b = MissionExecutor(items, home_b, PARAMS, "multicopter", frame_origin=HOME)
+    assert ex_b.home_ned == pytest.approx(tuple(shift), abs=1e-6)
+    f_b = fly(ex_b, start=tuple(shift))
+    assert f_a.reached() == f_b.reached() == [0, 1, 2]
+    # waypoint 1 is absolute (lat/lon) so both fly to the same spot; RTL returns to each home
+    assert f_b.pos_at("reached", 1)[:2] == pytest.approx([30.0, 10.0], abs=2.5)
+    assert np.hypot(*(f_b.pos[:2] - shift[:2])) < 2.5
+    assert np.hypot(*f_a.pos[:2]) < 2.5
