@@ -298,18 +298,20 @@ class MissionServer:
         mission_type = int(getattr(msg, "mission_type", 0))
         x = self._xfer
         if x is not None:
-            if x.kind == GETLIST and src == x.partner:
-                x.last_recv = now
-                if x.seq == 0:  # our first MISSION_REQUEST was lost: ask again
-                    self._request(x, now)
-                    return
+            if x.kind == GETLIST and src == x.partner and x.seq == 0:
+                # Our first MISSION_REQUEST was lost (or the client restarted before sending
+                # anything): start over with this COUNT, which re-requests item 0.
+                self._xfer = x = None
+            elif x.kind == GETLIST and src == x.partner:
                 # The sender restarted: refuse, and drop the old half-received list.
                 self._statustext("WPM: REJ. CMD: Busy\t")
                 self._ack(src, ERROR, x.mission_type)
                 self._xfer = None
                 return
-            self._ack(src, ERROR, mission_type)
-            return
+            else:
+                self._ack(src, ERROR, mission_type)
+                return
+        self._last_upload = None
         if mission_type not in MISSION_TYPES:
             self._ack(src, INVALID, mission_type)
             return

@@ -366,6 +366,10 @@ def test_repeated_count_before_first_item_re_requests_item_zero():
     w.take()
     w.count(2)  # our request was lost, the client repeats its COUNT
     assert w.one("MISSION_REQUEST_INT").seq == 0
+    w.count(3)  # or restarts with another list before sending anything: the new count holds
+    assert w.one("MISSION_REQUEST_INT").seq == 0
+    assert w.upload([wp(0), wp(1), wp(2)]) == ms.ACCEPTED
+    assert len(w.srv.items()) == 3
 
 
 def test_upload_aborts_after_5s_silence_and_keeps_old_mission():
