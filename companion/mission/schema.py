@@ -67,6 +67,11 @@ class FormationChange(Strict):
     shape: str | None = None
     spacing: float | None = Field(None, gt=0)
     offsets: dict[int, Vec3] | None = Field(None, description="vehicle id -> [forward, right, up]")
+    allow_overlap: bool = Field(
+        False,
+        description="slots closer than safety.min_separation on purpose (an avoidance test): "
+        "validation warns instead of failing",
+    )
 
     @model_validator(mode="after")
     def _one_trigger(self) -> FormationChange:
@@ -87,6 +92,10 @@ class Formation(Strict):
         None, description="vehicle id -> [forward, right, up] m (shape 'custom' or overrides)"
     )
     topology: str = Field("all_to_all")
+    allow_overlap: bool = Field(
+        False,
+        description="slots closer than safety.min_separation on purpose: validation warns",
+    )
     changes: list[FormationChange] = Field(default_factory=list)
 
 

@@ -311,15 +311,15 @@ class _Checker:
                 )
         # each formation on its own, so a bad change does not hide the others' checks
         ok = True
-        specs: list[tuple[Loc, str, float, dict | None]] = [
-            (("formation",), f.shape, f.spacing, f.offsets)
+        specs: list[tuple[Loc, str, float, dict | None, bool]] = [
+            (("formation",), f.shape, f.spacing, f.offsets, f.allow_overlap)
         ]
         shape, spacing = f.shape, f.spacing
         for k, c in enumerate(f.changes):
             shape, spacing = c.shape or shape, c.spacing or spacing
-            specs.append((("formation", "changes", k), shape, spacing, c.offsets))
+            specs.append((("formation", "changes", k), shape, spacing, c.offsets, c.allow_overlap))
         leader = m.leader_id()
-        for loc, shp, sp, over in specs:
+        for loc, shp, sp, over, overlap_ok in specs:
             try:
                 off = offsets_for(m, shp, sp, over).copy()
             except (ValueError, GuidanceError) as exc:
@@ -331,12 +331,19 @@ class _Checker:
                 off[m.ids.index(leader)] = 0.0
             d, a, b = min_slot_separation(off)
             if d < m.safety.min_separation:
-                self.r.add(
-                    (*loc, "offsets" if over else "spacing"),
+                msg = (
                     f"the slots of vehicles {m.ids[a]} and {m.ids[b]} are {d:.1f} m apart in "
                     f"this {shp} formation, less than safety.min_separation "
-                    f"{m.safety.min_separation:g} m",
+                    f"{m.safety.min_separation:g} m"
                 )
+                field_loc = (*loc, "offsets" if over else "spacing")
+                # a paper's experiment may command overlapping slots on purpose (to test
+                # avoidance); so may any mission that says so with allow_overlap
+                if overlap_ok or m.reference is not None:
+                    why = "allow_overlap" if overlap_ok else "a paper reproduction (reference:)"
+                    self.r.warn(field_loc, f"{msg}; accepted as {why}")
+                else:
+                    self.r.add(field_loc, f"{msg} (set allow_overlap: true if intended)")
         if not ok or (leader is not None and leader not in m.ids):
             return None
         return slot_plan(m)
