@@ -89,6 +89,19 @@ def _suffixed(path: str, law: str) -> Path:
     return p.with_name(f"{p.stem}_{law}{p.suffix}")
 
 
+def _flight_check_notes(mission, path: str, err) -> None:
+    """The mission checker's findings, shown but not enforced: the simulator exists to show
+    what happens, even for a formation the checker calls unsafe (e.g. overlapping slots)."""
+    try:
+        from companion.mission.validate import validate_mission
+
+        problems = validate_mission(mission, path)
+    except Exception:  # noqa: BLE001 - notes only; the run itself already succeeded
+        return
+    for p in problems:
+        err.print(f"note: {p}", highlight=False, markup=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from rich.console import Console
@@ -135,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         for problem in exc.problems:
             err.print(f"  - {problem}", highlight=False, markup=False)
         return 2
+    _flight_check_notes(mission, args.mission, err)
     columns = [
         (r.law + ("" if r.avoidance is not False else " (no avoid.)"), r.summary()) for r in runs
     ]

@@ -12,9 +12,9 @@ Definitions (chosen where the papers leave them open):
 - formation error is |position - slot| for every vehicle except the leader (its slot is
   itself) and except a stalled vehicle after it stalls;
 - convergence / recovery use the worst vehicle's error against ``tolerance_m``
-  (default max(0.5 m, 5 % of the formation spacing)): a segment (start, or a formation change,
+  (default max(0.5 m, 5 % of the closest slot spacing)): a segment (start, or a formation change,
   to the next change) has settled at the first sample after which every later sample in the
-  segment is within tolerance; an *excursion* is a run above tolerance after the segment was
+  segment is within tolerance (``reached_time_s``: the first sample within it); an *excursion* is a run above tolerance after the segment was
   first within tolerance (e.g. an obstacle detour) and its length is a recovery time;
 - steady-state error is the mean RMS formation error over the last 20 % of the run;
 - energy proxy is the integral of |a|^2 dt with a from finite differences of velocity.
@@ -366,11 +366,19 @@ def formation_metrics(
         seg_bad = bad[idx]
         k = _settle_index(seg_bad)
         settle = None if k is None else float(t[idx[min(k, len(idx) - 1)]] - b0)
+        good = np.flatnonzero(~seg_bad)
+        reached = float(t[idx[good[0]]] - b0) if len(good) else None
         if s == 0:
             out["convergence_time_s"] = _f(settle)
         else:
-            manoeuvres.append({"time_s": _f(b0), "shape": label, "recovery_time_s": _f(settle)})
-        good = np.flatnonzero(~seg_bad)
+            manoeuvres.append(
+                {
+                    "time_s": _f(b0),
+                    "shape": label,
+                    "reached_time_s": _f(reached),
+                    "recovery_time_s": _f(settle),
+                }
+            )
         if len(good):
             for r0, r1 in _runs(seg_bad[good[0] :]):
                 a, b = idx[good[0] + r0], idx[min(good[0] + r1, len(idx) - 1)]
@@ -462,7 +470,20 @@ def motion_metrics(
 
 
 def default_tolerance(mission: Mission | None) -> float:
-    spacing = mission.formation.spacing if mission is not None else 10.0
+    """max(0.5 m, 5 % of the closest slot spacing of the initial formation)."""
+    if mission is None:
+        return 0.5
+    spacing = mission.formation.spacing
+    try:
+        from companion.guidance.formation import min_slot_separation
+        from companion.mission.runtime import offsets_for
+
+        f = mission.formation
+        d, _, _ = min_slot_separation(offsets_for(mission, f.shape, f.spacing, f.offsets))
+        if math.isfinite(d) and d > 0:
+            spacing = d
+    except ValueError:
+        pass
     return max(0.5, 0.05 * spacing)
 
 
