@@ -1,0 +1,109 @@
+"""Fast MAVLink 2 framing for the mock's hot telemetry path.
+
+pymavlink builds a message object per send; at ~400 messages/s per vehicle and 100+
+vehicles that object churn dominates. ``Framer`` packs the same bytes from plain value
+tuples: payload with the dialect's own ``struct`` (trailing zeros trimmed as MAVLink 2
+requires), header, and the X.25 CRC with crc_extra through pymavlink's CRC (fastcrc).
+``tests/mock/test_encoder.py`` checks byte-identity with ``MAVLink_message.pack``.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink2
+from pymavlink.generator import mavcrc
+
+if mavcrc.mcrf4xx is None:  # pragma: no cover - fastcrc is a hard dependency
+    raise ImportError("pymavlink's fastcrc speed-up is not available; install 'fastcrc'")
+
+_crc16 = mavcrc.mcrf4xx
+_HEADER = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """Wire layout of one message type, taken from the pymavlink dialect class."""
+
+    msgid: int
+    name: str
+    packer: struct.Struct
+    crc_extra_byte: bytes
+    order: tuple[int, ...]  # index into constructor order for each wire field
+    flatten: tuple[bool, ...]  # wire field is a numeric array to splat
+
+    def payload(self, values: tuple[Any, ...]) -> bytes:
+        """Pack values given in constructor (``fieldnames``) order; trailing zeros trimmed."""
+        if not any(self.flatten):
+            raw = self.packer.pack(*[values[i] for i in self.order])
+        else:
+            args: list[Any] = []
+            for i, flat in zip(self.order, self.flatten, strict=True):
+                if flat:
+                    args.extend(values[i])
+                else:
+                    args.append(values[i])
+            raw = self.packer.pack(*args)
+        trimmed = raw.rstrip(b"\x00")
+        return trimmed if trimmed else raw[:1]
+
+
+_SPECS: dict[type, MessageSpec] = {}
+
+
+def spec_for(cls: type) -> MessageSpec:
+    spec = _SPECS.get(cls)
+    if spec is None:
+        fieldnames = list(cls.fieldnames)  # type: ignore[attr-defined]
+        order = tuple(fieldnames.index(n) for n in cls.ordered_fieldnames)  # type: ignore[attr-defined]
+        # array_lengths is in wire order, fieldtypes in constructor order
+        flatten = tuple(
+            cls.array_lengths[j] > 0 and cls.fieldtypes[i] != "char"  # type: ignore[attr-defined]
+            for j, i in enumerate(order)
+        )
+        spec = MessageSpec(
+            msgid=cls.id,  # type: ignore[attr-defined]
+            name=cls.msgname,  # type: ignore[attr-defined]
+            packer=cls.unpacker,  # type: ignore[attr-defined]
+            crc_extra_byte=bytes((cls.crc_extra,)),  # type: ignore[attr-defined]
+            order=order,
+            flatten=flatten,
+        )
+        _SPECS[cls] = spec
+    return spec
+
+
+class Framer:
+    """Frames payloads for one MAVLink channel; shares the sequence number with ``mav``."""
+
+    def __init__(self, mav: mavlink2.MAVLink) -> None:
+        self.mav = mav
+
+    def frame(self, spec: MessageSpec, payload: bytes) -> bytes:
+        mav = self.mav
+        seq = mav.seq
+        mav.seq = (seq + 1) & 0xFF
+        mav.total_packets_sent += 1
+        header = _HEADER.pack(
+            0xFD,
+            len(payload),
+            0,
+            0,
+            seq,
+            mav.srcSystem,
+            mav.srcComponent,
+            spec.msgid & 0xFFFF,
+            spec.msgid >> 16,
+        )
+        body = header[1:] + payload
+        return b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
+
+    def pack_message(self, msg: mavlink2.MAVLink_message) -> bytes:
+        """Slow path for rare messages: pymavlink's own pack, same sequence counter."""
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) & 0xFF
+        self.mav.total_packets_sent += 1
+        return buf

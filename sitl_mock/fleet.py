@@ -1,0 +1,450 @@
+"""N mock vehicles in one process on asyncio UDP, with PX4 SITL's port conventions.
+
+Vehicle i has sysid i+1; its onboard link binds ``offboard_bind_base + i`` and sends to
+``offboard_peer_base + i``; its GCS link binds ``gcs_bind_base + i`` and sends to
+``gcs_peer_port``. Each link replies to whoever spoke to it last. Unlike PX4 SITL the
+ports never collapse after ten vehicles.
+
+One task ticks physics and streams for every vehicle at ``physics_hz`` (batch dynamics);
+incoming datagrams are handled as they arrive and answered at once.
+
+    async with MockFleet(FleetConfig(vehicles=3, params={"COM_OF_LOSS_T": 0.5})) as fleet:
+        v = fleet.vehicles[0]; v.armed, v.mode, v.position_ned
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import random
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from companion.geodesy import DEFAULT_HOME, GeoOrigin
+
+from .dynamics import FixedWingModel, KinematicState, MulticopterModel
+from .faults import FaultConfig, FaultState, resolve
+from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file
+from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
+
+log = logging.getLogger(__name__)
+
+LAYOUTS = ("line", "grid", "circle")
+
+
+class FleetConfigError(ValueError):
+    pass
+
+
+@dataclass
+class FleetConfig:
+    vehicles: int = 1
+    offboard_bind_base: int = 14580
+    offboard_peer_base: int = 14540
+    gcs_bind_base: int = 18570
+    gcs_peer_port: int = 14550
+    bind_host: str = "127.0.0.1"
+    peer_host: str = "127.0.0.1"
+    airframe: str = "multicopter"
+    home: GeoOrigin = DEFAULT_HOME
+    spacing: float = 5.0
+    layout: str = "line"
+    start_positions: Sequence[Sequence[float]] | None = None  # fleet-frame NED per vehicle
+    start_yaw: float = 0.0
+    params: Mapping[str, float | int | str] = field(default_factory=dict)
+    vehicle_params: Mapping[int, Mapping[str, float | int | str]] = field(default_factory=dict)
+    param_file: str | Path | None = None
+    faults: FaultConfig | Mapping[int, FaultConfig] | None = None
+    physics_hz: float = 50.0
+    sitl_gcs_rates: bool = True
+    seed: int | None = None
+
+    def validate(self) -> None:
+        if not 1 <= self.vehicles <= 254:
+            raise FleetConfigError(f"vehicles must be 1..254 (8-bit sysids), got {self.vehicles}")
+        if self.layout not in LAYOUTS:
+            raise FleetConfigError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
+        if not self.spacing > 0 or not math.isfinite(self.spacing):
+            raise FleetConfigError(f"spacing must be > 0 m, got {self.spacing}")
+        if not 10.0 <= self.physics_hz <= 1000.0:
+            raise FleetConfigError(f"physics_hz must be 10..1000, got {self.physics_hz}")
+        n = self.vehicles
+        for name in ("offboard_bind_base", "offboard_peer_base", "gcs_bind_base"):
+            base = getattr(self, name)
+            if not 1 <= base and base + n - 1 <= 65535:
+                raise FleetConfigError(f"{name}={base}: ports {base}..{base + n - 1} out of range")
+            if base + n - 1 > 65535 or base < 1:
+                raise FleetConfigError(f"{name}={base}: ports {base}..{base + n - 1} out of range")
+        if not 1 <= self.gcs_peer_port <= 65535:
+            raise FleetConfigError(f"gcs_peer_port {self.gcs_peer_port} out of range")
+        ob = set(range(self.offboard_bind_base, self.offboard_bind_base + n))
+        gb = set(range(self.gcs_bind_base, self.gcs_bind_base + n))
+        if ob & gb:
+            raise FleetConfigError("offboard and GCS bind port ranges overlap")
+        if self.start_positions is not None:
+            if len(self.start_positions) != n:
+                raise FleetConfigError(
+                    f"start_positions has {len(self.start_positions)} entries for {n} vehicles"
+                )
+            for i, p in enumerate(self.start_positions):
+                if len(p) not in (2, 3) or not all(math.isfinite(float(c)) for c in p):
+                    raise FleetConfigError(f"start_positions[{i}] must be (north, east[, down])")
+        for name, value in self.params.items():
+            _check_param(name, value, "params")
+        for idx, values in self.vehicle_params.items():
+            if not 0 <= idx < n:
+                raise FleetConfigError(f"vehicle_params for index {idx}, fleet has {n}")
+            for name, value in values.items():
+                _check_param(name, value, f"vehicle_params[{idx}]")
+
+    def start_ned(self, i: int) -> tuple[float, float, float]:
+        if self.start_positions is not None:
+            p = [float(c) for c in self.start_positions[i]]
+            return (p[0], p[1], p[2] if len(p) == 3 else 0.0)
+        return layout_position(self.layout, i, self.vehicles, self.spacing)
+
+
+def _check_param(name: str, value, where: str) -> None:
+    if name not in PX4_DEFAULTS:
+        raise FleetConfigError(f"{where}: unknown PX4 parameter {name!r}")
+    try:
+        coerce(name, PX4_DEFAULTS[name][0], value)
+    except ParamError as exc:
+        raise FleetConfigError(f"{where}: {exc}") from None
+
+
+def layout_position(layout: str, i: int, n: int, spacing: float) -> tuple[float, float, float]:
+    """Start position (fleet-frame NED, on the ground) of vehicle i of n."""
+    if layout == "line":
+        return (0.0, i * spacing, 0.0)
+    if layout == "grid":
+        cols = max(1, math.ceil(math.sqrt(n)))
+        return ((i // cols) * spacing, (i % cols) * spacing, 0.0)
+    if layout == "circle":
+        if n == 1:
+            return (0.0, 0.0, 0.0)
+        radius = spacing / (2.0 * math.sin(math.pi / n))
+        a = 2.0 * math.pi * i / n
+        return (radius * math.cos(a), radius * math.sin(a), 0.0)
+    raise FleetConfigError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+
+
+class _LinkProtocol(asyncio.DatagramProtocol):
+    def __init__(self, fleet: MockFleet, index: int, link: str) -> None:
+        self.fleet = fleet
+        self.index = index
+        self.link = link
+        self.transport: asyncio.DatagramTransport | None = None
+
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        self.transport = transport
+        if hasattr(transport, "max_size"):
+            transport.max_size = 2048  # avoid CPython's 256 KiB recvfrom per datagram
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.fleet._on_datagram(self.index, self.link, data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        log.debug("vehicle %d %s link: %s", self.index + 1, self.link, exc)
+
+
+class MockFleet:
+    """The live fleet: sockets, the tick task and fault injection around MockVehicles."""
+
+    def __init__(self, config: FleetConfig | None = None) -> None:
+        self.config = config or FleetConfig()
+        self.config.validate()
+        self.vehicles: list[MockVehicle] = []
+        self.faults: list[FaultState] = []
+        self._transports: dict[tuple[int, str], asyncio.DatagramTransport] = {}
+        self._task: asyncio.Task | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self.started_at = 0.0
+        self.ticks = 0
+        self.overruns = 0
+        self._file_params: dict[str, float | int] = {}
+        self._mc_model = MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)
+        self._fw_model: FixedWingModel | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    async def __aenter__(self) -> MockFleet:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
+
+    def _vehicle_config(self, i: int, file_params: Mapping[str, float | int]) -> VehicleConfig:
+        c = self.config
+        params: dict[str, float | int | str] = dict(file_params)
+        params.update(c.params)
+        params.update(c.vehicle_params.get(i, {}))
+        if c.vehicles > 1 or "MAV_SYS_ID" not in params:
+            params["MAV_SYS_ID"] = i + 1
+        sysid = int(params["MAV_SYS_ID"])
+        return VehicleConfig(
+            sysid=sysid,
+            airframe=c.airframe,
+            frame_origin=c.home,
+            start_ned=c.start_ned(i),
+            start_yaw=c.start_yaw,
+            params=params,
+            onboard_peer=(c.peer_host, c.offboard_peer_base + i),
+            gcs_peer=(c.peer_host, c.gcs_peer_port),
+            sitl_gcs_rates=c.sitl_gcs_rates,
+            seed=None if c.seed is None else c.seed * 1000 + i,
+        )
+
+    async def start(self) -> None:
+        if self._task is not None:
+            raise RuntimeError("fleet already started")
+        loop = asyncio.get_running_loop()
+        self._loop = loop
+        c = self.config
+        file_params: dict[str, float | int] = {}
+        if c.param_file is not None:
+            try:
+                file_params = load_params_file(c.param_file)
+            except (OSError, ParamError) as exc:
+                raise FleetConfigError(f"param file {c.param_file}: {exc}") from None
+        now = loop.time()
+        self.started_at = now
+        fault_cfgs = resolve(c.faults, c.vehicles)
+        vehicles = []
+        for i in range(c.vehicles):
+            vehicles.append(MockVehicle(self._vehicle_config(i, file_params), now))
+        self.vehicles = vehicles
+        base_seed = c.seed if c.seed is not None else random.randrange(1 << 30)
+        self.faults = [
+            FaultState(cfg, random.Random(base_seed * 7919 + i)) for i, cfg in enumerate(fault_cfgs)
+        ]
+        for v, fs in zip(self.vehicles, self.faults, strict=True):
+            v.gps_noise_std = fs.config.gps_noise_m
+        if c.airframe in ("fixed_wing", "fixedwing", "fw", "plane"):
+            p = self.vehicles[0].params
+            self._fw_model = FixedWingModel(
+                v_min=float(p["FW_AIRSPD_MIN"]), v_max=float(p["FW_AIRSPD_MAX"])
+            )
+        try:
+            for i in range(c.vehicles):
+                for link, port in (
+                    (ONBOARD_LINK, c.offboard_bind_base + i),
+                    (GCS_LINK, c.gcs_bind_base + i),
+                ):
+                    transport, _ = await loop.create_datagram_endpoint(
+                        lambda i=i, link=link: _LinkProtocol(self, i, link),
+                        local_addr=(c.bind_host, port),
+                    )
+                    self._transports[(i, link)] = transport  # type: ignore[assignment]
+        except OSError as exc:
+            self._close_transports()
+            raise OSError(exc.errno, f"sitl-mock: cannot bind UDP port: {exc}") from exc
+        self._task = asyncio.create_task(self._run(), name="sitl-mock-fleet")
+        log.info(
+            "sitl-mock: %d %s vehicle(s); onboard %d.. -> %d.., gcs %d.. -> %d",
+            c.vehicles,
+            c.airframe,
+            c.offboard_bind_base,
+            c.offboard_peer_base,
+            c.gcs_bind_base,
+            c.gcs_peer_port,
+        )
+
+    async def stop(self) -> None:
+        task, self._task = self._task, None
+        if task is not None:
+            task.cancel()
+            try:
+                await task
+            except asyncio.CancelledError:
+                pass
+        self._close_transports()
+
+    def _close_transports(self) -> None:
+        for t in self._transports.values():
+            t.close()
+        self._transports.clear()
+
+    async def run_for(self, seconds: float) -> None:
+        await asyncio.sleep(seconds)
+
+    # ------------------------------------------------------------------ access
+    def vehicle(self, sysid: int) -> MockVehicle:
+        for v in self.vehicles:
+            if v.sysid == sysid:
+                return v
+        raise KeyError(f"no vehicle with sysid {sysid}")
+
+    def ports(self, i: int) -> dict[str, int]:
+        c = self.config
+        return {
+            "onboard_bind": c.offboard_bind_base + i,
+            "onboard_peer": c.offboard_peer_base + i,
+            "gcs_bind": c.gcs_bind_base + i,
+            "gcs_peer": c.gcs_peer_port,
+        }
+
+    def now(self) -> float:
+        assert self._loop is not None
+        return self._loop.time()
+
+    # fault API --------------------------------------------------------------------
+    def set_faults(self, i: int, config: FaultConfig) -> None:
+        self.faults[i].config = config
+        self.vehicles[i].gps_noise_std = config.gps_noise_m
+
+    def freeze(self, i: int, frozen: bool = True) -> None:
+        """Vehicle i stops (or resumes) sending; it keeps flying and listening."""
+        self.faults[i].frozen = frozen
+        self.vehicles[i].silent = frozen
+
+    def drop_out(self, i: int) -> None:
+        """Vehicle i is gone: no receive, no send, no physics, for good."""
+        self.faults[i].dropped_out = True
+        self.vehicles[i].silent = True
+
+    # ------------------------------------------------------------------ I/O
+    def _on_datagram(self, i: int, link: str, data: bytes, addr) -> None:
+        fs = self.faults[i]
+        if fs.dropped_out:
+            return
+        if fs.config.network_active:
+            delays = fs.deliveries()
+            for d in delays:
+                if d <= 0:
+                    self._deliver(i, link, data, addr)
+                else:
+                    assert self._loop is not None
+                    self._loop.call_later(d, self._deliver, i, link, data, addr)
+            return
+        self._deliver(i, link, data, addr)
+
+    def _deliver(self, i: int, link: str, data: bytes, addr) -> None:
+        if self.faults[i].dropped_out or (i, link) not in self._transports:
+            return
+        v = self.vehicles[i]
+        assert self._loop is not None
+        v.receive(data, link, addr, self._loop.time())
+        self._flush_link(i, link)
+
+    def _flush_link(self, i: int, link: str) -> None:
+        v = self.vehicles[i]
+        datagrams = v.drain(link)
+        if not datagrams:
+            return
+        transport = self._transports.get((i, link))
+        if transport is None:
+            return
+        dest = v.destination(link)
+        fs = self.faults[i]
+        if fs.config.network_active:
+            assert self._loop is not None
+            for d in datagrams:
+                for delay in fs.deliveries():
+                    if delay <= 0:
+                        transport.sendto(d, dest)
+                    else:
+                        self._loop.call_later(delay, _send_if_open, transport, d, dest)
+            return
+        for d in datagrams:
+            transport.sendto(d, dest)
+
+    # ------------------------------------------------------------------ ticking
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        period = 1.0 / self.config.physics_hz
+        next_t = loop.time() + period
+        last = loop.time()
+        while True:
+            delay = next_t - loop.time()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            now = loop.time()
+            dt = now - last
+            last = now
+            try:
+                self.tick(now, dt)
+            except Exception:
+                log.exception("sitl-mock: tick failed")
+            self.ticks += 1
+            next_t += period
+            if now - next_t > 5 * period:
+                self.overruns += 1
+                next_t = now + period
+
+    def tick(self, now: float, dt: float) -> None:
+        """Advance every vehicle to ``now``: scheduled faults, batch physics, logic, send."""
+        elapsed = now - self.started_at
+        for i, fs in enumerate(self.faults):
+            c = fs.config
+            if c.dropout_at is not None and not fs.dropped_out and elapsed >= c.dropout_at:
+                self.drop_out(i)
+            if c.freeze_at is not None and not fs.dropped_out:
+                end = None if c.freeze_for is None else c.freeze_at + c.freeze_for
+                should = elapsed >= c.freeze_at and (end is None or elapsed < end)
+                if should != fs.frozen and (should or end is not None):
+                    self.freeze(i, should)
+        active = [
+            (i, v)
+            for i, (v, fs) in enumerate(zip(self.vehicles, self.faults, strict=True))
+            if not fs.dropped_out
+        ]
+        if dt > 0:
+            self._physics(active, now, dt)
+        for i, v in active:
+            v.update(now)
+            self._flush_link(i, ONBOARD_LINK)
+            self._flush_link(i, GCS_LINK)
+
+    def _physics(self, active: list[tuple[int, MockVehicle]], now: float, dt: float) -> None:
+        groups: dict[bool, list[tuple[MockVehicle, object]]] = {False: [], True: []}
+        for _, v in active:
+            cmd = v.control(now)
+            if cmd.frozen:
+                v.freeze()
+                continue
+            groups[v.airframe == FIXED_WING].append((v, cmd))
+        for is_fw, items in groups.items():
+            if not items:
+                continue
+            model = self._fw_model if is_fw else self._mc_model
+            if model is None:
+                continue
+            n = len(items)
+            rows = [v.state_row() for v, _ in items]
+            state = KinematicState(
+                pos=np.array([r[0] for r in rows], dtype=float),
+                vel=np.array([r[1] for r in rows], dtype=float),
+                yaw=np.array([r[2] for r in rows], dtype=float),
+                airspeed=np.array([r[3] for r in rows], dtype=float),
+                track=np.array([r[4] for r in rows], dtype=float),
+                gamma=np.array([r[5] for r in rows], dtype=float),
+            )
+            vel_cmd = np.array([c.vel for _, c in items], dtype=float)  # type: ignore[attr-defined]
+            yaw_cmd = np.array(
+                [math.nan if c.yaw is None else c.yaw for _, c in items]  # type: ignore[attr-defined]
+            )
+            yaw_rate = np.array(
+                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items]  # type: ignore[attr-defined]
+            )
+            model.step(state, vel_cmd, dt, yaw_cmd=yaw_cmd, yaw_rate_cmd=yaw_rate)
+            pos = state.pos.tolist()
+            vel = state.vel.tolist()
+            acc = state.acc.tolist()
+            yaw = state.yaw.tolist()
+            airspeed = state.airspeed.tolist()
+            track = state.track.tolist()
+            gamma = state.gamma.tolist()
+            for k in range(n):
+                items[k][0].apply_kinematics(
+                    pos[k], vel[k], acc[k], yaw[k], airspeed[k], track[k], gamma[k], dt
+                )
+
+
+def _send_if_open(transport: asyncio.DatagramTransport, data: bytes, dest) -> None:
+    if not transport.is_closing():
+        transport.sendto(data, dest)

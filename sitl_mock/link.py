@@ -1,0 +1,127 @@
+"""One MAVLink link of a mock vehicle, without sockets.
+
+Parses whole datagrams with pymavlink's ``parse_buffer`` (robust mode: bad bytes become
+counted BAD_DATA, never exceptions), frames outgoing messages with the link's own
+sequence counter, and packs queued frames into datagrams the way PX4's UDP transport
+does (several messages per datagram, up to an MTU). Replies go to whoever spoke last;
+before anyone has, to the configured peer on 127.0.0.1 (PX4 SITL's behaviour).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from .encoder import Framer, MessageSpec
+from .streams import StreamScheduler
+
+log = logging.getLogger(__name__)
+
+Address = tuple[str, int]
+
+
+@dataclass
+class LinkStats:
+    rx_datagrams: int = 0
+    rx_bytes: int = 0
+    rx_messages: int = 0
+    rx_bad: int = 0  # malformed bytes/frames (CRC errors, junk, truncated)
+    tx_messages: int = 0
+    tx_datagrams: int = 0
+
+
+class VehicleLink:
+    """A vehicle-side MAVLink channel ("onboard" or "gcs")."""
+
+    def __init__(
+        self,
+        name: str,
+        kind: str,
+        sysid: int,
+        compid: int,
+        default_peer: Address,
+        now: float,
+        mtu: int = 1400,
+        sitl_gcs_rates: bool = True,
+    ) -> None:
+        self.name = name
+        self.kind = kind
+        self.default_peer = default_peer
+        self.peer: Address | None = None
+        self.mtu = mtu
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.framer = Framer(self.mav)
+        self.streams = StreamScheduler(kind, now, sitl_gcs_rates)
+        self.stats = LinkStats()
+        self._frames: list[bytes] = []
+        self._bad_logged = 0
+
+    @property
+    def destination(self) -> Address:
+        return self.peer if self.peer is not None else self.default_peer
+
+    # -- receive ------------------------------------------------------------------------
+    def parse(self, data: bytes, addr: Address | None) -> list[mavlink2.MAVLink_message]:
+        st = self.stats
+        st.rx_datagrams += 1
+        st.rx_bytes += len(data)
+        if addr is not None:
+            self.peer = addr
+        try:
+            msgs = self.mav.parse_buffer(data) or []
+        except Exception as exc:  # pymavlink can still raise on pathological input
+            self._bad(f"parser error {exc!r}")
+            self.mav.buf = bytearray()
+            self.mav.buf_index = 0
+            return []
+        good: list[mavlink2.MAVLink_message] = []
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                self._bad(getattr(m, "reason", "bad data"))
+            else:
+                good.append(m)
+        st.rx_messages += len(good)
+        return good
+
+    def _bad(self, reason: str) -> None:
+        self.stats.rx_bad += 1
+        if self._bad_logged < 20:
+            self._bad_logged += 1
+            log.warning("link %s: malformed MAVLink input (%s)", self.name, reason)
+
+    # -- send ---------------------------------------------------------------------------
+    def send_payload(self, spec: MessageSpec, payload: bytes) -> None:
+        self._frames.append(self.framer.frame(spec, payload))
+
+    def send_message(self, msg: mavlink2.MAVLink_message) -> None:
+        self._frames.append(self.framer.pack_message(msg))
+
+    def pending(self) -> int:
+        return len(self._frames)
+
+    def drain(self) -> list[bytes]:
+        """Queued frames packed into datagrams of at most ``mtu`` bytes."""
+        frames = self._frames
+        if not frames:
+            return []
+        self._frames = []
+        self.stats.tx_messages += len(frames)
+        out: list[bytes] = []
+        cur: list[bytes] = []
+        size = 0
+        for f in frames:
+            if size + len(f) > self.mtu and cur:
+                out.append(b"".join(cur))
+                cur, size = [], 0
+            cur.append(f)
+            size += len(f)
+        if cur:
+            out.append(b"".join(cur))
+        self.stats.tx_datagrams += len(out)
+        return out
+
+    def discard(self) -> None:
+        self._frames = []

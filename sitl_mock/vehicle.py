@@ -1,0 +1,1567 @@
+"""A sans-IO PX4-like vehicle: MAVLink bytes in, MAVLink datagrams out, physics by step.
+
+``MockVehicle`` never reads a clock or sleeps. The caller passes ``now`` (seconds on a
+monotonic timeline) to ``receive`` and ``step``; outgoing datagrams are collected per link
+with ``drain(link)`` and go to ``destination(link)``. The asyncio fleet (``fleet.py``)
+drives it in real time; a lockstep simulation can drive it with a manual clock.
+
+Frames: the physics state ``pos`` is NED metres about the fleet's common origin
+(``frame_origin``). Like a PX4 SITL instance, each vehicle's own EKF origin and home are
+where it was spawned, so LOCAL_POSITION_NED starts at (0, 0, 0) for every vehicle;
+``position_ned`` (fleet frame) is what tests assert on.
+
+Behaviour follows /work/shared/reference/px4-mavlink-behaviour.md; the command handlers
+are in ``commands.py`` and the failsafes in ``failsafe.py`` to keep this file readable.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
+
+from companion.geodesy import DEFAULT_HOME, GeoOrigin
+
+from . import commands, failsafe
+from .battery import Battery
+from .dynamics import FixedWingModel, KinematicState, MulticopterModel, wrap_pi
+from .encoder import MessageSpec, spec_for
+from .geo import ScalarProjection
+from .link import Address, VehicleLink
+from .modes import FlightMode
+from .offboard import OffboardSetpoint, from_global_int, from_local_ned
+from .params import (
+    HASH_CHECK_INDEX,
+    HASH_CHECK_NAME,
+    MAV_PARAM_TYPE_UINT32,
+    ParamStore,
+    uint_to_wire,
+)
+from .streams import NORMAL, ONBOARD
+
+log = logging.getLogger(__name__)
+M = mavlink2
+
+ONBOARD_LINK = "onboard"
+GCS_LINK = "gcs"
+MULTICOPTER = "multicopter"
+FIXED_WING = "fixed_wing"
+
+LANDED_UNDEFINED = 0
+LANDED_ON_GROUND = 1
+LANDED_IN_AIR = 2
+LANDED_TAKEOFF = 3
+LANDED_LANDING = 4
+
+SEV_EMERGENCY, SEV_ALERT, SEV_CRITICAL, SEV_ERROR = 0, 1, 2, 3
+SEV_WARNING, SEV_NOTICE, SEV_INFO, SEV_DEBUG = 4, 5, 6, 7
+
+_SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+    | M.MAV_SYS_STATUS_AHRS
+)
+_CONTROL = (
+    M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | M.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+    | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+)
+_RC = M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+_BATTERY = M.MAV_SYS_STATUS_SENSOR_BATTERY
+_PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+_LOGGING = M.MAV_SYS_STATUS_LOGGING
+
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    | M.MAV_PROTOCOL_CAPABILITY_FTP
+    | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+)
+PX4_VERSION = (1 << 24) | (15 << 16) | (4 << 8) | 255  # v1.15.4 official
+
+S_HEARTBEAT = spec_for(M.MAVLink_heartbeat_message)
+S_ATTITUDE = spec_for(M.MAVLink_attitude_message)
+S_ATTITUDE_Q = spec_for(M.MAVLink_attitude_quaternion_message)
+S_LOCAL_POS = spec_for(M.MAVLink_local_position_ned_message)
+S_GLOBAL_POS = spec_for(M.MAVLink_global_position_int_message)
+S_ODOMETRY = spec_for(M.MAVLink_odometry_message)
+S_HIGHRES = spec_for(M.MAVLink_highres_imu_message)
+S_ALTITUDE = spec_for(M.MAVLink_altitude_message)
+S_VFR = spec_for(M.MAVLink_vfr_hud_message)
+S_SYS_STATUS = spec_for(M.MAVLink_sys_status_message)
+S_EXT_STATE = spec_for(M.MAVLink_extended_sys_state_message)
+S_GPS_RAW = spec_for(M.MAVLink_gps_raw_int_message)
+S_ORIGIN = spec_for(M.MAVLink_gps_global_origin_message)
+S_HOME = spec_for(M.MAVLink_home_position_message)
+S_BATTERY = spec_for(M.MAVLink_battery_status_message)
+S_ESTIMATOR = spec_for(M.MAVLink_estimator_status_message)
+S_TIMESYNC = spec_for(M.MAVLink_timesync_message)
+S_PING = spec_for(M.MAVLink_ping_message)
+S_SYSTEM_TIME = spec_for(M.MAVLink_system_time_message)
+S_POS_TARGET_LOCAL = spec_for(M.MAVLink_position_target_local_ned_message)
+S_POS_TARGET_GLOBAL = spec_for(M.MAVLink_position_target_global_int_message)
+S_MISSION_CURRENT = spec_for(M.MAVLink_mission_current_message)
+S_STATUSTEXT = spec_for(M.MAVLink_statustext_message)
+S_COMMAND_ACK = spec_for(M.MAVLink_command_ack_message)
+S_PARAM_VALUE = spec_for(M.MAVLink_param_value_message)
+
+_NAN = float("nan")
+_NAN21 = [_NAN] * 21
+_ZERO4 = [0.0, 0.0, 0.0, 0.0]
+
+
+@dataclass
+class VehicleConfig:
+    """How one mock vehicle is set up (the fleet fills this in per vehicle)."""
+
+    sysid: int = 1
+    compid: int = 1
+    airframe: str = MULTICOPTER
+    frame_origin: GeoOrigin = DEFAULT_HOME
+    start_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start_yaw: float = 0.0
+    params: Mapping[str, float | int | str] = field(default_factory=dict)
+    onboard_peer: Address = ("127.0.0.1", 14540)
+    gcs_peer: Address = ("127.0.0.1", 14550)
+    sitl_gcs_rates: bool = True
+    seed: int | None = None
+    mission_max_items: int = 500
+
+
+@dataclass
+class Command:
+    """A velocity command for the dynamics model (fleet frame)."""
+
+    vel: tuple[float, float, float]
+    yaw: float | None = None
+    yaw_rate: float | None = None
+    frozen: bool = False  # on the ground: physics must not move the vehicle
+
+
+def _clamp(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else hi if v > hi else v
+
+
+class MockVehicle:
+    """One PX4-like vehicle with an "onboard" and a "gcs" MAVLink link."""
+
+    def __init__(self, config: VehicleConfig, now: float) -> None:
+        if config.airframe in ("fixed_wing", "fixedwing", "fw", "plane"):
+            airframe = FIXED_WING
+        elif config.airframe in ("multicopter", "quadrotor", "mc"):
+            airframe = MULTICOPTER
+        else:
+            raise ValueError(f"unknown airframe {config.airframe!r} (multicopter or fixed_wing)")
+        if not 1 <= config.sysid <= 254:
+            raise ValueError(f"sysid must be 1..254, got {config.sysid}")
+        self.config = config
+        self.sysid = config.sysid
+        self.compid = config.compid
+        self.airframe = airframe
+        self.mav_type = M.MAV_TYPE_FIXED_WING if airframe == FIXED_WING else M.MAV_TYPE_QUADROTOR
+        overrides = dict(config.params)
+        overrides.setdefault("MAV_SYS_ID", config.sysid)
+        overrides["MAV_TYPE"] = self.mav_type
+        if airframe == FIXED_WING:
+            overrides.setdefault("SYS_AUTOSTART", 2100)
+            overrides.setdefault("CA_AIRFRAME", 1)
+        self.params = ParamStore(overrides)
+        self.boot_time = now
+        self._unix_offset = time.time() - now
+        self.rng = random.Random(config.seed if config.seed is not None else config.sysid)
+
+        # geometry
+        self.frame_origin = config.frame_origin
+        self._proj = ScalarProjection(config.frame_origin)
+        sx, sy, sz = (float(c) for c in config.start_ned)
+        self.origin_ned = (sx, sy, 0.0)  # EKF origin: spawn point on the ground
+        lat, lon, alt = self._proj.to_geodetic(sx, sy, 0.0)
+        self.origin = GeoOrigin(lat, lon, alt)
+        self.home_ned = self.origin_ned
+        self.home = self.origin
+
+        # kinematics (fleet frame, plain floats for cheap encoding)
+        self.pos = [sx, sy, min(sz, 0.0)]
+        self.vel = [0.0, 0.0, 0.0]
+        self.acc = [0.0, 0.0, 0.0]
+        self.yaw = float(wrap_pi(config.start_yaw))
+        self.yaw_rate = 0.0
+        self.airspeed = 0.0
+        self.track = self.yaw
+        self.gamma = 0.0
+        self.roll = 0.0
+        self.pitch = 0.0
+        self.model: MulticopterModel | FixedWingModel = self._make_model()
+
+        # vehicle state
+        self.armed = False
+        self.mode = FlightMode.HOLD
+        self.landed = True
+        self.landed_state = LANDED_ON_GROUND
+        self.failsafe = False
+        self.failsafe_reason = ""
+        self.arming_failure: str | None = None
+        self.armed_at = 0.0
+        self.landed_at = now
+        self.took_off_since_arming = False
+        self._ground_since: float | None = None
+        self.battery = Battery(
+            capacity_mah=float(self.params["BAT1_CAPACITY"]),
+            cells=int(self.params["BAT1_N_CELLS"]),
+            v_empty=float(self.params["BAT1_V_EMPTY"]),
+            v_charged=float(self.params["BAT1_V_CHARGED"]),
+        )
+        self.battery_warning = 0
+        self.speed_override: float | None = None
+
+        # targets
+        self.hold_target: tuple[float, float, float] = tuple(self.pos)  # type: ignore[assignment]
+        self.takeoff_target: tuple[float, float, float] | None = None
+        self.takeoff_started = now
+        self.rtl_phase = ""
+        self.rtl_phase_since = now
+        self.land_xy: tuple[float, float] = (sx, sy)
+        self.offboard_sp: OffboardSetpoint | None = None
+        self.last_setpoint_time = -1e9
+        self.last_gcs_heartbeat: float | None = None
+        self.position_target: tuple[float, float, float] | None = None
+        self.velocity_target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+        # bookkeeping
+        self._timers: list[tuple[float, Callable[[float], None]]] = []
+        self.statustexts: deque[tuple[float, int, str]] = deque(maxlen=200)
+        self._statustext_id = 0
+        self._ping_seq = 0
+        self._tick = 0
+        self._payload_cache: dict[int, tuple[int, bytes | None]] = {}
+        self._last_update = now
+        self.gps_offset = [0.0, 0.0, 0.0]  # injected GPS error (faults), fleet frame m
+        self.gps_noise_std = 0.0
+        self.silent = False  # freeze fault: the vehicle sends nothing
+        self.reboot_until: float | None = None
+
+        self.links: dict[str, VehicleLink] = {
+            ONBOARD_LINK: VehicleLink(
+                ONBOARD_LINK, ONBOARD, self.sysid, self.compid, config.onboard_peer, now
+            ),
+            GCS_LINK: VehicleLink(
+                GCS_LINK,
+                NORMAL,
+                self.sysid,
+                self.compid,
+                config.gcs_peer,
+                now,
+                sitl_gcs_rates=config.sitl_gcs_rates,
+            ),
+        }
+        self._generators = self._make_generators()
+
+        # mission seam (sitl_mock.mission_server / mission_executor, wired when present)
+        self.mission = None
+        self.mission_executor = None
+        self._mission_link: VehicleLink | None = None
+        self.fence = None
+        self._fence_version = -1
+        self._reached_repeat: tuple[int, int, float] | None = None  # seq, left, next time
+        self._setup_mission()
+
+        if sz < -0.5:  # spawned in the air: armed and holding there
+            self.armed = True
+            self.landed = False
+            self.landed_state = LANDED_IN_AIR
+            self.took_off_since_arming = True
+            self.hold_target = (sx, sy, sz)
+            if self.airframe == FIXED_WING:
+                trim = float(self.params["FW_AIRSPD_TRIM"])
+                self.airspeed = trim
+                self.vel = [trim * math.cos(self.yaw), trim * math.sin(self.yaw), 0.0]
+
+    # ------------------------------------------------------------------ construction
+    def _make_model(self) -> MulticopterModel | FixedWingModel:
+        if self.airframe == FIXED_WING:
+            return FixedWingModel(
+                v_min=float(self.params["FW_AIRSPD_MIN"]),
+                v_max=float(self.params["FW_AIRSPD_MAX"]),
+            )
+        # The vehicle applies PX4's MPC_* limits itself (they are per-vehicle parameters);
+        # the model's own limits are the airframe's physical ones.
+        return MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)
+
+    def _setup_mission(self) -> None:
+        try:
+            from .mission_server import MissionServer
+        except ImportError:  # pragma: no cover - mission engineer's module not present
+            return
+        self.mission = MissionServer(
+            self._mission_send,
+            self.sysid,
+            self.compid,
+            max_items=self.config.mission_max_items,
+        )
+
+    def _mission_send(self, msg: M.MAVLink_message) -> None:
+        link = self._mission_link or self.links[GCS_LINK]
+        if msg.get_type() == "STATUSTEXT":
+            self.statustexts.append((self._last_update, msg.severity, str(msg.text)))
+        link.send_message(msg)
+
+    # ------------------------------------------------------------------ public state
+    @property
+    def position_ned(self) -> tuple[float, float, float]:
+        """Position in the fleet frame (NED about the fleet's home)."""
+        return (self.pos[0], self.pos[1], self.pos[2])
+
+    @property
+    def local_position_ned(self) -> tuple[float, float, float]:
+        """Position as LOCAL_POSITION_NED reports it (about this vehicle's EKF origin)."""
+        o = self.origin_ned
+        return (self.pos[0] - o[0], self.pos[1] - o[1], self.pos[2] - o[2])
+
+    @property
+    def velocity_ned(self) -> tuple[float, float, float]:
+        return (self.vel[0], self.vel[1], self.vel[2])
+
+    @property
+    def altitude(self) -> float:
+        """Metres above the ground (home level)."""
+        return -self.pos[2]
+
+    @property
+    def in_air(self) -> bool:
+        return not self.landed
+
+    @property
+    def geodetic(self) -> tuple[float, float, float]:
+        return self._proj.to_geodetic(*self.pos)
+
+    def destination(self, link: str) -> Address:
+        return self.links[link].destination
+
+    def drain(self, link: str) -> list[bytes]:
+        """Datagrams waiting on ``link`` (empty while frozen/rebooting)."""
+        lk = self.links[link]
+        if self.silent or self.reboot_until is not None:
+            lk.discard()
+            return []
+        return lk.drain()
+
+    def outgoing(self) -> list[tuple[str, Address, bytes]]:
+        out = []
+        for name, lk in self.links.items():
+            for d in self.drain(name):
+                out.append((name, lk.destination, d))
+        return out
+
+    def fail_arming_check(
+        self, text: str | None = "Preflight Fail: simulated sensor failure"
+    ) -> None:
+        """Switch on (text) or off (None) a failing pre-arm check."""
+        self.arming_failure = text
+
+    def set_position(self, ned: tuple[float, float, float]) -> None:
+        """Teleport (tests/simulator): fleet-frame NED, velocity zeroed."""
+        self.pos = [float(ned[0]), float(ned[1]), min(float(ned[2]), 0.0)]
+        self.vel = [0.0, 0.0, 0.0]
+        self.hold_target = self.position_ned
+
+    # ------------------------------------------------------------------ param helpers
+    def p(self, name: str) -> float:
+        return float(self.params[name])
+
+    # ------------------------------------------------------------------ text & acks
+    def statustext(self, text: str, severity: int = SEV_INFO, now: float | None = None) -> None:
+        """PX4 STATUSTEXT on every link: trailing tab, chunked (same id) when long."""
+        t = self._last_update if now is None else now
+        self.statustexts.append((t, severity, text))
+        log.info("vehicle %d: %s", self.sysid, text)
+        raw = (text + "\t").encode("utf-8", "replace")
+        if len(raw) <= 50:
+            chunks, sid = [raw], 0
+        else:
+            self._statustext_id = (self._statustext_id % 65535) + 1
+            sid = self._statustext_id
+            chunks = [raw[i : i + 50] for i in range(0, len(raw), 50)]
+        for i, chunk in enumerate(chunks):
+            payload = S_STATUSTEXT.payload((severity, chunk, sid, i))
+            for lk in self.links.values():
+                lk.send_payload(S_STATUSTEXT, payload)
+
+    def ack(self, link: VehicleLink, msg, command: int, result: int, progress: int = 0) -> None:
+        payload = S_COMMAND_ACK.payload(
+            (command, result, progress, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        )
+        link.send_payload(S_COMMAND_ACK, payload)
+
+    def after(self, now: float, delay: float, fn: Callable[[float], None]) -> None:
+        self._timers.append((now + delay, fn))
+
+    # ------------------------------------------------------------------ receive
+    def receive(self, data: bytes, link_id: str, addr: Address | None, now: float) -> None:
+        """Handle one datagram that arrived on ``link_id`` from ``addr``. Never raises."""
+        link = self.links[link_id]
+        if self.reboot_until is not None:
+            return
+        for msg in link.parse(data, addr):
+            try:
+                self._dispatch(msg, link, now)
+            except Exception:  # a handler bug must not take the vehicle down
+                link.stats.rx_bad += 1
+                log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
+
+    def _dispatch(self, msg, link: VehicleLink, now: float) -> None:
+        name = msg.get_type()
+        if name == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                self.last_gcs_heartbeat = now
+                failsafe.datalink_regained(self, now)
+            return
+        if name == "SET_POSITION_TARGET_LOCAL_NED":
+            if self._addressed(msg):
+                sp = from_local_ned(msg, now, self.yaw)
+                if sp is not None:
+                    if sp.pos is not None:
+                        o = self.origin_ned
+                        sp.pos = (sp.pos[0] + o[0], sp.pos[1] + o[1], sp.pos[2] + o[2])
+                    self._offboard_signal(sp, now)
+            return
+        if name == "SET_POSITION_TARGET_GLOBAL_INT":
+            if self._addressed(msg):
+                sp = from_global_int(msg, now, self._proj.to_ned, self.home.alt_m)
+                if sp is not None:
+                    self._offboard_signal(sp, now)
+            return
+        if name == "SET_ATTITUDE_TARGET":
+            if self._addressed(msg):
+                # proof of life only; attitude control is not simulated: hold velocity 0
+                self.last_setpoint_time = now
+                if self.offboard_sp is None:
+                    self.offboard_sp = OffboardSetpoint(
+                        None, (0.0, 0.0, 0.0), None, None, None, 1, 0, now
+                    )
+            return
+        if name in ("COMMAND_LONG", "COMMAND_INT"):
+            commands.handle_command(self, msg, link, now)
+            return
+        if name == "PARAM_REQUEST_LIST":
+            if msg.target_system == self.sysid and msg.target_component in (self.compid, 0):
+                self._send_param_list(link)
+            return
+        if name == "PARAM_REQUEST_READ":
+            if msg.target_system == self.sysid and msg.target_component in (self.compid, 0):
+                self._param_read(msg, link)
+            return
+        if name == "PARAM_SET":
+            if msg.target_system == self.sysid and msg.target_component in (self.compid, 0):
+                self._param_set(msg)
+            return
+        if name == "PING":
+            if msg.target_system == 0 and msg.target_component == 0:
+                link.send_message(
+                    M.MAVLink_ping_message(
+                        msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()
+                    )
+                )
+            return
+        if name == "TIMESYNC":
+            if msg.tc1 == 0:
+                now_ns = int((now - self.boot_time) * 1e9)
+                link.send_payload(S_TIMESYNC, S_TIMESYNC.payload((now_ns, msg.ts1)))
+            return
+        if name == "SET_MODE":
+            if msg.target_system == self.sysid:
+                commands.set_mode_message(self, msg, now)
+            return
+        if name == "FILE_TRANSFER_PROTOCOL":
+            if msg.target_system in (self.sysid, 0):
+                commands.ftp_nak(self, msg, link)
+            return
+        if name.startswith("MISSION_") and self.mission is not None:
+            self._mission_link = link
+            self.mission.handle(msg, now)
+            return
+
+    def _addressed(self, msg) -> bool:
+        return msg.target_system == self.sysid and msg.target_component in (self.compid, 0)
+
+    def _offboard_signal(self, sp: OffboardSetpoint, now: float) -> None:
+        self.offboard_sp = sp
+        self.last_setpoint_time = now
+
+    def offboard_signal_ok(self, now: float) -> bool:
+        return now - self.last_setpoint_time < self.p("COM_OF_LOSS_T")
+
+    # ------------------------------------------------------------------ parameters
+    def _param_msg_payload(self, name: str) -> bytes | None:
+        p = self.params.param(name)
+        if p is None:
+            return None
+        return S_PARAM_VALUE.payload(
+            (
+                name.encode(),
+                p.wire_value(),
+                p.ptype,
+                len(self.params),
+                self.params.index_of(name),
+            )
+        )
+
+    def _send_param_list(self, link: VehicleLink) -> None:
+        count = len(self.params)
+        link.send_payload(
+            S_PARAM_VALUE,
+            S_PARAM_VALUE.payload(
+                (
+                    HASH_CHECK_NAME.encode(),
+                    uint_to_wire(self.params.hash()),
+                    MAV_PARAM_TYPE_UINT32,
+                    count,
+                    HASH_CHECK_INDEX,
+                )
+            ),
+        )
+        for name in self.params.names():
+            payload = self._param_msg_payload(name)
+            assert payload is not None
+            link.send_payload(S_PARAM_VALUE, payload)
+
+    def _param_read(self, msg, link: VehicleLink) -> None:
+        if msg.param_index == -1 or msg.param_index >= 65535:
+            name = msg.param_id
+            if name == HASH_CHECK_NAME:
+                link.send_payload(
+                    S_PARAM_VALUE,
+                    S_PARAM_VALUE.payload(
+                        (
+                            HASH_CHECK_NAME.encode(),
+                            uint_to_wire(self.params.hash()),
+                            MAV_PARAM_TYPE_UINT32,
+                            len(self.params),
+                            HASH_CHECK_INDEX,
+                        )
+                    ),
+                )
+                return
+        else:
+            p = self.params.by_index(msg.param_index)
+            if p is None:
+                return
+            name = p.name
+        payload = self._param_msg_payload(name)
+        if payload is not None:
+            link.send_payload(S_PARAM_VALUE, payload)
+
+    def _param_set(self, msg) -> None:
+        p = self.params.set_from_wire(msg.param_id, msg.param_value, msg.param_type)
+        if p is None:
+            return
+        self._param_changed(p.name)
+        payload = self._param_msg_payload(p.name)
+        assert payload is not None
+        for lk in self.links.values():  # PX4 broadcasts a changed value on every link
+            lk.send_payload(S_PARAM_VALUE, payload)
+
+    def _param_changed(self, name: str) -> None:
+        if name.startswith("FW_AIRSPD") and self.airframe == FIXED_WING:
+            self.model = self._make_model()
+        if name in ("BAT1_CAPACITY", "BAT_CAPACITY"):
+            self.battery.capacity_mah = self.p(name)
+
+    # ------------------------------------------------------------------ mode changes
+    def set_mode(self, mode: FlightMode, now: float, reason: str = "") -> None:
+        """Enter ``mode`` (no checks: callers run the mode gate)."""
+        prev = self.mode
+        self.mode = mode
+        if mode == FlightMode.HOLD:
+            if prev != FlightMode.HOLD or reason:
+                self.hold_target = self._hold_point()
+        elif mode == FlightMode.TAKEOFF:
+            self._start_takeoff(now)
+        elif mode == FlightMode.LAND:
+            self.land_xy = (self.pos[0], self.pos[1])
+        elif mode == FlightMode.RTL:
+            self._start_rtl(now)
+        elif mode == FlightMode.POSCTL or mode == FlightMode.ALTCTL:
+            self.hold_target = self._hold_point()
+        elif mode == FlightMode.MISSION:
+            self._start_mission(now)
+        if prev != mode:
+            log.debug("vehicle %d: %s -> %s %s", self.sysid, prev.name, mode.name, reason)
+
+    def _hold_point(self) -> tuple[float, float, float]:
+        if self.landed:
+            return (self.pos[0], self.pos[1], 0.0)
+        return (self.pos[0], self.pos[1], self.pos[2])
+
+    def _start_takeoff(self, now: float, alt_amsl: float | None = None) -> None:
+        if alt_amsl is not None and math.isfinite(alt_amsl):
+            z = self.frame_origin.alt_m - alt_amsl
+        else:
+            z = self.home_ned[2] - self.p("MIS_TAKEOFF_ALT")
+        z = min(z, self.pos[2] if not self.landed else 0.0)
+        self.takeoff_target = (self.pos[0], self.pos[1], min(z, -0.5))
+        self.takeoff_started = now
+
+    def _start_rtl(self, now: float) -> None:
+        self.rtl_phase = "climb"
+        self.rtl_phase_since = now
+        ret_alt = max(self.p("RTL_RETURN_ALT"), self.altitude)
+        rel = ret_alt - (-self.home_ned[2])
+        self.statustext(
+            f"RTL: start return at {int(round(self.home.alt_m + ret_alt))} m "
+            f"({int(round(rel))} m above destination)",
+            SEV_INFO,
+            now,
+        )
+
+    def _start_mission(self, now: float) -> None:
+        if self.mission is None:
+            return
+        try:
+            from .mission_executor import MissionExecutor
+        except ImportError:
+            return
+        items = self.mission.items(0)
+        self.mission_executor = MissionExecutor(items, self.home, self.params)
+        start = getattr(self.mission, "current_seq", 0)
+        setter = getattr(self.mission_executor, "set_current", None)
+        if setter is not None and start:
+            setter(start)
+
+    def can_run(self, mode: FlightMode, now: float) -> bool:
+        """PX4's mode gate while armed."""
+        if mode == FlightMode.OFFBOARD:
+            return self.offboard_signal_ok(now)
+        if mode == FlightMode.MISSION:
+            return self.mission is not None and self.mission.has_valid_mission
+        return True
+
+    # ------------------------------------------------------------------ arming
+    def arm(self, now: float) -> tuple[bool, str]:
+        """Run PX4's arming checks; on success arm (home set here, as PX4 does)."""
+        if self.armed:
+            return True, ""
+        if self.arming_failure:
+            return False, self.arming_failure
+        if self.battery.remaining < self.p("BAT_EMERGEN_THR"):
+            return False, "Arming denied: battery level too low"
+        if self.mode == FlightMode.OFFBOARD and not self.offboard_signal_ok(now):
+            return False, "Arming denied: offboard signal lost"
+        if self.mode == FlightMode.MISSION and not self.can_run(FlightMode.MISSION, now):
+            return False, "Arming denied: no valid mission"
+        if self.mode in (FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.STABILIZED):
+            return False, "Arming denied: manual control lost"
+        self.armed = True
+        self.armed_at = now
+        self.took_off_since_arming = False
+        self.failsafe = False
+        self.failsafe_reason = ""
+        if self.landed:
+            self.home_ned = (self.pos[0], self.pos[1], 0.0)
+            lat, lon, alt = self._proj.to_geodetic(*self.home_ned)
+            self.home = GeoOrigin(lat, lon, alt)
+            self.hold_target = self.home_ned
+        self.statustext("Armed by external command", SEV_INFO, now)
+        return True, ""
+
+    def disarm(self, now: float, reason: str = "external command", force: bool = False) -> bool:
+        if not self.armed:
+            return True
+        if not force and not self.landed:
+            return False
+        self.armed = False
+        self.failsafe = False
+        self.failsafe_reason = ""
+        self.statustext(f"Disarmed by {reason}", SEV_INFO, now)
+        return True
+
+    # ------------------------------------------------------------------ control
+    def control(self, now: float) -> Command:
+        """Velocity command for the dynamics model for the current mode and state."""
+        if not self.armed:
+            if self.landed:
+                return Command((0.0, 0.0, 0.0), frozen=True)
+            return Command((0.0, 0.0, 15.0))  # motors off in the air: it falls
+        if self.landed and not self._wants_to_fly(now):
+            return Command((0.0, 0.0, 0.0), frozen=True)
+        if self.airframe == FIXED_WING:
+            return self._control_fw(now)
+        return self._control_mc(now)
+
+    def _wants_to_fly(self, now: float) -> bool:
+        mode = self.mode
+        if mode == FlightMode.TAKEOFF:
+            return now - self.takeoff_started >= self.p("COM_SPOOLUP_TIME")
+        if mode == FlightMode.OFFBOARD:
+            sp = self.offboard_sp
+            if sp is None:
+                return False
+            if sp.pos is not None and math.isfinite(sp.pos[2]):
+                return sp.pos[2] < self.pos[2] - 0.1
+            if sp.vel is not None and math.isfinite(sp.vel[2]):
+                return sp.vel[2] < -0.05
+            if sp.acc is not None and math.isfinite(sp.acc[2]):
+                return sp.acc[2] < -0.05
+            return False
+        if mode == FlightMode.HOLD:
+            return self.hold_target[2] < -0.3
+        if mode == FlightMode.MISSION:
+            return self.mission_executor is not None and self._mission_target_z(now) < -0.3
+        return False
+
+    def _mission_target_z(self, now: float) -> float:
+        t = getattr(self, "_mission_target", None)
+        if t is None:
+            return -1.0
+        return t[2]
+
+    def _goto_velocity(
+        self, target: tuple[float, float, float], speed_xy: float, up: float, down: float
+    ) -> tuple[float, float, float]:
+        """PX4-ish position loop: P on the error, limited to the mode's speeds."""
+        ex = target[0] - self.pos[0]
+        ey = target[1] - self.pos[1]
+        ez = target[2] - self.pos[2]
+        kp = self.p("MPC_XY_P")
+        vx, vy = kp * ex, kp * ey
+        h = math.hypot(vx, vy)
+        if h > speed_xy:
+            vx, vy = vx * speed_xy / h, vy * speed_xy / h
+        vz = _clamp(self.p("MPC_Z_P") * ez, -up, down)
+        return (vx, vy, vz)
+
+    def _limit_mc(self, v: tuple[float, float, float], xy_max: float | None = None):
+        xy = self.p("MPC_XY_VEL_MAX") if xy_max is None else xy_max
+        vx, vy, vz = v
+        h = math.hypot(vx, vy)
+        if h > xy:
+            vx, vy = vx * xy / h, vy * xy / h
+        vz = _clamp(vz, -self.p("MPC_Z_VEL_MAX_UP"), self.p("MPC_Z_VEL_MAX_DN"))
+        return (vx, vy, vz)
+
+    def _cruise(self) -> float:
+        if self.speed_override is not None and self.speed_override > 0:
+            return min(self.speed_override, self.p("MPC_XY_VEL_MAX"))
+        return self.p("MPC_XY_CRUISE")
+
+    def _control_mc(self, now: float) -> Command:
+        mode = self.mode
+        up, down = self.p("MPC_Z_V_AUTO_UP"), self.p("MPC_Z_V_AUTO_DN")
+        if mode == FlightMode.OFFBOARD:
+            return self._offboard_mc(now)
+        if mode == FlightMode.TAKEOFF and self.takeoff_target is not None:
+            ramp = _clamp(
+                (now - self.takeoff_started) / max(self.p("MPC_TKO_RAMP_T"), 0.1), 0.2, 1.0
+            )
+            v = self._goto_velocity(
+                self.takeoff_target, self._cruise(), self.p("MPC_TKO_SPEED") * ramp, down
+            )
+            self.position_target = self.takeoff_target
+            return Command(self._limit_mc(v))
+        if mode == FlightMode.LAND:
+            alt = self.altitude
+            speed = self.p("MPC_LAND_SPEED") if alt < self.p("MPC_LAND_ALT2") else down
+            vx, vy, _ = self._goto_velocity(
+                (self.land_xy[0], self.land_xy[1], 0.0), self._cruise(), up, down
+            )
+            self.position_target = (self.land_xy[0], self.land_xy[1], 0.0)
+            return Command(self._limit_mc((vx, vy, speed)))
+        if mode == FlightMode.RTL:
+            return Command(self._limit_mc(self._rtl_mc(now)))
+        if mode == FlightMode.MISSION and self.mission_executor is not None:
+            return self._mission_control(now)
+        # HOLD, POSCTL, ALTCTL, READY, and anything else: hold position
+        self.position_target = self.hold_target
+        v = self._goto_velocity(self.hold_target, self._cruise(), up, down)
+        return Command(self._limit_mc(v))
+
+    def _rtl_mc(self, now: float) -> tuple[float, float, float]:
+        up, down = self.p("MPC_Z_V_AUTO_UP"), self.p("MPC_Z_V_AUTO_DN")
+        home = self.home_ned
+        ret_z = home[2] - self.p("RTL_RETURN_ALT")
+        phase = self.rtl_phase
+        if phase == "climb":
+            target = (self.pos[0], self.pos[1], min(ret_z, self.pos[2]))
+            if self.pos[2] <= ret_z + 0.5:
+                self._rtl_next("return", now)
+            self._rtl_climb_xy = (self.pos[0], self.pos[1])
+            xy = getattr(self, "_rtl_climb_xy", (self.pos[0], self.pos[1]))
+            target = (xy[0], xy[1], min(ret_z, target[2]))
+        elif phase == "return":
+            z = min(ret_z, self._rtl_cruise_z(now))
+            target = (home[0], home[1], z)
+            if math.hypot(home[0] - self.pos[0], home[1] - self.pos[1]) < self.p("NAV_ACC_RAD"):
+                self._rtl_next("descend", now)
+        elif phase == "descend":
+            dz = home[2] - self.p("RTL_DESCEND_ALT")
+            target = (home[0], home[1], max(self.pos[2], dz))
+            if self.pos[2] >= dz - 0.5:
+                self._rtl_next("loiter", now)
+        elif phase == "loiter":
+            target = (home[0], home[1], self.pos[2])
+            delay = self.p("RTL_LAND_DELAY")
+            if delay >= 0 and now - self.rtl_phase_since >= delay:
+                self._rtl_next("land", now)
+                self.statustext("RTL: land at destination", SEV_INFO, now)
+        else:  # land
+            alt = self.altitude
+            speed = self.p("MPC_LAND_SPEED") if alt < self.p("MPC_LAND_ALT2") else down
+            vx, vy, _ = self._goto_velocity((home[0], home[1], 0.0), self._cruise(), up, down)
+            self.position_target = (home[0], home[1], 0.0)
+            return (vx, vy, speed)
+        self.position_target = target
+        return self._goto_velocity(target, self._cruise(), up, down)
+
+    def _rtl_cruise_z(self, now: float) -> float:
+        return self.pos[2]
+
+    def _rtl_next(self, phase: str, now: float) -> None:
+        self.rtl_phase = phase
+        self.rtl_phase_since = now
+
+    def _offboard_mc(self, now: float) -> Command:
+        sp = self.offboard_sp
+        if sp is None:
+            return Command((0.0, 0.0, 0.0))
+        up, down = self.p("MPC_Z_VEL_MAX_UP"), self.p("MPC_Z_VEL_MAX_DN")
+        xy_max = self.p("MPC_XY_VEL_MAX")
+        if sp.pos is not None:
+            px = sp.pos[0] if math.isfinite(sp.pos[0]) else self.pos[0]
+            py = sp.pos[1] if math.isfinite(sp.pos[1]) else self.pos[1]
+            pz = sp.pos[2] if math.isfinite(sp.pos[2]) else self.pos[2]
+            v = list(self._goto_velocity((px, py, pz), xy_max, up, down))
+            if sp.vel is not None:
+                for i in range(3):
+                    if math.isfinite(sp.vel[i]):
+                        v[i] += sp.vel[i]
+            self.position_target = (px, py, pz)
+            vel = (v[0], v[1], v[2])
+        elif sp.vel is not None:
+            vel = tuple(c if math.isfinite(c) else 0.0 for c in sp.vel)  # type: ignore[assignment]
+            self.position_target = None
+        elif sp.acc is not None:
+            tau = 0.35
+            vel = tuple(
+                self.vel[i] + (sp.acc[i] * tau if math.isfinite(sp.acc[i]) else 0.0)
+                for i in range(3)
+            )  # type: ignore[assignment]
+            self.position_target = None
+        else:
+            vel = (0.0, 0.0, 0.0)
+        self.velocity_target = vel  # type: ignore[assignment]
+        return Command(self._limit_mc(vel), yaw=sp.yaw, yaw_rate=sp.yaw_rate)  # type: ignore[arg-type]
+
+    # fixed-wing ------------------------------------------------------------------------
+    def _fw_loiter(self, center: tuple[float, float, float], radius: float | None = None):
+        r = self.p("NAV_LOITER_RAD") if radius is None else radius
+        r = max(abs(r), 1.0)
+        trim = self._fw_speed()
+        dx, dy = self.pos[0] - center[0], self.pos[1] - center[1]
+        d = math.hypot(dx, dy)
+        if d < 1e-3:
+            dx, dy, d = math.cos(self.track), math.sin(self.track), 1.0
+        ux, uy = dx / d, dy / d  # outward
+        tx, ty = -uy, ux  # clockwise tangent
+        k = _clamp((r - d) / r * 2.0, -2.0, 2.0)
+        vx, vy = tx + k * ux, ty + k * uy
+        n = math.hypot(vx, vy)
+        vz = _clamp(
+            0.5 * (center[2] - self.pos[2]), -self.p("FW_T_CLMB_MAX"), self.p("FW_T_SINK_MAX")
+        )
+        return (trim * vx / n, trim * vy / n, vz)
+
+    def _fw_speed(self) -> float:
+        if self.speed_override is not None and self.speed_override > 0:
+            return _clamp(self.speed_override, self.p("FW_AIRSPD_MIN"), self.p("FW_AIRSPD_MAX"))
+        return self.p("FW_AIRSPD_TRIM")
+
+    def _fw_goto(self, target: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Fly towards a point, loiter around it once within the loiter radius."""
+        dx, dy = target[0] - self.pos[0], target[1] - self.pos[1]
+        d = math.hypot(dx, dy)
+        if d < self.p("NAV_LOITER_RAD") * 1.2:
+            return self._fw_loiter(target)
+        s = self._fw_speed()
+        vz = _clamp(
+            0.5 * (target[2] - self.pos[2]), -self.p("FW_T_CLMB_MAX"), self.p("FW_T_SINK_MAX")
+        )
+        return (s * dx / d, s * dy / d, vz)
+
+    def _control_fw(self, now: float) -> Command:
+        mode = self.mode
+        s = self._fw_speed()
+        if mode == FlightMode.TAKEOFF and self.takeoff_target is not None:
+            climb = self.p("FW_T_CLMB_MAX")
+            self.position_target = self.takeoff_target
+            return Command((s * math.cos(self.yaw), s * math.sin(self.yaw), -climb))
+        if mode == FlightMode.OFFBOARD:
+            sp = self.offboard_sp
+            if sp is None:
+                return Command(self._fw_loiter(self.hold_target))
+            if sp.pos is not None:
+                px = sp.pos[0] if math.isfinite(sp.pos[0]) else self.pos[0]
+                py = sp.pos[1] if math.isfinite(sp.pos[1]) else self.pos[1]
+                pz = sp.pos[2] if math.isfinite(sp.pos[2]) else self.pos[2]
+                self.position_target = (px, py, pz)
+                return Command(self._fw_goto((px, py, pz)))
+            if sp.vel is not None:
+                return Command(tuple(c if math.isfinite(c) else 0.0 for c in sp.vel))  # type: ignore[arg-type]
+            return Command(self._fw_loiter(self.hold_target))
+        if mode == FlightMode.LAND:
+            sink = self.p("FW_T_SINK_MIN")
+            c = (self.land_xy[0], self.land_xy[1], 0.0)
+            vx, vy, _ = self._fw_loiter(c)
+            return Command((vx, vy, sink))
+        if mode == FlightMode.RTL:
+            home = self.home_ned
+            ret_z = home[2] - self.p("RTL_RETURN_ALT")
+            if self.rtl_phase in ("climb", "return"):
+                target = (
+                    home[0],
+                    home[1],
+                    min(ret_z, self.pos[2]) if self.rtl_phase == "climb" else ret_z,
+                )
+                if self.rtl_phase == "climb" and self.pos[2] <= ret_z + 1.0:
+                    self._rtl_next("return", now)
+                if (
+                    math.hypot(home[0] - self.pos[0], home[1] - self.pos[1])
+                    < self.p("NAV_LOITER_RAD") * 1.3
+                ):
+                    if self.rtl_phase == "return":
+                        self._rtl_next("descend", now)
+                self.position_target = target
+                return Command(self._fw_goto(target))
+            if self.rtl_phase in ("descend", "loiter"):
+                dz = home[2] - self.p("RTL_DESCEND_ALT")
+                target = (home[0], home[1], dz)
+                if abs(self.pos[2] - dz) < 2.0:
+                    delay = self.p("RTL_LAND_DELAY")
+                    if self.rtl_phase == "descend":
+                        self._rtl_next("loiter", now)
+                    elif delay >= 0 and now - self.rtl_phase_since >= delay:
+                        self._rtl_next("land", now)
+                        self.statustext("RTL: land at destination", SEV_INFO, now)
+                self.position_target = target
+                return Command(self._fw_loiter(target))
+            vx, vy, _ = self._fw_loiter((home[0], home[1], 0.0))
+            return Command((vx, vy, self.p("FW_T_SINK_MIN")))
+        if mode == FlightMode.MISSION and self.mission_executor is not None:
+            return self._mission_control(now)
+        self.position_target = self.hold_target
+        return Command(self._fw_loiter(self.hold_target))
+
+    # mission --------------------------------------------------------------------------
+    def _mission_control(self, now: float) -> Command:
+        return commands.mission_control(self, now)
+
+    # ------------------------------------------------------------------ physics
+    def set_kinematics(self, state: KinematicState, row: int = 0) -> None:
+        """Copy one row of a batch state back into the vehicle (fleet batch stepping)."""
+        self.pos = state.pos[row].tolist()
+        self.vel = state.vel[row].tolist()
+        self.acc = state.acc[row].tolist()
+        self.yaw = float(state.yaw[row])
+        self.airspeed = float(state.airspeed[row])
+        self.track = float(state.track[row])
+        self.gamma = float(state.gamma[row])
+
+    def apply_kinematics(
+        self,
+        pos: list[float],
+        vel: list[float],
+        acc: list[float],
+        yaw: float,
+        airspeed: float,
+        track: float,
+        gamma: float,
+        dt: float,
+    ) -> None:
+        """Take the stepped state (plain floats); derives attitude for the telemetry."""
+        if dt > 0:
+            self.yaw_rate = float(wrap_pi(yaw - self.yaw)) / dt
+        self.pos, self.vel, self.acc = pos, vel, acc
+        self.yaw, self.airspeed, self.track, self.gamma = yaw, airspeed, track, gamma
+        if self.airframe == FIXED_WING:
+            self.roll = (
+                math.atan2(self.airspeed * self.yaw_rate, 9.80665) if not self.landed else 0.0
+            )
+            self.pitch = gamma
+        else:
+            c, s = math.cos(yaw), math.sin(yaw)
+            a_fwd = c * acc[0] + s * acc[1]
+            a_right = -s * acc[0] + c * acc[1]
+            self.pitch = -math.atan2(a_fwd, 9.80665)
+            self.roll = math.atan2(a_right, 9.80665)
+
+    def freeze(self) -> None:
+        self.vel = [0.0, 0.0, 0.0]
+        self.acc = [0.0, 0.0, 0.0]
+        self.yaw_rate = 0.0
+        self.roll = self.pitch = 0.0
+        if self.airframe == FIXED_WING:
+            self.airspeed = 0.0
+            self.gamma = 0.0
+
+    def state_row(self) -> tuple[list[float], list[float], float, float, float, float]:
+        return self.pos, self.vel, self.yaw, self.airspeed, self.track, self.gamma
+
+    def step(self, now: float) -> None:
+        """Advance everything to ``now`` on its own (no fleet): control, physics, logic."""
+        dt = now - self._last_update
+        if dt > 0:
+            cmd = self.control(now)
+            if cmd.frozen:
+                self.freeze()
+            else:
+                st = KinematicState(
+                    pos=np.array([self.pos]),
+                    vel=np.array([self.vel]),
+                    yaw=np.array([self.yaw]),
+                    airspeed=np.array([self.airspeed]),
+                    track=np.array([self.track]),
+                    gamma=np.array([self.gamma]),
+                )
+                self.model.step(
+                    st,
+                    np.array([cmd.vel]),
+                    dt,
+                    yaw_cmd=None if cmd.yaw is None else np.array([cmd.yaw]),
+                    yaw_rate_cmd=None if cmd.yaw_rate is None else np.array([cmd.yaw_rate]),
+                )
+                self.apply_kinematics(
+                    st.pos[0].tolist(),
+                    st.vel[0].tolist(),
+                    st.acc[0].tolist(),
+                    float(st.yaw[0]),
+                    float(st.airspeed[0]),
+                    float(st.track[0]),
+                    float(st.gamma[0]),
+                    dt,
+                )
+        self.update(now)
+
+    # ------------------------------------------------------------------ logic & streams
+    def update(self, now: float) -> None:
+        """Everything after physics: timers, detectors, failsafes, battery, streams."""
+        dt = max(0.0, now - self._last_update)
+        self._last_update = now
+        self._tick += 1
+        if self.reboot_until is not None:
+            if now < self.reboot_until:
+                return
+            commands.finish_reboot(self, now)
+        if self._timers:
+            due = [t for t in self._timers if t[0] <= now]
+            if due:
+                self._timers = [t for t in self._timers if t[0] > now]
+                for _, fn in sorted(due, key=lambda t: t[0]):
+                    fn(now)
+        self._detect_landing(now)
+        self._mode_logic(now)
+        failsafe.check(self, now)
+        moving = self.armed and not self.landed
+        effort = 1.0 + 0.05 * math.hypot(self.vel[0], self.vel[1]) + 0.2 * max(0.0, -self.vel[2])
+        self.battery.step(dt, self.armed, effort, self.p("BAT_SIM_DRAIN"))
+        if self.gps_noise_std > 0 and moving is not None:
+            a = math.exp(-dt / 5.0) if dt > 0 else 1.0
+            for i in range(3):
+                self.gps_offset[i] = a * self.gps_offset[i] + self.rng.gauss(
+                    0.0, self.gps_noise_std
+                ) * math.sqrt(max(0.0, 1 - a * a))
+        if self.mission is not None:
+            self._mission_link = self._mission_link or self.links[GCS_LINK]
+            self.mission.poll(now)
+            commands.mission_update(self, now)
+        self._emit_streams(now)
+
+    def _detect_landing(self, now: float) -> None:
+        on_ground = self.pos[2] >= -0.05 and self.vel[2] >= -0.1
+        if self.landed:
+            if self.pos[2] < -0.3:
+                self.landed = False
+                self._ground_since = None
+                if self.armed:
+                    self.took_off_since_arming = True
+                self.statustext("Takeoff detected", SEV_INFO, now)
+            return
+        if on_ground:
+            if self._ground_since is None:
+                self._ground_since = now
+            elif now - self._ground_since >= 0.3 or not self.armed:
+                self.landed = True
+                self.landed_at = now
+                self._ground_since = None
+                self.pos[2] = 0.0
+                self.freeze()
+                self.statustext("Landing detected", SEV_INFO, now)
+        else:
+            self._ground_since = None
+
+    def _mode_logic(self, now: float) -> None:
+        mode = self.mode
+        if self.landed:
+            self.landed_state = LANDED_ON_GROUND
+        elif mode == FlightMode.TAKEOFF:
+            self.landed_state = LANDED_TAKEOFF
+        elif mode == FlightMode.LAND or (mode == FlightMode.RTL and self.rtl_phase == "land"):
+            self.landed_state = LANDED_LANDING
+        else:
+            self.landed_state = LANDED_IN_AIR
+        if not self.armed:
+            return
+        if mode == FlightMode.TAKEOFF and self.takeoff_target is not None and not self.landed:
+            if self.airframe == FIXED_WING:
+                reached = self.pos[2] <= self.takeoff_target[2]
+            else:
+                reached = abs(self.pos[2] - self.takeoff_target[2]) < 0.3
+            if reached:
+                self.mode = FlightMode.HOLD
+                self.hold_target = (
+                    self.pos[0] if self.airframe == FIXED_WING else self.takeoff_target[0],
+                    self.pos[1] if self.airframe == FIXED_WING else self.takeoff_target[1],
+                    self.takeoff_target[2],
+                )
+        # auto-disarm timers
+        if self.landed:
+            if self.took_off_since_arming:
+                t = self.p("COM_DISARM_LAND")
+                if t >= 0 and now - self.landed_at >= t:
+                    self.disarm(now, "landing")
+            else:
+                t = self.p("COM_DISARM_PRFLT")
+                if t > 0 and now - self.armed_at >= t and not self._wants_to_fly(now):
+                    self.disarm(now, "auto preflight disarming")
+
+    # telemetry ------------------------------------------------------------------------
+    def _make_generators(self) -> dict[int, Callable[[float], tuple[MessageSpec, bytes] | None]]:
+        return {
+            M.MAVLINK_MSG_ID_HEARTBEAT: self._g_heartbeat,
+            M.MAVLINK_MSG_ID_ATTITUDE: self._g_attitude,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self._g_attitude_q,
+            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._g_local,
+            M.MAVLINK_MSG_ID_ODOMETRY: self._g_odometry,
+            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._g_global,
+            M.MAVLINK_MSG_ID_HIGHRES_IMU: self._g_highres,
+            M.MAVLINK_MSG_ID_ALTITUDE: self._g_altitude,
+            M.MAVLINK_MSG_ID_VFR_HUD: self._g_vfr,
+            M.MAVLINK_MSG_ID_SYS_STATUS: self._g_sys_status,
+            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._g_ext_state,
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: self._g_gps_raw,
+            M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._g_origin,
+            M.MAVLINK_MSG_ID_HOME_POSITION: self._g_home,
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self._g_battery,
+            M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: self._g_estimator,
+            M.MAVLINK_MSG_ID_TIMESYNC: self._g_timesync,
+            M.MAVLINK_MSG_ID_PING: self._g_ping,
+            M.MAVLINK_MSG_ID_SYSTEM_TIME: self._g_system_time,
+            M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self._g_target_local,
+            M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: self._g_target_global,
+            M.MAVLINK_MSG_ID_MISSION_CURRENT: self._g_mission_current,
+        }
+
+    def can_generate(self, msgid: int) -> bool:
+        return msgid in self._generators or msgid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+
+    def generate(
+        self, msgid: int, now: float, force: bool = False
+    ) -> tuple[MessageSpec, bytes] | None:
+        """Encoded payload for a stream message (cached within one tick: same content)."""
+        cached = self._payload_cache.get(msgid)
+        if cached is not None and cached[0] == self._tick and not force:
+            return cached[1]  # type: ignore[return-value]
+        gen = self._generators.get(msgid)
+        if gen is None:
+            return None
+        self._force = force
+        out = gen(now)
+        self._payload_cache[msgid] = (self._tick, out)  # type: ignore[assignment]
+        return out
+
+    def _emit_streams(self, now: float) -> None:
+        if self.silent:
+            return
+        for lk in self.links.values():
+            for msgid, count in lk.streams.due(now):
+                out = self.generate(msgid, now)
+                if out is None:
+                    continue
+                spec, payload = out
+                for _ in range(count):
+                    lk.send_payload(spec, payload)
+
+    def _boot_ms(self, now: float) -> int:
+        return int((now - self.boot_time) * 1000) & 0xFFFFFFFF
+
+    def _boot_us(self, now: float) -> int:
+        return int((now - self.boot_time) * 1e6)
+
+    def system_status(self) -> int:
+        if self.failsafe:
+            return M.MAV_STATE_CRITICAL
+        return M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+
+    def _g_heartbeat(self, now: float):
+        return S_HEARTBEAT, S_HEARTBEAT.payload(
+            (
+                self.mav_type,
+                M.MAV_AUTOPILOT_PX4,
+                self.mode.base_mode(self.armed),
+                self.mode.custom_mode,
+                self.system_status(),
+                3,
+            )
+        )
+
+    def _g_attitude(self, now: float):
+        return S_ATTITUDE, S_ATTITUDE.payload(
+            (self._boot_ms(now), self.roll, self.pitch, self.yaw, 0.0, 0.0, self.yaw_rate)
+        )
+
+    def quaternion(self) -> tuple[float, float, float, float]:
+        cr, sr = math.cos(self.roll / 2), math.sin(self.roll / 2)
+        cp, sp = math.cos(self.pitch / 2), math.sin(self.pitch / 2)
+        cy, sy = math.cos(self.yaw / 2), math.sin(self.yaw / 2)
+        return (
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        )
+
+    def _g_attitude_q(self, now: float):
+        q = self.quaternion()
+        return S_ATTITUDE_Q, S_ATTITUDE_Q.payload(
+            (self._boot_ms(now), q[0], q[1], q[2], q[3], 0.0, 0.0, self.yaw_rate, _ZERO4)
+        )
+
+    def _reported_pos(self) -> tuple[float, float, float]:
+        g = self.gps_offset
+        return (self.pos[0] + g[0], self.pos[1] + g[1], self.pos[2] + g[2])
+
+    def _g_local(self, now: float):
+        x, y, z = self._reported_pos()
+        o = self.origin_ned
+        v = self.vel
+        return S_LOCAL_POS, S_LOCAL_POS.payload(
+            (self._boot_ms(now), x - o[0], y - o[1], z - o[2], v[0], v[1], v[2])
+        )
+
+    def _g_odometry(self, now: float):
+        x, y, z = self._reported_pos()
+        o = self.origin_ned
+        v = self.vel
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        vb = (c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
+        return S_ODOMETRY, S_ODOMETRY.payload(
+            (
+                self._boot_us(now),
+                M.MAV_FRAME_LOCAL_NED,
+                M.MAV_FRAME_BODY_FRD,
+                x - o[0],
+                y - o[1],
+                z - o[2],
+                list(self.quaternion()),
+                vb[0],
+                vb[1],
+                vb[2],
+                0.0,
+                0.0,
+                self.yaw_rate,
+                _NAN21,
+                _NAN21,
+                0,
+                M.MAV_ESTIMATOR_TYPE_NAIVE,
+                100,
+            )
+        )
+
+    def _g_global(self, now: float):
+        x, y, z = self._reported_pos()
+        lat, lon, alt = self._proj.to_geodetic(x, y, z)
+        v = self.vel
+        hdg = int(math.degrees(self.yaw) * 100) % 36000
+        rel = (self.home_ned[2] - z) * 1000.0
+        return S_GLOBAL_POS, S_GLOBAL_POS.payload(
+            (
+                self._boot_ms(now),
+                int(round(lat * 1e7)),
+                int(round(lon * 1e7)),
+                int(round(alt * 1000)),
+                int(round(rel)),
+                int(_clamp(v[0] * 100, -32768, 32767)),
+                int(_clamp(v[1] * 100, -32768, 32767)),
+                int(_clamp(v[2] * 100, -32768, 32767)),
+                hdg,
+            )
+        )
+
+    def _g_highres(self, now: float):
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        a = self.acc
+        ax, ay = c * a[0] + s * a[1], -s * a[0] + c * a[1]
+        alt = self.frame_origin.alt_m - self.pos[2]
+        pressure = 1013.25 * (1 - 2.25577e-5 * alt) ** 5.25588
+        return S_HIGHRES, S_HIGHRES.payload(
+            (
+                self._boot_us(now),
+                ax,
+                ay,
+                a[2] - 9.80665,
+                0.0,
+                0.0,
+                self.yaw_rate,
+                0.21 * c,
+                -0.21 * s,
+                0.42,
+                pressure,
+                0.0,
+                alt,
+                25.0,
+                0x1FFF,
+                0,
+            )
+        )
+
+    def _g_altitude(self, now: float):
+        alt = self.frame_origin.alt_m - self.pos[2]
+        rel = self.home_ned[2] - self.pos[2]
+        local = -(self.pos[2] - self.origin_ned[2])
+        return S_ALTITUDE, S_ALTITUDE.payload(
+            (self._boot_us(now), alt, alt, local, rel, _NAN, -self.pos[2])
+        )
+
+    def _g_vfr(self, now: float):
+        v = self.vel
+        gs = math.hypot(v[0], v[1])
+        airspeed = (
+            self.airspeed if self.airframe == FIXED_WING else math.sqrt(gs * gs + v[2] * v[2])
+        )
+        heading = int(math.degrees(self.yaw)) % 360
+        throttle = 0
+        if self.armed:
+            throttle = 50 if self.airframe == MULTICOPTER else 65
+            if self.landed:
+                throttle = 0 if self.airframe == FIXED_WING else 10
+        return S_VFR, S_VFR.payload(
+            (airspeed, gs, heading, throttle, self.frame_origin.alt_m - self.pos[2], -v[2])
+        )
+
+    def _g_sys_status(self, now: float):
+        present = _SENSORS | _CONTROL | _RC | _BATTERY | _PREARM | _LOGGING
+        enabled = _SENSORS | _BATTERY | _PREARM | _LOGGING
+        if self.armed:
+            enabled |= _CONTROL
+        health = _SENSORS | _CONTROL | _BATTERY | _PREARM | _LOGGING
+        if self.arming_failure:
+            health &= ~_PREARM
+        if self.battery.remaining < self.p("BAT_CRIT_THR"):
+            health &= ~_BATTERY
+        b = self.battery
+        return S_SYS_STATUS, S_SYS_STATUS.payload(
+            (
+                present,
+                enabled,
+                health,
+                250,
+                int(b.voltage * 1000),
+                int(b.current_a * 100),
+                int(round(b.remaining * 100)),
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
+
+    def _g_ext_state(self, now: float):
+        return S_EXT_STATE, S_EXT_STATE.payload((0, self.landed_state))
+
+    def _g_gps_raw(self, now: float):
+        x, y, z = self._reported_pos()
+        if self.gps_noise_std > 0:
+            x += self.rng.gauss(0.0, self.gps_noise_std)
+            y += self.rng.gauss(0.0, self.gps_noise_std)
+        lat, lon, alt = self._proj.to_geodetic(x, y, z)
+        v = self.vel
+        gs = math.hypot(v[0], v[1])
+        cog = int(math.degrees(math.atan2(v[1], v[0])) * 100) % 36000 if gs > 0.1 else 65535
+        return S_GPS_RAW, S_GPS_RAW.payload(
+            (
+                self._boot_us(now),
+                3,
+                int(round(lat * 1e7)),
+                int(round(lon * 1e7)),
+                int(round(alt * 1000)),
+                80,
+                120,
+                int(gs * 100),
+                cog,
+                12,
+                int(round((alt + 47.0) * 1000)),
+                500,
+                800,
+                200,
+                0,
+                0,
+            )
+        )
+
+    def _g_origin(self, now: float):
+        o = self.origin
+        return S_ORIGIN, S_ORIGIN.payload(
+            (
+                int(round(o.lat_deg * 1e7)),
+                int(round(o.lon_deg * 1e7)),
+                int(round(o.alt_m * 1000)),
+                self._boot_us(now),
+            )
+        )
+
+    def _g_home(self, now: float):
+        h = self.home
+        o = self.origin_ned
+        hx, hy, hz = (self.home_ned[i] - o[i] for i in range(3))
+        return S_HOME, S_HOME.payload(
+            (
+                int(round(h.lat_deg * 1e7)),
+                int(round(h.lon_deg * 1e7)),
+                int(round(h.alt_m * 1000)),
+                hx,
+                hy,
+                hz,
+                [1.0, 0.0, 0.0, 0.0],
+                0.0,
+                0.0,
+                0.0,
+                self._boot_us(now),
+            )
+        )
+
+    def _g_battery(self, now: float):
+        b = self.battery
+        cells = [int(b.cell_voltage * 1000)] * b.cells + [65535] * (10 - b.cells)
+        rem = b.remaining
+        if rem < self.p("BAT_EMERGEN_THR"):
+            charge = M.MAV_BATTERY_CHARGE_STATE_EMERGENCY
+        elif rem < self.p("BAT_CRIT_THR"):
+            charge = M.MAV_BATTERY_CHARGE_STATE_CRITICAL
+        elif rem < self.p("BAT_LOW_THR"):
+            charge = M.MAV_BATTERY_CHARGE_STATE_LOW
+        else:
+            charge = M.MAV_BATTERY_CHARGE_STATE_OK
+        time_left = int(rem * b.capacity_mah * 3.6 / max(b.current_a, 0.1)) if self.armed else 0
+        return S_BATTERY, S_BATTERY.payload(
+            (
+                0,
+                M.MAV_BATTERY_FUNCTION_ALL,
+                M.MAV_BATTERY_TYPE_LIPO,
+                32767,
+                cells[:10],
+                int(b.current_a * 100),
+                int(b.consumed_mah),
+                -1,
+                int(round(rem * 100)),
+                time_left,
+                charge,
+                [0, 0, 0, 0],
+                0,
+                0,
+            )
+        )
+
+    def _g_estimator(self, now: float):
+        flags = (
+            M.ESTIMATOR_ATTITUDE
+            | M.ESTIMATOR_VELOCITY_HORIZ
+            | M.ESTIMATOR_VELOCITY_VERT
+            | M.ESTIMATOR_POS_HORIZ_REL
+            | M.ESTIMATOR_POS_HORIZ_ABS
+            | M.ESTIMATOR_POS_VERT_ABS
+            | M.ESTIMATOR_PRED_POS_HORIZ_REL
+            | M.ESTIMATOR_PRED_POS_HORIZ_ABS
+        )
+        return S_ESTIMATOR, S_ESTIMATOR.payload(
+            (self._boot_us(now), flags, 0.05, 0.05, 0.05, 0.05, 0.0, 0.0, 0.5, 0.8)
+        )
+
+    def _g_timesync(self, now: float):
+        return S_TIMESYNC, S_TIMESYNC.payload((0, int((now - self.boot_time) * 1e9)))
+
+    def _g_ping(self, now: float):
+        self._ping_seq = (self._ping_seq + 1) & 0xFFFFFFFF
+        return S_PING, S_PING.payload((int((self._unix_offset + now) * 1e6), self._ping_seq, 0, 0))
+
+    def _g_system_time(self, now: float):
+        return S_SYSTEM_TIME, S_SYSTEM_TIME.payload(
+            (int((self._unix_offset + now) * 1e6), self._boot_ms(now))
+        )
+
+    def _g_target_local(self, now: float):
+        if not self.armed and not getattr(self, "_force", False):
+            return None
+        t = self.position_target
+        o = self.origin_ned
+        v = self.velocity_target
+        if t is None:
+            mask = 0b110111111000 & ~0b111000  # velocity only
+            x = y = z = 0.0
+            mask = 0x0DC7
+        else:
+            x, y, z = t[0] - o[0], t[1] - o[1], t[2] - o[2]
+            mask = 0x0DF8
+        return S_POS_TARGET_LOCAL, S_POS_TARGET_LOCAL.payload(
+            (self._boot_ms(now), 1, mask, x, y, z, v[0], v[1], v[2], 0.0, 0.0, 0.0, self.yaw, 0.0)
+        )
+
+    def _g_target_global(self, now: float):
+        if not self.armed and not getattr(self, "_force", False):
+            return None
+        t = self.position_target or self.position_ned
+        lat, lon, alt = self._proj.to_geodetic(*t)
+        v = self.velocity_target
+        return S_POS_TARGET_GLOBAL, S_POS_TARGET_GLOBAL.payload(
+            (
+                self._boot_ms(now),
+                M.MAV_FRAME_GLOBAL_INT,
+                0x0DF8,
+                int(round(lat * 1e7)),
+                int(round(lon * 1e7)),
+                alt,
+                v[0],
+                v[1],
+                v[2],
+                0.0,
+                0.0,
+                0.0,
+                self.yaw,
+                0.0,
+            )
+        )
+
+    def _g_mission_current(self, now: float):
+        return commands.mission_current_payload(self, force=getattr(self, "_force", False))
