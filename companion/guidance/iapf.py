@@ -1,0 +1,411 @@
+"""Improved APF with consistency control (improved-apf-consistency.txt), and its baseline.
+
+Agents are double integrators (x' = v, v' = u). A virtual leader, flown by the law itself,
+is pulled to its target (F_t), pushed from obstacles (F_o), damped (F_k) and kicked out of
+local minima by the loop force (F_h). Followers run the consistency protocol
+
+    u_i = v_d' - sal(E_x, alpha, a, b) - sal(E_v, alpha*gamma, a, b)
+          - sum_j a_ij {[(x_i - x*_i) - (x_j - x*_j)] + gamma (v_i - v_j)} + F_i,
+    F_i = k1 F_b + k2 F_rep + k3 F_o + k4 F_k,
+
+and the law integrates u into the velocity command it returns, keeping each follower's
+velocity state by vehicle id. The gains of Table 2 are stiff: the internal integration is
+sub-stepped to at most ``max_dt`` (0.01 s, paper-errata.md), whatever the caller's dt.
+
+``TraditionalAPF`` ("apf") is the baseline of the paper's "30 % lower error" claim, defined
+in docs/guidance/iapf.md: first-order attraction to the balance point plus classic
+repulsion from drones and obstacles, the same virtual leader without the loop force.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from .base import FormationState, GuidanceError, GuidanceLaw, GuidanceOutput, LawParams, rows
+from .base import saturate as _saturate
+from .iapf_forces import (
+    balance_force,
+    damping_force,
+    loop_force,
+    obstacle_magnitude,
+    repulsion_magnitude,
+    sal,
+    target_force,
+)
+from .neighbours import pairs_within
+
+
+class LeaderParams(LawParams):
+    """The virtual leader's forces (Table 2) and the options both laws share."""
+
+    alpha1: float = Field(1.0, gt=0, description="target attraction coefficient")
+    alpha4: float = Field(400.0, gt=0, description="obstacle repulsion coefficient")
+    alpha5: float = Field(50.0, gt=0, description="damping coefficient, 1/s")
+    alpha6: float = Field(1.0, ge=0, description="loop force coefficient")
+    d_tmin: float = Field(10.0, gt=0, description="target force threshold, m")
+    d_o: float = Field(2.0, gt=0, description="obstacle influence range (from the surface), m")
+    eta: float = Field(0.5, gt=0, description="loop-force trigger on the force norm (not given)")
+    leader_mode: Literal["apf", "route"] = Field(
+        "apf",
+        description="apf: the paper's virtual leader flown by F_t+F_o+F_k+F_h toward the "
+        "mission waypoint; route: the mission runtime's virtual leader (ref_pos/ref_vel)",
+    )
+    target_form: Literal["saturated", "printed"] = "saturated"
+    obstacle_form: Literal["gradient", "printed"] = "gradient"
+    max_dt: float = Field(0.01, gt=0, le=0.1, description="s: internal integration step cap")
+    max_speed: float = Field(12.0, gt=0, description="m/s: cap of the velocity command")
+    seed: int = Field(0, description="seed of the loop force's random vector M")
+
+
+class IAPFParams(LeaderParams):
+    """Table 2 of improved-apf-consistency.txt; the forms select working or printed variants."""
+
+    alpha: float = Field(10.0, gt=0, description="consistency gain")
+    gamma: float = Field(3.0, gt=0, description="velocity gain")
+    a: float = Field(0.1, gt=0, description="variable-gain exponent")
+    b: float = Field(0.01, gt=0, description="variable-gain band (x^2 <= b is linear)")
+    alpha2: float = Field(1.0, gt=0, description="balance point attraction coefficient")
+    alpha3: float = Field(10.0, gt=0, description="anti-collision coefficient")
+    k1: float = Field(500.0, ge=0, description="weight of F_b")
+    k2: float = Field(10.0, ge=0, description="weight of F_rep")
+    k3: float = Field(100.0, ge=0, description="weight of F_o")
+    k4: float = Field(1.0, ge=0, description="weight of F_k")
+    d_bmin: float = Field(0.005, ge=0, description="balance force threshold, m")
+    d_safe: float = Field(0.05, gt=0, description="inter-drone safety threshold, m")
+    topology: Literal["ring", "all", "none"] = Field(
+        "ring", description="follower graph when the state has no adjacency (paper: ring)"
+    )
+    leader_weight: float = Field(1.0, ge=0, description="a_i0: every follower hears the leader")
+    sal_form: Literal["fal", "printed"] = "fal"
+    repulsion_form: Literal["inverse", "printed"] = "inverse"
+    loop_trigger: Literal["static", "printed"] = Field(
+        "static",
+        description="static: ||F_t + F_o|| <= eta with an obstacle in range; "
+        "printed: ||F|| <= eta on the resultant",
+    )
+    max_accel: float | None = Field(
+        None, gt=0, description="m/s^2 cap of u (None: the paper's unbounded double integrator)"
+    )
+
+    @model_validator(mode="after")
+    def _ranges(self) -> IAPFParams:
+        if self.d_bmin >= self.d_tmin:
+            raise ValueError(f"d_bmin ({self.d_bmin}) must be < d_tmin ({self.d_tmin})")
+        return self
+
+
+class APFParams(LeaderParams):
+    """The traditional APF baseline: first-order, gains in 1/s."""
+
+    k_att: float = Field(1.0, gt=0, description="attraction to the balance point, 1/s (alpha2)")
+    alpha3: float = Field(10.0, gt=0, description="anti-collision coefficient")
+    d_safe: float = Field(0.05, gt=0, description="inter-drone safety threshold, m")
+    k_obs: float = Field(1.0, ge=0, description="weight of the obstacle term")
+    k_rep: float = Field(1.0, ge=0, description="weight of the inter-drone term")
+
+
+@dataclass
+class _Leader:
+    """The law's own virtual leader (x_d, v_d, v_d') at time ``t``."""
+
+    t: float
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    loop_active: bool = False
+
+
+class _VirtualLeaderLaw(GuidanceLaw):
+    """Shared: the virtual leader, obstacle and repulsion sums, per-id memory."""
+
+    params: LeaderParams
+
+    def reset(self) -> None:
+        self._leader: _Leader | None = None
+        self._prev_ref_vel: np.ndarray | None = None
+        self._mem: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
+        self._rng = np.random.default_rng(self.params.seed)
+        self.loop_activations = 0
+
+    # --- virtual leader -------------------------------------------------------------------
+
+    def leader_state(self, state: FormationState) -> _Leader:
+        """(x_d, v_d, v_d') for this tick; advanced once per new ``t``."""
+        p = self.params
+        t = float(state.t)
+        led = self._leader
+        if led is not None and t == led.t:
+            return led
+        if p.leader_mode == "route":
+            v = np.asarray(state.ref_vel, dtype=float).copy()
+            acc = np.zeros(3)
+            if led is not None and self._prev_ref_vel is not None and t > led.t:
+                acc = (v - self._prev_ref_vel) / (t - led.t)
+            self._prev_ref_vel = v
+            self._leader = _Leader(t, np.asarray(state.ref_pos, dtype=float).copy(), v, acc)
+            return self._leader
+        if led is None or t < led.t:
+            x, v = np.asarray(state.ref_pos, dtype=float).copy(), np.zeros(3)
+            elapsed = 0.0
+        else:
+            x, v = led.x.copy(), led.v.copy()
+            elapsed = t - led.t
+        target = None if state.waypoint is None else np.asarray(state.waypoint, dtype=float)
+        loop = False
+        if elapsed > 0:
+            n_sub = max(1, math.ceil(elapsed / p.max_dt - 1e-9))
+            h = elapsed / n_sub
+            for _ in range(n_sub):
+                u, loop = self._leader_accel(state, x, v, target)
+                v = v + u * h
+                x = x + v * h
+        u, loop_now = self._leader_accel(state, x, v, target)
+        self._leader = _Leader(t, x, v, u, loop or loop_now)
+        return self._leader
+
+    def _leader_accel(
+        self, state: FormationState, x: np.ndarray, v: np.ndarray, target: np.ndarray | None
+    ) -> tuple[np.ndarray, bool]:
+        """u_0 = F_l = F_t + F_o + F_k + F_h."""
+        p = self.params
+        f_t = (
+            np.zeros(3)
+            if target is None
+            else target_force(x[None], target[None], p.alpha1, p.d_tmin, p.target_form)[0]
+        )
+        f_o = (
+            self.obstacle_forces(state, x[None], p.alpha4, p.d_o)[0] if p.avoidance else np.zeros(3)
+        )
+        f_k = damping_force(v, p.alpha5)
+        f_h, active = self._loop(f_t, f_o, f_k)
+        return f_t + f_o + f_k + f_h, active
+
+    def _loop(self, f_t: np.ndarray, f_o: np.ndarray, f_k: np.ndarray) -> tuple[np.ndarray, bool]:
+        return np.zeros(3), False
+
+    # --- sums over obstacles and neighbours --------------------------------------------------
+
+    def obstacle_forces(
+        self, state: FormationState, x: np.ndarray, alpha4: float, d_o: float
+    ) -> np.ndarray:
+        """Sum over obstacles of |F_o| n_io, distances to each obstacle's surface."""
+        if state.obstacles is None or state.obstacles.count == 0 or len(x) == 0:
+            return np.zeros((len(x), 3))
+        dist, away, _ = state.obstacles.nearest(x)
+        mag = obstacle_magnitude(dist, alpha4, d_o, self.params.obstacle_form)
+        return np.einsum("nm,nmk->nk", mag, away)
+
+    def repulsion_forces(
+        self,
+        pos: np.ndarray,
+        w: np.ndarray,
+        alpha3: float,
+        d_safe: float,
+        form: str = "inverse",
+    ) -> np.ndarray:
+        """Sum over drones within d_safe of |F_rep| n_ij for rows ``w`` (spatial index)."""
+        pairs = pairs_within(pos, d_safe, who=None if len(w) == len(pos) else w)
+        out = np.zeros((len(w), 3))
+        if len(pairs.i) == 0:
+            return out
+        index = np.full(len(pos), -1, dtype=int)
+        index[w] = np.arange(len(w))
+        mag = repulsion_magnitude(pairs.dist, alpha3, d_safe, form)
+        vec = mag[:, None] * pairs.diff / np.maximum(pairs.dist, 1e-12)[:, None]
+        return pairs.sum_into(vec, len(w), index)
+
+    @staticmethod
+    def formation_offsets(state: FormationState) -> np.ndarray:
+        """x*_i: each slot relative to the reference, as the mission geometry sets it."""
+        return np.asarray(state.slot_pos, dtype=float) - np.asarray(state.ref_pos, dtype=float)
+
+    def _info(self, led: _Leader, x_b: np.ndarray) -> dict:
+        return {
+            "slot_pos": x_b,  # the balance points this law steers to (its own leader)
+            "leader_pos": led.x.copy(),
+            "leader_vel": led.v.copy(),
+            "loop_force": led.loop_active,
+        }
+
+
+class ImprovedAPF(_VirtualLeaderLaw):
+    """Consistency control + improved APF (loop, anti-collision and damping forces)."""
+
+    name = "iapf"
+    title = "Improved APF with consistency control"
+    paper = "improved-apf-consistency.txt"
+    Params = IAPFParams
+    params: IAPFParams
+
+    def _loop(self, f_t: np.ndarray, f_o: np.ndarray, f_k: np.ndarray) -> tuple[np.ndarray, bool]:
+        p = self.params
+        if p.alpha6 == 0 or not p.avoidance:
+            return np.zeros(3), False
+        if p.loop_trigger == "static":
+            fires = float(np.linalg.norm(f_o)) > 0 and float(np.linalg.norm(f_t + f_o)) <= p.eta
+        else:
+            fires = float(np.linalg.norm(f_t + f_o + f_k)) <= p.eta
+        if not fires:
+            return np.zeros(3), False
+        self.loop_activations += 1
+        return loop_force(f_t, f_o, p.alpha6, self._rng.random(3)), True
+
+    def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        p = self.params
+        w = rows(state, who)
+        n = state.n
+        pos = np.asarray(state.pos, dtype=float)
+        if pos.shape != (n, 3):
+            raise GuidanceError(f"iapf: pos must be ({n}, 3), got {pos.shape}")
+        if state.dt <= 0:
+            raise GuidanceError(f"iapf: dt must be > 0 s, got {state.dt}")
+        led = self.leader_state(state)
+        x_star = self.formation_offsets(state)
+        vel = self._velocities(state)
+        adj, lead_w = self._graph(state)
+        n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
+        h = state.dt / n_sub
+        x = pos.copy()  # predicted within the tick (measured at its start)
+        v = vel.copy()
+        x_d = led.x.copy()
+        v_d = led.v.copy()
+        for _ in range(n_sub):
+            u = self._accel(state, x, v, w, x_star, x_d, v_d, led.a, adj, lead_w)
+            if p.max_accel is not None:
+                u = _saturate(u, p.max_accel)
+            v_new = _saturate(v[w] + u * h, p.max_speed)
+            x[w] = x[w] + v_new * h
+            v[w] = v_new
+            x_d = x_d + v_d * h
+            v_d = v_d + led.a * h
+        self._remember(state, w, vel[w], v[w])
+        x_b = led.x[None, :] + x_star[w]
+        return GuidanceOutput(velocity=v[w].copy(), info=self._info(led, x_b))
+
+    def _accel(
+        self,
+        state: FormationState,
+        x: np.ndarray,
+        v: np.ndarray,
+        w: np.ndarray,
+        x_star: np.ndarray,
+        x_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+        adj: np.ndarray | None,
+        lead_w: float,
+    ) -> np.ndarray:
+        p = self.params
+        z = x - x_star  # x_i - x*_i for every row
+        e_x = z[w] - x_d
+        e_v = v[w] - v_d
+        coupling = _graph_sum(adj, z, v, w, p.gamma, p.topology, state.ids)
+        coupling += lead_w * (e_x + p.gamma * e_v)
+        f_b = balance_force(x[w], x_d + x_star[w], p.alpha2, p.d_bmin)
+        f_k = damping_force(v[w], p.alpha5)
+        if p.avoidance:
+            f_rep = self.repulsion_forces(x, w, p.alpha3, p.d_safe, p.repulsion_form)
+            f_o = self.obstacle_forces(state, x[w], p.alpha4, p.d_o)
+        else:
+            f_rep = f_o = np.zeros((len(w), 3))
+        f_i = p.k1 * f_b + p.k2 * f_rep + p.k3 * f_o + p.k4 * f_k
+        return (
+            a_d[None, :]
+            - sal(e_x, p.alpha, p.a, p.b, p.sal_form)
+            - sal(e_v, p.alpha * p.gamma, p.a, p.b, p.sal_form)
+            - coupling
+            + f_i
+        )
+
+    def _graph(self, state: FormationState) -> tuple[np.ndarray | None, float]:
+        if state.adjacency is None:
+            return None, self.params.leader_weight
+        adj = np.asarray(state.adjacency, dtype=float)
+        if adj.shape != (state.n, state.n):
+            raise GuidanceError(f"iapf: adjacency must be ({state.n}, {state.n}), got {adj.shape}")
+        return adj, self.params.leader_weight
+
+    def _velocities(self, state: FormationState) -> np.ndarray:
+        """The double integrators' velocities: remembered by id, measured when unknown."""
+        vel = np.asarray(state.vel, dtype=float).copy()
+        t = float(state.t)
+        for r, vid in enumerate(state.ids):
+            m = self._mem.get(int(vid))
+            if m is None:
+                continue
+            t_m, before, after = m
+            if t == t_m:
+                vel[r] = before  # the same tick again: recompute from the same start
+            elif t > t_m:
+                vel[r] = after
+        return vel
+
+    def _remember(
+        self, state: FormationState, w: np.ndarray, before: np.ndarray, after: np.ndarray
+    ) -> None:
+        t = float(state.t)
+        for k, r in enumerate(w):
+            self._mem[int(state.ids[r])] = (t, before[k].copy(), after[k].copy())
+
+
+def _graph_sum(
+    adj: np.ndarray | None,
+    z: np.ndarray,
+    v: np.ndarray,
+    w: np.ndarray,
+    gamma: float,
+    topology: str,
+    ids: np.ndarray,
+) -> np.ndarray:
+    """sum_j a_ij [(z_i - z_j) + gamma (v_i - v_j)] for rows ``w`` (followers only)."""
+    s = z + gamma * v
+    if adj is not None:
+        a = adj[w]
+        return a.sum(axis=1)[:, None] * s[w] - a @ s
+    n = len(z)
+    if topology == "none" or n < 2:
+        return np.zeros((len(w), 3))
+    if topology == "all":
+        return n * s[w] - s.sum(axis=0)[None, :]
+    # ring over the vehicles in id order: each hears the previous and the next
+    order = np.argsort(ids, kind="stable")
+    rank = np.empty(n, dtype=int)
+    rank[order] = np.arange(n)
+    prev = order[(rank - 1) % n]
+    nxt = order[(rank + 1) % n]
+    if n == 2:
+        return s[w] - s[nxt[w]]
+    return 2 * s[w] - s[prev[w]] - s[nxt[w]]
+
+
+class TraditionalAPF(_VirtualLeaderLaw):
+    """Baseline: v_i = k_att (x_b - x_i) + k_rep F_rep + k_obs F_o (first order, no consistency).
+
+    The virtual leader is the IAPF one without the loop force; the follower has no velocity
+    matching, no variable gain, no graph coupling, no damping and no loop force.
+    """
+
+    name = "apf"
+    title = "Traditional APF (baseline of improved-apf-consistency.txt)"
+    paper = "improved-apf-consistency.txt"
+    Params = APFParams
+    params: APFParams
+
+    def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        p = self.params
+        w = rows(state, who)
+        pos = np.asarray(state.pos, dtype=float)
+        if pos.shape != (state.n, 3):
+            raise GuidanceError(f"apf: pos must be ({state.n}, 3), got {pos.shape}")
+        led = self.leader_state(state)
+        x_b = led.x[None, :] + self.formation_offsets(state)[w]
+        v = p.k_att * (x_b - pos[w])
+        if p.avoidance:
+            v = v + p.k_rep * self.repulsion_forces(pos, w, p.alpha3, p.d_safe)
+            v = v + p.k_obs * self.obstacle_forces(state, pos[w], p.alpha4, p.d_o)
+        return GuidanceOutput(velocity=_saturate(v, p.max_speed), info=self._info(led, x_b))
