@@ -402,3 +402,34 @@ def _edge_samples(poly: np.ndarray, spacing: float) -> np.ndarray:
             t = (np.arange(1, k + 1) / (k + 1))[:, None]
             out.append(pa + t * (pb - pa))
     return np.concatenate(out)
+
+
+def fence_walls_from_geofence(geofence) -> Obstacles | None:
+    """``fence_walls`` for a mission ``Geofence`` (duck-typed: inclusion/exclusion zones with
+    ``polygon`` or ``circle``, ``min_alt``, ``max_alt``; north/east metres, heights up).
+
+    Exclusion zones join as ordinary obstacles: polygons as unbounded prisms, circles as
+    unbounded cylinders.
+    """
+    if geofence is None:
+        return None
+    polys = [np.asarray(z.polygon, dtype=float) for z in geofence.inclusion if z.polygon]
+    circles = [
+        (tuple(z.circle.center), float(z.circle.radius))
+        for z in geofence.inclusion
+        if z.circle is not None
+    ]
+    walls = fence_walls(polys, circles, geofence.min_alt, geofence.max_alt)
+    ex_polys = [np.asarray(z.polygon, dtype=float) for z in geofence.exclusion if z.polygon]
+    ex_circ = [z.circle for z in geofence.exclusion if z.circle is not None]
+    if not ex_polys and not ex_circ:
+        return walls
+    if walls is None:
+        walls = Obstacles()
+    walls.prisms = list(walls.prisms) + ex_polys
+    walls.prism_top_down = list(walls.prism_top_down) + [-1e9] * len(ex_polys)
+    if ex_circ:
+        walls.cyl_centers = np.array([c.center for c in ex_circ], dtype=float).reshape(-1, 2)
+        walls.cyl_radii = np.array([c.radius for c in ex_circ], dtype=float)
+        walls.cyl_top_down = np.full(len(ex_circ), -1e9)
+    return walls

@@ -15,6 +15,7 @@ import numpy as np
 
 from companion.guidance import FormationState, GuidanceLaw, Obstacles, make_law
 from companion.guidance.formation import body_to_world, shape_offsets
+from companion.guidance.show_apf import fence_walls_from_geofence
 
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, fru_to_frd, neu_to_ned
 
@@ -97,6 +98,7 @@ class MissionRuntime:
         self.law: GuidanceLaw = make_law(name, p)
         self.law_name = name
         self.obstacles = obstacles_ned(mission)
+        self.fence_walls = fence_walls_from_geofence(mission.geofence)  # show APF repels from them
         self.leader_id = mission.leader_id()
         self.leader_row = (
             int(np.flatnonzero(self.ids == self.leader_id)[0]) if self.leader_id is not None else -1
@@ -282,6 +284,7 @@ class MissionRuntime:
             health=self.health[rows],
             age=age,
             obstacles=self.obstacles,
+            fence_walls=self.fence_walls,
             airframe="fixed_wing" if fixed_wing else "multicopter",
             max_speed=s.max_speed_xy or (12.0 if not fixed_wing else 250.0),
         )
