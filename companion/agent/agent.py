@@ -1,0 +1,470 @@
+"""One agent flies one vehicle's part of a formation mission.
+
+Sequence: wait for the vehicle and its health -> upload its mission items, geofence and rally
+points (the vehicle then has a fallback plan and PX4 enforces the fence) -> arm -> take off
+-> wait for the formation (start gate) -> offboard -> the clocked control loop -> end action.
+
+The loop is deadline based (``next += period``; a late tick never shifts later ones; whole
+missed periods are skipped and counted) and each tick does exactly: latest own telemetry and
+neighbour table -> ``MissionRuntime.formation_state`` -> guidance law -> ``SetpointLimits`` ->
+one SET_POSITION_TARGET_LOCAL_NED. Any failsafe stops the stream first, then commands
+hold/land; an operator's mode change makes the agent stand down without commanding anything.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from companion.agent.csvlog import TickCsv
+from companion.agent.swarm import ROLE_FOLLOWER, ROLE_LEADER, Swarm, SwarmState
+from companion.clock import Clock
+from companion.link.tlog import TlogWriter
+from companion.mission.runtime import MissionRuntime
+from companion.mission.schema import Mission
+from companion.safety.failsafe import (
+    Action,
+    FailsafeConfig,
+    Verdict,
+    check_neighbours,
+    check_own_telemetry,
+)
+from companion.safety.limits import SetpointLimits
+from companion.vehicle import mission_transfer
+from companion.vehicle.errors import VehicleError
+from companion.vehicle.modes import FlightMode
+from companion.vehicle.vehicle import Vehicle
+
+log = logging.getLogger(__name__)
+
+
+class Phase(IntEnum):
+    CONNECT = 0
+    UPLOAD = 1
+    ARM = 2
+    TAKEOFF = 3
+    WAIT = 4
+    FORMATION = 5
+    ENDING = 6
+    DONE = 7
+    FAILSAFE = 8
+    OPERATOR = 9
+
+
+@dataclass
+class AgentConfig:
+    vehicle_id: int
+    rate_hz: float | None = None  # None: the mission's guidance.rate_hz
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
+    upload: bool = True
+    ready_timeout_s: float = 30.0
+    takeoff_timeout_s: float = 60.0
+    land_timeout_s: float = 90.0
+    prestream_s: float = 1.0
+    log_dir: Path | None = None
+    duration_s: float | None = None  # formation phase cap; None: mission.duration
+    law: str | None = None
+    law_params: dict[str, Any] | None = None
+
+
+@dataclass
+class AgentResult:
+    vehicle_id: int
+    outcome: str  # completed | failsafe | operator | signal | error
+    reason: str = ""
+    ticks: int = 0
+    overruns: int = 0
+    clips: int = 0
+    formation_time_s: float = 0.0
+    tick_cost_s: list[float] = field(default_factory=list)
+
+
+class Agent:
+    """One vehicle's agent; ``await agent.run()`` flies the mission and returns an AgentResult."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        vehicle: Vehicle,
+        *,
+        config: AgentConfig,
+        swarm: Swarm | None = None,
+        clock: Clock | None = None,
+        start_gate: Callable[[], Awaitable[None]] | None = None,
+    ) -> None:
+        if config.vehicle_id not in mission.ids:
+            raise ValueError(
+                f"vehicle {config.vehicle_id} is not in mission {mission.name!r} (ids {mission.ids})"
+            )
+        self.mission, self.vehicle, self.config, self.swarm = mission, vehicle, config, swarm
+        self.clock: Clock = clock or vehicle.clock
+        self.vid = config.vehicle_id
+        self.mv = mission.vehicle(self.vid)
+        self.origin = mission.origin.geo()
+        self.rate_hz = float(config.rate_hz or mission.guidance.rate_hz)
+        if not (math.isfinite(self.rate_hz) and 0 < self.rate_hz <= 200):
+            raise ValueError(f"agent rate must be in (0, 200] Hz, got {self.rate_hz}")
+        self.period = 1.0 / self.rate_hz
+        self.runtime = MissionRuntime(mission, config.law, config.law_params)
+        self.limits = SetpointLimits.from_mission(mission)
+        self.fs = config.failsafe
+        self.start_gate = start_gate
+        self.phase = Phase.CONNECT
+        self.leader_id = mission.leader_id()
+        self.role = ROLE_LEADER if self.leader_id == self.vid else ROLE_FOLLOWER
+        self.priority = float(self.mv.priority)
+        self.health = float(self.mv.health)
+        self.last_cmd = np.zeros(3)
+        self.last_slot = np.full(3, np.nan)
+        self.setpoint_times: list[float] = []
+        self.tick_costs: list[float] = []
+        self.overruns = 0
+        self.ticks = 0
+        self._stop_reason: str | None = None
+        self._stop_event = asyncio.Event()
+        self._t0 = 0.0
+        self._csv: TickCsv | None = None
+        self._tlog: TlogWriter | None = None
+        self._remove_hook: Callable[[], None] | None = None
+        self.result: AgentResult | None = None
+
+    # --- external control ----------------------------------------------------------------
+    def request_stop(self, reason: str = "signal") -> None:
+        """Ask the agent to stop (SIGINT/SIGTERM): it holds or lands per failsafe.on_signal."""
+        self._stop_reason = reason
+        self._stop_event.set()
+
+    # --- state -----------------------------------------------------------------------------
+    def own_state(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(pos, vel) in the mission frame and the position's age in seconds."""
+        t = self.vehicle.telemetry
+        now = self.clock.now()
+        if t.t_global > -math.inf:
+            pos = self.origin.to_ned(t.lat_deg, t.lon_deg, t.alt_amsl_m).reshape(3)
+            age = now - t.t_global
+        else:
+            pos, age = np.full(3, np.nan), math.inf
+        if now - t.t_local < 0.5:
+            vel = np.array(t.velocity_ned, dtype=float)
+        else:
+            vel = np.array(t.velocity_global_ned, dtype=float)
+        return pos, vel, age
+
+    def _publish(self, pos: np.ndarray, vel: np.ndarray, force: bool = False) -> None:
+        if self.swarm is not None and np.all(np.isfinite(pos)):
+            self.swarm.publish(
+                SwarmState(
+                    self.vid,
+                    pos,
+                    np.nan_to_num(vel),
+                    self.role,
+                    self.priority,
+                    self.health,
+                    int(self.phase),
+                ),
+                force=force,
+            )
+
+    # --- the run ---------------------------------------------------------------------------
+    async def _publisher(self) -> None:
+        """Keep the neighbours informed in every phase (the control loop publishes too)."""
+        while True:
+            pos, vel, _ = self.own_state()
+            self._publish(pos, vel)
+            await self.clock.sleep(0.1)
+
+    async def run(self) -> AgentResult:
+        self._open_logs()
+        pub = asyncio.ensure_future(self._publisher()) if self.swarm is not None else None
+        try:
+            result = await self._run()
+        except asyncio.CancelledError:
+            await self._safe_stop(Action.HOLD if self.fs.on_signal == "hold" else Action.LAND)
+            result = self._result("signal", "cancelled")
+            raise
+        except (VehicleError, TimeoutError, OSError) as exc:
+            log.error("vehicle %d: %s", self.vid, exc)
+            await self._safe_stop(Action.HOLD)
+            result = self._result("error", str(exc))
+        finally:
+            if pub is not None:
+                pub.cancel()
+            self._close_logs()
+        self.result = result
+        return result
+
+    async def _run(self) -> AgentResult:
+        v = self.vehicle
+        self.phase = Phase.CONNECT
+        await self._interruptible(v.wait_ready(self.config.ready_timeout_s))
+        if self._stop_reason:
+            return await self._stopped_early()
+        if self.config.upload:
+            self.phase = Phase.UPLOAD
+            await self._interruptible(self._upload())
+            if self._stop_reason:
+                return await self._stopped_early()
+        self.phase = Phase.ARM
+        await self._interruptible(v.arm())
+        self.phase = Phase.TAKEOFF
+        await self._interruptible(self._takeoff())
+        if self._stop_reason:
+            return await self._stopped_early()
+        self.phase = Phase.WAIT
+        if self.start_gate is not None:
+            await self._interruptible(self._gate())
+            if self._stop_reason:
+                return await self._stopped_early()
+        await self._interruptible(
+            v.start_offboard(prestream_s=self.config.prestream_s, rate_hz=self.rate_hz)
+        )
+        if self._stop_reason:
+            return await self._stopped_early()
+        self.phase = Phase.FORMATION
+        verdict = await self._formation_loop()
+        return await self._finish(verdict)
+
+    async def _interruptible(self, aw: Awaitable[Any]) -> Any:
+        """Run a step but return early (result None) when a stop is requested."""
+        task = asyncio.ensure_future(aw)
+        stop = asyncio.ensure_future(self._stop_event.wait())
+        try:
+            done, _ = await asyncio.wait({task, stop}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            stop.cancel()
+        if task in done:
+            return task.result()
+        task.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await task
+        return None
+
+    async def _gate(self) -> None:
+        # keep publishing while we wait so the others see us
+        assert self.start_gate is not None
+        await self.start_gate()
+
+    async def _upload(self) -> None:
+        from companion.mission.items import vehicle_items
+
+        items = vehicle_items(self.mission, self.vid)
+        for mtype, lst in ((0, items.mission), (1, items.fence), (2, items.rally)):
+            if lst or mtype == 0:
+                await mission_transfer.upload(self.vehicle, lst, mtype)
+
+    async def _takeoff(self) -> None:
+        alt = float(self.mission.takeoff_altitude)
+        v = self.vehicle
+        await v.takeoff(alt)
+        deadline = self.clock.now() + self.config.takeoff_timeout_s
+        while True:
+            t = v.telemetry
+            if t.relative_alt_m >= alt - 0.7 or (
+                t.flight_mode is FlightMode.HOLD and t.in_air and t.relative_alt_m >= 0.6 * alt
+            ):
+                return
+            if self.clock.now() > deadline:
+                raise TimeoutError(f"vehicle {self.vid}: takeoff to {alt} m not reached")
+            if not t.armed and self.clock.now() > deadline - self.config.takeoff_timeout_s + 3.0:
+                raise VehicleError(f"vehicle {self.vid}: disarmed during takeoff")
+            await self.clock.sleep(0.1)
+
+    # --- control loop --------------------------------------------------------------------
+    async def _formation_loop(self) -> Verdict:
+        period = self.period
+        self._t0 = self.clock.now()
+        limit = (
+            self.config.duration_s if self.config.duration_s is not None else self.mission.duration
+        )
+        deadline = self._t0
+        perf = time.perf_counter
+        while True:
+            c0 = perf()
+            verdict = self._tick(deadline - self._t0)
+            self.tick_costs.append(perf() - c0)
+            if verdict is not None:
+                return verdict
+            if self.runtime.route_done:
+                return Verdict(Action.CONTINUE, "route complete")
+            if self.clock.now() - self._t0 >= limit:
+                return Verdict(Action.CONTINUE, f"mission duration {limit:g} s reached")
+            deadline += period
+            now = self.clock.now()
+            if now > deadline + period:
+                missed = int((now - deadline) / period)
+                self.overruns += missed
+                deadline += missed * period
+            await self.clock.sleep_until(deadline)
+
+    def _tick(self, t: float) -> Verdict | None:
+        """One control step; returns a verdict when the loop must end."""
+        self.ticks += 1
+        now = self.clock.now()
+        if self._stop_reason:
+            act = Action.HOLD if self.fs.on_signal == "hold" else Action.LAND
+            return Verdict(act, f"stop requested ({self._stop_reason})")
+        tel = self.vehicle.telemetry
+        if tel.flight_mode is not FlightMode.OFFBOARD:
+            return Verdict(Action.YIELD, f"mode changed to {tel.flight_mode.value} by operator/PX4")
+        pos, vel, age = self.own_state()
+        v = check_own_telemetry(self.fs, age)
+        if v.stop:
+            return v
+        # neighbours
+        ids = [self.vid]
+        P, V, A = [pos], [np.nan_to_num(vel)], [age]
+        guard_pos: list[np.ndarray] = []
+        guard_r: list[float] = []
+        mission_ids = self.runtime.ids
+        ages: dict[int, float] = {}
+        if self.swarm is not None:
+            widened = self.fs.widen_factor * self.mission.safety.min_separation
+            for sid, n in self.swarm.neighbours.items():
+                a = now - n.t_pos
+                if (
+                    a > self.fs.neighbour_forget_s
+                    or sid not in mission_ids
+                    or not np.all(np.isfinite(n.pos))
+                ):
+                    continue
+                ages[sid] = a
+                if sid == self.leader_id:
+                    if a > self.fs.neighbour_keep_s:
+                        return Verdict(Action.HOLD, f"leader {sid} lost for {a:.1f} s")
+                    if n.phase in (Phase.ENDING, Phase.DONE):
+                        return Verdict(Action.CONTINUE, f"leader {sid} finished the route")
+                stale = a > self.fs.neighbour_stale_s
+                ids.append(sid)
+                P.append(n.pos)
+                V.append(np.zeros(3) if stale else n.vel)  # last known state, not extrapolated
+                A.append(a)
+                guard_pos.append(n.pos)
+                guard_r.append(
+                    widened if a > self.fs.neighbour_keep_s else self.limits.guard_radius_m
+                )
+        v = check_neighbours(self.fs, ages)
+        if v.stop:
+            return v
+        try:
+            state = self.runtime.formation_state(
+                t, self.period, np.array(P), np.array(V), ids=np.array(ids), age=np.array(A)
+            )
+            out = self.runtime.law.compute(state, np.array([0]))
+            cmd = np.asarray(out.velocity, dtype=float).reshape(-1, 3)[0]
+            yaw = None
+            if out.yaw is not None:
+                y = float(np.asarray(out.yaw, dtype=float).reshape(-1)[0])
+                yaw = y if math.isfinite(y) else None
+            cmd, rep = self.limits.apply(
+                now,
+                pos,
+                cmd,
+                np.array(guard_pos) if guard_pos else None,
+                np.array(guard_r) if guard_r else None,
+            )
+        except Exception as exc:  # the law (or its inputs) failed: never send a guess
+            act = Action.HOLD if self.fs.law_error_action == "hold" else Action.LAND
+            return Verdict(act, f"guidance failed: {type(exc).__name__}: {exc}")
+        self.vehicle.set_velocity_ned(float(cmd[0]), float(cmd[1]), float(cmd[2]), yaw)
+        self.setpoint_times.append(now)
+        self.last_cmd = cmd
+        self.last_slot = state.slot_pos[0]
+        self._publish(pos, vel)
+        if self._csv is not None:
+            self._csv.row(
+                t, self.phase, pos, vel, cmd, self.last_slot, ages, rep.any, tel.flight_mode.value
+            )
+        return None
+
+    # --- endings -----------------------------------------------------------------------------
+    async def _finish(self, verdict: Verdict) -> AgentResult:
+        if verdict.action is Action.CONTINUE:  # normal end of the formation phase
+            self.phase = Phase.ENDING
+            await self._end_action()
+            self.phase = Phase.DONE
+            return self._result("completed", verdict.reason)
+        if verdict.action is Action.YIELD:
+            self.phase = Phase.OPERATOR
+            log.warning("vehicle %d: %s; standing down", self.vid, verdict.reason)
+            return self._result("operator", verdict.reason)
+        self.phase = Phase.FAILSAFE
+        log.warning("vehicle %d failsafe: %s -> %s", self.vid, verdict.reason, verdict.action.value)
+        await self._safe_stop(verdict.action)
+        outcome = "signal" if self._stop_reason else "failsafe"
+        return self._result(outcome, verdict.reason)
+
+    async def _stopped_early(self) -> AgentResult:
+        await self._safe_stop(Action.HOLD if self.fs.on_signal == "hold" else Action.LAND)
+        return self._result(
+            "signal", f"stop requested ({self._stop_reason}) in phase {self.phase.name}"
+        )
+
+    async def _end_action(self) -> None:
+        v = self.vehicle
+        end = self.mission.end_action
+        if end == "hold":
+            await v.hold()
+            return
+        if end == "rtl":
+            await v.return_to_launch()
+        else:
+            await v.land()
+        with contextlib.suppress(TimeoutError):
+            await v.wait_until(
+                lambda t: not t.armed, self.config.land_timeout_s, "disarmed after landing"
+            )
+
+    async def _safe_stop(self, action: Action) -> None:
+        """Streaming has already stopped (the loop ended); command hold/land, best effort."""
+        v = self.vehicle
+        if not v.telemetry.armed:
+            return
+        try:
+            if action is Action.LAND:
+                await v.land()
+            elif action is Action.RTL:
+                await v.return_to_launch()
+            else:
+                await v.hold()
+        except (VehicleError, TimeoutError) as exc:
+            log.error("vehicle %d: failsafe %s command failed: %s", self.vid, action.value, exc)
+
+    def _result(self, outcome: str, reason: str) -> AgentResult:
+        return AgentResult(
+            vehicle_id=self.vid,
+            outcome=outcome,
+            reason=reason,
+            ticks=self.ticks,
+            overruns=self.overruns,
+            clips=self.limits.clips,
+            formation_time_s=(self.setpoint_times[-1] - self._t0) if self.setpoint_times else 0.0,
+        )
+
+    # --- logs ----------------------------------------------------------------------------------
+    def _open_logs(self) -> None:
+        d = self.config.log_dir
+        if d is None:
+            return
+        d = Path(d)
+        d.mkdir(parents=True, exist_ok=True)
+        self._tlog = TlogWriter(d / f"vehicle{self.vid}.tlog", sysids={self.vid})
+        self._remove_hook = self.vehicle.link.add_raw_hook(self._tlog.write)
+        self._csv = TickCsv(d / f"vehicle{self.vid}_ticks.csv")
+
+    def _close_logs(self) -> None:
+        if self._remove_hook is not None:
+            self._remove_hook()
+        if self._tlog is not None:
+            self._tlog.close()
+        if self._csv is not None:
+            self._csv.close()

@@ -1,0 +1,249 @@
+"""Swarm bus: agents share their vehicles' state with neighbours in standard MAVLink messages.
+
+Each agent speaks as its vehicle's sysid with compid 191 (onboard computer), so MAVProxy or
+QGroundControl listening on the same UDP port shows every agent as a component of its vehicle:
+- HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER) at 1 Hz,
+- GLOBAL_POSITION_INT at ``rate_hz`` (position and velocity; frame-independent, so agents
+  whose vehicles have different EKF origins still agree),
+- NAMED_VALUE_FLOAT ``SW_PRIO`` / ``SW_HLTH`` and NAMED_VALUE_INT ``SW_ROLE`` / ``SW_PHASE``
+  at 2 Hz (role 1 = leader, 0 = follower; phase: see ``Phase``).
+
+Receivers convert positions into the mission's NED frame and keep a neighbour table with
+ages; staleness is decided by the reader (``stale_after_s``), never by deleting entries.
+``LocalSwarm`` is the same interface in memory, for many agents in one process (benchmarks).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from companion.clock import Clock, MonotonicClock
+from companion.geodesy import GeoOrigin
+from companion.link.mavlink_link import MavLink
+from companion.link.transports import UdpTransport
+
+ROLE_FOLLOWER, ROLE_LEADER = 0, 1
+
+
+@dataclass
+class SwarmState:
+    """What one agent publishes about its vehicle (mission-frame NED)."""
+
+    sysid: int
+    pos: np.ndarray
+    vel: np.ndarray
+    role: int = ROLE_FOLLOWER
+    priority: float = 0.0
+    health: float = 1.0
+    phase: int = 0
+
+
+@dataclass
+class Neighbour:
+    sysid: int
+    pos: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    role: int = ROLE_FOLLOWER
+    priority: float = 0.0
+    health: float = 1.0
+    phase: int = 0
+    t_pos: float = -math.inf  # clock time of the last position
+    t_seen: float = -math.inf  # clock time of the last message of any kind
+
+    def age(self, now: float) -> float:
+        return now - self.t_pos
+
+
+class Swarm(Protocol):
+    neighbours: dict[int, Neighbour]
+
+    def publish(self, state: SwarmState) -> None: ...
+
+    def ages(self, now: float) -> dict[int, float]: ...
+
+
+def _ages(table: dict[int, Neighbour], now: float) -> dict[int, float]:
+    return {k: now - n.t_pos for k, n in table.items() if n.t_pos > -math.inf}
+
+
+class SwarmBus:
+    """UDP swarm bus: binds ``port``, sends to every ``peers`` address (and to whoever spoke)."""
+
+    NAMED_EVERY_S = 0.5
+
+    def __init__(
+        self,
+        sysid: int,
+        origin: GeoOrigin,
+        *,
+        port: int,
+        peers: list[tuple[str, int]],
+        host: str = "0.0.0.0",
+        clock: Clock | None = None,
+        rate_hz: float = 10.0,
+        stale_after_s: float = 1.0,
+    ) -> None:
+        if rate_hz <= 0:
+            raise ValueError(f"swarm rate_hz must be positive, got {rate_hz}")
+        if stale_after_s <= 0:
+            raise ValueError(f"swarm stale_after_s must be positive, got {stale_after_s}")
+        self.sysid, self.origin = sysid, origin
+        self.clock: Clock = clock or MonotonicClock()
+        self.period = 1.0 / rate_hz
+        self.stale_after_s = stale_after_s
+        self.transport = UdpTransport("in", host, port)
+        for h, p in peers:
+            self.transport.add_peer(h, p)
+        self.link = MavLink(self.transport, sysid=sysid, compid=191, clock=self.clock)
+        self.link.add_handler(self._on_message)
+        self.neighbours: dict[int, Neighbour] = {}
+        self._last_pos_sent = -math.inf
+        self._last_named_sent = -math.inf
+        self.sent = 0
+        self.received = 0
+
+    async def start(self) -> SwarmBus:
+        await self.link.start()
+        return self
+
+    async def close(self) -> None:
+        await self.link.close()
+
+    @property
+    def port(self) -> int:
+        return self.transport.local_port
+
+    # --- publish -------------------------------------------------------------------------
+    def publish(self, s: SwarmState, *, force: bool = False) -> None:
+        """Offer the latest own state; sent at most at ``rate_hz`` (called every agent tick)."""
+        now = self.clock.now()
+        if not force and now - self._last_pos_sent < self.period * 0.999:
+            return
+        self._last_pos_sent = now
+        if not np.all(np.isfinite(s.pos)):
+            return
+        lat, lon, alt = self.origin.to_int7(s.pos)
+        c = self.link.codec
+        ms = int(now * 1000) & 0xFFFFFFFF
+        v = np.nan_to_num(np.asarray(s.vel, dtype=float)) * 100.0
+        vx, vy, vz = (int(max(-32767, min(32767, round(x)))) for x in v)
+        hdg = int(round(math.degrees(math.atan2(v[1], v[0])) % 360 * 100)) if vx or vy else 65535
+        self.link.send(
+            c.global_position_int_encode(
+                ms, lat, lon, int(round(alt * 1000)), int(round(-s.pos[2] * 1000)), vx, vy, vz, hdg
+            )
+        )
+        self.sent += 1
+        if force or now - self._last_named_sent >= self.NAMED_EVERY_S:
+            self._last_named_sent = now
+            self.link.send(c.named_value_float_encode(ms, b"SW_PRIO", float(s.priority)))
+            self.link.send(c.named_value_float_encode(ms, b"SW_HLTH", float(s.health)))
+            self.link.send(c.named_value_int_encode(ms, b"SW_ROLE", int(s.role)))
+            self.link.send(c.named_value_int_encode(ms, b"SW_PHASE", int(s.phase)))
+
+    # --- receive -------------------------------------------------------------------------
+    def _on_message(self, m: Any) -> None:
+        if m.get_srcComponent() != 191:
+            return
+        sid = m.get_srcSystem()
+        if sid == self.sysid:
+            return
+        now = self.clock.now()
+        n = self.neighbours.get(sid)
+        if n is None:
+            n = self.neighbours[sid] = Neighbour(sid)
+        n.t_seen = now
+        mid = m.get_msgId()
+        if mid == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            n.pos = self.origin.from_int7(m.lat, m.lon, m.alt * 1e-3)
+            n.vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
+            n.t_pos = now
+            self.received += 1
+        elif mid == mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
+            name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode()
+            if name == "SW_PRIO":
+                n.priority = float(m.value)
+            elif name == "SW_HLTH":
+                n.health = float(m.value)
+        elif mid == mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT:
+            name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode()
+            if name == "SW_ROLE":
+                n.role = int(m.value)
+            elif name == "SW_PHASE":
+                n.phase = int(m.value)
+
+    def ages(self, now: float) -> dict[int, float]:
+        return _ages(self.neighbours, now)
+
+    def fresh(self, now: float) -> list[Neighbour]:
+        return [n for n in self.neighbours.values() if n.age(now) <= self.stale_after_s]
+
+
+class LocalSwarm:
+    """In-process swarm: every member sees every other's last published state instantly."""
+
+    def __init__(self, hub: dict[int, Neighbour], sysid: int, clock: Clock) -> None:
+        self.hub, self.sysid, self.clock = hub, sysid, clock
+        self.neighbours: dict[int, Neighbour] = _LocalView(hub, sysid)  # type: ignore[assignment]
+
+    @classmethod
+    def group(cls, sysids: list[int], clock: Clock) -> dict[int, LocalSwarm]:
+        hub: dict[int, Neighbour] = {}
+        return {s: cls(hub, s, clock) for s in sysids}
+
+    def publish(self, s: SwarmState, *, force: bool = False) -> None:
+        now = self.clock.now()
+        n = self.hub.get(s.sysid)
+        if n is None:
+            n = self.hub[s.sysid] = Neighbour(s.sysid)
+        n.pos, n.vel = np.asarray(s.pos, dtype=float).copy(), np.asarray(s.vel, dtype=float).copy()
+        n.role, n.priority, n.health, n.phase = s.role, s.priority, s.health, s.phase
+        n.t_pos = n.t_seen = now
+
+    def ages(self, now: float) -> dict[int, float]:
+        return _ages(self.neighbours, now)
+
+    async def start(self) -> LocalSwarm:
+        return self
+
+    async def close(self) -> None:
+        return None
+
+
+class _LocalView(dict):
+    """The hub minus oneself, without copying."""
+
+    def __init__(self, hub: dict[int, Neighbour], me: int) -> None:
+        super().__init__()
+        self._hub, self._me = hub, me
+
+    def items(self):  # type: ignore[override]
+        return ((k, v) for k, v in self._hub.items() if k != self._me)
+
+    def values(self):  # type: ignore[override]
+        return (v for k, v in self._hub.items() if k != self._me)
+
+    def keys(self):  # type: ignore[override]
+        return (k for k in self._hub if k != self._me)
+
+    def __iter__(self):
+        return iter(list(self.keys()))
+
+    def __len__(self) -> int:
+        return len(self._hub) - (1 if self._me in self._hub else 0)
+
+    def get(self, k, default=None):  # type: ignore[override]
+        return default if k == self._me else self._hub.get(k, default)
+
+    def __getitem__(self, k):
+        if k == self._me:
+            raise KeyError(k)
+        return self._hub[k]
+
+    def __contains__(self, k) -> bool:
+        return k != self._me and k in self._hub
