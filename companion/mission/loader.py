@@ -164,8 +164,9 @@ def _friendly(err: dict[str, Any]) -> tuple[Loc, str]:
     if kind == "union_tag_not_found":
         return loc, "needs a 'type:' (sphere, cylinder or polygon)"
     if kind == "too_short":
+        n = ctx.get("min_length")
         return loc, (
-            f"needs at least {ctx.get('min_length')} entries, got {ctx.get('actual_length')}"
+            f"needs at least {n} {'entry' if n == 1 else 'entries'}, got {ctx.get('actual_length')}"
         )
     if kind == "too_long":
         return loc, (
@@ -207,12 +208,14 @@ def _yaml_problem(exc: yaml.YAMLError, path: str) -> Problem:
     line = mark.line + 1 if mark is not None else None
     problem = getattr(exc, "problem", None) or str(exc)
     if isinstance(exc, yaml.constructor.ConstructorError) and "tag" in str(problem):
+        found = re.search(r"'([^']+)'", str(problem))
+        tag = found.group(1) if found else "?"
+        tag = tag.replace("tag:yaml.org,2002:", "!!")
         return Problem(
             path,
             line,
             "",
-            f"YAML tags such as {problem.split('tag')[-1].strip()} are not allowed: "
-            "mission files are plain data (safe loading)",
+            f"the YAML tag {tag} is not allowed: mission files are plain data (safe loading)",
         )
     context = getattr(exc, "context", None)
     text = f"{context}, {problem}" if context else problem

@@ -33,8 +33,9 @@ class Phase:
 
     @property
     def label(self) -> str:
-        where = "formation" if self.index == 0 else f"formation.changes[{self.index - 1}]"
-        return f"{self.shape} formation of {where}"
+        if self.index == 0:
+            return f"{self.shape} formation"
+        return f"{self.shape} formation of formation.changes[{self.index - 1}]"
 
 
 def formation_phases(mission: Mission) -> list[Phase]:

@@ -319,6 +319,8 @@ class _Checker:
             shape, spacing = c.shape or shape, c.spacing or spacing
             specs.append((("formation", "changes", k), shape, spacing, c.offsets, c.allow_overlap))
         leader = m.leader_id()
+        if leader is not None and leader not in m.ids:
+            return None  # reported by vehicles(); the slots cannot be placed without it
         for loc, shp, sp, over, overlap_ok in specs:
             try:
                 off = offsets_for(m, shp, sp, over).copy()

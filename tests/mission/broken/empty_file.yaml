@@ -1,0 +1,3 @@
+# broken: nothing in it
+# expect:  | must be a YAML mapping
+
