@@ -99,7 +99,7 @@ def _flight_check_notes(mission, path: str, err) -> None:
     except Exception:  # noqa: BLE001 - notes only; the run itself already succeeded
         return
     for p in problems:
-        err.print(f"note: {p}", highlight=False, markup=False)
+        err.print(f"note: {p}", highlight=False, markup=False, soft_wrap=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,9 +144,9 @@ def main(argv: list[str] | None = None) -> int:
             res.source = args.mission
             runs.append(res)
     except MissionError as exc:
-        err.print(f"[bold red]rejected[/]: {exc.path}", highlight=False)
+        err.print(f"[bold red]rejected[/]: {exc.path}", highlight=False, soft_wrap=True)
         for problem in exc.problems:
-            err.print(f"  - {problem}", highlight=False, markup=False)
+            err.print(f"  - {problem}", highlight=False, markup=False, soft_wrap=True)
         return 2
     _flight_check_notes(mission, args.mission, err)
     columns = [

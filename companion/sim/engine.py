@@ -62,6 +62,7 @@ class SimResult:
     metrics: dict[str, Any] = field(default_factory=dict)
     wall_time_s: float = 0.0
     source: str | None = None
+    law_object: Any = None  # the law after the run (e.g. a planner's chosen plan)
 
     @property
     def realtime_factor(self) -> float:
@@ -237,7 +238,7 @@ def simulate(
             cmd, clipped = limiter.apply(pos, cmd)
             rec_cmd[k] = cmd
             rec_clip[k] = clipped
-            rec_slot[k] = state.slot_pos
+            rec_slot[k] = _law_slots(out.info, n, state.slot_pos)
             if out.info:
                 _record_info(info, out.info, k, T, n)
             if route_done_time is None and runtime.route_done and len(runtime.waypoints):
@@ -278,6 +279,7 @@ def simulate(
         fence_clipped=rec_clip,
         wall_time_s=wall,
         source=source,
+        law_object=runtime.law,
     )
     result.metrics = compute_metrics(
         times,
@@ -295,6 +297,18 @@ def simulate(
     )
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
     return result
+
+
+def _law_slots(info: dict[str, Any], n: int, default: np.ndarray) -> np.ndarray:
+    """The law's own desired positions when it flies its own reference (IAPF's balance
+    points ``slot_pos``, VGR's ``slot``), else the mission runtime's slots."""
+    for key in ("slot_pos", "slot"):
+        v = info.get(key) if info else None
+        if v is not None:
+            arr = np.asarray(v, dtype=float)
+            if arr.shape == (n, 3):
+                return arr
+    return default
 
 
 def _record_info(info: dict[str, np.ndarray], new: dict[str, Any], k: int, T: int, n: int) -> None:

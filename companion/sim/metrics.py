@@ -90,6 +90,8 @@ def separation_metrics(
         "warning_pairs": [],
         "per_pair": {},
         "separation_series_m": None,
+        "first_collision_time_s": None,
+        "final_min_separation_m": None,
     }
     if n < 2 or len(t) == 0:
         return out
@@ -97,6 +99,14 @@ def separation_metrics(
         return _separation_dense(t, pos, ids, collision_radius, warning_radius, out)
     radius = track_radius if track_radius is not None else 2.0 * warning_radius
     return _separation_tree(t, pos, ids, collision_radius, warning_radius, radius, out)
+
+
+def _first_and_final(t: np.ndarray, global_min: np.ndarray, rc: float) -> dict[str, Any]:
+    hit = np.flatnonzero(global_min < rc)
+    return {
+        "first_collision_time_s": _f(t[hit[0]]) if len(hit) else None,
+        "final_min_separation_m": _f(global_min[-1]),
+    }
 
 
 def _separation_dense(t, pos, ids, rc, rw, out) -> dict[str, Any]:
@@ -127,6 +137,7 @@ def _separation_dense(t, pos, ids, rc, rw, out) -> dict[str, Any]:
         for q, (a, b) in enumerate(zip(iu, ju, strict=True))
     }
     q = int(np.argmin(best))
+    out.update(_first_and_final(t, global_min, rc))
     out.update(
         min_separation_m=_f(best[q]),
         min_separation_time_s=_f(t[best_k[q]]),
@@ -204,6 +215,7 @@ def _separation_tree(t, pos, ids, rc, rw, radius, out) -> dict[str, Any]:
         key(code): {"min_m": _f(d), "time_s": _f(t[kk])} for code, (d, kk) in sorted(best.items())
     }
     km = int(np.argmin(global_min))
+    out.update(_first_and_final(t, global_min, rc))
     # the closest pair at the global minimum, if it was within the tracking radius
     pair = None
     if best:

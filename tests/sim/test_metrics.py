@@ -43,6 +43,10 @@ def test_min_separation_time_and_collision_events() -> None:
     assert m["warning_intrusions"] == 2
     assert m["collision_pairs"] == ["1-2"]
     assert m["duration_s"] == pytest.approx(20.0)
+    # first below 1 m: 5 cos(x) + 5.5 < 1 first at the sample after t = 5 - acos(0.9)*10/(2 pi)
+    first = 5.0 - math.acos(0.9) * 10 / (2 * math.pi)
+    assert first <= m["first_collision_time_s"] < first + 0.05 + 1e-9
+    assert m["final_min_separation_m"] == pytest.approx(10.5)
 
 
 def test_pair_inside_at_start_counts_once_and_far_pairs_none() -> None:
