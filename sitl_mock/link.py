@@ -77,10 +77,23 @@ class VehicleLink:
             self.mav.buf = bytearray()
             self.mav.buf_index = 0
             return []
+        mav = self.mav
+        if len(mav.buf) - mav.buf_index > 0:
+            # UDP carries whole frames: a partial frame left over is junk, and keeping it
+            # would swallow the start of the next datagram.
+            self._bad(f"{len(mav.buf) - mav.buf_index} trailing bytes of a truncated frame")
+            mav.buf = bytearray()
+            mav.buf_index = 0
+            mav.expected_length = mavlink2.HEADER_LEN_V1 + 2
+            mav.have_prefix_error = False
         good: list[mavlink2.MAVLink_message] = []
         for m in msgs:
-            if m.get_type() == "BAD_DATA":
+            mtype = m.get_type()
+            if mtype == "BAD_DATA":
                 self._bad(getattr(m, "reason", "bad data"))
+            elif mtype.startswith("UNKNOWN_"):
+                # an id outside the dialect: its CRC cannot be checked, PX4 drops it too
+                self._bad(f"unknown message id ({mtype})")
             else:
                 good.append(m)
         st.rx_messages += len(good)
