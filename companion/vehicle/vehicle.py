@@ -328,7 +328,7 @@ class Vehicle:
         if self.telemetry.flight_mode in (FlightMode.MISSION, FlightMode.RTL):
             await self.set_mode(FlightMode.HOLD)  # as MAVSDK: never arm into a running mission
         await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, NAN, NAN, NAN, NAN, NAN, NAN)
-        await self.wait_until(lambda t: t.armed, 3.0, "armed")
+        await self.wait_until(lambda t: t.armed, 4.0, "armed")
 
     async def disarm(self) -> None:
         await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, NAN, NAN, NAN, NAN, NAN, NAN)
@@ -356,7 +356,7 @@ class Vehicle:
     async def hold(self) -> None:
         await self.set_mode(FlightMode.HOLD)
 
-    async def set_mode(self, mode: FlightMode | str, *, confirm_timeout_s: float = 3.0) -> None:
+    async def set_mode(self, mode: FlightMode | str, *, confirm_timeout_s: float = 4.0) -> None:
         """DO_SET_MODE with PX4's custom mode; last ACK wins; confirmed from HEARTBEAT."""
         mode = parse_mode(mode)
         main, sub = main_sub(mode)

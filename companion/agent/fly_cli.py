@@ -1,0 +1,119 @@
+"""``companion fly``: every vehicle of a mission, one agent each, in one process."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from companion.agent.options import add_failsafe_args, failsafe_from_args
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="companion fly", description=__doc__)
+    p.add_argument("mission", type=Path, metavar="MISSION.yaml")
+    p.add_argument(
+        "--connect-base",
+        type=int,
+        default=14540,
+        help="agent i listens on udpin://:BASE+i (PX4 SITL's offboard link; default 14540)",
+    )
+    p.add_argument(
+        "--no-mock",
+        action="store_true",
+        help="do not start the in-process mock fleet (fly real PX4 SITL instances)",
+    )
+    p.add_argument("--fleet-bind-base", type=int, default=14580, help="mock vehicle i binds BASE+i")
+    p.add_argument("--gcs-bind-base", type=int, default=18570, help="mock GCS links bind BASE+i")
+    p.add_argument("--swarm-base", type=int, default=15540, help="agent i's swarm bus port BASE+i")
+    p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the metrics")
+    p.add_argument("--log-dir", type=Path, default=None, help=".tlog + per-tick CSV per vehicle")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="mock fleet parameter override (repeatable)",
+    )
+    p.add_argument("-v", "--verbose", action="store_true")
+    add_failsafe_args(p)
+    return p  # fmt: skip
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    def f(x: Any, unit: str = "") -> str:
+        return "n/a" if x is None else (f"{x:.2f}{unit}" if isinstance(x, float) else f"{x}{unit}")
+
+    print(
+        f"mission {s['mission']}: flown by {len(s['agents'])} agents in {f(s.get('duration_s'), ' s')}"
+    )
+    print(
+        f"  minimum separation  {f(s.get('min_separation_m'), ' m')} at t = {f(s.get('min_separation_time_s'), ' s')}"
+        f"  (warning radius {f(s.get('warning_radius_m'), ' m')})"
+    )
+    print(f"  collisions          {s.get('collisions')}")
+    print(f"  formation error RMS {f(s.get('formation_error_rms_m'), ' m')}")
+    for vid, r in s["agents"].items():
+        print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped)")  # fmt: skip
+
+
+def _params(items: list[str]) -> dict[str, float]:
+    out = {}
+    for it in items:
+        name, sep, val = it.partition("=")
+        if not sep:
+            raise ValueError(f"--param {it!r}: expected NAME=VALUE")
+        try:
+            out[name.strip()] = float(val) if "." in val or "e" in val.lower() else int(val)
+        except ValueError:
+            raise ValueError(f"--param {it!r}: value {val!r} is not a number") from None
+    return out
+
+
+async def _fly(a: argparse.Namespace) -> int:
+    from companion.agent.fly import FlyOptions, fly
+    from companion.mission.loader import load_mission
+
+    mission = load_mission(a.mission)
+    o = FlyOptions(
+        connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
+        gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
+        fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
+    )  # fmt: skip
+    task = asyncio.ensure_future(fly(mission, o))
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, task.cancel)
+    try:
+        report = await task
+    except asyncio.CancelledError:
+        print("companion fly: interrupted; vehicles commanded to hold/land", file=sys.stderr)
+        return 130
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+    s = report.summary()
+    print_summary(s)
+    if a.json:
+        a.json.write_text(json.dumps(s, indent=2, default=float))
+    ok = all(r.outcome == "completed" for r in report.results) and not s.get("collisions")
+    return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")  # fmt: skip
+    from companion.link.loop import run
+    from companion.mission.loader import MissionError
+
+    try:
+        return run(_fly(a))
+    except (MissionError, ValueError, OSError) as exc:
+        print(f"companion fly: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,86 @@
+"""Command-line options shared by ``companion run`` and ``companion fly``."""
+
+from __future__ import annotations
+
+import argparse
+
+from companion.safety.failsafe import FailsafeConfig
+
+
+def add_failsafe_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("failsafes")
+    g.add_argument(
+        "--telemetry-stale",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="own position older than this: stop setpoints, hold (default 0.5)",
+    )
+    g.add_argument(
+        "--neighbour-stale",
+        type=float,
+        default=None,
+        metavar="S",
+        help="neighbour older than this is stale (default: mission safety.neighbour_timeout)",
+    )
+    g.add_argument(
+        "--neighbour-keep",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="avoid a stale neighbour's last known state this long, then it is lost",
+    )
+    g.add_argument(
+        "--neighbour-lost",
+        choices=("widen", "hold"),
+        default=None,
+        help="when a neighbour is lost (default: mission safety.neighbour_lost_action)",
+    )
+    g.add_argument(
+        "--widen-factor",
+        type=float,
+        default=2.0,
+        help="lost neighbour guard radius = factor x min_separation (default 2)",
+    )
+    g.add_argument(
+        "--on-signal",
+        choices=("hold", "land"),
+        default="hold",
+        help="SIGINT/SIGTERM: hold (default) or land, then exit",
+    )
+    g.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
+
+
+def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
+    stale = a.neighbour_stale if a.neighbour_stale is not None else mission.safety.neighbour_timeout
+    keep = max(a.neighbour_keep, stale)
+    return FailsafeConfig(
+        telemetry_stale_s=a.telemetry_stale,
+        neighbour_stale_s=stale,
+        neighbour_keep_s=keep,
+        neighbour_forget_s=max(60.0, keep),
+        neighbour_lost_action=a.neighbour_lost or mission.safety.neighbour_lost_action,
+        widen_factor=a.widen_factor,
+        on_signal=a.on_signal,
+    )
+
+
+def parse_peers(text: str | None) -> list[tuple[str, int]]:
+    """'127.0.0.1:15541,10.0.0.2:15540' -> [(host, port), ...] (ValueError naming the bad one)."""
+    out: list[tuple[str, int]] = []
+    for part in (text or "").split(","):
+        part = part.strip()
+        if not part:
+            continue
+        host, sep, port = part.rpartition(":")
+        if not sep or not host:
+            raise ValueError(f"peer {part!r}: expected host:port")
+        try:
+            p = int(port)
+        except ValueError:
+            raise ValueError(f"peer {part!r}: port {port!r} is not a number") from None
+        if not 1 <= p <= 65535:
+            raise ValueError(f"peer {part!r}: port out of range")
+        out.append((host, p))
+    return out

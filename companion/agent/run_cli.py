@@ -1,0 +1,136 @@
+"""``companion run``: one agent for one vehicle (on a companion computer, or next to SITL)."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+
+from companion.agent.options import add_failsafe_args, failsafe_from_args, parse_peers
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="companion run", description=__doc__)
+    p.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="udpin://0.0.0.0:14540 | udpout://host:port | tcp://host:port | serial:///dev/ttyAMA0:921600",
+    )
+    p.add_argument("--mission", required=True, type=Path, metavar="MISSION.yaml")
+    p.add_argument(
+        "--vehicle",
+        required=True,
+        type=int,
+        metavar="ID",
+        help="mission vehicle id = MAVLink sysid",
+    )
+    p.add_argument(
+        "--peers", default="", metavar="HOST:PORT,...", help="swarm bus peers (other agents)"
+    )
+    p.add_argument(
+        "--swarm-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="swarm bus UDP port to bind (default 15540 + ID - 1)",
+    )
+    p.add_argument("--no-upload", action="store_true", help="do not upload mission/geofence items")
+    p.add_argument(
+        "--sync-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="wait this long for every peer to be airborne before the formation starts",
+    )
+    p.add_argument("--log-dir", type=Path, default=Path("logs"), help=".tlog and per-tick CSV here")
+    p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the result")
+    p.add_argument("-v", "--verbose", action="store_true")
+    add_failsafe_args(p)
+    return p  # fmt: skip
+
+
+async def _run(a: argparse.Namespace) -> int:
+    from companion.agent.agent import Agent, AgentConfig, Phase
+    from companion.agent.swarm import SwarmBus
+    from companion.link.mavlink_link import MavLink
+    from companion.mission.loader import load_mission
+    from companion.vehicle.vehicle import Vehicle
+
+    mission = load_mission(a.mission)
+    if a.vehicle not in mission.ids:
+        print(
+            f"companion run: vehicle {a.vehicle} is not in {a.mission} (ids {mission.ids})",
+            file=sys.stderr,
+        )
+        return 2
+    fs = failsafe_from_args(a, mission)
+    peers = parse_peers(a.peers)
+    link = await MavLink(a.connect, sysid=a.vehicle).start()
+    swarm = None
+    if peers or a.swarm_port:
+        swarm = await SwarmBus(
+            a.vehicle, mission.origin.geo(), port=a.swarm_port or 15540 + a.vehicle - 1,
+            peers=peers, stale_after_s=fs.neighbour_stale_s,
+        ).start()  # fmt: skip
+    others = [i for i in mission.ids if i != a.vehicle]
+
+    async def gate() -> None:
+        # start together: every peer airborne and waiting (or the timeout passes)
+        loop = asyncio.get_running_loop()
+        end = loop.time() + a.sync_timeout
+        while loop.time() < end:
+            ready = [
+                i
+                for i in others
+                if swarm and i in swarm.neighbours and swarm.neighbours[i].phase >= Phase.WAIT
+            ]
+            if len(ready) == len(others):
+                return
+            await asyncio.sleep(0.1)
+        logging.warning(
+            "start gate: not every peer ready after %.0f s; starting anyway", a.sync_timeout
+        )
+
+    vehicle = Vehicle(link, a.vehicle)
+    cfg = AgentConfig(
+        vehicle_id=a.vehicle, rate_hz=a.rate, failsafe=fs, upload=not a.no_upload, log_dir=a.log_dir
+    )
+    agent = Agent(
+        mission, vehicle, config=cfg, swarm=swarm, start_gate=gate if swarm and others else None
+    )
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, agent.request_stop, signal.Signals(sig).name)
+    try:
+        result = await agent.run()
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+        vehicle.close()
+        if swarm is not None:
+            await swarm.close()
+        await link.close()
+    print(f"vehicle {result.vehicle_id}: {result.outcome} ({result.reason}); {result.ticks} ticks, "
+          f"{result.overruns} overruns, {result.clips} clipped setpoints")  # fmt: skip
+    if a.json:
+        a.json.write_text(json.dumps(result.__dict__ | {"tick_cost_s": None}, indent=2))
+    return 0 if result.outcome in ("completed", "signal") else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")  # fmt: skip
+    from companion.link.loop import run
+    from companion.mission.loader import MissionError
+
+    try:
+        return run(_run(a))
+    except (MissionError, ValueError, OSError) as exc:
+        print(f"companion run: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,25 @@
+"""``make demo``: the mock fleet (3 vehicles) plus ``companion fly`` on missions/demo.yaml.
+
+Prints the flight summary with the minimum separation; the .tlog and per-tick CSV of every
+vehicle land in ``logs/demo/``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DEMO = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+
+
+def main(argv: list[str] | None = None) -> int:
+    from companion.agent.fly_cli import main as fly_main
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    mission = str(DEMO)
+    print(f"demo: starting a 3-vehicle mock fleet and one agent per vehicle on {DEMO.name} ...")
+    return fly_main([mission, "--log-dir", "logs/demo", *args])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

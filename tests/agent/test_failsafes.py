@@ -1,0 +1,211 @@
+"""Each agent failsafe, decided tick by tick against a stub vehicle on a ManualClock.
+
+The stub records what the agent sends and commands; telemetry is set by the test, so every
+verdict is deterministic. The live behaviour (real UDP, the mock) is in test_fly.py.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from companion.agent.agent import Agent, AgentConfig, Phase
+from companion.agent.swarm import LocalSwarm, SwarmState
+from companion.clock import ManualClock
+from companion.mission.loader import load_mission
+from companion.safety.failsafe import Action, FailsafeConfig, Verdict
+from companion.vehicle.modes import FlightMode
+from companion.vehicle.telemetry import Telemetry
+
+MISSION = Path(__file__).with_name("quick_line.yaml")
+
+
+class StubLink:
+    def add_raw_hook(self, fn):
+        return lambda: None
+
+
+class StubVehicle:
+    """Just what the agent touches; commands are recorded, never sent."""
+
+    def __init__(self, clock: ManualClock, sysid: int) -> None:
+        self.clock, self.sysid, self.link = clock, sysid, StubLink()
+        self.telemetry = Telemetry(sysid)
+        self.setpoints: list[tuple[float, float, float]] = []
+        self.commands: list[str] = []
+
+    def set_velocity_ned(self, vn, ve, vd, yaw_rad=None, yaw_rate=0.0) -> None:
+        self.setpoints.append((vn, ve, vd))
+
+    async def hold(self) -> None:
+        self.commands.append("hold")
+
+    async def land(self) -> None:
+        self.commands.append("land")
+
+    async def return_to_launch(self) -> None:
+        self.commands.append("rtl")
+
+
+def place(v: StubVehicle, origin, ned, now: float, mode=FlightMode.OFFBOARD) -> None:
+    t = v.telemetry
+    lat, lon, alt = origin.to_geodetic(np.asarray(ned, dtype=float))
+    t.lat_deg, t.lon_deg, t.alt_amsl_m = float(lat), float(lon), float(alt)
+    t.t_global = t.t_local = now
+    t.velocity_ned = (0.0, 0.0, 0.0)
+    t.flight_mode, t.armed = mode, True
+
+
+def make(vid: int = 2, fs: FailsafeConfig | None = None, law_params=None):
+    mission = load_mission(MISSION)
+    clock = ManualClock(100.0)
+    swarms = LocalSwarm.group(mission.ids, clock)
+    v = StubVehicle(clock, vid)
+    cfg = AgentConfig(vehicle_id=vid, failsafe=fs or FailsafeConfig(), law_params=law_params)
+    agent = Agent(mission, v, config=cfg, swarm=swarms[vid], clock=clock)  # type: ignore[arg-type]
+    agent.phase = Phase.FORMATION
+    return mission, clock, swarms, v, agent
+
+
+def publish(swarms, vid: int, ned, phase: int = Phase.FORMATION) -> None:
+    swarms[vid].publish(SwarmState(vid, np.asarray(ned, float), np.zeros(3), phase=phase))
+
+
+def fly_ready(mission, clock, swarms, v, own=(0.0, 6.0, -4.0)) -> None:
+    place(v, mission.origin.geo(), own, clock.now())
+    publish(swarms, 1, (0.0, 0.0, -4.0))
+    publish(swarms, 3, (0.0, -6.0, -4.0))
+
+
+def test_normal_tick_sends_one_finite_setpoint() -> None:
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    assert len(v.setpoints) == 1 and all(math.isfinite(x) for x in v.setpoints[0])
+
+
+def test_own_telemetry_stale_stops_and_holds() -> None:
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    clock._now += 0.8  # no position for 0.8 s > 0.5 s
+    publish(swarms, 1, (0.0, 0.0, -4.0))
+    publish(swarms, 3, (0.0, -6.0, -4.0))
+    verdict = agent._tick(0.8)
+    assert verdict is not None and verdict.action is Action.HOLD and "stale" in verdict.reason
+    assert len(v.setpoints) == 1  # nothing sent on the failing tick
+
+
+async def test_finish_on_failsafe_commands_hold() -> None:
+    mission, clock, swarms, v, agent = make()
+    v.telemetry.armed = True
+    res = await agent._finish(Verdict(Action.HOLD, "own telemetry stale"))
+    assert res.outcome == "failsafe" and v.commands == ["hold"]
+
+
+@pytest.mark.parametrize("bad", ["raise", "nan"])
+def test_law_failure_stops_and_holds(bad: str) -> None:
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+
+    def broken(state, who=None):
+        if bad == "raise":
+            raise RuntimeError("boom")
+        out = type("O", (), {})()
+        out.velocity, out.yaw = np.array([[math.nan, 0.0, 0.0]]), None
+        return out
+
+    agent.runtime.law.compute = broken  # type: ignore[method-assign]
+    verdict = agent._tick(0.0)
+    assert verdict is not None and verdict.action is Action.HOLD
+    assert "guidance failed" in verdict.reason
+    assert v.setpoints == []
+
+
+async def test_operator_mode_change_wins() -> None:
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    v.telemetry.flight_mode = FlightMode.LAND  # a ground station switched to Land
+    verdict = agent._tick(0.05)
+    assert verdict is not None and verdict.action is Action.YIELD
+    res = await agent._finish(verdict)
+    assert res.outcome == "operator"
+    assert v.commands == [] and len(v.setpoints) == 1  # stood down, commanded nothing
+
+
+def test_geofence_clips_setpoint_and_counts() -> None:
+    mission, clock, swarms, v, agent = make(vid=1)
+    # leader next to the north fence (x = 70) flying toward its waypoint far north
+    agent.runtime.waypoints = np.array([[200.0, 0.0, -4.0]])
+    place(v, mission.origin.geo(), (69.0, 0.0, -4.0), clock.now())
+    publish(swarms, 2, (60.0, 6.0, -4.0))
+    publish(swarms, 3, (60.0, -6.0, -4.0))
+    assert agent._tick(0.0) is None
+    assert v.setpoints[-1][0] <= 1.0 / agent.limits.limiter.lookahead_s + 1e-6
+    assert agent.limits.fence_clips == 1
+
+
+def test_altitude_ceiling_clips_climb() -> None:
+    mission, clock, swarms, v, agent = make(vid=1)
+    agent.runtime.waypoints = np.array([[10.0, 0.0, -60.0]])  # a waypoint above the 20 m ceiling
+    place(v, mission.origin.geo(), (0.0, 0.0, -19.9), clock.now())
+    assert agent._tick(0.0) is None
+    assert -v.setpoints[-1][2] <= 0.1 / agent.limits.limiter.lookahead_s + 1e-6
+
+
+def test_stale_neighbour_avoided_then_lost_widens_guard() -> None:
+    fs = FailsafeConfig(neighbour_stale_s=0.5, neighbour_keep_s=2.0, neighbour_lost_action="widen")
+    mission, clock, swarms, v, agent = make(vid=2, fs=fs)
+    fly_ready(mission, clock, swarms, v)
+    publish(swarms, 3, (0.0, 7.5, -4.0))  # vehicle 3 right next to us, then it goes silent
+    for k in range(5):  # 3 s: stale after 0.5 s, lost after 2 s
+        clock._now += 0.6
+        place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+        publish(swarms, 1, (0.0, 0.0, -4.0))
+        assert agent._tick(0.6 * (k + 1)) is None
+    # lost: guard radius widened to 2 x min_separation (8 m) around its last known position,
+    # so no velocity component toward it (it is due east of us) remains
+    assert v.setpoints[-1][1] <= 1e-9
+    assert agent.limits.guard_clips >= 1
+
+
+def test_neighbour_lost_hold_when_configured() -> None:
+    fs = FailsafeConfig(neighbour_stale_s=0.5, neighbour_keep_s=1.0, neighbour_lost_action="hold")
+    mission, clock, swarms, v, agent = make(vid=2, fs=fs)
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    clock._now += 1.5
+    place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+    publish(swarms, 1, (0.0, 0.0, -4.0))  # vehicle 3 silent for 1.5 s
+    verdict = agent._tick(1.5)
+    assert verdict is not None and verdict.action is Action.HOLD and "[3]" in verdict.reason
+
+
+@pytest.mark.parametrize("on_signal", ["hold", "land"])
+async def test_signal_stops_with_configured_action(on_signal: str) -> None:
+    mission, clock, swarms, v, agent = make(fs=FailsafeConfig(on_signal=on_signal))
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    agent.request_stop("SIGTERM")
+    verdict = agent._tick(0.05)
+    assert verdict is not None
+    res = await agent._finish(verdict)
+    assert res.outcome == "signal" and v.commands == [on_signal]
+
+
+def test_bad_failsafe_config_names_field() -> None:
+    with pytest.raises(ValueError, match="telemetry_stale_s"):
+        FailsafeConfig(telemetry_stale_s=-1)
+    with pytest.raises(ValueError, match="neighbour_lost_action"):
+        FailsafeConfig(neighbour_lost_action="pray")
+
+
+def test_vehicle_not_in_mission_rejected() -> None:
+    mission = load_mission(MISSION)
+    clock = ManualClock()
+    with pytest.raises(ValueError, match="vehicle 9 is not in mission"):
+        Agent(mission, StubVehicle(clock, 9), config=AgentConfig(vehicle_id=9), clock=clock)  # type: ignore[arg-type]
