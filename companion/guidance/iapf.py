@@ -224,9 +224,10 @@ class _VirtualLeaderLaw(GuidanceLaw):
         """x*_i: each slot relative to the reference, as the mission geometry sets it."""
         return np.asarray(state.slot_pos, dtype=float) - np.asarray(state.ref_pos, dtype=float)
 
-    def _info(self, led: _Leader, x_b: np.ndarray) -> dict:
+    def _info(self, led: _Leader, x_b: np.ndarray, pos: np.ndarray) -> dict:
         return {
             "slot_pos": x_b,  # the balance points this law steers to (its own leader)
+            "slot_error_m": np.linalg.norm(pos - x_b, axis=1),  # |x_i - x_b| per row
             "leader_pos": led.x.copy(),
             "leader_vel": led.v.copy(),
             "loop_force": led.loop_active,
@@ -285,7 +286,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
             v_d = v_d + led.a * h
         self._remember(state, w, vel[w], v[w])
         x_b = led.x[None, :] + x_star[w]
-        return GuidanceOutput(velocity=v[w].copy(), info=self._info(led, x_b))
+        return GuidanceOutput(velocity=v[w].copy(), info=self._info(led, x_b, pos[w]))
 
     def _accel(
         self,
@@ -408,4 +409,4 @@ class TraditionalAPF(_VirtualLeaderLaw):
         if p.avoidance:
             v = v + p.k_rep * self.repulsion_forces(pos, w, p.alpha3, p.d_safe)
             v = v + p.k_obs * self.obstacle_forces(state, pos[w], p.alpha4, p.d_o)
-        return GuidanceOutput(velocity=_saturate(v, p.max_speed), info=self._info(led, x_b))
+        return GuidanceOutput(velocity=_saturate(v, p.max_speed), info=self._info(led, x_b, pos[w]))
