@@ -61,7 +61,13 @@ geofence:                    # PX4 geofence: keep everybody in this box, 30 m ce
 guidance:
   law: vvf                   # velocity vector field (velocity-vector-field-anti-collision.txt)
   rate_hz: 20.0
-  params: {}                 # the paper's defaults; see docs/guidance/vvf.md for small-drone tuning
+  params:                    # the paper's distances are for 100 m spacing: scaled down 10x
+    s1: 10.0                 # m: the leader brakes onto a waypoint inside this
+    sm: 30.0                 # m: waypoint detection distance
+    d_tmax: 5.0              # m: follower traction saturates beyond this slot error
+    r_max: 8.0               # m: threat radius, avoidance acts inside it
+    b1: 2.0                  # m: warning radius between drones
+    b2: 2.0                  # m: warning radius around the leader
 
 safety:
   collision_radius: 1.0      # closer than this counts as a collision
@@ -70,4 +76,4 @@ safety:
 
 takeoff_altitude: 10.0
 end_action: land
-duration: 90.0               # s of simulated time
+duration: 60.0               # s of simulated time

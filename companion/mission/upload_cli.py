@@ -33,17 +33,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=10.0, help="s to wait for each vehicle")
     ap.add_argument("--no-progress", action="store_true", help="plain output (logs, CI)")
     a = ap.parse_args(argv)
-    err = Console(stderr=True)
     mission, problems = check_file(a.mission)
     for p in problems:
         print(str(p), file=sys.stderr)
     if mission is None or errors(problems):
-        err.print(f"{a.mission}: invalid mission, nothing uploaded")
+        print(f"{a.mission}: invalid mission, nothing uploaded", file=sys.stderr)
         return 1
     try:
         connections = resolve_connections(mission, a.connect)
     except ConnectionSpecError as exc:
-        err.print(str(exc))
+        print(str(exc), file=sys.stderr)
         return 2
     out = Console()
     if a.no_progress or not out.is_terminal:

@@ -16,14 +16,14 @@ import numpy as np
 
 from companion.guidance import GuidanceError, law_class
 from companion.guidance.base import Obstacles
-from companion.guidance.formation import min_slot_separation, topology
+from companion.guidance.formation import body_to_world, min_slot_separation, topology
 from sitl_mock.dynamics import FixedWingModel, MulticopterModel
 
 from .loader import MissionError, load_mission
 from .problems import LineIndex, Loc, Problem, loc_to_field
 from .runtime import INF_TOP, obstacles_ned, offsets_for
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
-from .slots import SlotPlan, arrival_times, slot_plan
+from .slots import SlotPlan, arrival_times, route_start_heading, route_start_ned, slot_plan
 
 AIRFRAME_MODELS = {"multicopter": MulticopterModel, "fixed_wing": FixedWingModel}
 TOPOLOGIES = ("all_to_all", "bidirectional_leader_follower", "leader_follower", "ring", "graph")
@@ -214,8 +214,11 @@ class _Checker:
     def route(self, plan: SlotPlan | None) -> None:
         m = self.m
         wps = m.route.waypoints
-        if not wps and not any(v.goal is not None for v in m.vehicles):
-            self.r.warn(("route", "waypoints"), "the mission has no waypoints and no goals")
+        if not wps and not m.formation.changes and not any(v.goal is not None for v in m.vehicles):
+            self.r.warn(
+                ("route", "waypoints"),
+                "no route waypoints and no vehicle goals: the guidance law must bring its own targets",
+            )
         if m.route.start is not None and m.leader_id() is not None:
             self.r.warn(
                 ("route", "start"), "ignored: the route starts at the leader vehicle's position"
@@ -226,8 +229,25 @@ class _Checker:
             _Point(("route", "waypoints", j, "pos"), f"waypoint {j}", plan.route[j])
             for j in range(len(wps))
         ]
-        if m.route.start is not None and m.leader_id() is None:
-            pts.append(_Point(("route", "start"), "the route start", neu_to_ned(m.route.start)[0]))
+        if m.leader_id() is None:
+            # a virtual leader's formation is already in place at the route's start; with no
+            # waypoints every formation (changes by time) is flown about that point
+            start = route_start_ned(m)
+            yaw = route_start_heading(m)
+            loc: Loc = ("route", "start") if m.route.start is not None else ("formation",)
+            if m.route.start is not None:
+                pts.append(_Point(loc, "the route start", start))
+            phases = plan.phases if not wps else plan.phases[:1]
+            for ph in phases:
+                slots = body_to_world(start, yaw, ph.offsets)
+                for vi, vid in enumerate(plan.ids):
+                    pts.append(
+                        _Point(
+                            ph.loc if not wps else loc,
+                            f"vehicle {vid}'s slot in the {ph.label} about the route start",
+                            slots[vi],
+                        )
+                    )
         leader = m.leader_id()
         for vi, vid in enumerate(plan.ids):
             if vid == leader:
@@ -373,7 +393,10 @@ class _Checker:
             known = {f.name for f in dataclasses.fields(cls)}
             over = {k: v for k, v in m.dynamics.get(af, {}).items() if k in known}
             models[af] = cls(**over)
-        requested: list[tuple[Loc, float]] = [(("route", "speed"), m.route.speed)]
+        # the route's cruise speed only matters if there is a route to fly (planners use goals)
+        requested: list[tuple[Loc, float]] = (
+            [(("route", "speed"), m.route.speed)] if m.route.waypoints else []
+        )
         requested += [
             (("route", "waypoints", j, "speed"), w.speed)
             for j, w in enumerate(m.route.waypoints)

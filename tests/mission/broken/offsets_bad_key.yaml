@@ -1,5 +1,5 @@
 # broken: custom offsets keyed by a name, not an id
-# expect: formation.offsets | vehicle id
+# expect: formation.offsets.bob | must be a vehicle id
 name: offsets_bad_key
 vehicles:
   - {id: 1, role: leader, start: [0.0, 0.0, 0.0]}
