@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
 from companion.vehicle.mission_item import (
@@ -538,3 +540,65 @@ def test_has_valid_mission_rejects_jump_to_missing_item():
 def test_constructor_rejects_bad_ids():
     with pytest.raises(ValueError, match="sysid"):
         MissionServer(lambda m: None, 0, 1)
+
+
+# ---------------------------------------------------------------- property: lossy uploads
+
+
+class LossyWire(Wire):
+    """Wire whose datagrams are dropped by a seeded coin, both directions."""
+
+    def __init__(self, rnd, loss: float) -> None:
+        self.rnd, self.loss = rnd, loss
+        super().__init__()
+
+    def _deliver(self, msg) -> None:
+        if self.rnd.random() >= self.loss:
+            super()._deliver(msg)
+
+    def send(self, msg) -> bool:
+        if self.rnd.random() < self.loss:
+            return False
+        return super().send(msg)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(1, 25),
+    st.floats(0.0, 0.5),
+    st.randoms(use_true_random=False),
+)
+def test_lossy_upload_is_all_or_nothing_and_completes_with_client_retries(n, loss, rnd):
+    w = LossyWire(rnd, loss)
+    old = mission(3)
+    w.srv.store(MISSION_TYPE_MISSION, old)
+    new = [wp(i, dn=10 * i, alt=5.0 + i) for i in range(n)]
+    w.count(n)
+    last_sent, last_item, result, restarts = w.now, None, None, 0
+    for _ in range(4000):  # 0.05 s steps: at most 200 s of virtual time
+        stored = w.srv.items()
+        assert stored == old or stored == new  # never a half-applied list
+        for m in w.take():
+            if m.get_type() == "MISSION_ACK" and m.type == ms.ACCEPTED:
+                result = m.type
+            elif m.get_type() == "MISSION_ACK":  # e.g. the vehicle timed out: start again
+                restarts += 1
+                w.count(n)
+                last_item, last_sent = None, w.now
+            else:
+                assert m.get_type() == "MISSION_REQUEST_INT"
+                last_item = m.seq
+                w.item(new[m.seq])
+                last_sent = w.now
+        if result is not None:
+            break
+        if w.now - last_sent > 0.6:  # client timeout: repeat what it sent last
+            if last_item is None:
+                w.count(n)
+            else:
+                w.item(new[last_item])
+            last_sent = w.now
+        w.tick(0.05)
+    assert result == ms.ACCEPTED
+    assert w.srv.items() == new
+    assert restarts <= 5
