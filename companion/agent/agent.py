@@ -86,7 +86,9 @@ class AgentResult:
     overruns: int = 0
     clips: int = 0
     formation_time_s: float = 0.0
-    tick_cost_s: list[float] = field(default_factory=list)
+    landed: bool = False  # disarmed when the agent finished
+    max_altitude_m: float = 0.0
+    changes: list[tuple[float, str]] = field(default_factory=list)  # formation changes seen
 
 
 class Agent:
@@ -130,6 +132,7 @@ class Agent:
         self.tick_costs: list[float] = []
         self.overruns = 0
         self.ticks = 0
+        self.max_altitude = 0.0
         self._stop_reason: str | None = None
         self._stop_event = asyncio.Event()
         self._t0 = 0.0
@@ -317,6 +320,8 @@ class Agent:
         if tel.flight_mode is not FlightMode.OFFBOARD:
             return Verdict(Action.YIELD, f"mode changed to {tel.flight_mode.value} by operator/PX4")
         pos, vel, age = self.own_state()
+        if -pos[2] > self.max_altitude:
+            self.max_altitude = float(-pos[2])
         v = check_own_telemetry(self.fs, age)
         if v.stop:
             return v
@@ -448,6 +453,9 @@ class Agent:
             overruns=self.overruns,
             clips=self.limits.clips,
             formation_time_s=(self.setpoint_times[-1] - self._t0) if self.setpoint_times else 0.0,
+            landed=not self.vehicle.telemetry.armed,
+            max_altitude_m=self.max_altitude,
+            changes=list(self.runtime.change_log),
         )
 
     # --- logs ----------------------------------------------------------------------------------

@@ -94,6 +94,9 @@ class FlyReport:
                 "ticks": r.ticks,
                 "overruns": r.overruns,
                 "clips": r.clips,
+                "landed": r.landed,
+                "max_altitude_m": round(r.max_altitude_m, 2),
+                "formation_changes": [[round(t, 2), shape] for t, shape in r.changes],
             }
             for r in self.results
         }
