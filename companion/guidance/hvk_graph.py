@@ -266,7 +266,7 @@ def k_shortest_paths(
     if cg.graph.number_of_edges() == 0:
         raise GuidanceError("hvk: the corridor graph is empty (no threat-free Voronoi edge)")
     g = cg.graph.copy()
-    s_node, t_node = ("start", label), ("target", label)
+    s_node, t_node = "start", "target"
     opts = dict(k=k, form=form, clearance=clearance, count=link_count)
     link_endpoint(cg, g, s_node, start, what=f"start{label}", **opts)
     link_endpoint(cg, g, t_node, target, what=f"target{label}", **opts)

@@ -156,6 +156,7 @@ class VehiclePlan:
     load_factor: float  # n needed for the arcs at the assigned speed
     arrival_set: list[Interval]  # S_i
     planned_length: float = 0.0  # the R_min-smoothed length the window S was computed from
+    candidate_lengths: list[float] = field(default_factory=list)  # flown (R_min) per candidate
 
     @property
     def cumulative(self) -> np.ndarray:
@@ -183,20 +184,35 @@ class CooperativePlan:
         raise GuidanceError(f"hvk: vehicle {vid} has no plan")
 
     def summary(self) -> list[dict]:
-        return [
-            {
-                "id": v.id,
-                "path_index": v.chosen,
-                "nodes": list(v.candidates[v.chosen].nodes),
-                "length_km": v.length / 1000.0,
-                "speed_mps": v.speed,
-                "arrival_s": self.arrival_time,
-                "turn_radius_m": v.turn_radius,
-                "candidate_lengths_km": [c.length / 1000.0 for c in v.candidates],
-                "candidate_costs": [c.cost for c in v.candidates],
-            }
-            for v in self.vehicles
-        ]
+        """JSON-ready per-vehicle table (the simulator's report reads it).
+
+        ``path_index`` is the chosen candidate's place in the K-shortest (cost) order, from 0;
+        ``length_rank`` its rank by flown length among the candidates, from 1.
+        """
+        out = []
+        for v in self.vehicles:
+            flown = v.candidate_lengths or [c.length for c in v.candidates]
+            rank = 1 + sum(1 for ln in flown if ln < flown[v.chosen] - 1e-6)
+            out.append(
+                {
+                    "id": int(v.id),
+                    "path_index": int(v.chosen),
+                    "length_rank": int(rank),
+                    "nodes": [
+                        n if isinstance(n, str) else int(n) for n in v.candidates[v.chosen].nodes
+                    ],
+                    "length_km": float(v.length) / 1000.0,
+                    "speed_mps": float(v.speed),
+                    "arrival_s": float(self.arrival_time),
+                    "window_s": [[float(a), float(b)] for a, b in self.window],
+                    "turn_radius_m": float(v.turn_radius),
+                    "load_factor": float(v.load_factor),
+                    "candidate_lengths_km": [float(ln) / 1000.0 for ln in flown],
+                    "candidate_costs": [float(c.cost) for c in v.candidates],
+                    "conflicts": [[int(a), int(b), float(d)] for a, b, d in self.conflicts],
+                }
+            )
+        return out
 
 
 def _sample(points: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -335,9 +351,9 @@ def plan(
     cost, ta, combo, _, conflicts = best
     vehicles = []
     for i, j in enumerate(combo):
-        vehicles.append(
-            _vehicle_plan(int(ids[i]), cands[i], j, starts[i], goals[i], ta, r_min, s, sets[i])
-        )
+        vp = _vehicle_plan(int(ids[i]), cands[i], j, starts[i], goals[i], ta, r_min, s, sets[i])
+        vp.candidate_lengths = list(lengths[i])
+        vehicles.append(vp)
     return CooperativePlan(ta, window, vehicles, float(cost), conflicts, t0, cg)
 
 
