@@ -289,11 +289,7 @@ def _set_mission_current(v, msg, link, now, p, frame, is_int) -> int:
         return DENIED
     if not v.mission.set_current(int(p[0])):
         return DENIED
-    ex = v.mission_executor
-    if ex is not None and hasattr(ex, "set_current"):
-        ex.set_current(int(p[0]))
-    v._mission_changed = True
-    return ACCEPTED
+    return ACCEPTED  # the executor follows on the next tick (mission_glue.update)
 
 
 # ---------------------------------------------------------------------------- messages
@@ -494,45 +490,6 @@ def mission_state(v: MockVehicle) -> int:
     if ms is None or not ms.items(0):
         return MISSION_STATE_NO_MISSION
     ex = v.mission_executor
-    if ex is not None and getattr(ex, "finished", False):
-        return MISSION_STATE_COMPLETE
-    if v.mode == FlightMode.MISSION and ex is not None:
-        return MISSION_STATE_ACTIVE
-    if ex is not None and getattr(v, "_mission_started", False):
-        return MISSION_STATE_PAUSED
+    if ex is not None:
+        return int(ex.state)
     return MISSION_STATE_NOT_STARTED
-
-
-def mission_control(v: MockVehicle, now: float):
-    """Follow the mission executor's target (hold position until it gives one)."""
-    from .vehicle import Command
-
-    target = getattr(v, "_mission_target", None)
-    if target is None:
-        v.position_target = v.hold_target
-        if v.airframe == "fixed_wing":
-            return Command(v._fw_loiter(v.hold_target))
-        return Command(v._limit_mc(v._goto_velocity(v.hold_target, v._cruise(), 3.0, 1.5)))
-    return mission_glue_control(v, now, target)
-
-
-def mission_glue_control(v: MockVehicle, now: float, target):
-    from .vehicle import Command
-
-    speed = getattr(v, "_mission_speed", None) or v._cruise()
-    v.position_target = target
-    if v.airframe == "fixed_wing":
-        return Command(v._fw_goto(target))
-    up, down = v.p("MPC_Z_V_AUTO_UP"), v.p("MPC_Z_V_AUTO_DN")
-    vel = v._goto_velocity(target, speed, up, down)
-    return Command(
-        v._limit_mc(vel, xy_max=min(speed, v.p("MPC_XY_VEL_MAX"))),
-        yaw=getattr(v, "_mission_yaw", None),
-    )
-
-
-def mission_update(v: MockVehicle, now: float) -> None:
-    """Hook called every tick; the executor wiring fills this in (see mission_glue)."""
-    from . import mission_glue
-
-    mission_glue.update(v, now)

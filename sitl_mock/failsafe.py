@@ -86,7 +86,7 @@ def _geofence(v: MockVehicle, now: float) -> None:
         breached = "maximum altitude"
     elif v.fence is not None:
         try:
-            if v.fence.breached(v.fence_local(v.pos)):
+            if v.fence.enabled and v.fence.breached(v.pos):
                 breached = "fence"
         except Exception:  # a malformed fence must not take the vehicle down
             breached = ""

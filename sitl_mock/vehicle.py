@@ -29,7 +29,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from companion.geodesy import DEFAULT_HOME, GeoOrigin
 
-from . import commands, failsafe
+from . import commands, failsafe, mission_glue
 from .battery import Battery
 from .dynamics import FixedWingModel, KinematicState, MulticopterModel, wrap_pi
 from .encoder import MessageSpec, spec_for
@@ -284,6 +284,14 @@ class MockVehicle:
         self.fence = None
         self._fence_version = -1
         self._reached_repeat: tuple[int, int, float] | None = None  # seq, left, next time
+        self._mission_target: tuple[float, float, float] | None = None
+        self._mission_action = ""
+        self._mission_speed: float | None = None
+        self._mission_yaw: float | None = None
+        self._mission_loiter_radius = 0.0
+        self._mission_version = -1
+        self._server_seq_seen = 0
+        self._mission_started = False
         self._setup_mission()
 
         if sz < -0.5:  # spawned in the air: armed and holding there
@@ -592,6 +600,8 @@ class MockVehicle:
         """Enter ``mode`` (no checks: callers run the mode gate)."""
         prev = self.mode
         self.mode = mode
+        if prev == FlightMode.MISSION and mode != FlightMode.MISSION:
+            mission_glue.pause(self)
         if mode == FlightMode.HOLD:
             if prev != FlightMode.HOLD or reason:
                 self.hold_target = self._hold_point()
@@ -635,18 +645,7 @@ class MockVehicle:
         )
 
     def _start_mission(self, now: float) -> None:
-        if self.mission is None:
-            return
-        try:
-            from .mission_executor import MissionExecutor
-        except ImportError:
-            return
-        items = self.mission.items(0)
-        self.mission_executor = MissionExecutor(items, self.home, self.params)
-        start = getattr(self.mission, "current_seq", 0)
-        setter = getattr(self.mission_executor, "set_current", None)
-        if setter is not None and start:
-            setter(start)
+        mission_glue.start(self, now)
 
     def can_run(self, mode: FlightMode, now: float) -> bool:
         """PX4's mode gate while armed."""
@@ -726,14 +725,9 @@ class MockVehicle:
         if mode == FlightMode.HOLD:
             return self.hold_target[2] < -0.3
         if mode == FlightMode.MISSION:
-            return self.mission_executor is not None and self._mission_target_z(now) < -0.3
+            t = self._mission_target
+            return self.mission_executor is not None and t is not None and t[2] < -0.3
         return False
-
-    def _mission_target_z(self, now: float) -> float:
-        t = getattr(self, "_mission_target", None)
-        if t is None:
-            return -1.0
-        return t[2]
 
     def _goto_velocity(
         self, target: tuple[float, float, float], speed_xy: float, up: float, down: float
@@ -972,7 +966,7 @@ class MockVehicle:
 
     # mission --------------------------------------------------------------------------
     def _mission_control(self, now: float) -> Command:
-        return commands.mission_control(self, now)
+        return mission_glue.control(self, now)
 
     # ------------------------------------------------------------------ physics
     def set_kinematics(self, state: KinematicState, row: int = 0) -> None:
@@ -1091,7 +1085,7 @@ class MockVehicle:
         if self.mission is not None:
             self._mission_link = self._mission_link or self.links[GCS_LINK]
             self.mission.poll(now)
-            commands.mission_update(self, now)
+            mission_glue.update(self, now)
         self._emit_streams(now)
 
     def _detect_landing(self, now: float) -> None:
