@@ -146,6 +146,7 @@ def simulate(
     *,
     pos_noise_std: float = 0.0,
     tolerance_m: float | None = None,
+    record_info: bool = False,
 ) -> SimResult:
     """Run a mission in lockstep and return the recorded run with its metrics.
 
@@ -153,6 +154,7 @@ def simulate(
     ``avoidance`` flag; ``duration`` defaults to the mission's; ``seed`` to the mission's;
     ``dt`` is the control period (default 1 / guidance.rate_hz). ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
+    ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
     """
     source = None
@@ -239,7 +241,7 @@ def simulate(
             rec_cmd[k] = cmd
             rec_clip[k] = clipped
             rec_slot[k] = _law_slots(out.info, n, state.slot_pos)
-            if out.info:
+            if record_info and out.info:
                 _record_info(info, out.info, k, T, n)
             if route_done_time is None and runtime.route_done and len(runtime.waypoints):
                 route_done_time = t

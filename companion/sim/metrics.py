@@ -454,6 +454,7 @@ def motion_metrics(
     out["energy_proxy"] = {str(i): _f(x) for i, x in zip(ids, energy, strict=True)}
     out["total_energy_proxy"] = _f(energy.sum())
     arrivals: dict[str, float | None] = {}
+    to_arrival: dict[str, float | None] = {}
     if goals is not None:
         g = np.asarray(goals, dtype=float)
         radius = arrival_radius
@@ -465,7 +466,9 @@ def motion_metrics(
             d = np.linalg.norm(pos[:, col] - g[col], axis=1)
             hit = np.flatnonzero(d <= radius)
             arrivals[str(vid)] = _f(t[hit[0]] - t[0]) if len(hit) else None
+            to_arrival[str(vid)] = _f(step[: hit[0], col].sum()) if len(hit) else None
         out["arrival_radius_m"] = _f(radius)
+        out["path_length_to_arrival_m"] = to_arrival
     out["arrival_time_s"] = arrivals
     got = [a for a in arrivals.values() if a is not None]
     out["arrival_time_spread_s"] = _f(max(got) - min(got)) if len(got) >= 2 else None

@@ -209,7 +209,9 @@ def _planner_claim(key: str, claim: Any, run: dict, mission) -> tuple[str, str] 
         rest = key[len(role) :]
         plan = next((p for p in run.get("plan") or [] if p.get("id") == vid), None)
         if rest == "path_length_km":
-            flown = (run.get("path_length_m") or {}).get(str(vid))
+            flown = (run.get("path_length_to_arrival_m") or {}).get(str(vid)) or (
+                run.get("path_length_m") or {}
+            ).get(str(vid))
             planned = plan.get("length_km") if plan else None
             val = planned if planned is not None else (flown / 1000 if flown else None)
             if val is None:
@@ -294,6 +296,11 @@ def compare_claim(key: str, claim: Any, runs: dict[str, dict], mission=None) -> 
         if not a or not b:
             return "—", "needs both iapf and apf runs"
         ra, rb = _recovery(a), _recovery(b)
+        if ra is not None and rb is None and b.get("excursions"):
+            return (
+                f"iapf {ra:.3g} s; apf never back within {b.get('formation_tolerance_m')} m",
+                "same direction (apf does not recover)",
+            )
         if ra is None or rb is None or rb <= 0:
             return f"iapf {_fmt(ra)} s, apf {_fmt(rb)} s", "not measurable"
         ratio = ra / rb
@@ -464,6 +471,13 @@ def _cell(m: dict, key: str) -> str:
     return _fmt(m.get(key))
 
 
+def _node(x: Any) -> str:
+    """A planner node: an int, or a tuple like ('start', ' of vehicle 1')."""
+    if isinstance(x, (list, tuple)):
+        return "".join(str(v) for v in x).split(" of ")[0]
+    return str(x)
+
+
 def _git_rev() -> str:
     try:
         out = subprocess.run(
@@ -614,7 +628,7 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
                     )
                     w("|---|---|---|---|---|---|")
                 for p in r.get("plan") or []:
-                    nodes = " → ".join(str(x) for x in p.get("nodes", []))
+                    nodes = " → ".join(_node(x) for x in p.get("nodes", []))
                     w(
                         f"| {p.get('id')} | {nodes} | {_fmt(p.get('length_km'), 4)} | "
                         f"{_fmt(p.get('speed_mps'), 4)} | {_fmt(p.get('arrival_s'), 5)} | "

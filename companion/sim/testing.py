@@ -55,3 +55,18 @@ def register() -> str:
     """Make ``sim_slot`` available to ``make_law`` (tests, the benchmark fallback)."""
     LAW_REGISTRY[NAME] = f"{__name__}:SlotTracker"
     return NAME
+
+
+class NullLaw(GuidanceLaw):
+    """Zero commands: measures the simulator's own cost per tick (benchmark baseline)."""
+
+    name: ClassVar[str] = "sim_null"
+    title: ClassVar[str] = "zero velocity (simulator overhead baseline)"
+
+    def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        return GuidanceOutput(velocity=np.zeros((len(rows(state, who)), 3)))
+
+
+def register_null() -> str:
+    LAW_REGISTRY[NullLaw.name] = f"{__name__}:NullLaw"
+    return NullLaw.name

@@ -153,6 +153,8 @@ def test_motion_path_energy_arrival() -> None:
     assert mm["arrival_time_s"]["1"] == pytest.approx(5.0)
     assert mm["arrival_time_s"]["2"] == pytest.approx(6.0)
     assert mm["arrival_time_spread_s"] == pytest.approx(1.0)
+    assert mm["path_length_to_arrival_m"]["1"] == pytest.approx(10.0)
+    assert mm["path_length_to_arrival_m"]["2"] == pytest.approx(9.0, rel=1e-6)
     assert mm["flight_time_s"] == pytest.approx(6.0)
 
 
