@@ -46,7 +46,7 @@ obstacles:                     # the canyon walls, 1500 m high (above the flight
 
 geofence:
   inclusion:
-    - polygon: [[-5000.0, -8000.0], [40000.0, -8000.0], [40000.0, 8000.0], [-5000.0, 8000.0]]
+    - polygon: [[-5000.0, -8000.0], [45000.0, -8000.0], [45000.0, 8000.0], [-5000.0, 8000.0]]
   min_alt: 300.0
   max_alt: 3000.0
   action: rtl
@@ -83,4 +83,4 @@ safety:
 
 takeoff_altitude: 1000.0       # for the uploaded items: a takeoff to the flight level
 end_action: hold               # loiter at the canyon exit
-duration: 240.0
+duration: 215.0

@@ -1,7 +1,7 @@
 # yaml-language-server: $schema=schema.json
 #
 # A drone-show-style transition with the consensus-aware APF (drone-show-consensus-apf.txt):
-# twelve small show drones hold a 3 x 4 grid 15 m up, morph into a ring, then into a line.
+# twelve small show drones hold a 3 x 4 grid 15 m up, expand into a ring, then fold into a line.
 # Each change moves every drone at once along crossing paths, so the law's inter-drone
 # repulsion (d_min .. d_max) is what keeps them apart, and the fence's walls push back at the
 # edge of the show area. About 40 s.
@@ -14,18 +14,18 @@ description: Twelve show drones, grid -> ring -> line, about a fixed virtual lea
 origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
 
 vehicles:            # parked on the ground under their grid slots, 2.5 m apart
-  - {id: 1, start: [3.75, -3.75, 0.0]}
-  - {id: 2, start: [3.75, -1.25, 0.0]}
-  - {id: 3, start: [3.75, 1.25, 0.0]}
-  - {id: 4, start: [3.75, 3.75, 0.0]}
-  - {id: 5, start: [1.25, -3.75, 0.0]}
-  - {id: 6, start: [1.25, -1.25, 0.0]}
-  - {id: 7, start: [1.25, 1.25, 0.0]}
-  - {id: 8, start: [1.25, 3.75, 0.0]}
-  - {id: 9, start: [-1.25, -3.75, 0.0]}
-  - {id: 10, start: [-1.25, -1.25, 0.0]}
-  - {id: 11, start: [-1.25, 1.25, 0.0]}
-  - {id: 12, start: [-1.25, 3.75, 0.0]}
+  - {id: 1, start: [2.5, -3.75, 0.0]}
+  - {id: 2, start: [2.5, -1.25, 0.0]}
+  - {id: 3, start: [2.5, 1.25, 0.0]}
+  - {id: 4, start: [2.5, 3.75, 0.0]}
+  - {id: 5, start: [0.0, -3.75, 0.0]}
+  - {id: 6, start: [0.0, -1.25, 0.0]}
+  - {id: 7, start: [0.0, 1.25, 0.0]}
+  - {id: 8, start: [0.0, 3.75, 0.0]}
+  - {id: 9, start: [-2.5, -3.75, 0.0]}
+  - {id: 10, start: [-2.5, -1.25, 0.0]}
+  - {id: 11, start: [-2.5, 1.25, 0.0]}
+  - {id: 12, start: [-2.5, 3.75, 0.0]}
 
 formation:
   leader: virtual    # no drone leads: the formation is placed about route.start
@@ -33,22 +33,48 @@ formation:
   spacing: 2.5
   topology: all_to_all
   changes:
+    # As a show designer would, each drone gets the new slot nearest its bearing from the
+    # centre, so the paths fan out instead of all crossing the middle (a drone-show planner's
+    # job; the law then only has to sort out the near misses).
     - at_time: 12.0
-      shape: circle  # ring of radius 3.0 * 12 / (2 pi) = 5.7 m, neighbours 3 m apart
-      spacing: 3.0
+      shape: custom  # ring of radius 6 m, neighbours 3.1 m apart
+      offsets:
+        1: [4.24, -4.24, 0.0]
+        2: [5.80, -1.55, 0.0]
+        3: [5.80, 1.55, 0.0]
+        4: [4.24, 4.24, 0.0]
+        5: [1.55, -5.80, 0.0]
+        6: [-1.55, -5.80, 0.0]
+        7: [-1.55, 5.80, 0.0]
+        8: [1.55, 5.80, 0.0]
+        9: [-4.24, -4.24, 0.0]
+        10: [-5.80, -1.55, 0.0]
+        11: [-5.80, 1.55, 0.0]
+        12: [-4.24, 4.24, 0.0]
     - at_time: 26.0
-      shape: line_abreast   # one line across, 2 m apart (22 m long)
-      spacing: 2.0
+      shape: custom  # one line across, 2 m apart (22 m long), in the ring's east-west order
+      offsets:
+        1: [0.0, -5.0, 0.0]
+        2: [0.0, -1.0, 0.0]
+        3: [0.0, 1.0, 0.0]
+        4: [0.0, 7.0, 0.0]
+        5: [0.0, -9.0, 0.0]
+        6: [0.0, -11.0, 0.0]
+        7: [0.0, 11.0, 0.0]
+        8: [0.0, 9.0, 0.0]
+        9: [0.0, -7.0, 0.0]
+        10: [0.0, -3.0, 0.0]
+        11: [0.0, 3.0, 0.0]
+        12: [0.0, 5.0, 0.0]
 
 route:
   start: [0.0, 0.0, 15.0]   # the virtual leader stays here (no waypoints)
   start_heading: 0.0
   waypoints: []
 
-geofence:            # the show area: a 20 m circle, 3..30 m up
+geofence:            # the show area: a 20 m circle, 30 m ceiling
   inclusion:
     - circle: {center: [0.0, 0.0], radius: 20.0}
-  min_alt: 3.0
   max_alt: 30.0
   action: hold
 

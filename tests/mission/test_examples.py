@@ -36,7 +36,7 @@ def test_our_examples_convert(path: Path) -> None:
     m = load_mission(path)
     per = all_vehicle_items(m)
     assert set(per) == set(m.ids)
-    for vid, vi in per.items():
+    for vi in per.values():
         items = vi.mission
         assert [i.seq for i in items] == list(range(len(items)))
         assert [i.current for i in items].count(1) == 1 and items[0].current == 1
