@@ -68,18 +68,26 @@ class FlightMode(Enum):
         return self.main == MAIN_AUTO
 
     def base_mode(self, armed: bool) -> int:
-        """base_mode as PX4's HEARTBEAT stream computes it (29/157 auto, 17/145 offboard)."""
+        """base_mode as PX4's HEARTBEAT stream computes it (multicopter).
+
+        29/157 auto modes, 17/145 offboard, 81/209 position (measured on PX4 SITL).
+        """
         base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if armed:
             base |= MAV_MODE_FLAG_SAFETY_ARMED
         if self.main in (MAIN_MANUAL, MAIN_ACRO, MAIN_STABILIZED, MAIN_ALTCTL, MAIN_POSCTL):
             base |= MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-        if self.main in (MAIN_STABILIZED, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_OFFBOARD):
+        if self.main in (
+            MAIN_MANUAL,
+            MAIN_STABILIZED,
+            MAIN_ALTCTL,
+            MAIN_POSCTL,
+            MAIN_AUTO,
+            MAIN_OFFBOARD,
+        ):
             base |= MAV_MODE_FLAG_STABILIZE_ENABLED
-        if self.main in (MAIN_POSCTL, MAIN_AUTO, MAIN_OFFBOARD):
-            base |= MAV_MODE_FLAG_GUIDED_ENABLED
         if self.main == MAIN_AUTO:
-            base |= MAV_MODE_FLAG_AUTO_ENABLED
+            base |= MAV_MODE_FLAG_AUTO_ENABLED | MAV_MODE_FLAG_GUIDED_ENABLED
         return base
 
     @classmethod

@@ -38,7 +38,11 @@ _F32 = struct.Struct("<f")
 
 
 def int_to_wire(value: int) -> float:
-    """INT32 -> the float whose bytes are the int's bytes (PX4 byte-wise encoding)."""
+    """INT32 -> the float whose bytes are the int's bytes (PX4 byte-wise encoding).
+
+    Exact except for ints whose pattern is a signalling NaN (a Python float quiets it);
+    the mock packs PARAM_VALUE from the int itself, so its wire bytes are always exact.
+    """
     return _F32.unpack(_I32.pack(int(value)))[0]
 
 
@@ -267,8 +271,14 @@ class ParamStore:
         if checked:
             self.version += 1
 
-    def set_from_wire(self, name: str, wire_value: float, ptype: int) -> Param | None:
-        """PARAM_SET: the type must match (PX4); returns None (no reply) otherwise."""
+    def set_from_wire(
+        self, name: str, wire_value: float, ptype: int, raw: bytes | None = None
+    ) -> Param | None:
+        """PARAM_SET: the type must match (PX4); returns None (no reply) otherwise.
+
+        ``raw`` is the field's 4 bytes as received: an INT32 whose pattern is a signalling
+        NaN does not survive a trip through a Python float, so integers are taken from it.
+        """
         p = self._params.get(name)
         if p is None or ptype != p.ptype:
             return None
@@ -276,6 +286,8 @@ class ParamStore:
             if not math.isfinite(wire_value):
                 return None
             p.value = f32(wire_value)
+        elif raw is not None and len(raw) == 4:
+            p.value = _I32.unpack(raw)[0]
         else:
             p.value = wire_to_int(wire_value)
         self.version += 1

@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import math
 import random
+import struct
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
@@ -42,7 +43,6 @@ from .params import (
     HASH_CHECK_NAME,
     MAV_PARAM_TYPE_UINT32,
     ParamStore,
-    uint_to_wire,
 )
 from .streams import NORMAL, ONBOARD
 
@@ -125,6 +125,23 @@ S_MISSION_CURRENT = spec_for(M.MAVLink_mission_current_message)
 S_STATUSTEXT = spec_for(M.MAVLink_statustext_message)
 S_COMMAND_ACK = spec_for(M.MAVLink_command_ack_message)
 S_PARAM_VALUE = spec_for(M.MAVLink_param_value_message)
+
+_PV_FLOAT = struct.Struct("<fHH16sB")
+_PV_INT = struct.Struct("<iHH16sB")
+_PV_UINT = struct.Struct("<IHH16sB")
+
+
+def param_value_payload(name: str, value: float | int, ptype: int, count: int, index: int) -> bytes:
+    """PARAM_VALUE payload packed from the value itself (byte-wise ints stay bit-exact)."""
+    if ptype == 9:
+        raw = _PV_FLOAT.pack(float(value), count, index, name.encode(), ptype)
+    elif ptype == MAV_PARAM_TYPE_UINT32:
+        raw = _PV_UINT.pack(int(value) & 0xFFFFFFFF, count, index, name.encode(), ptype)
+    else:
+        raw = _PV_INT.pack(int(value), count, index, name.encode(), ptype)
+    trimmed = raw.rstrip(b"\x00")
+    return trimmed if trimmed else raw[:1]
+
 
 _NAN = float("nan")
 _NAN21 = [_NAN] * 21
@@ -524,30 +541,21 @@ class MockVehicle:
         p = self.params.param(name)
         if p is None:
             return None
-        return S_PARAM_VALUE.payload(
-            (
-                name.encode(),
-                p.wire_value(),
-                p.ptype,
-                len(self.params),
-                self.params.index_of(name),
-            )
+        return param_value_payload(
+            name, p.value, p.ptype, len(self.params), self.params.index_of(name)
+        )
+
+    def _hash_payload(self) -> bytes:
+        return param_value_payload(
+            HASH_CHECK_NAME,
+            self.params.hash(),
+            MAV_PARAM_TYPE_UINT32,
+            len(self.params),
+            HASH_CHECK_INDEX,
         )
 
     def _send_param_list(self, link: VehicleLink) -> None:
-        count = len(self.params)
-        link.send_payload(
-            S_PARAM_VALUE,
-            S_PARAM_VALUE.payload(
-                (
-                    HASH_CHECK_NAME.encode(),
-                    uint_to_wire(self.params.hash()),
-                    MAV_PARAM_TYPE_UINT32,
-                    count,
-                    HASH_CHECK_INDEX,
-                )
-            ),
-        )
+        link.send_payload(S_PARAM_VALUE, self._hash_payload())
         for name in self.params.names():
             payload = self._param_msg_payload(name)
             assert payload is not None
@@ -557,18 +565,7 @@ class MockVehicle:
         if msg.param_index == -1 or msg.param_index >= 65535:
             name = msg.param_id
             if name == HASH_CHECK_NAME:
-                link.send_payload(
-                    S_PARAM_VALUE,
-                    S_PARAM_VALUE.payload(
-                        (
-                            HASH_CHECK_NAME.encode(),
-                            uint_to_wire(self.params.hash()),
-                            MAV_PARAM_TYPE_UINT32,
-                            len(self.params),
-                            HASH_CHECK_INDEX,
-                        )
-                    ),
-                )
+                link.send_payload(S_PARAM_VALUE, self._hash_payload())
                 return
         else:
             p = self.params.by_index(msg.param_index)
@@ -580,7 +577,10 @@ class MockVehicle:
             link.send_payload(S_PARAM_VALUE, payload)
 
     def _param_set(self, msg) -> None:
-        p = self.params.set_from_wire(msg.param_id, msg.param_value, msg.param_type)
+        buf = bytes(msg.get_msgbuf())
+        hdr = 10 if buf[:1] == b"\xfd" else 6
+        raw = (buf[hdr : hdr + 4] + bytes(4))[:4]
+        p = self.params.set_from_wire(msg.param_id, msg.param_value, msg.param_type, raw)
         if p is None:
             return
         self._param_changed(p.name)
