@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from companion.agent.csvlog import TickCsv
+from companion.agent.frames import ScalarFrame
 from companion.agent.swarm import ROLE_FOLLOWER, ROLE_LEADER, Swarm, SwarmState
 from companion.clock import Clock
 from companion.link.tlog import TlogWriter
@@ -46,6 +47,7 @@ from companion.vehicle.modes import FlightMode
 from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
+_ZERO3 = np.zeros(3)
 
 
 class Phase(IntEnum):
@@ -113,11 +115,15 @@ class Agent:
         self.vid = config.vehicle_id
         self.mv = mission.vehicle(self.vid)
         self.origin = mission.origin.geo()
+        self._frame = ScalarFrame(self.origin)
         self.rate_hz = float(config.rate_hz or mission.guidance.rate_hz)
         if not (math.isfinite(self.rate_hz) and 0 < self.rate_hz <= 200):
             raise ValueError(f"agent rate must be in (0, 200] Hz, got {self.rate_hz}")
         self.period = 1.0 / self.rate_hz
         self.runtime = MissionRuntime(mission, config.law, config.law_params)
+        self._mission_order = [int(i) for i in self.runtime.ids]
+        self._mission_id_set = set(self._mission_order)
+        self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
         self.fs = config.failsafe
         self.start_gate = start_gate
@@ -153,23 +159,21 @@ class Agent:
         t = self.vehicle.telemetry
         now = self.clock.now()
         if t.t_global > -math.inf:
-            pos = self.origin.to_ned(t.lat_deg, t.lon_deg, t.alt_amsl_m).reshape(3)
+            pos = np.array(self._frame.to_ned(t.lat_deg, t.lon_deg, t.alt_amsl_m))
             age = now - t.t_global
         else:
             pos, age = np.full(3, np.nan), math.inf
-        if now - t.t_local < 0.5:
-            vel = np.array(t.velocity_ned, dtype=float)
-        else:
-            vel = np.array(t.velocity_global_ned, dtype=float)
+        v = t.velocity_ned if now - t.t_local < 0.5 else t.velocity_global_ned
+        vel = np.array([x if x == x else 0.0 for x in v])  # NaN (not yet known) -> 0
         return pos, vel, age
 
     def _publish(self, pos: np.ndarray, vel: np.ndarray, force: bool = False) -> None:
-        if self.swarm is not None and np.all(np.isfinite(pos)):
+        if self.swarm is not None and math.isfinite(pos[0] + pos[1] + pos[2]):
             self.swarm.publish(
                 SwarmState(
                     self.vid,
                     pos,
-                    np.nan_to_num(vel),
+                    vel,
                     self.role,
                     self.priority,
                     self.health,
@@ -325,46 +329,51 @@ class Agent:
         v = check_own_telemetry(self.fs, age)
         if v.stop:
             return v
-        # neighbours
-        ids = [self.vid]
-        P, V, A = [pos], [np.nan_to_num(vel)], [age]
+        # neighbours: rows in mission order so a complete table needs no id lookup
+        rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
         guard_pos: list[np.ndarray] = []
         guard_r: list[float] = []
-        mission_ids = self.runtime.ids
         ages: dict[int, float] = {}
         if self.swarm is not None:
             widened = self.fs.widen_factor * self.mission.safety.min_separation
+            normal = self.limits.guard_radius_m
+            stale_s, keep_s, forget_s = (
+                self.fs.neighbour_stale_s,
+                self.fs.neighbour_keep_s,
+                self.fs.neighbour_forget_s,
+            )
+            known = self._mission_id_set
             for sid, n in self.swarm.neighbours.items():
                 a = now - n.t_pos
-                if (
-                    a > self.fs.neighbour_forget_s
-                    or sid not in mission_ids
-                    or not np.all(np.isfinite(n.pos))
-                ):
+                if a > forget_s or sid not in known:
                     continue
                 ages[sid] = a
                 if sid == self.leader_id:
-                    if a > self.fs.neighbour_keep_s:
+                    if a > keep_s:
                         return Verdict(Action.HOLD, f"leader {sid} lost for {a:.1f} s")
                     if n.phase in (Phase.ENDING, Phase.DONE):
                         return Verdict(Action.CONTINUE, f"leader {sid} finished the route")
-                stale = a > self.fs.neighbour_stale_s
-                ids.append(sid)
-                P.append(n.pos)
-                V.append(np.zeros(3) if stale else n.vel)  # last known state, not extrapolated
-                A.append(a)
+                # stale: its last known state, not extrapolated
+                rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
                 guard_pos.append(n.pos)
-                guard_r.append(
-                    widened if a > self.fs.neighbour_keep_s else self.limits.guard_radius_m
-                )
+                guard_r.append(widened if a > keep_s else normal)
+        if len(rows) == len(self._mission_order):
+            ids_arr = None
+            order = self._mission_order
+            me = self._own_row
+        else:
+            order = [i for i in self._mission_order if i in rows]
+            ids_arr = np.array(order)
+            me = order.index(self.vid)
+        P = np.array([rows[i][0] for i in order])
+        V = np.array([rows[i][1] for i in order])
+        A = np.array([rows[i][2] for i in order])
         v = check_neighbours(self.fs, ages)
         if v.stop:
             return v
         try:
-            state = self.runtime.formation_state(
-                t, self.period, np.array(P), np.array(V), ids=np.array(ids), age=np.array(A)
-            )
-            out = self.runtime.law.compute(state, np.array([0]))
+            state = self.runtime.formation_state(t, self.period, P, V, ids=ids_arr, age=A)
+            out = self.runtime.law.compute(state, np.array([me]))
             cmd = np.asarray(out.velocity, dtype=float).reshape(-1, 3)[0]
             yaw = None
             if out.yaw is not None:
@@ -383,7 +392,7 @@ class Agent:
         self.vehicle.set_velocity_ned(float(cmd[0]), float(cmd[1]), float(cmd[2]), yaw)
         self.setpoint_times.append(now)
         self.last_cmd = cmd
-        self.last_slot = state.slot_pos[0]
+        self.last_slot = state.slot_pos[me]
         self._publish(pos, vel)
         if self._csv is not None:
             self._csv.row(

@@ -37,21 +37,29 @@ class StartGate:
 
     def __init__(self, n: int) -> None:
         self.n = n
-        self.arrived = 0
+        self.arrived: set[int] = set()
+        self.withdrawn: set[int] = set()
         self.event = asyncio.Event()
 
     def _check(self) -> None:
-        if self.arrived >= self.n:
+        if len(self.arrived) + len(self.withdrawn) >= self.n:
             self.event.set()
 
-    async def wait(self) -> None:
-        self.arrived += 1
-        self._check()
-        await self.event.wait()
+    def waiter(self, vid: int):
+        """The start_gate callable for agent ``vid``."""
 
-    def withdraw(self) -> None:
-        self.n -= 1
-        self._check()
+        async def wait() -> None:
+            self.arrived.add(vid)
+            self._check()
+            await self.event.wait()
+
+        return wait
+
+    def withdraw(self, vid: int) -> None:
+        """An agent that ended before reaching the gate must not block the others."""
+        if vid not in self.arrived:
+            self.withdrawn.add(vid)
+            self._check()
 
 
 @dataclass
@@ -227,7 +235,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                     config=cfg,
                     swarm=swarm,
                     clock=clock,
-                    start_gate=gate.wait,
+                    start_gate=gate.waiter(vid),
                 )
             )
         rec = Recorder(agents, o.record_hz)
@@ -237,8 +245,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             try:
                 return await a.run()
             finally:
-                if a.phase < Phase.WAIT or gate.event.is_set() is False and a.phase != Phase.WAIT:
-                    gate.withdraw()
+                gate.withdraw(a.vid)
 
         results = await asyncio.gather(*(one(a) for a in agents))
     finally:
