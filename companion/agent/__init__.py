@@ -1,0 +1,15 @@
+"""The companion agent: swarm bus, the per-vehicle control loop, and ``companion run`` / ``fly``."""
+
+from companion.agent.agent import Agent, AgentConfig, AgentResult, Phase
+from companion.agent.swarm import LocalSwarm, Neighbour, SwarmBus, SwarmState
+
+__all__ = [
+    "Agent",
+    "AgentConfig",
+    "AgentResult",
+    "LocalSwarm",
+    "Neighbour",
+    "Phase",
+    "SwarmBus",
+    "SwarmState",
+]
