@@ -47,9 +47,13 @@ class Origin(Strict):
 
 class Vehicle(Strict):
     id: int = Field(ge=1, le=254, description="MAVLink system id")
-    role: Literal["leader", "follower"] = "follower"
+    role: Literal["leader", "follower"] = Field(
+        "follower", description="informative; formation.leader decides who leads"
+    )
     priority: float = Field(1.0, description="higher has right of way")
-    airframe: Literal["multicopter", "fixed_wing"] = "multicopter"
+    airframe: Literal["multicopter", "fixed_wing"] = Field(
+        "multicopter", description="dynamics model and speed limits (sitl_mock.dynamics)"
+    )
     connection: str | None = Field(None, description="e.g. udpin://0.0.0.0:14540")
     start: Vec3 = Field((0.0, 0.0, 0.0), description="[north, east, up] m")
     start_heading: float = Field(0.0, description="deg, 0 = north")
@@ -64,8 +68,8 @@ class Vehicle(Strict):
 class FormationChange(Strict):
     at_time: float | None = Field(None, ge=0, description="s after the formation starts")
     at_waypoint: int | None = Field(None, ge=0, description="when the leader reaches this index")
-    shape: str | None = None
-    spacing: float | None = Field(None, gt=0)
+    shape: str | None = Field(None, description="new shape (None: keep the current one)")
+    spacing: float | None = Field(None, gt=0, description="m (None: keep the current one)")
     offsets: dict[int, Vec3] | None = Field(None, description="vehicle id -> [forward, right, up]")
     allow_overlap: bool = Field(
         False,
@@ -91,12 +95,18 @@ class Formation(Strict):
     offsets: dict[int, Vec3] | None = Field(
         None, description="vehicle id -> [forward, right, up] m (shape 'custom' or overrides)"
     )
-    topology: str = Field("all_to_all")
+    topology: str = Field(
+        "all_to_all",
+        description="who listens to whom: all_to_all, bidirectional_leader_follower, "
+        "leader_follower, ring, graph",
+    )
     allow_overlap: bool = Field(
         False,
         description="slots closer than safety.min_separation on purpose: validation warns",
     )
-    changes: list[FormationChange] = Field(default_factory=list)
+    changes: list[FormationChange] = Field(
+        default_factory=list, description="formation changes, by time or by waypoint"
+    )
 
 
 class Waypoint(Strict):
@@ -117,42 +127,44 @@ class Route(Strict):
     speed: float = Field(5.0, gt=0, description="default cruise m/s")
     start: Vec3 | None = Field(None, description="virtual leader start [north, east, up]")
     start_heading: float = Field(0.0, description="deg")
-    waypoints: list[Waypoint] = Field(default_factory=list)
-    loop: bool = False
+    waypoints: list[Waypoint] = Field(default_factory=list, description="flown in order")
+    loop: bool = Field(False, description="after the last waypoint, start again at the first")
 
 
 class Sphere(Strict):
     type: Literal["sphere"]
-    center: Vec3
-    radius: float = Field(gt=0)
-    velocity: Vec3 = (0.0, 0.0, 0.0)
+    center: Vec3 = Field(description="[north, east, up] m")
+    radius: float = Field(gt=0, description="m")
+    velocity: Vec3 = Field((0.0, 0.0, 0.0), description="[north, east, up] m/s (moving obstacle)")
 
 
 class Cylinder(Strict):
     type: Literal["cylinder"]
     center: Vec2 = Field(description="[north, east] m")
-    radius: float = Field(gt=0)
+    radius: float = Field(gt=0, description="m")
     top: float | None = Field(None, description="height of the top, m (None: unbounded)")
     threat: float = Field(1.0, ge=0, description="threat weight (planner)")
 
 
 class PolygonObstacle(Strict):
     type: Literal["polygon"]
-    vertices: list[Vec2] = Field(min_length=3)
-    top: float | None = None
+    vertices: list[Vec2] = Field(min_length=3, description="[[north, east], ...] m, >= 3")
+    top: float | None = Field(None, description="height of the top, m (None: unbounded)")
 
 
 Obstacle = Annotated[Sphere | Cylinder | PolygonObstacle, Field(discriminator="type")]
 
 
 class FenceCircle(Strict):
-    center: Vec2
-    radius: float = Field(gt=0)
+    center: Vec2 = Field(description="[north, east] m")
+    radius: float = Field(gt=0, description="m")
 
 
 class FenceZone(Strict):
-    polygon: list[Vec2] | None = Field(None, min_length=3)
-    circle: FenceCircle | None = None
+    polygon: list[Vec2] | None = Field(
+        None, min_length=3, description="[[north, east], ...] m, >= 3 vertices"
+    )
+    circle: FenceCircle | None = Field(None, description="or a circle (one of the two)")
 
     @model_validator(mode="after")
     def _one_shape(self) -> FenceZone:
@@ -162,60 +174,72 @@ class FenceZone(Strict):
 
 
 class Geofence(Strict):
-    inclusion: list[FenceZone] = Field(default_factory=list)
-    exclusion: list[FenceZone] = Field(default_factory=list)
+    inclusion: list[FenceZone] = Field(
+        default_factory=list, description="stay inside at least one of these (if any)"
+    )
+    exclusion: list[FenceZone] = Field(default_factory=list, description="no-fly zones")
     min_alt: float | None = Field(None, description="m above origin")
     max_alt: float | None = Field(None, description="m above origin")
-    action: Literal["hold", "rtl", "land", "warn"] = "hold"
+    action: Literal["hold", "rtl", "land", "warn"] = Field(
+        "hold", description="what a vehicle does on a breach (PX4 GF_ACTION)"
+    )
 
 
 class Guidance(Strict):
-    law: str = "vvf"
-    params: dict[str, Any] = Field(default_factory=dict)
-    rate_hz: float = Field(20.0, gt=0, le=200)
+    law: str = Field("vvf", description="vvf, vgr, show_apf, iapf, apf, hvk (companion.guidance)")
+    params: dict[str, Any] = Field(
+        default_factory=dict, description="the law's parameters (docs/guidance/<law>.md)"
+    )
+    rate_hz: float = Field(20.0, gt=0, le=200, description="Hz, control rate")
 
 
 class Safety(Strict):
     collision_radius: float = Field(1.0, gt=0, description="m: closer than this is a collision")
     warning_radius: float = Field(3.0, gt=0, description="m: closer is a warning-zone intrusion")
     min_separation: float = Field(2.0, gt=0, description="m: required between formation slots")
-    max_speed_xy: float | None = Field(None, gt=0)
-    max_speed_up: float | None = Field(None, gt=0)
-    max_speed_down: float | None = Field(None, gt=0)
+    max_speed_xy: float | None = Field(None, gt=0, description="m/s horizontal cap")
+    max_speed_up: float | None = Field(None, gt=0, description="m/s climb cap")
+    max_speed_down: float | None = Field(None, gt=0, description="m/s descent cap")
     neighbour_timeout: float = Field(1.0, gt=0, description="s before a neighbour is stale")
-    neighbour_lost_action: Literal["widen", "hold"] = "widen"
+    neighbour_lost_action: Literal["widen", "hold"] = Field(
+        "widen", description="when a neighbour goes stale: widen the gap or hold"
+    )
 
 
 class Reference(Strict):
     """What the paper reports, for the reproduction report (free-form numbers)."""
 
-    paper: str | None = None
-    experiment: str | None = None
-    claims: dict[str, Any] = Field(default_factory=dict)
+    paper: str | None = Field(None, description="file name in shared/papers")
+    experiment: str | None = Field(None, description="which experiment")
+    claims: dict[str, Any] = Field(default_factory=dict, description="name -> reported value")
 
 
 class Mission(Strict):
-    name: str
-    description: str = ""
-    origin: Origin = Field(default_factory=Origin)
-    vehicles: list[Vehicle] = Field(min_length=1)
-    formation: Formation = Field(default_factory=Formation)
-    route: Route = Field(default_factory=Route)
-    obstacles: list[Obstacle] = Field(default_factory=list)
-    geofence: Geofence | None = None
-    guidance: Guidance = Field(default_factory=Guidance)
-    safety: Safety = Field(default_factory=Safety)
+    name: str = Field(description="mission name (plans and reports are named after it)")
+    description: str = Field("", description="free text for people")
+    origin: Origin = Field(default_factory=Origin, description="the local frame's (0, 0, 0)")
+    vehicles: list[Vehicle] = Field(min_length=1, description="at least one")
+    formation: Formation = Field(default_factory=Formation, description="slots and changes")
+    route: Route = Field(default_factory=Route, description="the (virtual) leader's route")
+    obstacles: list[Obstacle] = Field(
+        default_factory=list, description="spheres, cylinders, prisms"
+    )
+    geofence: Geofence | None = Field(None, description="None: no fence")
+    guidance: Guidance = Field(default_factory=Guidance, description="the guidance law")
+    safety: Safety = Field(default_factory=Safety, description="distances and limits")
     dynamics: dict[str, dict[str, float]] = Field(
         default_factory=dict, description="airframe -> model parameter overrides"
     )
     takeoff_altitude: float = Field(10.0, gt=0, description="m")
-    end_action: Literal["land", "rtl", "hold"] = "land"
+    end_action: Literal["land", "rtl", "hold"] = Field(
+        "land", description="after the route: land in place, return to launch, or hover/loiter"
+    )
     rally_points: list[Vec3] = Field(
         default_factory=list, description="[north, east, up] m: safe points for RTL (rally items)"
     )
     duration: float = Field(300.0, gt=0, description="s, default simulated duration")
-    seed: int = 0
-    reference: Reference | None = None
+    seed: int = Field(0, description="random seed of the simulation (noise, faults)")
+    reference: Reference | None = Field(None, description="a paper reproduction's claims")
 
     @field_validator("vehicles")
     @classmethod

@@ -73,3 +73,12 @@ def test_validate_cli_exit_codes(capsys: pytest.CaptureFixture[str]) -> None:
     assert validate_main([str(MISSIONS / "demo.yaml"), str(broken)]) == 1
     err = capsys.readouterr().err
     assert "unknown guidance law" in err and "NOT OK" in err
+
+
+def test_readme_field_table_is_up_to_date() -> None:
+    from companion.mission.docs import README, render_readme
+
+    text = README.read_text()
+    assert render_readme(text) == text, "run python -m companion.mission.docs"
+    for field in ("route.waypoints[].loiter_radius", "rally_points", "safety.min_separation"):
+        assert f"`{field}`" in text
