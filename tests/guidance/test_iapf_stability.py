@@ -115,12 +115,14 @@ def test_verdict_agrees_with_simulation_for_linear_gains(n, weights, alpha, gamm
         ]
     )
     y0 = np.concatenate([EX0[:n], EV0[:n]])
-    y = expm(dyn * 60.0) @ y0
+    with np.errstate(all="ignore"):
+        y = expm(dyn * 60.0) @ y0
+    grown = not np.all(np.isfinite(y)) or np.linalg.norm(y) > np.linalg.norm(y0)
     if r.stable:
-        assert np.linalg.norm(y) < np.linalg.norm(y0)
+        assert not grown
     else:
         assert r.verdict == "unstable"
-        assert np.linalg.norm(y) > np.linalg.norm(y0)
+        assert grown
     if not r.stable:
         return
     # and the (general, nonlinear) simulator agrees with the exact solution here
