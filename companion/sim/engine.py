@@ -4,9 +4,9 @@ Each control tick (``guidance.rate_hz``) the mission runtime builds the law's
 ``FormationState`` for the whole fleet, the law returns velocity commands for every vehicle
 at once, the limiter applies speed caps and the fence, and the shared batch dynamics of
 ``sitl_mock.dynamics`` (one model per airframe, with the mission's overrides) advance in
-physics substeps of at most ``MAX_PHYSICS_DT``. The only randomness is a seeded generator
-(optional position noise) and numpy's global generator seeded for laws that draw from it, so
-the same mission and seed give the same numbers.
+physics substeps small against each model's time constants (``_Group.max_dt``). The only
+randomness is a seeded generator (optional position noise) and numpy's global generator
+seeded for laws that draw from it, so the same mission and seed give the same numbers.
 
 Modelling choices (documented in docs/reproduction.md):
 - vehicles start where the mission puts them, with ``start_speed`` along ``start_heading``;
@@ -36,7 +36,8 @@ from .checks import check_mission
 from .limits import CommandLimiter
 from .metrics import compute_metrics
 
-MAX_PHYSICS_DT = 0.05  # s: dynamics substep ceiling (20 Hz inner loop at least)
+MAX_PHYSICS_DT = 0.05  # s: multicopter substep ceiling (tau 0.35 s: 7 steps per tau)
+MAX_PHYSICS_DT_FW = 0.2  # s: fixed-wing ceiling; also <= 1/5 of its loop time constants
 MAX_INFO_KEYS = 8  # law diagnostics recorded per run (memory bound)
 
 
@@ -104,6 +105,14 @@ class _Group:
     model: Any
     state: KinematicState
     fixed_wing: bool
+
+    def max_dt(self) -> float:
+        """Largest physics step that still resolves the model's own loops (explicit Euler)."""
+        m = self.model
+        if self.fixed_wing:
+            taus = [m.tau_v, 1.0 / max(m.k_psi, 1e-9), 1.0 / max(m.k_gamma, 1e-9)]
+            return max(0.01, min(MAX_PHYSICS_DT_FW, min(taus) / 5.0))
+        return max(0.005, min(MAX_PHYSICS_DT, getattr(m, "tau", 0.35) / 5.0))
 
 
 def _groups(mission: Mission, pos, vel, heading) -> list[_Group]:
@@ -192,8 +201,8 @@ def simulate(
     leader_row = runtime.leader_row
 
     steps = max(1, int(round(run_duration / ctrl_dt)))
-    substeps = max(1, math.ceil(ctrl_dt / MAX_PHYSICS_DT - 1e-9))
-    phys_dt = ctrl_dt / substeps
+    # per airframe: a slow fixed-wing planner tick (1 Hz) must not pay multicopter substeps
+    substeps = [max(1, math.ceil(ctrl_dt / g.max_dt() - 1e-9)) for g in groups]
     T = steps + 1
     times = np.arange(T) * ctrl_dt
     rec_pos = np.empty((T, n, 3))
@@ -251,11 +260,11 @@ def simulate(
             if out.yaw is not None:
                 yaw_cmd_all[:] = np.asarray(out.yaw, dtype=float).reshape(n)
                 yaw = yaw_cmd_all
-            for g in groups:
+            for g, sub in zip(groups, substeps, strict=True):
                 gcmd = cmd if single is not None else cmd[g.rows]
                 gyaw = None if yaw is None else (yaw if single is not None else yaw[g.rows])
-                for _ in range(substeps):
-                    g.model.step(g.state, gcmd, phys_dt, yaw_cmd=gyaw)
+                for _ in range(sub):
+                    g.model.step(g.state, gcmd, ctrl_dt / sub, yaw_cmd=gyaw)
             if bar is not None and k % every == 0:
                 bar.update(bar.task_ids[0], completed=k + 1)
     finally:

@@ -176,3 +176,13 @@ def test_unknown_dynamics_parameter_rejected(tmp_path) -> None:
     with pytest.raises(MissionError) as exc:
         simulate(write(tmp_path, text))
     assert any("dynamics.fixed_wing" in p and "v_minimum" in p for p in exc.value.problems)
+
+
+def test_law_diagnostics_recorded_on_request(swap_yaml) -> None:
+    plain = simulate(swap_yaml, duration=3.0)
+    assert plain.info == {}
+    r = simulate(swap_yaml, duration=3.0, record_info=True)
+    avoiding = r.info["avoiding"]
+    assert avoiding.shape == (len(r.times), 3)
+    # 1 and 2 pass within the test law's 3 m radius; 3 is never near anyone
+    assert avoiding[:, :2].any() and not avoiding[:, 2].any()
