@@ -22,8 +22,8 @@ from .schema import Mission
 class MissionError(ValueError):
     """A mission file that cannot be flown.
 
-    ``problems`` lists each as a string 'file:line field: what'; ``details`` holds the
-    same as ``Problem`` objects (line numbers, severities) for tools.
+    ``problems`` lists each as 'line N field: what' (the file is ``path``); ``details`` holds
+    the same as ``Problem`` objects; ``str()`` gives one 'file:line field: what' per line.
     """
 
     def __init__(
@@ -248,7 +248,7 @@ def load_mission_text(text: str, path: str = "<mission>") -> Mission:
     """Like ``load_mission`` for text already in memory (tests, QGC import)."""
     mission, problems = parse_mission(text, path)
     if mission is None:
-        raise MissionError(path, [str(p) for p in problems], problems)
+        raise MissionError(path, [p.without_path() for p in problems], problems)
     return mission
 
 
@@ -260,5 +260,5 @@ def load_mission(path: str | Path) -> Mission:
     except (OSError, UnicodeDecodeError) as exc:
         why = exc.strerror if isinstance(exc, OSError) else "not a UTF-8 text file"
         prob = Problem(str(p), None, "", f"cannot read file: {why}")
-        raise MissionError(str(p), [str(prob)], [prob]) from None
+        raise MissionError(str(p), [prob.without_path()], [prob]) from None
     return load_mission_text(text, str(p))

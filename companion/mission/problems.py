@@ -32,6 +32,13 @@ class Problem:
         field = f" {self.field}:" if self.field else ""
         return f"{where}{field} {label}{self.message}"
 
+    def without_path(self) -> str:
+        """'line 23 route.waypoints[2].pos: ...' for callers that name the file themselves."""
+        where = f"line {self.line}" if self.line is not None else ""
+        field = f" {self.field}:" if self.field else (":" if where else "")
+        label = "" if self.severity == "error" else "warning: "
+        return f"{where}{field} {label}{self.message}".strip()
+
     @property
     def is_error(self) -> bool:
         return self.severity == "error"

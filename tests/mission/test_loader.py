@@ -50,7 +50,8 @@ def test_errors_carry_lines_and_fields() -> None:
     assert by_field["vehicles[1].id"].line == 5
     assert "must be a number" in by_field["vehicles[1].id"].message
     assert len(ei.value.problems) == 2
-    assert ei.value.problems[0].startswith("t.yaml:")
+    assert ei.value.problems[0].startswith("line ")
+    assert str(ei.value).splitlines()[0].startswith("t.yaml:")
 
 
 def test_safe_loading_refuses_python_tags(tmp_path: Path) -> None:
