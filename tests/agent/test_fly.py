@@ -7,6 +7,8 @@ with its own fleet, agents and ports.
 from __future__ import annotations
 
 import asyncio
+import signal
+import sys
 from pathlib import Path
 
 from companion.agent.agent import Agent, AgentConfig, Phase
@@ -136,10 +138,64 @@ async def _solo(tmp_path: Path, k: int, action: str) -> dict:
     return out
 
 
-async def test_killed_agent_px4_failsafe_and_operator_takeover(tmp_path) -> None:
-    killed, operator = await asyncio.gather(
-        _solo(tmp_path, 2, "kill"), _solo(tmp_path, 3, "operator")
+async def _cli_sigterm(tmp_path: Path, k: int) -> dict:
+    """``companion run`` as its own process; SIGTERM mid-flight -> Hold and a clean exit."""
+    path = tmp_path / "solo_cli.yaml"
+    path.write_text(SOLO)
+    mission = load_mission(path)
+    fleet = MockFleet(
+        FleetConfig(
+            vehicles=1,
+            offboard_bind_base=22400 + 10 * k,
+            offboard_peer_base=22300 + 10 * k,
+            gcs_bind_base=22500 + 10 * k,
+            gcs_peer_port=22599 - k,
+            home=mission.origin.geo(),
+        )
     )
+    await fleet.start()
+    logs = tmp_path / "cli_logs"
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "companion.cli", "run", "--connect",
+        f"udpin://127.0.0.1:{22300 + 10 * k}", "--mission", str(path), "--vehicle", "1",
+        "--no-upload", "--log-dir", str(logs),
+        stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
+    )  # fmt: skip
+    out: dict = {}
+    try:
+        loop = asyncio.get_running_loop()
+        mock = fleet.vehicles[0]
+        end = loop.time() + 45
+        while mock.mode.name != "OFFBOARD":
+            assert loop.time() < end and proc.returncode is None, "CLI agent never reached offboard"
+            await asyncio.sleep(0.1)
+        await asyncio.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        text, _ = await asyncio.wait_for(proc.communicate(), 15.0)
+        await asyncio.sleep(0.3)
+        out = {
+            "rc": proc.returncode,
+            "text": text.decode(),
+            "mode": mock.mode.name,
+            "armed": mock.armed,
+        }
+        out["tlog"] = (logs / "vehicle1.tlog").stat().st_size
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+        await fleet.stop()
+    return out
+
+
+async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path) -> None:
+    killed, operator, cli = await asyncio.gather(
+        _solo(tmp_path, 2, "kill"), _solo(tmp_path, 3, "operator"), _cli_sigterm(tmp_path, 4)
+    )
+    assert cli["rc"] == 0, cli["text"]
+    assert "vehicle 1: signal" in cli["text"]
+    assert cli["mode"] == "HOLD" and cli["armed"]  # held in the air, as --on-signal hold says
+    assert cli["tlog"] > 0
     # COM_OF_LOSS_T = 1 s, then COM_OBL_RC_ACT (Position, no RC -> RTL)
     assert killed["mode"] != "OFFBOARD" and killed["failsafe"]
     assert 0.9 <= killed["after_s"] <= 4.0

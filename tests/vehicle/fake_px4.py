@@ -41,6 +41,7 @@ class FakePx4(asyncio.DatagramProtocol):
         self.last_setpoint = -math.inf
         self.setpoints = 0
         self.commands: list[int] = []
+        self.last_params: dict[int, tuple[float, ...]] = {}
         self.silent_commands: set[int] = set()
         self.deny_arm = False
         self.heartbeats_to: set[Any] = set()
@@ -119,6 +120,15 @@ class FakePx4(asyncio.DatagramProtocol):
             if m.target_system != self.sysid:
                 return
             self.commands.append(m.command)
+            self.last_params[m.command] = (
+                m.param1,
+                m.param2,
+                m.param3,
+                m.param4,
+                m.param5,
+                m.param6,
+                m.param7,
+            )
             if m.command in self.silent_commands:
                 return
             self.on_command(m)
@@ -174,6 +184,9 @@ class FakePx4(asyncio.DatagramProtocol):
             self.ack(m, 0)
         elif c == mavlink.MAV_CMD_NAV_LAND:
             self.custom_mode = LAND
+            self.ack(m, 0)
+        elif c == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self.custom_mode = 5 << 24 | 4 << 16
             self.ack(m, 0)
         elif c == mavlink.MAV_CMD_REQUEST_MESSAGE:
             self.ack(m, 0)

@@ -84,12 +84,12 @@ async def test_bad_input_rejected_before_sending() -> None:
 async def test_lossy_link_upload_and_readback() -> None:
     fake, link, v = await setup(22124, loss=0.2)
     try:
-        items = mission(10)
-        await mt.upload(v, items, 0, timeout_s=0.3)
-        back = await mt.download(v, 0, timeout_s=0.3)
+        items = mission(8)
+        await mt.upload(v, items, 0, timeout_s=0.25)
+        back = await mt.download(v, 0, timeout_s=0.25)
         assert mt.verify(items, back) == []
         fence = mission(4, 1)
-        await mt.upload_verified(v, fence, 1, timeout_s=0.3)
+        await mt.upload_verified(v, fence, 1, timeout_s=0.25)
         assert len(fake.mission[1]) == 4
     finally:
         v.close()

@@ -101,6 +101,7 @@ async def test_denied_arm_carries_statustext(px4) -> None:
 async def test_command_timeout_after_retries(px4) -> None:
     fake, v = px4
     fake.silent_commands.add(mavlink.MAV_CMD_NAV_LAND)
+    v.command_timeout_s = 0.1
     with pytest.raises(CommandTimeout, match="4 attempts"):
         await v.land()
     assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == 4
@@ -137,3 +138,48 @@ async def test_subscription_and_rates(px4) -> None:
     with pytest.raises(ValueError, match="NOPE"):
         v.subscribe("NOPE")
     assert math.isfinite(v.telemetry.yaw) is False  # no ATTITUDE from this peer
+
+
+async def test_disarm_kill_rtl_hold_and_mission_start(px4) -> None:
+    fake, v = px4
+    await v.arm()
+    await v.disarm()
+    assert not fake.armed
+    await v.arm()
+    await v.kill()
+    assert not fake.armed
+    assert fake.last_params[mavlink.MAV_CMD_COMPONENT_ARM_DISARM][:2] == (0.0, 21196.0)
+    await v.return_to_launch()
+    await v.wait_until(lambda t: t.flight_mode is FlightMode.RTL, 2.0)
+    await v.arm()  # PX4/MAVSDK: never arm into RTL/Mission -> Hold first
+    assert fake.custom_mode == 3 << 24 | 4 << 16
+    await v.start_mission()
+    assert v.telemetry.flight_mode is FlightMode.MISSION
+    await v.stop_offboard()  # hands over to Hold
+    assert v.telemetry.flight_mode is FlightMode.HOLD
+
+
+async def test_keep_alive_stream_until_stopped(px4) -> None:
+    fake, v = px4
+    await v.arm()
+    await v.start_offboard(prestream_s=0.5, rate_hz=20.0, keep_alive=True)
+    v.set_velocity_ned(0.5, 0.0, 0.0)
+    n = fake.setpoints
+    await asyncio.sleep(0.3)
+    assert fake.setpoints - n >= 4  # the last setpoint keeps flowing
+    assert v.streaming_for > 0.5
+    await v.stop_offboard()
+    n = fake.setpoints
+    await asyncio.sleep(0.2)
+    assert fake.setpoints - n <= 1
+
+
+async def test_wait_ready_names_what_is_missing() -> None:
+    link = await MavLink("udpout://127.0.0.1:22109", sysid=1, heartbeat_hz=0).start()
+    v = Vehicle(link, 1)
+    try:
+        with pytest.raises(TimeoutError, match="HEARTBEAT"):
+            await v.wait_ready(timeout=0.3)
+    finally:
+        v.close()
+        await link.close()
