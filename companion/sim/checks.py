@@ -8,12 +8,14 @@ registry: an unknown law or parameter, unknown dynamics overrides, and a vehicle
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from companion.guidance import GuidanceError, law_class
 from companion.mission.loader import MissionError
+from companion.mission.problems import LineIndex, Loc, Problem, loc_to_field
 from companion.mission.runtime import obstacles_ned
 from companion.mission.schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
 from sitl_mock.dynamics import make_model
@@ -34,16 +36,17 @@ def mission_problems(
     law: str | None = None,
     params: dict[str, Any] | None = None,
     avoidance: bool | None = None,
-) -> list[str]:
-    problems: list[str] = []
+) -> list[tuple[Loc, str]]:
+    """Every problem as (field path, reason); empty when the run can start."""
+    problems: list[tuple[Loc, str]] = []
     name = law or mission.guidance.law
     try:
         cls = law_class(name)
     except GuidanceError as exc:
-        problems.append(f"guidance.law: {exc}")
+        problems.append((("guidance", "law"), str(exc)))
         cls = None
     except ImportError as exc:
-        problems.append(f"guidance.law: law {name!r} cannot be loaded ({exc})")
+        problems.append((("guidance", "law"), f"law {name!r} cannot be loaded ({exc})"))
         cls = None
     if cls is not None:
         p = dict(mission.guidance.params) if law is None or law == mission.guidance.law else {}
@@ -53,11 +56,11 @@ def mission_problems(
         try:
             cls.parse_params(p)
         except GuidanceError as exc:
-            problems.append(f"guidance.params: {exc}")
+            problems.append((("guidance", "params"), str(exc)))
     for airframe, over in mission.dynamics.items():
         if airframe not in AIRFRAMES:
             problems.append(
-                f"dynamics.{airframe}: unknown airframe; use one of {', '.join(AIRFRAMES)}"
+                (("dynamics", airframe), f"unknown airframe; use one of {', '.join(AIRFRAMES)}")
             )
             continue
         try:
@@ -66,13 +69,15 @@ def mission_problems(
             bad = sorted(set(over) - known)
             if bad:
                 problems.append(
-                    f"dynamics.{airframe}: unknown parameter(s) {', '.join(bad)}; "
-                    f"known: {', '.join(sorted(known))}"
+                    (
+                        ("dynamics", airframe, bad[0]),
+                        f"unknown parameter(s) {', '.join(bad)}; known: {', '.join(sorted(known))}",
+                    )
                 )
             else:
                 make_model(airframe, **over)
         except (TypeError, ValueError) as exc:
-            problems.append(f"dynamics.{airframe}: {exc}")
+            problems.append((("dynamics", airframe), str(exc)))
     obstacles = obstacles_ned(mission)
     if obstacles.count:
         order = _obstacle_order(mission)
@@ -93,9 +98,11 @@ def mission_problems(
                 for col in np.flatnonzero(dist[r] < 0):
                     k = order[col]
                     problems.append(
-                        f"vehicles.{row}.{what}: vehicle {mission.vehicles[row].id} is inside "
-                        f"obstacles.{k} ({mission.obstacles[k].type}, "
-                        f"{-dist[r, col]:.2f} m deep)"
+                        (
+                            ("vehicles", row, what),
+                            f"vehicle {mission.vehicles[row].id} is inside obstacles[{k}] "
+                            f"({mission.obstacles[k].type}) by {-dist[r, col]:.2f} m",
+                        )
                     )
     return problems
 
@@ -107,7 +114,19 @@ def check_mission(
     params: dict[str, Any] | None = None,
     avoidance: bool | None = None,
 ) -> None:
-    """Raise ``MissionError`` listing every problem; return quietly if the run can start."""
-    problems = mission_problems(mission, law, params, avoidance)
-    if problems:
-        raise MissionError(source or f"mission {mission.name!r}", problems)
+    """Raise ``MissionError`` listing every problem; return quietly if the run can start.
+
+    With ``source`` a readable file, each problem carries its line like the loader's do.
+    """
+    found = mission_problems(mission, law, params, avoidance)
+    if not found:
+        return
+    path = source or f"mission {mission.name!r}"
+    lines = LineIndex(None)
+    if source is not None:
+        try:
+            lines = LineIndex.from_text(Path(source).read_text())
+        except (OSError, UnicodeDecodeError):
+            pass
+    details = [Problem(path, lines.line(loc), loc_to_field(loc), msg) for loc, msg in found]
+    raise MissionError(path, [str(d) for d in details], details)

@@ -53,6 +53,13 @@ def plot_result(res: SimResult, path: str | Path, title: str | None = None) -> P
         ax_xy.plot(pos[:, i, 1], pos[:, i, 0], lw=1.0, label=label)
         ax_xy.plot(pos[0, i, 1], pos[0, i, 0], "o", ms=3, color="grey")
         ax_xy.plot(pos[-1, i, 1], pos[-1, i, 0], "s", ms=3, color="black")
+    for k, v in enumerate(res.mission.vehicles):
+        if v.stalled_at is not None:
+            kk = min(int(np.searchsorted(t, v.stalled_at)), len(t) - 1)
+            ax_xy.plot(pos[kk, k, 1], pos[kk, k, 0], "rx", ms=9, mew=2)
+            ax_xy.annotate(
+                f"{ids[k]} stalled", (pos[kk, k, 1], pos[kk, k, 0]), color="red", fontsize=8
+            )
     for ob in res.mission.obstacles:
         if isinstance(ob, Cylinder):
             c = plt.Circle((ob.center[1], ob.center[0]), ob.radius, color="tab:red", alpha=0.25)

@@ -80,7 +80,7 @@ def test_compare_runs_each_law(swap_yaml, tmp_path, monkeypatch, capsys) -> None
                 "duration: 20\nobstacles: [{type: sphere, center: [0, 10, 10], radius: 2}]",
             ),
             [],
-            "vehicles.2.start",
+            "vehicles[2].start",
         ),
         (("", ""), ["--compare", "sim_slot,nope"], "guidance.law"),
     ],

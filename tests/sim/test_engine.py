@@ -160,7 +160,7 @@ def test_bad_options_rejected_before_running(swap_yaml, kwargs, field) -> None:
     with pytest.raises(MissionError) as exc:
         simulate(swap_yaml, **kwargs)
     assert str(swap_yaml) == exc.value.path
-    assert any(p.startswith(field) for p in exc.value.problems), exc.value.problems
+    assert any(field in p for p in exc.value.problems), exc.value.problems
 
 
 def test_vehicle_inside_obstacle_rejected(tmp_path) -> None:
@@ -168,7 +168,9 @@ def test_vehicle_inside_obstacle_rejected(tmp_path) -> None:
     with pytest.raises(MissionError) as exc:
         simulate(write(tmp_path, text))
     (problem,) = exc.value.problems
-    assert problem.startswith("vehicles.1.start") and "obstacles.0" in problem
+    # file:line field: reason, the line being vehicle 2's entry in the file
+    assert problem.startswith(f"{tmp_path / 'm.yaml'}:5 vehicles[1].start:"), problem
+    assert "inside obstacles[0] (sphere)" in problem
 
 
 def test_unknown_dynamics_parameter_rejected(tmp_path) -> None:

@@ -2,9 +2,10 @@
 
 Only missions present in ``missions/`` are collected (the law engineers add them). Each claim
 is the paper's direction (collision without avoidance, none with it), with our own numbers
-checked loosely, never the paper's exact values. The long fixed-wing and planner missions
-(VGR, HVK: minutes of wall time on this machine) and the 200 Hz IAPF comparison are covered by
-``make reproduce`` and their law engineers' tests, to keep this suite fast.
+checked loosely, never the paper's exact values. The VVF law's own tests fly their own loop,
+so these check the simulator + metrics path. The show APF and IAPF claims are tested through
+``simulate`` by their law engineers (tests/guidance/); the long fixed-wing and planner missions
+(VGR, HVK: tens of seconds each here) are covered by ``make reproduce``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ def present(*stems: str) -> list[str]:
     return [s for s in stems if (MISSIONS / f"{s}.yaml").exists()]
 
 
-@pytest.mark.parametrize("stem", present("vvf_overlap", "vvf_line", "show_sphere_ring"))
+@pytest.mark.parametrize("stem", present("vvf_overlap", "vvf_line"))
 def test_collision_without_avoidance_none_with_it(stem: str) -> None:
     path = MISSIONS / f"{stem}.yaml"
     without = simulate(path, avoidance=False).metrics
@@ -40,5 +41,3 @@ def test_collision_without_avoidance_none_with_it(stem: str) -> None:
         assert with_["min_separation_time_s"] > 113.0
         assert with_["min_separation_pair"] == "2-3"
         assert without["first_collision_time_s"] > 113.0
-    if stem == "show_sphere_ring":
-        assert with_["obstacle_violations"] == 0 and with_["geofence_violations"] == 0
