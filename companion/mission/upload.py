@@ -32,6 +32,9 @@ from .schema import Mission
 GCS_SYSID = 255
 GCS_COMPID = 190  # MAV_COMP_ID_MISSIONPLANNER, as QGroundControl
 SITL_BASE_PORT = 14540
+# s to wait for each protocol step before re-sending; the transfer client's default suits
+# radios, loopback and WiFi can use PX4's own 0.25 s re-request period
+STEP_TIMEOUT_S = 0.6
 
 # progress(vehicle_id, phase, done, total): phase is e.g. "mission upload", "fence read-back"
 Progress = Callable[[int, str, int, int], None]
@@ -125,10 +128,16 @@ async def _end_download(link: MavLink, vid: int, mission_type: int) -> None:
 
 
 async def _download(
-    link: MavLink, vid: int, mission_type: int, progress: Callable[[int, int], None] | None
+    link: MavLink,
+    vid: int,
+    mission_type: int,
+    progress: Callable[[int, int], None] | None,
+    step_timeout_s: float,
 ) -> list[MissionItem]:
     try:
-        return await download(link, mission_type, sysid=vid, progress=progress)
+        return await download(
+            link, mission_type, sysid=vid, progress=progress, timeout_s=step_timeout_s
+        )
     finally:
         await _end_download(link, vid, mission_type)
 
@@ -138,13 +147,16 @@ async def _upload(
     vid: int,
     mission_type: int,
     items: list[MissionItem],
+    step_timeout_s: float,
     progress: Callable[[int, int], None] | None = None,
     attempts: int = 3,
 ) -> None:
     """Upload, retrying a refusal that comes before any item moved (vehicle still busy)."""
     for attempt in range(attempts):
         try:
-            await upload(link, items, mission_type, sysid=vid, progress=progress)
+            await upload(
+                link, items, mission_type, sysid=vid, progress=progress, timeout_s=step_timeout_s
+            )
             return
         except MissionTransferError as exc:
             busy = exc.code == mavlink.MAV_MISSION_ERROR and exc.seq is None
@@ -161,6 +173,7 @@ async def _replace_list(
     items: list[MissionItem],
     progress: Progress | None,
     backups: dict[int, list[MissionItem] | None],
+    tmo: float,
 ) -> ListResult:
     what = MISSION_TYPE_NAMES[mission_type]
 
@@ -176,7 +189,7 @@ async def _replace_list(
     except MissionTransferError:
         backups[mission_type] = None  # cannot restore, but PX4 still keeps it on failure
     try:
-        await _upload(link, vid, mission_type, items, prog("upload"))
+        await _upload(link, vid, mission_type, items, tmo, prog("upload"))
     except MissionTransferError as exc:
         return ListResult(
             mission_type,
@@ -185,18 +198,18 @@ async def _replace_list(
             f"upload failed ({exc.code_name}: {exc}); the vehicle keeps its previous {what}",
         )
     try:
-        back = await _download(link, vid, mission_type, prog("read-back"))
+        back = await _download(link, vid, mission_type, prog("read-back"), tmo)
     except MissionTransferError as exc:
         return ListResult(
             mission_type,
             len(items),
             False,
-            f"uploaded but could not be read back ({exc.code_name}); {await _restore(link, vid, mission_type, backups)}",
+            f"uploaded but could not be read back ({exc.code_name}); {await _restore(link, vid, mission_type, backups, tmo)}",
         )
     diffs = verify(items, back)
     if diffs:
         shown = "; ".join(diffs[:5]) + (f" (+{len(diffs) - 5} more)" if len(diffs) > 5 else "")
-        restored = await _restore(link, vid, mission_type, backups)
+        restored = await _restore(link, vid, mission_type, backups, tmo)
         return ListResult(
             mission_type, len(items), False, f"read-back differs: {shown}; {restored}"
         )
@@ -204,14 +217,18 @@ async def _replace_list(
 
 
 async def _restore(
-    link: MavLink, vid: int, mission_type: int, backups: dict[int, list[MissionItem] | None]
+    link: MavLink,
+    vid: int,
+    mission_type: int,
+    backups: dict[int, list[MissionItem] | None],
+    tmo: float,
 ) -> str:
     what = MISSION_TYPE_NAMES[mission_type]
     old = backups.get(mission_type)
     if old is None:
         return f"the previous {what} could not be saved: clear the vehicle's {what} before flight"
     try:
-        await _upload(link, vid, mission_type, old)
+        await _upload(link, vid, mission_type, old, tmo)
     except MissionTransferError as exc:
         return (
             f"restoring the previous {what} failed ({exc.code_name}): "
@@ -227,6 +244,7 @@ async def upload_vehicle(
     *,
     progress: Progress | None = None,
     heartbeat_timeout_s: float = 10.0,
+    step_timeout_s: float = STEP_TIMEOUT_S,
 ) -> VehicleResult:
     """Replace one vehicle's mission, fence and rally lists, all or nothing."""
     vid = items.vehicle_id
@@ -243,10 +261,10 @@ async def upload_vehicle(
         return res
     backups: dict[int, list[MissionItem] | None] = {}
     for mission_type, lst in items.lists().items():
-        r = await _replace_list(link, vid, mission_type, lst, progress, backups)
+        r = await _replace_list(link, vid, mission_type, lst, progress, backups, step_timeout_s)
         if not r.ok:
             for earlier in res.lists:  # nothing half-applied: put the replaced lists back
-                note = await _restore(link, vid, earlier.mission_type, backups)
+                note = await _restore(link, vid, earlier.mission_type, backups, step_timeout_s)
                 earlier.message += f", then rolled back: {note}"
                 earlier.ok = False
             res.lists.append(r)
@@ -263,6 +281,7 @@ async def upload_mission(
     *,
     progress: Progress | None = None,
     heartbeat_timeout_s: float = 10.0,
+    step_timeout_s: float = STEP_TIMEOUT_S,
 ) -> list[VehicleResult]:
     """Upload every vehicle's items concurrently; one link per distinct URL."""
     per_vehicle = all_vehicle_items(mission)
@@ -286,6 +305,7 @@ async def upload_mission(
                 per_vehicle[vid],
                 progress=progress,
                 heartbeat_timeout_s=heartbeat_timeout_s,
+                step_timeout_s=step_timeout_s,
             )
             for vid, url in connections.items()
             if url in links

@@ -13,7 +13,7 @@ import sys
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-from .upload import ConnectionSpecError, resolve_connections, upload_mission
+from .upload import STEP_TIMEOUT_S, ConnectionSpecError, resolve_connections, upload_mission
 from .validate import check_file, errors
 
 
@@ -31,6 +31,12 @@ def main(argv: list[str] | None = None) -> int:
         "default: each vehicle's connection, else udpin://0.0.0.0:14540+i",
     )
     ap.add_argument("--timeout", type=float, default=10.0, help="s to wait for each vehicle")
+    ap.add_argument(
+        "--step-timeout",
+        type=float,
+        default=STEP_TIMEOUT_S,
+        help=f"s before re-sending a protocol step (default {STEP_TIMEOUT_S}; 0.25 on fast links)",
+    )
     ap.add_argument("--no-progress", action="store_true", help="plain output (logs, CI)")
     a = ap.parse_args(argv)
     mission, problems = check_file(a.mission)
@@ -65,7 +71,11 @@ def main(argv: list[str] | None = None) -> int:
 
             results = asyncio.run(
                 upload_mission(
-                    mission, connections, progress=progress, heartbeat_timeout_s=a.timeout
+                    mission,
+                    connections,
+                    progress=progress,
+                    heartbeat_timeout_s=a.timeout,
+                    step_timeout_s=a.step_timeout,
                 )
             )
     failed = [r for r in results if not r.ok]
