@@ -7,11 +7,13 @@ Ports: 21000-21999 (this suite's range).
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 
 import pytest
 from mavsdk.asyncio import Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.component_type import ComponentType
 from mavsdk.plugins.mission_raw import MissionItem as RawItem
@@ -20,7 +22,7 @@ from pymavlink import mavutil
 
 from companion.geodesy import DEFAULT_HOME
 from sitl_mock.faults import FaultConfig
-from sitl_mock.testing import PortAllocator, fleet_in_thread, running_fleet
+from sitl_mock.testing import PortAllocator, fleet_in_thread, running_fleet, wait_until
 
 pytestmark = pytest.mark.timeout(90)
 PORTS = PortAllocator(21000, 22000)
@@ -232,3 +234,31 @@ async def test_mavsdk_upload_survives_20_percent_loss():
                         raise
             srv = fleet.vehicle(1).mission
             assert [it.command for it in srv.items(0)] == [22, 178, 16, 21]
+
+
+async def test_mavsdk_start_mission_progress_to_the_end():
+    base = PORTS.block(1)
+    async with running_fleet(1, base) as fleet, Client(base) as c:
+        v = fleet.vehicle(1)
+        items = short_mission()
+        await c.mission.upload_mission(items)
+        action = ActionAsync(c.system)
+        await wait_until(lambda: v.mission.has_valid_mission, 2.0, what="mission stored")
+        await action.arm()
+        await c.mission.start_mission()
+        seen: list[tuple[int, int]] = []
+
+        async def watch() -> None:
+            async for p in c.mission.subscribe_mission_progress():
+                seen.append((p.current, p.total))
+                if p.total == len(items) and p.current >= p.total:
+                    return
+
+        await asyncio.wait_for(watch(), timeout=45.0)
+        currents = [cur for cur, tot in seen if tot == len(items)]
+        assert currents == sorted(currents), seen  # progress only moves forward
+        assert currents[-1] == len(items)
+        assert len(set(currents)) >= 3
+        # the vehicle landed at the LAND item's position
+        assert math.hypot(v.pos[0] - 12.0, v.pos[1] - 6.0) < 2.5
+        await wait_until(lambda: v.landed, 10.0, what="landed")
