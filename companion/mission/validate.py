@@ -17,6 +17,7 @@ import numpy as np
 from companion.guidance import GuidanceError, law_class
 from companion.guidance.base import Obstacles
 from companion.guidance.formation import body_to_world, min_slot_separation, topology
+from companion.link.url import ConnectionStringError, parse_url
 from sitl_mock.dynamics import FixedWingModel, MulticopterModel
 
 from .loader import MissionError, load_mission
@@ -178,6 +179,44 @@ class _Checker:
 
     # --- individual checks ----------------------------------------------------------------
 
+    def connections(self) -> None:
+        for i, v in enumerate(self.m.vehicles):
+            if v.connection is None:
+                continue
+            try:
+                parse_url(v.connection)
+            except ConnectionStringError as exc:
+                self.r.add(("vehicles", i, "connection"), str(exc))
+
+    def legs(self, plan: SlotPlan) -> None:
+        """Warn where a straight leg of the route leaves the fence between two good waypoints
+        (a concave fence, or a no-fly zone between them): a vehicle flying it straight breaches."""
+        fence = self.m.geofence
+        if fence is None or len(plan.route) == 0:
+            return
+        pts = [route_start_ned(self.m)] if self.m.leader_id() is None else []
+        pts += list(plan.route)
+        for j in range(1, len(pts)):
+            a, b = pts[j - 1], pts[j]
+            n = int(min(200, max(2, np.linalg.norm(b - a) / 1.0)))
+            samples = a + (b - a) * np.linspace(0.0, 1.0, n)[:, None]
+            d_in, _ = _zone_dist(fence.inclusion, samples)
+            d_ex, _ = _zone_dist(fence.exclusion, samples)
+            outside = np.zeros(len(samples), dtype=bool)
+            if d_in.shape[1]:
+                outside |= ~np.any(d_in <= 0.0, axis=1)
+            if d_ex.shape[1]:
+                outside |= np.any(d_ex < 0.0, axis=1)
+            ends_ok = not outside[0] and not outside[-1]
+            if ends_ok and outside.any():
+                k = len(plan.route) - len(pts) + j
+                frm = f"waypoint {k - 1}" if k >= 1 else "the route start"
+                self.r.warn(
+                    ("route", "waypoints", k, "pos"),
+                    f"the straight leg from {frm} to waypoint {k} leaves the geofence "
+                    "(a concave fence or a no-fly zone in between): add a waypoint around it",
+                )
+
     def vehicles(self) -> None:
         m = self.m
         pts = []
@@ -270,7 +309,7 @@ class _Checker:
         ]
         self.points(rally)
         t_end = float(arrival_times(m)[-1]) + wps[-1].hold if wps else 0.0
-        if t_end > m.duration:
+        if t_end > m.duration and m.reference is None:  # a paper's window is deliberate
             self.r.warn(
                 ("duration",),
                 f"the route needs about {t_end:.0f} s at the requested speeds, "
@@ -532,8 +571,11 @@ def check(mission: Mission, path: str, lines: LineIndex) -> list[Problem]:
     c.safety()
     c.vehicles()
     c.altitudes()
+    c.connections()
     plan = c.formation()
     c.route(plan)
+    if plan is not None:
+        c.legs(plan)
     c.speeds()
     c.guidance()
     return rep.items
