@@ -18,6 +18,7 @@ import contextlib
 import logging
 import math
 import time
+from collections import deque
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -134,8 +135,9 @@ class Agent:
         self.health = float(self.mv.health)
         self.last_cmd = np.zeros(3)
         self.last_slot = np.full(3, np.nan)
-        self.setpoint_times: list[float] = []
-        self.tick_costs: list[float] = []
+        # bounded: hours of flight must not grow memory (the last ~80 min at 20 Hz are kept)
+        self.setpoint_times: deque[float] = deque(maxlen=100_000)
+        self.tick_costs: deque[float] = deque(maxlen=100_000)
         self.overruns = 0
         self.ticks = 0
         self.max_altitude = 0.0
@@ -146,6 +148,10 @@ class Agent:
         self._tlog: TlogWriter | None = None
         self._remove_hook: Callable[[], None] | None = None
         self.result: AgentResult | None = None
+
+    def _enter(self, phase: Phase) -> None:
+        self.phase = phase
+        log.info("vehicle %d: %s at %.2f s", self.vid, phase.name, self.clock.now())
 
     # --- external control ----------------------------------------------------------------
     def request_stop(self, reason: str = "signal") -> None:
@@ -212,22 +218,22 @@ class Agent:
 
     async def _run(self) -> AgentResult:
         v = self.vehicle
-        self.phase = Phase.CONNECT
+        self._enter(Phase.CONNECT)
         await self._interruptible(v.wait_ready(self.config.ready_timeout_s))
         if self._stop_reason:
             return await self._stopped_early()
         if self.config.upload:
-            self.phase = Phase.UPLOAD
+            self._enter(Phase.UPLOAD)
             await self._interruptible(self._upload())
             if self._stop_reason:
                 return await self._stopped_early()
-        self.phase = Phase.ARM
+        self._enter(Phase.ARM)
         await self._interruptible(v.arm())
-        self.phase = Phase.TAKEOFF
+        self._enter(Phase.TAKEOFF)
         await self._interruptible(self._takeoff())
         if self._stop_reason:
             return await self._stopped_early()
-        self.phase = Phase.WAIT
+        self._enter(Phase.WAIT)
         if self.start_gate is not None:
             await self._interruptible(self._gate())
             if self._stop_reason:
@@ -237,7 +243,7 @@ class Agent:
         )
         if self._stop_reason:
             return await self._stopped_early()
-        self.phase = Phase.FORMATION
+        self._enter(Phase.FORMATION)
         verdict = await self._formation_loop()
         return await self._finish(verdict)
 
@@ -403,15 +409,15 @@ class Agent:
     # --- endings -----------------------------------------------------------------------------
     async def _finish(self, verdict: Verdict) -> AgentResult:
         if verdict.action is Action.CONTINUE:  # normal end of the formation phase
-            self.phase = Phase.ENDING
+            self._enter(Phase.ENDING)
             await self._end_action()
-            self.phase = Phase.DONE
+            self._enter(Phase.DONE)
             return self._result("completed", verdict.reason)
         if verdict.action is Action.YIELD:
-            self.phase = Phase.OPERATOR
+            self._enter(Phase.OPERATOR)
             log.warning("vehicle %d: %s; standing down", self.vid, verdict.reason)
             return self._result("operator", verdict.reason)
-        self.phase = Phase.FAILSAFE
+        self._enter(Phase.FAILSAFE)
         log.warning("vehicle %d failsafe: %s -> %s", self.vid, verdict.reason, verdict.action.value)
         await self._safe_stop(verdict.action)
         outcome = "signal" if self._stop_reason else "failsafe"

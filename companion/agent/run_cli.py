@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import json
 import logging
 import signal
@@ -118,7 +119,7 @@ async def _run(a: argparse.Namespace) -> int:
     print(f"vehicle {result.vehicle_id}: {result.outcome} ({result.reason}); {result.ticks} ticks, "
           f"{result.overruns} overruns, {result.clips} clipped setpoints")  # fmt: skip
     if a.json:
-        a.json.write_text(json.dumps(result.__dict__ | {"tick_cost_s": None}, indent=2))
+        a.json.write_text(json.dumps(dataclasses.asdict(result), indent=2))
     return 0 if result.outcome in ("completed", "signal") else 1
 
 

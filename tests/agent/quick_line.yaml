@@ -1,6 +1,6 @@
 # A short velocity-vector-field line-formation mission for the agent's end-to-end tests:
 # three multicopters take off to 4 m, fly north in a line abreast, switch to a line astern
-# (a formation change the followers must sort out), and land. About 20 s of formation flight.
+# (a formation change the followers must sort out), and land. About 15 s of formation flight.
 name: quick_line
 origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
 vehicles:
@@ -23,7 +23,7 @@ route:
   speed: 3.0
   waypoints:
     - {pos: [12.0, 0.0, 4.0], acceptance_radius: 2.0}
-    - {pos: [36.0, 0.0, 4.0], acceptance_radius: 2.0}
+    - {pos: [28.0, 0.0, 4.0], acceptance_radius: 2.0}
 geofence:
   inclusion:
     - polygon: [[-30.0, -30.0], [70.0, -30.0], [70.0, 30.0], [-30.0, 30.0]]

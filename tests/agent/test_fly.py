@@ -22,8 +22,12 @@ from sitl_mock.fleet import FleetConfig, MockFleet
 MISSION = Path(__file__).with_name("quick_line.yaml")
 
 
+FAST_LANDING = {"MPC_LAND_SPEED": 1.5, "COM_DISARM_LAND": 1.0}  # shorter tests, same logic
+
+
 def opts(k: int, **kw) -> FlyOptions:
     return FlyOptions(
+        fleet_params=FAST_LANDING,
         connect_base=22300 + 10 * k,
         fleet_bind_base=22400 + 10 * k,
         gcs_bind_base=22500 + 10 * k,
