@@ -236,9 +236,13 @@ async def test_mavsdk_upload_survives_20_percent_loss():
             assert [it.command for it in srv.items(0)] == [22, 178, 16, 21]
 
 
+# PX4 parameters that shorten the real-time flight (same phases, quicker)
+QUICK = {"MPC_TKO_SPEED": 3.0, "MPC_LAND_SPEED": 2.0, "MPC_LAND_ALT2": 1.0, "COM_SPOOLUP_TIME": 0.2}
+
+
 async def test_mavsdk_start_mission_progress_to_the_end():
     base = PORTS.block(1)
-    async with running_fleet(1, base) as fleet, Client(base) as c:
+    async with running_fleet(1, base, params=QUICK) as fleet, Client(base) as c:
         v = fleet.vehicle(1)
         items = short_mission()
         await c.mission.upload_mission(items)
