@@ -266,3 +266,65 @@ async def test_mavsdk_start_mission_progress_to_the_end():
         # the vehicle landed at the LAND item's position
         assert math.hypot(v.pos[0] - 12.0, v.pos[1] - 6.0) < 2.5
         await wait_until(lambda: v.landed, 10.0, what="landed")
+
+
+async def test_mavsdk_set_current_item_and_rally_points():
+    base = PORTS.block(1)
+    async with running_fleet(1, base) as fleet, Client(base) as c:
+        srv = fleet.vehicle(1).mission
+        await c.mission.upload_mission(short_mission())
+        await c.mission.set_current_mission_item(2)
+        assert srv.current_seq == 2
+        down = await c.mission.download_mission()
+        assert [d.current for d in down] == [0, 0, 1, 0]
+        rally = [raw(0, 6, 5100, (0, 0, 0, 0), *ll(30.0, -20.0), z=25.0, mtype=2)]
+        await c.mission.upload_rally_points(rally)
+        assert [it.command for it in srv.items(2)] == [5100]
+        back = await c.mission.download_rallypoints()
+        assert len(back) == 1 and same(back[0], rally[0])
+        assert len(srv.items(0)) == 4  # each type stored on its own
+
+
+def test_mavutil_float_mission_item_upload_and_download():
+    """Older clients (MISSION_ITEM with float degrees) work as with PX4."""
+    base = PORTS.block(1)
+    with fleet_in_thread(1, base) as ft:
+        conn = mavutil.mavlink_connection(
+            f"udpin:127.0.0.1:{base}", source_system=255, source_component=190, dialect="common"
+        )
+        try:
+            assert conn.wait_heartbeat(timeout=5) is not None
+            pts = [(47.3977420, 8.5455940, 10.0), (47.3980000, 8.5460000, 12.0)]
+            conn.mav.mission_count_send(1, 1, len(pts), 0)
+            got_ack = None
+            deadline = time.monotonic() + 10
+            while got_ack is None and time.monotonic() < deadline:
+                m = conn.recv_match(
+                    type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], timeout=1
+                )
+                if m is None:
+                    continue
+                if m.get_type() == "MISSION_ACK":
+                    got_ack = m.type
+                    break
+                lat, lon, alt = pts[m.seq]
+                conn.mav.mission_item_send(
+                    1, 1, m.seq, 3, 16, int(m.seq == 0), 1, 0, 0, 0, 0, lat, lon, alt
+                )
+            assert got_ack == 0
+            stored = ft.call(lambda: ft.fleet.vehicle(1).mission.items(0))
+            assert [(s.frame, s.command) for s in stored] == [(3, 16), (3, 16)]
+            assert abs(stored[1].x - 473980000) <= 40 and abs(stored[1].y - 85460000) <= 40
+            conn.mav.mission_request_list_send(1, 1, 0)
+            cnt = conn.recv_match(type="MISSION_COUNT", timeout=3)
+            assert cnt is not None and cnt.count == 2
+            conn.mav.mission_request_send(1, 1, 0, 0)
+            first = conn.recv_match(type="MISSION_ITEM", timeout=3)
+            assert first is not None and first.seq == 0 and first.current == 1
+            conn.mav.mission_request_send(1, 1, 1, 0)
+            item = conn.recv_match(type="MISSION_ITEM", timeout=3)
+            assert item is not None and item.seq == 1 and item.frame == 3
+            assert abs(item.x - 47.398) < 1e-5 and abs(item.y - 8.546) < 1e-5 and item.z == 12.0
+            conn.mav.mission_ack_send(1, 1, 0, 0)
+        finally:
+            conn.close()
