@@ -46,8 +46,12 @@ def _import(a: argparse.Namespace) -> int:
         print(f"{a.plan}: not written: the converted mission is invalid", file=sys.stderr)
         return 1
     problems = check(mission, str(out), LineIndex.from_text(text))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+    except OSError as exc:
+        print(f"{out}: cannot write: {exc.strerror}", file=sys.stderr)
+        return 1
     for p in problems:
         print(str(p), file=sys.stderr)
     n_wp = len(mission.route.waypoints)
@@ -65,7 +69,12 @@ def _export(a: argparse.Namespace) -> int:
     if mission is None or (errors(problems) and not a.force):
         print(f"{a.mission}: not exported (fix the errors, or --force)", file=sys.stderr)
         return 1
-    for p in export_plans(mission, a.out):
+    try:
+        paths = export_plans(mission, a.out)
+    except OSError as exc:
+        print(f"{a.out}: cannot write the plans: {exc.strerror}", file=sys.stderr)
+        return 1
+    for p in paths:
         print(f"wrote {p}")
     return 0
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import common as mavlink
 
 from companion.link.mavlink_link import MavLink
+from companion.link.url import ConnectionStringError, parse_url
 from companion.vehicle.mission_item import MissionItem
 from companion.vehicle.mission_transfer import (
     MISSION_TYPE_NAMES,
@@ -87,6 +88,16 @@ def resolve_connections(mission: Mission, specs: list[str] | None) -> dict[int, 
     One URL: every vehicle on that link (a router); one per vehicle: in mission order;
     ``ID=URL``: that vehicle (the rest keep their defaults).
     """
+    out = resolve_specs(mission, specs)
+    for vid, url in out.items():
+        try:
+            parse_url(url)
+        except ConnectionStringError as exc:
+            raise ConnectionSpecError(f"vehicle {vid}: {exc}") from None
+    return out
+
+
+def resolve_specs(mission: Mission, specs: list[str] | None) -> dict[int, str]:
     out = default_connections(mission)
     if not specs:
         return out
@@ -289,8 +300,10 @@ async def upload_mission(
     results: list[VehicleResult] = []
     try:
         for url in dict.fromkeys(connections.values()):
-            link = MavLink(url, sysid=GCS_SYSID, compid=GCS_COMPID, mav_type=mavlink.MAV_TYPE_GCS)
             try:
+                link = MavLink(
+                    url, sysid=GCS_SYSID, compid=GCS_COMPID, mav_type=mavlink.MAV_TYPE_GCS
+                )
                 await link.start()
             except (OSError, ValueError) as exc:
                 for vid, u in connections.items():

@@ -54,7 +54,7 @@ class _Report:
 
 def _zone_obstacles(zones) -> tuple[Obstacles, list[str]]:
     """Fence zones as 2-D obstacles (signed distance: negative inside) and their kinds."""
-    cyl_c, cyl_r, prisms, kinds = [], [], [], []
+    cyl_c, cyl_r, prisms = [], [], []
     for z in zones:
         if z.circle is not None:
             cyl_c.append(z.circle.center)

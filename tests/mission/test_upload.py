@@ -187,7 +187,8 @@ def test_connection_specs() -> None:
     }
     r = resolve_connections(m, ["2=udpout://10.0.0.2:14540"])
     assert r[2] == "udpout://10.0.0.2:14540" and r[1] == "udpin://0.0.0.0:14540"
-    for bad in (["a", "b"], ["9=udpin://0.0.0.0:1"], ["x=udpin://0.0.0.0:1"]):
+    bad_specs = (["a", "b"], ["9=udpin://0.0.0.0:1"], ["x=udpin://0.0.0.0:1"], ["udp://h:1"])
+    for bad in bad_specs:
         with pytest.raises(ConnectionSpecError):
             resolve_connections(m, bad)
 
