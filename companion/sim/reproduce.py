@@ -128,6 +128,7 @@ SETUP_KEYS = {
     "safety_distance_threshold_m",
     "turn_radius_m",
     "adapted_shape",
+    "obstacle_type",
 }
 
 
@@ -221,8 +222,14 @@ def _planner_claim(key: str, claim: Any, run: dict, mission) -> tuple[str, str] 
         if rest == "path_rank":
             if plan is None:
                 return "—", "no plan"
-            rank = int(plan.get("path_index", -1)) + 1
-            return str(rank), "agrees" if rank == _num(claim) else "differs"
+            # the paper ranks by length ("the second-shortest path"), not by cost
+            lengths = list(plan.get("candidate_lengths_km") or [])
+            k = int(plan.get("path_index", -1))
+            if not 0 <= k < len(lengths):
+                return "—", "no candidates"
+            rank = sorted(lengths).index(lengths[k]) + 1
+            txt = f"{rank} by length ({k + 1} by cost)"
+            return txt, "agrees" if rank == _num(claim) else "differs"
         if rest == "speed_mps":
             val = plan.get("speed_mps") if plan else (run.get("mean_speed_mps") or {}).get(str(vid))
             if val is None:
@@ -248,6 +255,19 @@ def compare_claim(key: str, claim: Any, runs: dict[str, dict], mission=None) -> 
     planner = _planner_claim(key, claim, first, mission)
     if planner is not None:
         return planner
+    if isinstance(claim, str) and claim.strip().startswith((">", "<")) and key in first:
+        # e.g. min_separation_m: "> d_min": compare with the law parameter of that name
+        op, name = claim.strip()[0], claim.strip()[1:].strip()
+        params = mission.guidance.params if mission is not None else {}
+        bound = _num(params.get(name)) if name in params else _num(name)
+        ours = first.get(key)
+        if bound is None or not isinstance(ours, (int, float)):
+            return _fmt(ours), "see text"
+        ok = ours > bound if op == ">" else ours < bound
+        return (
+            f"{ours:.4g} ({name} = {bound:g})",
+            "agrees" if ok else f"differs ({ours:.4g} {'≤' if op == '>' else '≥'} {bound:g})",
+        )
     for prefix, av in (("without_avoidance_", False), ("with_avoidance_", True)):
         if key.startswith(prefix):
             rest = key[len(prefix) :]
@@ -308,6 +328,37 @@ def compare_claim(key: str, claim: Any, runs: dict[str, dict], mission=None) -> 
         if ratio < 1 and abs(ratio - float(claim)) <= 0.15:
             verdict = "agrees"
         return f"{ratio:.2f} (iapf {ra:.3g} s vs apf {rb:.3g} s)", verdict
+    for prefix, av in (("threshold_violated_without", False), ("threshold_violated_with", True)):
+        if key.startswith(prefix):
+            run = _run_for(runs, av)
+            claims = mission.reference.claims if mission is not None and mission.reference else {}
+            thr = _num(claims.get("safety_distance_threshold_m")) or (
+                run.get("warning_radius_m") if run else None
+            )
+            if run is None or thr is None or run.get("min_separation_m") is None:
+                return "—", "no matching run"
+            ours = run["min_separation_m"] < thr
+            txt = f"{_fmt(ours)} (min {run['min_separation_m']:.3g} m vs {thr:g} m)"
+            return txt, "agrees" if ours == bool(claim) else "differs"
+    if key == "adapted_formation_shape":
+        ns = first.get("narrowest_shape")
+        if not ns:
+            return "—", "not measurable"
+        txt = (
+            f"{ns['shape']} at {ns['time_s']:.0f} s (lateral {ns['lateral_m']:.0f} m, "
+            f"longitudinal {ns['longitudinal_m']:.0f} m)"
+        )
+        return txt, "agrees" if ns["shape"] == claim else "differs"
+    if key == "reformation_success":
+        fin, tol = first.get("formation_error_final_m"), first.get("formation_tolerance_m")
+        if fin is None or tol is None:
+            return "—", "not measurable"
+        ours = fin <= tol
+        txt = f"{_fmt(ours)} (final error {fin:.3g} m, tolerance {tol:g} m)"
+        return txt, "agrees" if ours == bool(claim) else "differs"
+    if key == "formation_accuracy":
+        st, fin = first.get("formation_error_steady_m"), first.get("formation_error_final_m")
+        return f"steady {_fmt(st)} m, final {_fmt(fin)} m (RMS)", "reported"
     if key == "reaches_target":
         ours = first.get("reaches_target")
         return _fmt(ours), "—" if ours is None else ("agrees" if ours == bool(claim) else "differs")
@@ -377,6 +428,34 @@ def _reaches_target(res) -> bool | None:
     return None
 
 
+def _narrowest_shape(res) -> dict[str, Any] | None:
+    """The formation at its narrowest (min lateral extent across the mean track), measured
+    from positions only: is it in line astern there (a canyon passage), or abreast?"""
+    pos, vel = res.positions, res.velocities
+    if pos.shape[1] < 2:
+        return None
+    v = vel.mean(axis=1)
+    yaw = np.arctan2(v[:, 1], v[:, 0])
+    rel = pos[:, :, :2] - pos[:, :, :2].mean(axis=1, keepdims=True)
+    c, s_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    fwd = c * rel[..., 0] + s_ * rel[..., 1]
+    right = -s_ * rel[..., 0] + c * rel[..., 1]
+    lat, lon = np.ptp(right, axis=1), np.ptp(fwd, axis=1)
+    k = int(np.argmin(lat))
+    if lon[k] > 2 * lat[k]:
+        shape = "line_astern"
+    elif lat[k] > 2 * lon[k]:
+        shape = "line_abreast"
+    else:
+        shape = "mixed"
+    return {
+        "shape": shape,
+        "time_s": float(res.times[k]),
+        "lateral_m": float(lat[k]),
+        "longitudinal_m": float(lon[k]),
+    }
+
+
 def run_experiment(
     exp: Experiment, missions_dir: Path, img_dir: Path, duration: float | None, plots: bool
 ) -> dict[str, Any]:
@@ -417,6 +496,7 @@ def run_experiment(
         )
         summary = json_ready(res.summary())
         summary["reaches_target"] = _reaches_target(res)
+        summary["narrowest_shape"] = _narrowest_shape(res)
         summary["run_label"] = run.label
         plan = getattr(res.law_object, "plan_result", None)
         if plan is not None and hasattr(plan, "summary"):
