@@ -1,6 +1,6 @@
 """Upload a mission to every vehicle at once, read each list back and compare it item by item.
 
-Per vehicle, for the mission, geofence and rally lists in turn: read the current list (the
+Per vehicle, for the geofence, rally and mission lists in turn: read the current list (the
 backup), upload the new one, read it back and compare. PX4 replaces a list only when a
 transfer completes, so a failed upload leaves the previous list in place; a list that completed
 but reads back differently is put back from the backup. If a later list fails, the lists
@@ -18,7 +18,12 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from companion.link.mavlink_link import MavLink
 from companion.link.url import ConnectionStringError, parse_url
-from companion.vehicle.mission_item import MissionItem
+from companion.vehicle.mission_item import (
+    MISSION_TYPE_FENCE,
+    MISSION_TYPE_MISSION,
+    MISSION_TYPE_RALLY,
+    MissionItem,
+)
 from companion.vehicle.mission_transfer import (
     MISSION_TYPE_NAMES,
     MissionTransferError,
@@ -36,6 +41,8 @@ SITL_BASE_PORT = 14540
 # s to wait for each protocol step before re-sending; the transfer client's default suits
 # radios, loopback and WiFi can use PX4's own 0.25 s re-request period
 STEP_TIMEOUT_S = 0.6
+
+UPLOAD_ORDER = (MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MISSION_TYPE_MISSION)
 
 # progress(vehicle_id, phase, done, total): phase is e.g. "mission upload", "fence read-back"
 Progress = Callable[[int, str, int, int], None]
@@ -271,7 +278,10 @@ async def upload_vehicle(
         )
         return res
     backups: dict[int, list[MissionItem] | None] = {}
-    for mission_type, lst in items.lists().items():
+    lists = items.lists()
+    # fence and rally first: PX4 checks a mission against the geofence it already holds
+    for mission_type in UPLOAD_ORDER:
+        lst = lists[mission_type]
         r = await _replace_list(link, vid, mission_type, lst, progress, backups, step_timeout_s)
         if not r.ok:
             for earlier in res.lists:  # nothing half-applied: put the replaced lists back

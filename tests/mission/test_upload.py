@@ -115,22 +115,28 @@ async def test_rejected_upload_keeps_previous_and_rolls_back() -> None:
         try:
             first = await upload_vehicle(link, "u", good)
             assert first.ok
-            # a different mission whose fence PX4 refuses (a 2-vertex polygon)
+            # a new, valid fence, then a mission PX4 refuses (an item in the local frame):
+            # the mission keeps the old one, and the fence already replaced is rolled back
+            new_fence = [dataclasses.replace(i, x=i.x + 100) for i in good.fence]
             new_mission = [dataclasses.replace(i, z=i.z + 5.0) for i in good.mission]
+            bad = [dataclasses.replace(new_mission[0], frame=1)] + new_mission[1:]
+            res = await upload_vehicle(link, "u", VehicleItems(1, bad, new_fence, []))
+            assert not res.ok and res.message == "mission failed"
+            names = [r.name for r in res.lists]
+            assert names == ["geofence", "rally", "mission"]
+            assert "rolled back" in res.lists[0].message and not res.lists[0].ok
+            assert "UNSUPPORTED_FRAME" in res.lists[2].message
+            assert "keeps its previous mission" in res.lists[2].message
+            got = stored(fleet, 1)
+            assert same(got[0], good.mission)
+            assert same(got[1], good.fence)  # the new fence was put back to the old one
+            # a fence PX4 refuses (a 2-vertex polygon): nothing after it is touched
             bad_fence = [dataclasses.replace(i, param1=2.0) for i in good.fence[:2]]
             res = await upload_vehicle(link, "u", VehicleItems(1, new_mission, bad_fence, []))
-            assert not res.ok
-            assert res.lists[0].name == "mission" and "rolled back" in res.lists[0].message
-            assert "keeps its previous geofence" in res.lists[1].message
-            got = stored(fleet, 1)
-            assert same(got[0], good.mission)  # the new mission was put back to the old one
-            assert same(got[1], good.fence)
-            # an item PX4 rejects outright (local frame): nothing replaced
-            bad = [dataclasses.replace(good.mission[0], frame=1)] + new_mission[1:]
-            res = await upload_vehicle(link, "u", VehicleItems(1, bad, good.fence, []))
-            assert not res.ok and "UNSUPPORTED_FRAME" in res.lists[0].message
-            assert "keeps its previous mission" in res.lists[0].message
+            assert not res.ok and [r.name for r in res.lists] == ["geofence"]
+            assert "keeps its previous geofence" in res.lists[0].message
             assert same(stored(fleet, 1)[0], good.mission)
+            assert same(stored(fleet, 1)[1], good.fence)
         finally:
             await link.close()
 
@@ -149,18 +155,20 @@ async def test_read_back_mismatch_restores_previous(monkeypatch: pytest.MonkeyPa
             real_verify = up.verify
 
             def flaky_verify(expected, actual):
-                calls["n"] += 1
-                return (
-                    ["item 0: param1: 1.0 != 2.0"]
-                    if calls["n"] == 1
-                    else real_verify(expected, actual)
-                )
+                # the first read-back of the mission list "differs"
+                if expected and expected[0].mission_type == 0:
+                    calls["n"] += 1
+                    if calls["n"] == 1:
+                        return ["item 0: param1: 1.0 != 2.0"]
+                return real_verify(expected, actual)
 
             monkeypatch.setattr(up, "verify", flaky_verify)
             res = await upload_vehicle(link, "u", VehicleItems(1, changed, good.fence, []))
             assert not res.ok
-            assert "read-back differs" in res.lists[0].message
-            assert "previous mission (6 items) was put back" in res.lists[0].message
+            mission_result = res.lists[-1]
+            assert mission_result.name == "mission"
+            assert "read-back differs" in mission_result.message
+            assert "previous mission (6 items) was put back" in mission_result.message
             assert same(stored(fleet, 1)[0], good.mission)
         finally:
             await link.close()
