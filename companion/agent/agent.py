@@ -49,6 +49,14 @@ from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 _ZERO3 = np.zeros(3)
+# modes the agent itself puts the vehicle in before the formation (anything else: hands off)
+_OWN_MODES = frozenset(
+    {FlightMode.TAKEOFF, FlightMode.HOLD, FlightMode.READY, FlightMode.OFFBOARD, FlightMode.UNKNOWN}
+)
+
+
+class OperatorTookOver(Exception):
+    """The flight mode changed to one the agent did not command."""
 
 
 class Phase(IntEnum):
@@ -227,40 +235,65 @@ class Agent:
             await self._interruptible(self._upload())
             if self._stop_reason:
                 return await self._stopped_early()
-        self._enter(Phase.ARM)
-        await self._interruptible(v.arm())
-        self._enter(Phase.TAKEOFF)
-        await self._interruptible(self._takeoff())
-        if self._stop_reason:
-            return await self._stopped_early()
-        self._enter(Phase.WAIT)
-        if self.start_gate is not None:
-            await self._interruptible(self._gate())
-            if self._stop_reason:
-                return await self._stopped_early()
-        await self._interruptible(
-            v.start_offboard(prestream_s=self.config.prestream_s, rate_hz=self.rate_hz)
-        )
+        airborne = v.telemetry.armed and v.telemetry.in_air  # e.g. the agent was restarted
+        try:
+            if not airborne:
+                self._enter(Phase.ARM)
+                await self._interruptible(v.arm())
+                if self._stop_reason:
+                    return await self._stopped_early()
+                self._enter(Phase.TAKEOFF)
+                await self._interruptible(self._takeoff(), watch_mode=True)
+                if self._stop_reason:
+                    return await self._stopped_early()
+            self._enter(Phase.WAIT)
+            if self.start_gate is not None:
+                await self._interruptible(self._gate(), watch_mode=True)
+                if self._stop_reason:
+                    return await self._stopped_early()
+            await self._interruptible(
+                v.start_offboard(prestream_s=self.config.prestream_s, rate_hz=self.rate_hz),
+                watch_mode=True,
+            )
+        except OperatorTookOver as exc:
+            return await self._finish(Verdict(Action.YIELD, str(exc)))
         if self._stop_reason:
             return await self._stopped_early()
         self._enter(Phase.FORMATION)
         verdict = await self._formation_loop()
         return await self._finish(verdict)
 
-    async def _interruptible(self, aw: Awaitable[Any]) -> Any:
-        """Run a step but return early (result None) when a stop is requested."""
+    async def _interruptible(self, aw: Awaitable[Any], *, watch_mode: bool = False) -> Any:
+        """Run a step but return early (result None) when a stop is requested.
+
+        With ``watch_mode`` a flight mode the agent did not ask for (an operator's Land/RTL/
+        Position, or a PX4 failsafe) ends the step with OperatorTookOver: never fight it.
+        """
         task = asyncio.ensure_future(aw)
         stop = asyncio.ensure_future(self._stop_event.wait())
+        watch = asyncio.ensure_future(self._watch_mode()) if watch_mode else None
+        waiting = {task, stop} | ({watch} if watch is not None else set())
         try:
-            done, _ = await asyncio.wait({task, stop}, return_when=asyncio.FIRST_COMPLETED)
+            done, _ = await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
         finally:
             stop.cancel()
+            if watch is not None:
+                watch.cancel()
         if task in done:
             return task.result()
         task.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await task
+        if watch is not None and watch in done and not watch.cancelled():
+            raise OperatorTookOver(watch.result())
         return None
+
+    async def _watch_mode(self) -> str:
+        while True:
+            mode = self.vehicle.telemetry.flight_mode
+            if mode not in _OWN_MODES:
+                return f"mode changed to {mode.value} by operator/PX4 before the formation"
+            await self.clock.sleep(0.05)
 
     async def _gate(self) -> None:
         # keep publishing while we wait so the others see us

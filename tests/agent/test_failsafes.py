@@ -209,3 +209,24 @@ def test_vehicle_not_in_mission_rejected() -> None:
     clock = ManualClock()
     with pytest.raises(ValueError, match="vehicle 9 is not in mission"):
         Agent(mission, StubVehicle(clock, 9), config=AgentConfig(vehicle_id=9), clock=clock)  # type: ignore[arg-type]
+
+
+async def test_operator_mode_change_before_formation_stands_down() -> None:
+    import asyncio
+
+    from companion.agent.agent import OperatorTookOver
+
+    mission, clock, swarms, v, agent = make()
+    v.telemetry.flight_mode = FlightMode.TAKEOFF
+    never: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+    task = asyncio.ensure_future(agent._interruptible(never, watch_mode=True))
+    await clock.advance(0.2)
+    assert not task.done()  # taking off / holding: the agent's own modes
+    v.telemetry.flight_mode = FlightMode.RTL  # the operator hits RTL while we wait
+    for _ in range(5):
+        await clock.advance(0.1)
+    with pytest.raises(OperatorTookOver, match="RTL"):
+        await task
+    assert never.cancelled()  # the waiting step was abandoned
+    res = await agent._finish(Verdict(Action.YIELD, "x"))
+    assert res.outcome == "operator" and v.commands == []
