@@ -20,7 +20,6 @@ if mavcrc.mcrf4xx is None:  # pragma: no cover - fastcrc is a hard dependency
     raise ImportError("pymavlink's fastcrc speed-up is not available; install 'fastcrc'")
 
 _crc16 = mavcrc.mcrf4xx
-_HEADER = struct.Struct("<BBBBBBBHB")
 _CRC = struct.Struct("<H")
 
 
@@ -34,6 +33,10 @@ class MessageSpec:
     crc_extra_byte: bytes
     order: tuple[int, ...]  # index into constructor order for each wire field
     flatten: tuple[bool, ...]  # wire field is a numeric array to splat
+
+    @property
+    def msgid_bytes(self) -> bytes:
+        return _MSGID_BYTES.setdefault(self.msgid, self.msgid.to_bytes(3, "little"))
 
     def payload(self, values: tuple[Any, ...]) -> bytes:
         """Pack values given in constructor (``fieldnames``) order; trailing zeros trimmed."""
@@ -52,6 +55,7 @@ class MessageSpec:
 
 
 _SPECS: dict[type, MessageSpec] = {}
+_MSGID_BYTES: dict[int, bytes] = {}
 
 
 def spec_for(cls: type) -> MessageSpec:
@@ -79,31 +83,22 @@ def spec_for(cls: type) -> MessageSpec:
 class Framer:
     """Frames payloads for one MAVLink channel; shares the sequence number with ``mav``."""
 
+    __slots__ = ("mav", "_ids")
+
     def __init__(self, mav: mavlink2.MAVLink) -> None:
         self.mav = mav
+        self._ids = bytes((mav.srcSystem & 0xFF, mav.srcComponent & 0xFF))
 
     def frame(self, spec: MessageSpec, payload: bytes) -> bytes:
         mav = self.mav
         seq = mav.seq
         mav.seq = (seq + 1) & 0xFF
-        mav.total_packets_sent += 1
-        header = _HEADER.pack(
-            0xFD,
-            len(payload),
-            0,
-            0,
-            seq,
-            mav.srcSystem,
-            mav.srcComponent,
-            spec.msgid & 0xFFFF,
-            spec.msgid >> 16,
-        )
-        body = header[1:] + payload
+        # header without the 0xFD magic: len, incompat, compat, seq, sysid, compid, msgid[3]
+        body = bytes((len(payload), 0, 0, seq)) + self._ids + spec.msgid_bytes + payload
         return b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
 
     def pack_message(self, msg: mavlink2.MAVLink_message) -> bytes:
         """Slow path for rare messages: pymavlink's own pack, same sequence counter."""
         buf = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) & 0xFF
-        self.mav.total_packets_sent += 1
         return buf

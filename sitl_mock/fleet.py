@@ -360,9 +360,8 @@ class MockFleet:
         next_t = loop.time() + period
         last = loop.time()
         while True:
-            delay = next_t - loop.time()
-            if delay > 0:
-                await asyncio.sleep(delay)
+            # always yield, even when late: the loop must get to the sockets between ticks
+            await asyncio.sleep(max(0.0, next_t - loop.time()))
             now = loop.time()
             dt = now - last
             last = now

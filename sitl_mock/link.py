@@ -57,6 +57,7 @@ class VehicleLink:
         self.streams = StreamScheduler(kind, now, sitl_gcs_rates)
         self.stats = LinkStats()
         self._frames: list[bytes] = []
+        self._size = 0
         self._bad_logged = 0
 
     @property
@@ -107,10 +108,14 @@ class VehicleLink:
 
     # -- send ---------------------------------------------------------------------------
     def send_payload(self, spec: MessageSpec, payload: bytes) -> None:
-        self._frames.append(self.framer.frame(spec, payload))
+        f = self.framer.frame(spec, payload)
+        self._frames.append(f)
+        self._size += len(f)
 
     def send_message(self, msg: mavlink2.MAVLink_message) -> None:
-        self._frames.append(self.framer.pack_message(msg))
+        f = self.framer.pack_message(msg)
+        self._frames.append(f)
+        self._size += len(f)
 
     def pending(self) -> int:
         return len(self._frames)
@@ -121,7 +126,11 @@ class VehicleLink:
         if not frames:
             return []
         self._frames = []
+        size, self._size = self._size, 0
         self.stats.tx_messages += len(frames)
+        if size <= self.mtu:
+            self.stats.tx_datagrams += 1
+            return [b"".join(frames)]
         out: list[bytes] = []
         cur: list[bytes] = []
         size = 0
@@ -138,3 +147,4 @@ class VehicleLink:
 
     def discard(self) -> None:
         self._frames = []
+        self._size = 0

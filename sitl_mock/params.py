@@ -212,6 +212,8 @@ class ParamStore:
             name: Param(name, t, coerce(name, t, v)) for name, (t, v) in PX4_DEFAULTS.items()
         }
         self._order: list[str] = sorted(self._params)
+        # name -> value, kept in step with every change: the vehicle reads it every tick
+        self.values: dict[str, float | int] = {n: p.value for n, p in self._params.items()}
         self._index = {n: i for i, n in enumerate(self._order)}
         self.version = 0
         if overrides:
@@ -255,6 +257,7 @@ class ParamStore:
         if p is None:
             raise ParamError(f"unknown parameter {name!r}")
         p.value = coerce(name, p.ptype, value)
+        self.values[name] = p.value
         self.version += 1
         return p
 
@@ -268,6 +271,7 @@ class ParamStore:
             checked[name] = coerce(name, p.ptype, value)
         for name, v in checked.items():
             self._params[name].value = v
+            self.values[name] = v
         if checked:
             self.version += 1
 
@@ -290,6 +294,7 @@ class ParamStore:
             p.value = _I32.unpack(raw)[0]
         else:
             p.value = wire_to_int(wire_value)
+        self.values[name] = p.value
         self.version += 1
         return p
 

@@ -72,7 +72,8 @@ class Stream:
 class StreamScheduler:
     """Which streams are due on one link; rates are ceilings kept without drift."""
 
-    MAX_BURST = 4  # a late tick catches up at most this many messages of one stream
+    MAX_BURST = 4  # a late tick catches up at least this many messages of one stream
+    MAX_BACKLOG_S = 0.25  # ... or up to this much backlog of a fast stream
 
     def __init__(self, kind: str, now: float, sitl_gcs: bool = True) -> None:
         self.kind = kind
@@ -119,9 +120,10 @@ class StreamScheduler:
             if now < s.next_due:
                 continue
             interval = s.interval
-            n = int((now - s.next_due) / interval) + 1
-            if n > self.MAX_BURST:
-                n = 1
+            # the epsilon keeps float round-off (0.06 - 0.05 < 0.01) from losing a message
+            n = int((now - s.next_due) / interval + 1e-6) + 1
+            if n > max(self.MAX_BURST, int(self.MAX_BACKLOG_S / interval)):
+                n = 1  # far behind (the process was starved): resynchronise, do not flood
                 s.next_due = now + interval
             else:
                 s.next_due += n * interval

@@ -204,6 +204,7 @@ class MockVehicle:
             overrides.setdefault("SYS_AUTOSTART", 2100)
             overrides.setdefault("CA_AIRFRAME", 1)
         self.params = ParamStore(overrides)
+        self._pvals = self.params.values
         self.boot_time = now
         self._unix_offset = time.time() - now
         self.rng = random.Random(config.seed if config.seed is not None else config.sysid)
@@ -412,7 +413,7 @@ class MockVehicle:
 
     # ------------------------------------------------------------------ param helpers
     def p(self, name: str) -> float:
-        return float(self.params[name])
+        return self._pvals[name]  # type: ignore[return-value]  # int params are exact ints
 
     # ------------------------------------------------------------------ text & acks
     def statustext(self, text: str, severity: int = SEV_INFO, now: float | None = None) -> None:
