@@ -1,0 +1,543 @@
+"""Virtual guidance route formation law (virtual-guidance-route.txt).
+
+Each wingman builds a short guidance route from its slot error (directing when far, parallel
+to the leader when close, blended by d_k between two error ellipses), follows it with the
+paper's cross-track/heading steering and speed law, and superimposes TTCA-risk avoidance
+(Delta u_psi, Delta u_gamma) when it is the lower-priority vehicle of a conflicting pair
+(fuzzy priority from health x manoeuvring potential, ties by hierarchy). Obstacles ahead
+morph the formation (lateral d_avoid, longitudinal d_long) and it re-forms once past.
+
+Outputs are velocity commands for a fixed-wing autopilot (``FixedWingModel``): the track
+rate u_psi is realised through the autopilot's heading gain ``k_ap``. Formulas, defaults
+and every deviation from the printed paper: docs/guidance/vgr.md.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import field_validator, model_validator
+
+from sitl_mock.dynamics import wrap_pi
+
+from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, rows
+from .formation import body_to_world
+from .neighbours import pairs_within
+from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
+from .vgr_morph import MorphResult, MorphSettings, morph_formation
+from .vgr_risk import alignment_side, avoidance_side, collision_risk, vertical_side
+from .vgr_route import (
+    blend_dk,
+    desired_position,
+    guidance_route,
+    heading_rate_command,
+    heading_unit,
+    right_unit,
+    route_errors,
+    speed_command,
+    switch_dk,
+    velocity_from_commands,
+)
+
+Pair = tuple[float, float]
+
+
+class VGRParams(LawParams):
+    """Parameters of the VGR law. The paper prints no numbers except 300 m spacing, 170 m/s
+    and the 150 m safety distance; the defaults here are ours, sized for those (see docs)."""
+
+    # --- guidance route -------------------------------------------------------------------
+    delta: float = 500.0  # m, route waypoint distance
+    inner_ellipse: Pair = (400.0, 150.0)  # m, semi-axes (along-track, cross-track)
+    outer_ellipse: Pair = (2000.0, 600.0)  # m
+    blend: Literal["linear", "switch"] = "linear"
+    route_form: Literal["blended", "printed"] = "blended"
+    route_direction: Literal["heading", "printed"] = "heading"
+    slot_form: Literal["rotation", "printed"] = "rotation"
+    # --- speed law -------------------------------------------------------------------------
+    k1: float = 0.2  # 1/s, along-track error gain
+    k2: float = 0.5  # speed-difference gain
+    speed_feedforward: Literal["slot", "leader"] = "slot"
+    v_min: float = 120.0  # m/s
+    v_max: float = 250.0  # m/s
+    leader_speed: float | None = None  # m/s of a real leader; None: hold its airspeed
+    # --- steering --------------------------------------------------------------------------
+    k_path: float = 0.004  # rad/s per m of cross-track error
+    k_head: float = 1.0  # 1/s
+    turn_feedforward: bool = True
+    psi_dot_max_deg: float = 10.0  # deg/s
+    gamma_max_deg: float = 20.0  # deg
+    k_ap: float = 1.2  # 1/s, the autopilot's heading gain (FixedWingModel.k_psi)
+    k_h: float = 0.003  # rad per m of altitude error
+    climb_law: Literal["angle", "printed_rate"] = "angle"
+    k_gamma_ap: float = 1.5  # 1/s, autopilot flight-path gain (FixedWingModel.k_gamma)
+    turn_rate_tau: float = 1.0  # s, low-pass on the leader's measured turn rate
+    # --- TTCA collision risk ---------------------------------------------------------------
+    collision_avoidance: bool = True
+    k_t: float = 1.0  # 1/s^2
+    k_tij: float = 100.0  # 1/s^2: 2.5 s arrival difference (~425 m at 170 m/s) ~ 25 s to go
+    k_d: float = 0.0278  # 1/m^2: 150 m vertical separation weighs like 25 s to go
+    risk_time: Literal["min", "own"] = "min"
+    risk_threshold: float = 0.001  # U at which avoidance starts (t ~ 32 s, same arrival)
+    risk_full: float = 2.0  # avoidance at full strength from risk_full * risk_threshold
+    risk_range: float = 5000.0  # m, neighbours considered
+    sin_parallel: float = 0.02  # tracks closer to parallel than this use closest approach
+    parallel_miss: float = 150.0  # m, parallel tracks conflict only if they pass closer
+    protect_radius: float = 150.0  # m, closer than this is a conflict now (t = 0)
+    avoid_speed: float = 30.0  # m/s the avoider slows by at full strength (other not behind)
+    avoid_turn_rate_deg: float = 10.0  # deg/s, full Delta u_psi
+    avoid_gamma_deg: float = 10.0  # deg, full Delta gamma
+    avoid_side_rule: Literal["align", "miss"] = "align"
+    latch_decisions: bool = True  # hold who-avoids / which side per conflict (docs)
+    latch_release: float = 0.5  # release a conflict below this fraction of risk_threshold
+    # --- fuzzy priority --------------------------------------------------------------------
+    priority_rule: Literal["table", "inverted"] = "table"
+    tie_tolerance: float = 0.05
+    mp_turn_rate_deg: float = 10.0  # deg/s turn rate that makes MP 0 or 1
+    # --- morphing --------------------------------------------------------------------------
+    morph: bool = True
+    morph_clearance: float = 120.0
+    morph_min_separation: float = 250.0
+    morph_lookahead: float = 6000.0
+    morph_behind: float = 600.0
+    morph_lateral_range: float = 3000.0
+    morph_lateral_step: float = 50.0
+    morph_long_step: float = 300.0
+    morph_max_long_steps: int = 6
+    morph_long_weight: float = 1.0
+    morph_period: float = 1.0  # s between morph decisions
+
+    @field_validator(
+        "delta",
+        "v_min",
+        "v_max",
+        "psi_dot_max_deg",
+        "gamma_max_deg",
+        "k_ap",
+        "k_gamma_ap",
+        "turn_rate_tau",
+        "risk_threshold",
+        "risk_range",
+        "mp_turn_rate_deg",
+        "morph_min_separation",
+        "morph_lookahead",
+        "morph_lateral_step",
+        "morph_long_step",
+        "morph_period",
+    )
+    @classmethod
+    def _positive(cls, v: float, info) -> float:
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{info.field_name} must be a finite number > 0, got {v}")
+        return v
+
+    @field_validator(
+        "k1",
+        "k2",
+        "k_path",
+        "k_head",
+        "k_h",
+        "k_t",
+        "k_tij",
+        "k_d",
+        "sin_parallel",
+        "parallel_miss",
+        "protect_radius",
+        "avoid_speed",
+        "avoid_turn_rate_deg",
+        "avoid_gamma_deg",
+        "tie_tolerance",
+        "latch_release",
+        "morph_clearance",
+        "morph_behind",
+        "morph_lateral_range",
+        "morph_max_long_steps",
+        "morph_long_weight",
+    )
+    @classmethod
+    def _non_negative(cls, v: float, info) -> float:
+        if not (v >= 0 and math.isfinite(v)):
+            raise ValueError(f"{info.field_name} must be a finite number >= 0, got {v}")
+        return v
+
+    @field_validator("inner_ellipse", "outer_ellipse")
+    @classmethod
+    def _axes(cls, v: Pair, info) -> Pair:
+        if not all(a > 0 and math.isfinite(a) for a in v):
+            raise ValueError(f"{info.field_name} semi-axes must be > 0 m, got {v}")
+        return v
+
+    @field_validator("leader_speed")
+    @classmethod
+    def _leader_speed(cls, v: float | None) -> float | None:
+        if v is not None and not v > 0:
+            raise ValueError(f"leader_speed must be > 0 m/s or null, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> VGRParams:
+        (ai, bi), (ao, bo) = self.inner_ellipse, self.outer_ellipse
+        if not (ai < ao and bi < bo):
+            raise ValueError(
+                f"inner_ellipse {self.inner_ellipse} must lie strictly inside "
+                f"outer_ellipse {self.outer_ellipse} (both semi-axes smaller)"
+            )
+        if not self.v_min < self.v_max:
+            raise ValueError(f"v_min ({self.v_min}) must be < v_max ({self.v_max})")
+        if self.leader_speed is not None and not (self.v_min <= self.leader_speed <= self.v_max):
+            raise ValueError(
+                f"leader_speed ({self.leader_speed}) must be within v_min..v_max "
+                f"({self.v_min}..{self.v_max})"
+            )
+        if not self.risk_full > 1.0:
+            raise ValueError(f"risk_full must be > 1, got {self.risk_full}")
+        if self.sin_parallel >= 1.0:
+            raise ValueError(f"sin_parallel must be < 1, got {self.sin_parallel}")
+        return self
+
+
+class VirtualGuidanceRoute(GuidanceLaw):
+    """VGR formation keeping + TTCA/fuzzy-priority collision avoidance + morphing."""
+
+    name = "vgr"
+    title = "Virtual guidance route with TTCA risk, fuzzy priority and formation morphing"
+    paper = "virtual-guidance-route.txt"
+    Params = VGRParams
+
+    def reset(self) -> None:
+        self._last_t: float | None = None
+        self._track: dict[int, tuple[float, float, float]] = {}  # id -> (t, track, rate)
+        self._ref: tuple[float, float, float] | None = None  # (t, yaw, filtered rate)
+        self._dk: dict[int, float] = {}
+        self._leader_wp: tuple[np.ndarray, np.ndarray] | None = None  # (previous, current)
+        self._morph: tuple[float, tuple[int, ...], MorphResult] | None = None
+        self._conflicts: dict[tuple[int, int], tuple[int, float, float]] = {}
+
+    # --- memory ---------------------------------------------------------------------------
+
+    def _update_rates(self, state: FormationState, track: np.ndarray) -> np.ndarray:
+        """Per-row track rate (rad/s) by finite differences, remembered by vehicle id."""
+        rates = np.zeros(state.n)
+        for k, vid in enumerate(state.ids.tolist()):
+            prev = self._track.get(vid)
+            if prev is not None and state.t > prev[0]:
+                rate = float(wrap_pi(track[k] - prev[1])) / (state.t - prev[0])
+                self._track[vid] = (state.t, float(track[k]), rate)
+                rates[k] = rate
+            elif prev is not None:
+                rates[k] = prev[2]
+            else:
+                self._track[vid] = (state.t, float(track[k]), 0.0)
+        return rates
+
+    def _ref_turn_rate(self, state: FormationState) -> float:
+        p = self.params
+        if self._ref is None:
+            self._ref = (state.t, state.ref_yaw, 0.0)
+            return 0.0
+        t0, yaw0, rate0 = self._ref
+        if state.t <= t0:
+            return rate0
+        dt = state.t - t0
+        raw = float(wrap_pi(state.ref_yaw - yaw0)) / dt
+        a = dt / (p.turn_rate_tau + dt)
+        rate = rate0 + a * (raw - rate0)
+        self._ref = (state.t, state.ref_yaw, rate)
+        return rate
+
+    def _morphed_offsets(self, state: FormationState) -> MorphResult | None:
+        p = self.params
+        if not (p.morph and p.avoidance) or state.obstacles.count == 0:
+            return None
+        key = tuple(state.ids.tolist())
+        if self._morph is not None:
+            t0, ids0, res = self._morph
+            if ids0 == key and 0.0 <= state.t - t0 < p.morph_period:
+                return res
+        order = np.argsort(-state.priorities(), kind="stable")
+        fixed = np.zeros(state.n, dtype=bool)
+        if state.leader >= 0:
+            fixed[state.leader] = True
+        settings = MorphSettings(
+            clearance=p.morph_clearance,
+            min_separation=p.morph_min_separation,
+            lookahead=p.morph_lookahead,
+            behind=p.morph_behind,
+            lateral_range=p.morph_lateral_range,
+            lateral_step=p.morph_lateral_step,
+            long_step=p.morph_long_step,
+            max_long_steps=int(p.morph_max_long_steps),
+            long_weight=p.morph_long_weight,
+        )
+        res = morph_formation(
+            state.ref_pos, state.ref_yaw, state.slot_offset, state.obstacles, order, fixed, settings
+        )
+        self._morph = (state.t, key, res)
+        return res
+
+    # --- the law --------------------------------------------------------------------------
+
+    def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        p = self.params
+        idx = rows(state, who)
+        pos = np.asarray(state.pos, dtype=float)
+        vel = np.asarray(state.vel, dtype=float)
+        track = np.arctan2(vel[:, 1], vel[:, 0])
+        speed = np.linalg.norm(vel, axis=1)
+        rates = self._update_rates(state, track)
+        omega = self._ref_turn_rate(state)
+        psi_max = math.radians(p.psi_dot_max_deg)
+        gamma_max = math.radians(p.gamma_max_deg)
+
+        # desired slots (morphed if an obstacle is ahead)
+        morph = self._morphed_offsets(state)
+        offsets = morph.offsets if morph is not None else np.asarray(state.slot_offset, float)
+        psi_l = float(state.ref_yaw)
+        ref = np.asarray(state.ref_pos, dtype=float)
+        if p.slot_form == "printed":
+            slots = np.empty((state.n, 3))
+            slots[:, :2] = desired_position(ref[:2], psi_l, -offsets[:, 0], offsets[:, 1], "printed")
+            slots[:, 2] = ref[2] + offsets[:, 2]
+        elif morph is not None:
+            slots = body_to_world(ref, psi_l, offsets)
+        else:
+            slots = np.asarray(state.slot_pos, dtype=float).copy()
+        if state.leader >= 0:
+            slots[state.leader] = pos[state.leader]
+
+        m = len(idx)
+        v_d = np.zeros(m)
+        u_psi = np.zeros(m)
+        gamma_d = np.zeros(m)
+        dk_out = np.full(m, np.nan)
+        is_leader = idx == state.leader if state.leader >= 0 else np.zeros(m, dtype=bool)
+        w = np.flatnonzero(~is_leader)
+        if len(w):
+            rw = idx[w]
+            self._wingmen(state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out)
+        if np.any(is_leader):
+            k = int(np.flatnonzero(is_leader)[0])
+            self._leader(state, k, track, speed, v_d, u_psi, gamma_d)
+
+        # TTCA collision avoidance (Delta u_psi, Delta gamma) for the lower-priority vehicle
+        risk_max = np.zeros(m)
+        avoiding = np.zeros(m, dtype=bool)
+        d_upsi = np.zeros(m)
+        d_gamma = np.zeros(m)
+        prio_value = np.full(m, np.nan)
+        d_speed = np.zeros(m)
+        if p.avoidance and p.collision_avoidance and state.n > 1:
+            self._avoid(state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma,
+                        prio_value, d_speed)  # fmt: skip
+            v_d = np.clip(v_d + d_speed, p.v_min, p.v_max)
+
+        # superposition with precedence: the nominal command is clipped to the headroom the
+        # avoidance correction leaves inside the rate / angle limits
+        u_room = np.maximum(psi_max - np.abs(d_upsi), 0.0)
+        u_total = np.clip(np.clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
+        if p.climb_law == "angle":
+            g_room = np.maximum(gamma_max - np.abs(d_gamma), 0.0)
+            g_total = np.clip(np.clip(gamma_d, -g_room, g_room) + d_gamma, -gamma_max, gamma_max)
+        else:  # printed: u_gamma is a flight-path-angle rate, realised by the autopilot gain
+            horiz = np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-9)
+            gamma_now = np.arctan2(-vel[idx, 2], horiz)
+            g_total = np.clip(gamma_now + (gamma_d + d_gamma) / p.k_gamma_ap, -gamma_max, gamma_max)
+        v_cmd = velocity_from_commands(v_d, track[idx], u_total, g_total, p.k_ap)
+        info = {
+            "d_k": dk_out,
+            "risk_max": risk_max,
+            "avoiding": avoiding,
+            "priority_value": prio_value,
+            "u_psi": u_total,
+            "slot": slots[idx],
+            "morphed": np.zeros(m, dtype=bool)
+            if morph is None
+            else (morph.d_avoid[idx] != 0) | (morph.d_long[idx] != 0),
+            "d_avoid": np.zeros(m) if morph is None else morph.d_avoid[idx],
+            "d_long": np.zeros(m) if morph is None else morph.d_long[idx],
+        }
+        self._last_t = state.t
+        return GuidanceOutput(velocity=v_cmd, info=info)
+
+    def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
+        p = self.params
+        psi_l = float(state.ref_yaw)
+        pos = np.asarray(state.pos, dtype=float)
+        pxy = pos[rw, :2]
+        sxy = slots[rw, :2]
+        e = sxy - pxy
+        h = heading_unit(psi_l)
+        r = right_unit(psi_l)
+        e_long = e @ h
+        e_lat = e @ r
+        if p.blend == "linear":
+            dk = blend_dk(e_long, e_lat, p.inner_ellipse, p.outer_ellipse)
+        else:
+            prev = np.array([self._dk.get(int(i), np.nan) for i in state.ids[rw]])
+            dk = switch_dk(e_long, e_lat, p.inner_ellipse, p.outer_ellipse, prev)
+            for i, d in zip(state.ids[rw].tolist(), dk.tolist(), strict=True):
+                self._dk[i] = d
+        g1, g2 = guidance_route(pxy, sxy, psi_l, dk, p.delta, p.route_form, p.route_direction)
+        psi_r, e_ct, e_head = route_errors(pxy, track[rw], g1, g2, psi_l)
+        u = heading_rate_command(e_ct, e_head, p.k_path, p.k_head)
+        if p.turn_feedforward:
+            u = u + dk * omega
+        ref_vel = np.asarray(state.ref_vel, dtype=float)
+        if p.speed_feedforward == "slot":
+            arm = slots[rw, :2] - np.asarray(state.ref_pos, dtype=float)[:2]
+            sv = ref_vel[None, :2] + omega * np.stack([-arm[:, 1], arm[:, 0]], axis=1)
+            v_ref = np.hypot(np.hypot(sv[:, 0], sv[:, 1]), ref_vel[2])
+        else:
+            v_ref = np.full(len(rw), float(np.linalg.norm(ref_vel)))
+        vd = speed_command(v_ref, e_long, speed[rw], track[rw], psi_r, p.k1, p.k2)
+        alt_err = -(slots[rw, 2] - pos[rw, 2])  # desired altitude - altitude
+        v_d[w] = np.clip(vd, p.v_min, p.v_max)
+        u_psi[w] = u
+        gamma_d[w] = self._climb(alt_err)
+        dk_out[w] = dk
+
+    def _climb(self, alt_err: np.ndarray) -> np.ndarray:
+        p = self.params
+        g = p.k_h * alt_err
+        if p.climb_law == "angle":
+            return np.clip(g, -math.radians(p.gamma_max_deg), math.radians(p.gamma_max_deg))
+        return g
+
+    def _leader(self, state, k, track, speed, v_d, u_psi, gamma_d) -> None:
+        """A real leader flies its route: path following on the segment to its waypoint."""
+        p = self.params
+        lr = state.leader
+        pos = np.asarray(state.pos[lr], dtype=float)
+        v = p.leader_speed if p.leader_speed is not None else float(speed[lr])
+        v_d[k] = float(np.clip(v, p.v_min, p.v_max))
+        wp = state.waypoint
+        if wp is None:
+            return
+        wp = np.asarray(wp, dtype=float)
+        if self._leader_wp is None:
+            self._leader_wp = (pos.copy(), wp.copy())
+        elif not np.allclose(self._leader_wp[1], wp):
+            self._leader_wp = (self._leader_wp[1], wp.copy())
+        prev = self._leader_wp[0]
+        _, e_ct, e_head = route_errors(
+            pos[None, :2], track[lr : lr + 1], prev[None, :2], wp[None, :2], track[lr]
+        )
+        if np.hypot(*(wp[:2] - pos[:2])) < 1e-6:
+            e_ct, e_head = np.zeros(1), np.zeros(1)
+        u_psi[k] = float(heading_rate_command(e_ct, e_head, p.k_path, p.k_head)[0])
+        gamma_d[k] = float(self._climb(np.array([pos[2] - wp[2]]))[0])
+
+    def _avoid(
+        self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed
+    ):
+        p = self.params
+        pos = np.asarray(state.pos, dtype=float)
+        vel = np.asarray(state.vel, dtype=float)
+        who = None if len(idx) == state.n else idx
+        pr = pairs_within(pos, p.risk_range, who)
+        if len(pr.i) == 0:
+            return
+        i, j = pr.i, pr.j
+        u, ct = collision_risk(
+            pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
+            p.sin_parallel, p.parallel_miss, p.protect_radius,
+        )  # fmt: skip
+        if p.avoid_side_rule == "align":
+            side_i = alignment_side(vel[i], vel[j], ct.miss)
+            side_j = alignment_side(vel[j], vel[i], -ct.miss)
+        else:
+            side_i = avoidance_side(vel[i], ct.miss)
+            side_j = avoidance_side(vel[j], -ct.miss)
+        health = (
+            np.ones(state.n) if state.health is None else np.asarray(state.health, dtype=float)
+        )
+        mp_rate = math.radians(p.mp_turn_rate_deg)
+        mp_i = manoeuvring_potential(rates[i], side_i, speed[i], p.v_min, p.v_max, mp_rate)
+        mp_j = manoeuvring_potential(rates[j], side_j, speed[j], p.v_min, p.v_max, mp_rate)
+        val_i = fuzzy_priority(health[i], mp_i)
+        val_j = fuzzy_priority(health[j], mp_j)
+        hier = state.priorities()
+        lower_hier = (hier[i] < hier[j]) | ((hier[i] == hier[j]) & (state.ids[i] > state.ids[j]))
+        if p.priority_rule == "table":
+            diff = val_i - val_j
+        else:
+            diff = val_j - val_i
+        i_avoids = np.where(np.abs(diff) > p.tie_tolerance, diff > 0, lower_hier)
+        z_i = pos[i, 2] + vel[i, 2] * ct.t_i
+        z_j = pos[j, 2] + vel[j, 2] * ct.t_j
+        vs = vertical_side(z_i, z_j)
+        if p.latch_decisions:
+            i_avoids, side_i, vs = self._latch(state, idx, i, j, u, i_avoids, side_i, side_j, vs,
+                                               vertical_side(z_j, z_i))  # fmt: skip
+        strength = np.clip((u / p.risk_threshold - 1.0) / (p.risk_full - 1.0), 0.0, 1.0)
+        act = i_avoids & (u > p.risk_threshold)
+        out_row = np.full(state.n, -1, dtype=int)
+        out_row[idx] = np.arange(len(idx))
+        oi = out_row[i]
+        rate_full = math.radians(p.avoid_turn_rate_deg)
+        gam_full = math.radians(p.avoid_gamma_deg)
+        a = act & (oi >= 0)
+        # several conflicts: the strongest sets the magnitude, risk-weighted sides the direction
+        weight = np.zeros(len(idx))
+        side_sum = np.zeros(len(idx))
+        vert_sum = np.zeros(len(idx))
+        s_max = np.zeros(len(idx))
+        np.add.at(weight, oi[a], u[a])
+        np.add.at(side_sum, oi[a], u[a] * side_i[a])
+        np.add.at(vert_sum, oi[a], u[a] * vs[a])
+        np.maximum.at(s_max, oi[a], strength[a])
+        wsafe = np.maximum(weight, 1e-300)
+        d_upsi += np.where(weight > 0, s_max * rate_full * side_sum / wsafe, 0.0)
+        # give way by dropping behind: slow down unless every conflicting other is behind
+        head = np.stack([np.cos(track[i]), np.sin(track[i])], axis=1)
+        ahead = ((pos[j, :2] - pos[i, :2]) * head).sum(axis=1) >= -0.5 * p.protect_radius
+        s_slow = np.zeros(len(idx))
+        np.maximum.at(s_slow, oi[a & ahead], strength[a & ahead])
+        d_speed -= s_slow * p.avoid_speed
+        d_gamma += np.where(weight > 0, s_max * gam_full * vert_sum / wsafe, 0.0)
+        np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
+        avoiding[oi[a]] = True
+        # each row's own fuzzy value in its riskiest pair (diagnostics)
+        for k in np.unique(oi[oi >= 0]):
+            sel = np.flatnonzero(oi == k)
+            pv[k] = val_i[sel[np.argmax(u[sel])]]
+
+    def _latch(self, state, idx, i, j, u, i_avoids, side_i, side_j, vs_i, vs_j):
+        """Hold each conflict's decision (who avoids, which way) until its risk subsides.
+
+        Re-deciding every tick lets the turn itself flip the predicted miss side and the
+        manoeuvring potential, so both vehicles end up weaving (the oscillation the paper's
+        priority logic is meant to prevent). A pair's decision is taken when U first exceeds
+        the threshold and released when U falls below ``latch_release`` times it.
+        """
+        p = self.params
+        ids = state.ids
+        i_av = i_avoids.copy()
+        side = side_i.copy()
+        vs = vs_i.copy()
+        live: set[tuple[int, int]] = set()
+        release = p.risk_threshold * p.latch_release
+        for q in np.flatnonzero(u > release).tolist():
+            a_id, b_id = int(ids[i[q]]), int(ids[j[q]])
+            key = (min(a_id, b_id), max(a_id, b_id))
+            live.add(key)
+            dec = self._conflicts.get(key)
+            if dec is None:
+                if u[q] <= p.risk_threshold:
+                    continue
+                if i_avoids[q]:
+                    dec = (a_id, float(side_i[q]), float(vs_i[q]))
+                else:
+                    dec = (b_id, float(side_j[q]), float(vs_j[q]))
+                self._conflicts[key] = dec
+            i_av[q] = dec[0] == a_id
+            if i_av[q]:
+                side[q] = dec[1]
+                vs[q] = dec[2]
+        asked = set(ids[idx].tolist())
+        for key in [k for k in self._conflicts if k not in live]:
+            if key[0] in asked or key[1] in asked:
+                del self._conflicts[key]
+        return i_av, side, vs
