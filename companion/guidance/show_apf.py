@@ -124,7 +124,11 @@ class ConsensusShowAPF(GuidanceLaw):
     SAMPLE = 0.5  # m between wall samples of the obstacle prefilter
 
     def reset(self) -> None:
+        p = self.params
         self._sample_cache: dict[int, tuple[Obstacles, cKDTree]] = {}
+        # the barriers' values at the end of their range (the shifted cutoff subtracts them)
+        self._cut = float(barrier_speed(p.d_max, p.b, p.c, p.d_min))
+        self._cut_o = float(barrier_speed(p.d_max_o, p.b_o, p.c_o, p.d_min_o))
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         p = self.params
@@ -140,6 +144,7 @@ class ConsensusShowAPF(GuidanceLaw):
         healthy = np.ones(n, dtype=bool)
         if state.health is not None:
             healthy = np.asarray(state.health, dtype=float) >= p.stalled_health
+        all_healthy = bool(healthy.all())
         v_nom = self._nominal(state, target, w)
         v_form = np.zeros((len(w), 3))
         v_obs = np.zeros((len(w), 3))
@@ -149,8 +154,10 @@ class ConsensusShowAPF(GuidanceLaw):
         pairs = pairs_within(pos, p.d_max, who=None if len(w) == n else w)
         if len(pairs.i):
             # failed drones are obstacles, not neighbours
-            keep = healthy[pairs.i] & healthy[pairs.j]
-            i, j, diff, dist = pairs.i[keep], pairs.j[keep], pairs.diff[keep], pairs.dist[keep]
+            i, j, diff, dist = pairs.i, pairs.j, pairs.diff, pairs.dist
+            if not all_healthy:
+                keep = healthy[i] & healthy[j]
+                i, j, diff, dist = i[keep], j[keep], diff[keep], dist[keep]
             unit = diff / np.maximum(dist, 1e-9)[:, None]
             a_att, a_rep = self._weights(state, i, j)
             terms = np.zeros_like(diff)
@@ -164,14 +171,18 @@ class ConsensusShowAPF(GuidanceLaw):
             oi = out_index[i]
             v_form = _sum_rows(oi, terms, len(w))
             n_pairs = np.bincount(oi, minlength=len(w))
-            np.minimum.at(closest, oi, dist)
+            order = np.argsort(-dist, kind="stable")  # last write per row = its smallest
+            closest[oi[order]] = dist[order]
 
-        if p.avoidance:
+        if p.avoidance and (
+            state.obstacles.count or state.fence_walls is not None or not all_healthy
+        ):
             v_obs = self._obstacle_velocity(state, pos, vel, w, healthy)
         v = v_form + v_obs + v_nom
         cap = min(p.max_speed, float(state.max_speed))
         v = saturate(v, cap)
-        v[~healthy[w]] = 0.0  # a failed drone holds (the simulator decides what it really does)
+        if not all_healthy:
+            v[~healthy[w]] = 0.0  # a failed drone holds (the simulator decides what it does)
         return GuidanceOutput(
             velocity=v,
             info={
@@ -231,7 +242,7 @@ class ConsensusShowAPF(GuidanceLaw):
         d = np.maximum(dist, p.d_min + self.FLOOR * p.c)
         s = barrier_speed(d, p.b, p.c, p.d_min)
         if p.cutoff == "shifted":
-            s = s - float(barrier_speed(p.d_max, p.b, p.c, p.d_min))
+            s = s - self._cut
         return np.where(dist < p.d_max, np.maximum(s, 0.0), 0.0)
 
     def _obstacle_speed(self, d: np.ndarray, closing: np.ndarray) -> np.ndarray:
@@ -240,7 +251,7 @@ class ConsensusShowAPF(GuidanceLaw):
         de = np.maximum(d, p.d_min_o + self.FLOOR * p.c_o)
         s = barrier_speed(de, p.b_o, p.c_o, p.d_min_o)
         if p.cutoff == "shifted":
-            s = s - float(barrier_speed(p.d_max_o, p.b_o, p.c_o, p.d_min_o))
+            s = s - self._cut_o
         s = (1.0 + kappa(closing)) * np.maximum(s, 0.0)
         return np.where(d < p.d_max_o, s, 0.0)
 

@@ -1,0 +1,282 @@
+"""Cost per control tick of every registered guidance law, against naive and ORCA anchors.
+
+All laws see the same random fleet: N points uniform in a cube whose density gives ~10
+neighbours within one unit of radius, scaled for each law by its own interaction radius
+(show_apf d_max, vvf R_max, vgr risk_range, hvk conflict_radius; iapf/apf get d_safe = 3 m
+here instead of Table 2's 0.05 m, so their repulsion sums see ~10 neighbours too). Anchors on
+the same points at 3 m: a naive O(N^2) pairwise repulsion (row blocks, numpy), the shared
+cKDTree neighbour field, and one ORCA step of RVO2-3D (PyPI jt-pyrvo23d, ``rvo23d``).
+Then the per-agent cost of one agent's own row with 10 and 100 neighbours (the agent's
+case: ``compute(state, who=[row])``) against the 20 ms period of 50 Hz.
+
+The machine is shared (2 cores, other jobs): compare ratios, not the absolute milliseconds.
+``python -m bench guidance``; ``BENCH_QUICK=1`` stops at N = 1000.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from companion.guidance import LAW_REGISTRY, FormationState, make_law
+from companion.guidance.neighbours import pairs_within
+
+SIZES = (10, 100, 1000, 10000)
+NEIGHBOURS = 10
+RADIUS = 3.0  # m, anchors and show_apf
+BUDGET_S = 8.0  # wall seconds per (law, N) cell at most
+REPEATS = {10: 50, 100: 30, 1000: 8, 10000: 3}
+DT = {"iapf": 0.005, "apf": 0.005}  # Table 2's gains need 200 Hz; others at 20 Hz
+LAW_PARAMS = {
+    "iapf": {"d_safe": RADIUS},
+    "apf": {"d_safe": RADIUS},
+    # the planner plans on its first call (excluded); one path each keeps that short
+    "hvk": {"k_paths": 1, "max_combinations": 1},
+}
+MAX_N = {"hvk": 100}  # planning 1000 vehicles takes minutes; per-tick cost is what is timed
+GOAL_AHEAD = {"hvk": 200.0}  # goals this many interaction radii north (a common window S)
+
+
+def unit_fleet(n: int, seed: int = 0) -> np.ndarray:
+    """N points in a cube with ~NEIGHBOURS others within radius 1 of each (interior)."""
+    volume = n * (4.0 / 3.0) * math.pi / NEIGHBOURS
+    side = volume ** (1.0 / 3.0)
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-side / 2, side / 2, (n, 3))
+
+
+def law_radius(name: str, law) -> float:
+    p = law.params
+    for key in ("d_max", "r_max", "risk_range", "conflict_radius", "d_safe"):
+        if hasattr(p, key):
+            return float(getattr(p, key))
+    return RADIUS
+
+
+def make_state(pos: np.ndarray, scale: float, dt: float, seed: int = 1) -> FormationState:
+    n = len(pos)
+    rng = np.random.default_rng(seed)
+    p = pos.copy()
+    p[:, 2] -= 0.6 * scale * (np.ptp(pos[:, 2]) + 1)  # airborne: z below 0
+    ref = p.mean(axis=0)
+    slot = p + rng.normal(0.0, 0.1 * scale, (n, 3))
+    return FormationState(
+        t=0.0,
+        dt=dt,
+        ids=np.arange(1, n + 1),
+        pos=p,
+        vel=rng.normal(0.0, 1.0, (n, 3)),
+        slot_pos=slot,
+        slot_offset=slot - ref,
+        leader=0,
+        ref_pos=p[0].copy(),
+        ref_vel=np.array([1.0, 0.0, 0.0]),
+        waypoint=p[0] + np.array([50.0 * scale, 0.0, 0.0]),
+        goal=slot.copy(),
+        priority=np.ones(n),
+        health=np.ones(n),
+    )
+
+
+def law_state(name: str, pos: np.ndarray, scale: float, dt: float) -> FormationState:
+    state = make_state(pos, scale, dt)
+    if name in GOAL_AHEAD:
+        state.goal = state.pos + np.array([GOAL_AHEAD[name] * scale, 0.0, 0.0])
+    return state
+
+
+def time_calls(fn: Callable[[int], object], repeats: int, budget: float) -> tuple[float, int]:
+    """Median seconds per call of fn(k), k = 1.., stopping early past ``budget``."""
+    times: list[float] = []
+    start = time.perf_counter()
+    for k in range(1, repeats + 1):
+        t0 = time.perf_counter()
+        fn(k)
+        times.append(time.perf_counter() - t0)
+        if time.perf_counter() - start > budget:
+            break
+    return statistics.median(times), len(times)
+
+
+def law_tick(name: str, n: int, base: np.ndarray) -> tuple[float | None, str]:
+    """Median ms per tick for all N rows (after a first, warm-up call)."""
+    law = make_law(name, LAW_PARAMS.get(name))
+    scale = law_radius(name, law)
+    dt = DT.get(name, 0.05)
+    state = law_state(name, base * scale, scale, dt)
+    t0 = time.perf_counter()
+    law.compute(state)
+    first = time.perf_counter() - t0
+
+    def tick(k: int) -> None:
+        state.t = k * dt
+        law.compute(state)
+
+    med, _ = time_calls(tick, REPEATS[n], BUDGET_S)
+    note = f"first {first * 1e3:.0f} ms" if first > 3 * med and first > 0.05 else ""
+    return med * 1e3, note
+
+
+def naive_repulsion(pos: np.ndarray, radius: float, block: int = 256) -> np.ndarray:
+    """sum_j (r - d)/d * (p_i - p_j) over d < r, dense in row blocks: O(N^2)."""
+    out = np.zeros_like(pos)
+    for s in range(0, len(pos), block):
+        diff = pos[s : s + block, None, :] - pos[None, :, :]
+        d = np.linalg.norm(diff, axis=2)
+        w = np.where((d < radius) & (d > 0), (radius - d) / np.maximum(d, 1e-12), 0.0)
+        out[s : s + block] = np.einsum("ij,ijk->ik", w, diff)
+    return out
+
+
+def kdtree_repulsion(pos: np.ndarray, radius: float) -> np.ndarray:
+    pairs = pairs_within(pos, radius)
+    w = (radius - pairs.dist) / np.maximum(pairs.dist, 1e-12)
+    return pairs.sum_into(w[:, None] * pairs.diff, len(pos))
+
+
+def orca_step(pos: np.ndarray, radius: float) -> tuple[float, float]:
+    """(ms per doStep, ms per step including setting N preferred velocities)."""
+    import rvo23d
+
+    sim = rvo23d.PyRVOSimulator(0.05, radius, NEIGHBOURS, 2.0, 0.4, 2.0)
+    for q in pos:
+        sim.addAgent(tuple(float(x) for x in q))
+    rng = np.random.default_rng(2)
+    prefs = [tuple(float(x) for x in v) for v in rng.normal(0, 1, (len(pos), 3))]
+    n = len(pos)
+
+    def step(_k: int) -> None:
+        sim.doStep()
+
+    def step_set(_k: int) -> None:
+        for i in range(n):
+            sim.setAgentPrefVelocity(i, prefs[i])
+        sim.doStep()
+
+    for i in range(n):
+        sim.setAgentPrefVelocity(i, prefs[i])
+    reps = REPEATS[n]
+    a, _ = time_calls(step, reps, BUDGET_S)
+    b, _ = time_calls(step_set, reps, BUDGET_S)
+    return a * 1e3, b * 1e3
+
+
+def per_agent_us(name: str, k_neigh: int) -> float | None:
+    """One agent computing its own row with ``k_neigh`` neighbours in range (median us)."""
+    law = make_law(name, LAW_PARAMS.get(name))
+    scale = law_radius(name, law)
+    rng = np.random.default_rng(5)
+    # k_neigh others inside the radius around the agent, spread so none is closer than 0.35 r
+    u = rng.normal(size=(k_neigh, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = scale * rng.uniform(0.35, 0.95, (k_neigh, 1))
+    pos = np.vstack([np.zeros((1, 3)), u * r])
+    state = law_state(name, pos, scale, DT.get(name, 0.05))
+    who = np.array([0])
+    law.compute(state, who)
+
+    def tick(k: int) -> None:
+        state.t = k * state.dt
+        law.compute(state, who)
+
+    med, _ = time_calls(tick, 300, 3.0)
+    return med * 1e6
+
+
+def main() -> None:
+    quick = bool(os.environ.get("BENCH_QUICK"))
+    sizes = tuple(s for s in SIZES if not quick or s <= 1000)
+    print(
+        f"guidance cost per tick, ms (median); {platform.python_implementation()} "
+        f"{platform.python_version()}, {os.cpu_count()} cpus, shared machine: compare ratios"
+    )
+    base = {n: unit_fleet(n) for n in sizes}
+    anchors: dict[int, dict[str, float]] = {}
+    for n in sizes:
+        pos = base[n] * RADIUS
+        row: dict[str, float] = {}
+        if n <= 10000:
+            row["naive"] = (
+                time_calls(lambda _k, p=pos: naive_repulsion(p, RADIUS), 3, 20.0)[0] * 1e3
+            )
+        row["kdtree"] = (
+            time_calls(lambda _k, p=pos: kdtree_repulsion(p, RADIUS), REPEATS[n], BUDGET_S)[0] * 1e3
+        )
+        try:
+            row["orca"], row["orca_set"] = orca_step(pos, RADIUS)
+        except Exception as exc:  # the anchor is optional (bench extra)
+            print(f"ORCA (rvo23d) unavailable: {exc!r}")
+        anchors[n] = row
+        mean_neigh = len(pairs_within(pos, RADIUS).i) / n
+        print(f"  N={n}: mean neighbours within {RADIUS} m: {mean_neigh:.1f}")
+
+    hdr = f"{'':22}" + "".join(f"{'N=' + str(n):>16}" for n in sizes)
+    print("\nanchors (ms per tick)\n" + hdr)
+    for key, label in (
+        ("naive", "naive O(N^2) numpy"),
+        ("kdtree", "cKDTree field"),
+        ("orca", "ORCA doStep"),
+        ("orca_set", "ORCA set prefs+step"),
+    ):
+        print(
+            f"{label:22}"
+            + "".join(
+                f"{anchors[n][key]:16.3f}" if key in anchors[n] else f"{'-':>16}" for n in sizes
+            )
+        )
+
+    print("\nlaws (ms per tick, all N rows; in brackets: ratio to the ORCA step)\n" + hdr)
+    broken: list[str] = []
+    notes: list[str] = []
+    for name in sorted(LAW_REGISTRY):
+        cells = []
+        skip = False
+        for n in sizes:
+            if skip or n > MAX_N.get(name, n):
+                cells.append(f"{'-':>16}")
+                continue
+            try:
+                ms, note = law_tick(name, n, base[n])
+            except Exception as exc:
+                if n == sizes[0]:
+                    broken.append(f"{name}: {type(exc).__name__}: {exc}"[:160])
+                else:
+                    notes.append(f"{name} N={n}: {type(exc).__name__}: {exc}"[:160])
+                cells.append(f"{'error':>16}")
+                skip = True
+                continue
+            ratio = ms / anchors[n]["orca"] if "orca" in anchors[n] else math.nan
+            cells.append(f"{ms:9.2f} ({ratio:4.2f})".rjust(16))
+            if note:
+                notes.append(f"{name} N={n}: {note}")
+            if ms > 2000:
+                skip = True
+        dt = DT.get(name, 0.05)
+        print(f"{name + f' @{1 / dt:.0f} Hz':22}" + "".join(cells))
+    for b in broken:
+        print(f"  not benchmarked: {b}")
+    for s in notes:
+        print(f"  note: {s}")
+    for name, cap in MAX_N.items():
+        print(f"  note: {name} timed up to N={cap} only (its first call plans: minutes beyond)")
+
+    print("\nper agent (own row only), us per tick; % of a 20 ms period")
+    print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}")
+    for name in sorted(LAW_REGISTRY):
+        try:
+            a = per_agent_us(name, 10)
+            b = per_agent_us(name, 100)
+        except Exception as exc:
+            print(f"{name:22}  error: {type(exc).__name__}: {exc}"[:120])
+            continue
+        print(f"{name:22}{a:9.0f} ({a / 200:5.2f}%){b:9.0f} ({b / 200:5.2f}%)")
+
+
+if __name__ == "__main__":
+    main()
