@@ -9,7 +9,8 @@ registry. Every problem is reported (not only the first) with its line, in a pil
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+import math
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,7 @@ from .schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
 from .slots import SlotPlan, arrival_times, route_start_heading, route_start_ned, slot_plan
 
 AIRFRAME_MODELS = {"multicopter": MulticopterModel, "fixed_wing": FixedWingModel}
+SPARE_SPEED = 0.85  # route speeds above this fraction of the top speed leave no room to catch up
 TOPOLOGIES = ("all_to_all", "bidirectional_leader_follower", "leader_follower", "ring", "graph")
 
 
@@ -467,6 +469,20 @@ class _Checker:
                 self.r.add(
                     loc, f"{v:g} m/s is above safety.max_speed_xy {m.safety.max_speed_xy:g} m/s"
                 )
+            top = min(
+                (
+                    mdl.max_xy_speed if isinstance(mdl, MulticopterModel) else mdl.v_max
+                    for mdl in models.values()
+                ),
+                default=math.inf,
+            )
+            if len(m.vehicles) > 1 and SPARE_SPEED * top < v <= top:
+                self.r.warn(
+                    loc,
+                    f"{v:g} m/s leaves the followers little spare speed (the airframe's top is "
+                    f"{top:g} m/s): an outside slot in a turn, or a follower catching up, needs "
+                    "more than the route speed",
+                )
         for i, veh in enumerate(m.vehicles):
             model = models.get(veh.airframe)
             if isinstance(model, FixedWingModel) and veh.start_speed > model.v_max + 1e-9:
@@ -568,16 +584,29 @@ def check(mission: Mission, path: str, lines: LineIndex) -> list[Problem]:
     """All flight checks with an explicit line index (for text not on disk)."""
     rep = _Report(path, lines)
     c = _Checker(mission, rep)
-    c.safety()
-    c.vehicles()
-    c.altitudes()
-    c.connections()
-    plan = c.formation()
-    c.route(plan)
+
+    def guarded(name: str, fn: Callable[[], object]) -> object:
+        # a bug in one check must not hide the others' findings (nor pass the mission)
+        try:
+            return fn()
+        except Exception as exc:  # noqa: BLE001
+            rep.add((), f"internal error while checking {name}: {type(exc).__name__}: {exc}")
+            return None
+
+    for name, fn in (
+        ("safety", c.safety),
+        ("vehicles", c.vehicles),
+        ("altitudes", c.altitudes),
+        ("connections", c.connections),
+    ):
+        guarded(name, fn)
+    plan = guarded("formation", c.formation)
+    plan = plan if isinstance(plan, SlotPlan) else None
+    guarded("route", lambda: c.route(plan))
     if plan is not None:
-        c.legs(plan)
-    c.speeds()
-    c.guidance()
+        guarded("route legs", lambda: c.legs(plan))
+    guarded("speeds", c.speeds)
+    guarded("guidance", c.guidance)
     return rep.items
 
 

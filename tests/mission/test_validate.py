@@ -76,6 +76,25 @@ def test_overlap_allowed_on_purpose_is_a_warning() -> None:
     assert [p.severity for p in probs] == ["error"]
 
 
+def test_route_speed_near_the_top_warns() -> None:
+    text = textwrap.dedent(
+        """\
+        name: fast
+        vehicles:
+          - {id: 1, role: leader, start: [0, 0, 0]}
+          - {id: 2, start: [-5, 0, 0]}
+        formation: {leader: 1, shape: column}
+        route:
+          speed: 11.0
+          waypoints: [{pos: [200, 0, 10]}]
+        """
+    )
+    probs = problems_of(text)
+    assert [(p.field, p.severity) for p in probs] == [("route.speed", "warning")]
+    assert "little spare speed" in probs[0].message and probs[0].line == 7
+    assert problems_of(text.replace("speed: 11.0", "speed: 8.0")) == []
+
+
 def test_validate_mission_without_a_file_has_no_lines() -> None:
     m = load_mission_text(LEG, "m.yaml")
     probs = validate_mission(m)
@@ -148,3 +167,15 @@ def test_items_land_on_the_slots(m: Mission) -> None:
             for it, want in zip(wps, plan.of(vid), strict=True):
                 got = geo.from_int7(it.x, it.y, m.origin.alt + it.z)
                 assert np.allclose(got, want, atol=0.02)
+
+
+def test_a_crashing_check_is_reported_not_raised(monkeypatch) -> None:
+    from companion.mission import validate as v
+
+    def boom(self) -> None:
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(v._Checker, "speeds", boom)
+    probs = problems_of(LEG)
+    assert any(p.is_error and "internal error while checking speeds" in p.message for p in probs)
+    assert any("leaves the geofence" in p.message for p in probs)  # the other checks still ran
