@@ -96,7 +96,7 @@ async def running_fleet(
 
 
 async def wait_until(
-    predicate: Callable[[], bool], timeout: float, interval: float = 0.02, what: str = ""
+    predicate: Callable[[], bool], timeout: float, what: str = "", *, interval: float = 0.02
 ) -> None:
     """Poll ``predicate`` until true; AssertionError naming ``what`` on timeout."""
     deadline = asyncio.get_running_loop().time() + timeout
