@@ -112,8 +112,118 @@ EXPERIMENTS: list[Experiment] = [
     ),
 ]
 
-# Our reading of the differences, per mission stem (written after looking at the numbers).
-NOTES: dict[str, str] = {}
+# Our reading of the differences, per mission stem, written after looking at the numbers.
+# Templates: ``{with[...]}``/``{without[...]}``/``{iapf[...]}``/``{apf[...]}`` are that run's
+# metrics, filled at generation time so the prose never drifts from the tables.
+NOTES: dict[str, str] = {
+    "vvf_overlap": (
+        "Qualitatively as the paper: without avoidance the two followers meet (first below the "
+        "{without[collision_radius_m]:g} m collision radius at {without[first_collision_time_s]:.0f} s, "
+        "distance {without[final_min_separation_m]:.2g} m at the end; paper: 0 by ~130 s); with it "
+        "the minimum is {with[min_separation_m]:.0f} m at {with[min_separation_time_s]:.0f} s and "
+        "the pair settles at {with[final_min_separation_m]:.0f} m (paper: 61 m at 138 s, ~66 m). "
+        "Our collision comes later than the paper's because the followers close on the common slot "
+        "under the law's proportional traction and a first-order velocity loop, where the paper "
+        "integrates the commanded velocity directly (p += V dt); the printed constant-speed "
+        "traction cannot be used as is (paper-errata.md). The start is the right-angled V, not the "
+        "printed collinear start, which contradicts the paper's own distances. With avoidance the "
+        "followers cannot both hold the shared slot, so the formation error stays at "
+        "{with[formation_error_steady_m]:.0f} m by construction, not as a failure."
+    ),
+    "vvf_line": (
+        "Without avoidance follower 2 runs through the leader ({without[min_separation_m]:.2g} m at "
+        "{without[min_separation_time_s]:.0f} s; paper: 0 at 210 s). The paper gives no command "
+        "time and a direct V-to-line switch would never bring the follower through the leader, so "
+        "the mission commands a column at 60 s and the line at 160 s: the collision time is ours, "
+        "not the paper's. With avoidance the leader-follower minimum is "
+        "{with[min_separation_m]:.0f} m at {with[min_separation_time_s]:.0f} s (paper: 43 m at "
+        "186 s): the follower swings round the leader's side under the guidance velocity before "
+        "the traction can press it deep into the leader's 80 m threat radius. The paper's smaller "
+        "figure would need a traction stronger against k4 than its printed values give "
+        "(docs/guidance/vvf.md)."
+    ),
+    "vgr_line_abreast": (
+        "The steady-state error ({with[formation_error_steady_m]:.2g} m RMS over the last 20 %) is "
+        "below the paper's 5 m, and the formation converges within the 15 m tolerance after "
+        "{with[convergence_time_s]:.0f} s from the dispersed starts. This does not mean our "
+        "controller beats the paper's: we fly a point-mass model with first-order loops and no "
+        "wind or turbulence, where the paper flies a nonlinear F-15 model. During the join two "
+        "wingmen pass {with[min_separation_m]:.0f} m apart at {with[min_separation_time_s]:.0f} s "
+        "(no collision at the 20 m radius); the paper reports no join-phase separation."
+    ),
+    "vgr_canyon": (
+        "The shape change is measured from positions alone: at its narrowest the formation is "
+        "{with[narrowest_shape][shape]} ({with[narrowest_shape][lateral_m]:.0f} m across, "
+        "{with[narrowest_shape][longitudinal_m]:.0f} m long, at "
+        "{with[narrowest_shape][time_s]:.0f} s) and it re-forms to "
+        "{with[formation_error_final_m]:.2g} m final error; no wall is touched (minimum clearance "
+        "{with[min_obstacle_clearance_m]:.0f} m). The paper gives no canyon geometry; ours (two "
+        "5 km walls 400 m apart) is in the mission header. The steady-state error here "
+        "({with[formation_error_steady_m]:.2g} m) includes the last part of re-forming."
+    ),
+    "vgr_collision": (
+        "The outcome agrees: without the collision module the 150 m threshold is violated, with "
+        "it the separation stays above it ({with[min_separation_m]:.0f} m vs the paper's ~165 m). "
+        "Our unavoided minimum ({without[min_separation_m]:.0f} m) is well below the paper's "
+        "~110 m because the paper does not describe its 'aggressive manoeuvre'; ours is a cross-over "
+        "of two wingmen whose nominal paths really cross, so that number is set by our geometry, "
+        "not by the law."
+    ),
+    "show_sphere_ring": (
+        "Zero collisions with avoidance; without it the expansion hits the stalled drone "
+        "({without[collisions]} collision, {without[min_separation_m]:.2f} m at "
+        "{without[min_separation_time_s]:.1f} s). The article is conceptual and gives no numbers "
+        "for this case, so the setup is entirely ours (mission header). Our closest approach with "
+        "avoidance, {with[min_separation_m]:.3f} m, is a hair inside d_min = 1 m although the "
+        "barrier is 'virtually impassable' in continuous time. It is the vehicles' lag, not the "
+        "control step: the PX4-like velocity loop (tau 0.35 s, 4 m/s² acceleration limit) cannot "
+        "follow the barrier's command at once. Measured once by hand: at 100 Hz control the "
+        "minimum is still 0.98 m, with near-ideal tracking (tau 0.01 s) it is 1.20 m > d_min. "
+        "Formation accuracy at the end: "
+        "{with[formation_error_final_m]:.1g} m RMS on the ring."
+    ),
+    "iapf_target": (
+        "The direction of both claims holds. Average (RMS) formation error: improved APF "
+        "{iapf[formation_error_rms_m]:.2f} m vs our traditional APF {apf[formation_error_rms_m]:.2f} m "
+        "(paper: ~30 % lower). Recovery: the improved APF comes back within the 0.5 m tolerance "
+        "after every obstacle detour (mean {iapf[mean_excursion_recovery_s]:.0f} s), while the "
+        "traditional APF never does (it keeps {apf[formation_error_steady_m]:.2f} m of steady "
+        "error), so 'recovery time halved' cannot be a ratio here. The paper defines neither the "
+        "traditional APF nor the obstacles, offsets or eta; ours are in the mission header and the "
+        "law notes. Not reproduced: 'ultimately stabilizing at the target' - after "
+        "{iapf[duration_s]:.0f} s the fleet's centre is still {iapf[final_target_distance_m]:.1f} m "
+        "from (19, 19, 19) and moving toward it."
+    ),
+    "hvk_same_start": (
+        "Arrival is synchronised ({with[arrival_time_spread_s]:.0f} s spread) at the planned "
+        "T_a, and lengths and speeds are within about 5 % of the paper's. Our threat field "
+        "and Voronoi graph are our own (the paper's map is not given), so the chosen paths can "
+        "only match in character; here the lead takes a longer candidate than the follower, as in "
+        "the paper, but it is the third shortest of its three rather than the second. Formation "
+        "error is not meaningful for this planner mission (no formation slots are flown)."
+    ),
+    "hvk_different_start": (
+        "Both vehicles take their shortest candidate and arrive together "
+        "({with[arrival_time_spread_s]:.0f} s spread), as in the paper; lengths and speeds are "
+        "within about 5 %. The map is ours (docs/guidance/hvk.md). Formation error is not "
+        "meaningful for this planner mission."
+    ),
+}
+
+
+def render_note(stem: str, runs: dict[str, dict]) -> str | None:
+    """The commentary for one experiment with its numbers filled in (None: none written)."""
+    template = NOTES.get(stem)
+    if template is None:
+        return None
+    try:
+        return template.format(**runs)
+    except (KeyError, TypeError, ValueError, IndexError):
+        return (
+            "_The commentary for this experiment refers to numbers this run did not produce "
+            "(a run failed or a metric is missing); see the tables above._"
+        )
+
 
 # Claims that describe the setup rather than an outcome: shown, not compared.
 SETUP_KEYS = {
@@ -409,6 +519,16 @@ def _header_comment(path: Path) -> str:
     return "\n".join(lines).strip()
 
 
+def _target_distance(res) -> float | None:
+    """Distance of the fleet's centre at the end from the route's last waypoint."""
+    from companion.mission.schema import neu_to_ned
+
+    wps = res.mission.route.waypoints
+    if not wps:
+        return None
+    return float(np.linalg.norm(res.positions[-1].mean(axis=0) - neu_to_ned(wps[-1].pos)[0]))
+
+
 def _reaches_target(res) -> bool | None:
     wps = res.mission.route.waypoints
     goals = [v.goal for v in res.mission.vehicles if v.goal is not None]
@@ -497,6 +617,7 @@ def run_experiment(
         summary = json_ready(res.summary())
         summary["reaches_target"] = _reaches_target(res)
         summary["narrowest_shape"] = _narrowest_shape(res)
+        summary["final_target_distance_m"] = _target_distance(res)
         summary["run_label"] = run.label
         plan = getattr(res.law_object, "plan_result", None)
         if plan is not None and hasattr(plan, "summary"):
@@ -721,7 +842,7 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
                     rel = Path(img_dir.name) / r["plot"]
                     w(f"![{exp.title} — {r['run_label']}]({rel.as_posix()})")
                     w("")
-        note = NOTES.get(exp.mission)
+        note = render_note(exp.mission, e["runs"])
         w("**Where we differ and why**")
         w("")
         w(

@@ -83,3 +83,15 @@ def test_every_experiment_has_its_mission_named_as_the_issue_says() -> None:
         "hvk_same_start",
         "hvk_different_start",
     }
+
+
+def test_commentary_is_filled_from_the_runs_or_says_it_cannot_be() -> None:
+    runs = {
+        "with": {"min_separation_m": 161.2},
+        "without": {"min_separation_m": 44.6},
+    }
+    note = reproduce.render_note("vgr_collision", runs)
+    assert "161 m" in note and "45 m" in note
+    missing = reproduce.render_note("vgr_collision", {"with": {}})
+    assert "did not produce" in missing
+    assert reproduce.render_note("no_such_mission", runs) is None
