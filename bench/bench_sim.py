@@ -9,6 +9,7 @@ simulator's own overhead. Targets (issue 5): >= 100x real time for 10 vehicles, 
 from __future__ import annotations
 
 import math
+import os
 import platform
 import time
 
@@ -62,9 +63,12 @@ def main() -> None:
     print(f"machine: {platform.machine()}, Python {platform.python_version()}, shared 2 cores")
     print(f"law: {law} at 20 Hz control; baseline: zero-command law (simulator overhead only)")
     print("best of 3 runs up to 100 vehicles; 'metrics s' = post-run metrics, not in the loop")
+    load = os.getloadavg()[0]
+    print(f"load average at start: {load:.1f} on {os.cpu_count()} cores (others' jobs share them)")
+    print("x real time = simulated s / wall s of the loop; (cpu) = per CPU second of this process")
     header = (
-        f"{'vehicles':>8} {'sim s':>6} {'loop wall s':>11} {'x real time':>11} "
-        f"{'metrics s':>9} {'overhead-only x':>15} {'target':>7}"
+        f"{'vehicles':>8} {'sim s':>6} {'loop wall s':>11} {'x real time':>11} {'(cpu)':>7} "
+        f"{'metrics s':>9} {'overhead-only x':>15}  target"
     )
     print(header)
     print("-" * len(header))
@@ -84,11 +88,15 @@ def main() -> None:
             key=lambda r: r.realtime_factor,
         )
         target = {10: 100.0, 1000: 1.0}.get(n)
-        ok = "" if target is None else ("ok" if res.realtime_factor >= target else "MISS")
+        ok = ""
+        if target is not None:
+            wall_ok = "ok" if res.realtime_factor >= target else "MISS"
+            cpu_ok = "ok" if res.realtime_factor_cpu >= target else "MISS"
+            ok = f"wall {wall_ok}, cpu {cpu_ok}"
         print(
             f"{n:>8} {sim_s:>6.0f} {res.wall_time_s:>11.2f} {res.realtime_factor:>11.1f} "
-            f"{total - res.wall_time_s:>9.2f} {base.realtime_factor:>15.1f} "
-            f"{(f'>={target:g}x ' + ok) if target else '':>7}"
+            f"{res.realtime_factor_cpu:>7.1f} {total - res.wall_time_s:>9.2f} "
+            f"{base.realtime_factor:>15.1f}  {(f'>={target:g}x: ' + ok) if target else ''}"
         )
     LAW_REGISTRY.pop(null, None)
 

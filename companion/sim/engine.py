@@ -61,14 +61,22 @@ class SimResult:
     info: dict[str, np.ndarray] = field(default_factory=dict)  # law diagnostics (T, N)
     fence_clipped: np.ndarray | None = None  # (T, N) limiter changed the command
     metrics: dict[str, Any] = field(default_factory=dict)
-    wall_time_s: float = 0.0
+    wall_time_s: float = 0.0  # the loop only (metrics excluded)
+    cpu_time_s: float = 0.0  # process CPU time of the loop: less sensitive to a busy machine
     source: str | None = None
     law_object: Any = None  # the law after the run (e.g. a planner's chosen plan)
 
     @property
     def realtime_factor(self) -> float:
+        """Simulated seconds per wall second of the loop."""
         sim = float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
         return sim / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    @property
+    def realtime_factor_cpu(self) -> float:
+        """Simulated seconds per CPU second of the loop (what an idle core would give)."""
+        sim = float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
+        return sim / self.cpu_time_s if self.cpu_time_s > 0 else math.inf
 
     def summary(self) -> dict[str, Any]:
         """Metrics plus what was run (the ``--json`` document)."""
@@ -221,6 +229,7 @@ def simulate(
     bar = _progress_bar(progress, T, f"{mission.name} [{runtime.law_name}]")
     every = max(1, T // 200)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         for k in range(T):
             t = float(times[k])
@@ -271,6 +280,7 @@ def simulate(
         if bar is not None:
             bar.stop()
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
 
     result = SimResult(
         mission=mission,
@@ -289,6 +299,7 @@ def simulate(
         info=info,
         fence_clipped=rec_clip,
         wall_time_s=wall,
+        cpu_time_s=cpu,
         source=source,
         law_object=runtime.law,
     )
