@@ -59,7 +59,7 @@ def agent_env(fleet: Fleet, v: FleetVehicle) -> dict[str, str]:
         "COMPANION_CONNECT": agent_connection(fleet, v),
         "COMPANION_VEHICLE": str(v.id),
         "COMPANION_MISSION": f"{f.config_dir}/mission.yaml",
-        "COMPANION_SWARM_BIND": f"0.0.0.0:{f.swarm_port}",
+        "COMPANION_SWARM_PORT": str(f.swarm_port),
         "COMPANION_PEERS": peers,
         "COMPANION_RATE_HZ": f"{f.control_rate_hz:g}",
         "COMPANION_LOG_DIR": f.log_dir,
@@ -74,7 +74,7 @@ def exec_start(fleet: Fleet) -> str:
         " --connect ${COMPANION_CONNECT}"
         " --vehicle ${COMPANION_VEHICLE}"
         " --mission ${COMPANION_MISSION}"
-        " --swarm-bind ${COMPANION_SWARM_BIND}"
+        " --swarm-port ${COMPANION_SWARM_PORT}"
         " --peers ${COMPANION_PEERS}"
         " --rate ${COMPANION_RATE_HZ}"
         " --log-dir ${COMPANION_LOG_DIR}"
