@@ -3,7 +3,7 @@
 # The default demo (`make demo`): three small multicopters take off to 10 m, fly north in a
 # wedge behind the leader, swap the followers' sides on the way (their paths cross behind the
 # leader, so the guidance law's collision avoidance has to sort it out), turn east and land.
-# About 45 s of flight at 4 m/s.
+# About 50 s from takeoff to touchdown at 4 m/s.
 #
 # Conventions: positions are [north, east, up] metres about `origin`; formation offsets are
 # [forward, right, up] metres in the leader's frame; speeds m/s, times s, angles degrees.
@@ -49,7 +49,7 @@ route:
     - pos: [30.0, 0.0, 10.0]
     - pos: [80.0, 0.0, 10.0]
       acceptance_radius: 2.0
-    - pos: [80.0, 40.0, 10.0]
+    - pos: [80.0, 30.0, 10.0]
       hold: 2.0              # s hovering here before landing
 
 geofence:                    # PX4 geofence: keep everybody in this box, 30 m ceiling

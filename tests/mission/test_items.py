@@ -54,7 +54,7 @@ def test_follower_waypoints_are_route_moved_by_slot_in_heading() -> None:
     assert np.allclose(v2[1], [74.0, -6.0, -10.0], atol=0.02)
     expect = body_to_world(route[2], math.pi / 2, np.array([[-6.0, -6.0, 0.0]]))[0]
     assert np.allclose(v2[2], expect, atol=0.02)
-    assert np.allclose(v2[2], [86.0, 34.0, -10.0], atol=0.02)
+    assert np.allclose(v2[2], [86.0, 24.0, -10.0], atol=0.02)
 
 
 def test_item_structure_and_frames() -> None:
