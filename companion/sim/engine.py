@@ -91,6 +91,9 @@ class SimResult:
             "realtime_factor": round(self.realtime_factor, 2)
             if math.isfinite(self.realtime_factor)
             else None,
+            "realtime_factor_cpu": round(self.realtime_factor_cpu, 2)
+            if math.isfinite(self.realtime_factor_cpu)
+            else None,
             **self.metrics,
         }
 

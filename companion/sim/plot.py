@@ -154,3 +154,47 @@ def _fmt(x) -> str:
     if x is None:
         return "—"
     return f"{x:.3g}" if abs(x) < 1000 else f"{x:.0f}"
+
+
+def plot_compare(runs: list[tuple[str, SimResult]], path: str | Path, title: str) -> Path:
+    """Runs of one mission overlaid: fleet minimum separation and RMS formation error vs time
+    (the papers' with/without and method-vs-method figures)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_sep, ax_err) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for label, res in runs:
+        m = res.metrics
+        sep = m.get("separation_series_m")
+        if sep is not None:
+            ax_sep.plot(res.times, sep, lw=1.3, label=label)
+        err = m.get("formation_error_series_m")
+        if err is not None:
+            ax_err.plot(res.times, err, lw=1.3, label=label)
+    m0 = runs[0][1].metrics
+    rc, rw = m0.get("collision_radius_m"), m0.get("warning_radius_m")
+    if rc is not None:
+        ax_sep.axhline(rc, color="red", ls="--", lw=1, label=f"collision {rc:g} m")
+    if rw is not None:
+        ax_sep.axhline(rw, color="orange", ls=":", lw=1, label=f"warning {rw:g} m")
+    for tc, _ in runs[0][1].changes:
+        ax_sep.axvline(tc, color="purple", ls="--", lw=0.8)
+        ax_err.axvline(tc, color="purple", ls="--", lw=0.8)
+    ax_sep.set_ylim(bottom=0)
+    ax_sep.set_xlabel("time (s)")
+    ax_sep.set_ylabel("minimum separation in the fleet (m)")
+    ax_sep.set_title("closest pair, every run")
+    ax_sep.legend(fontsize=8)
+    ax_err.set_xlabel("time (s)")
+    ax_err.set_ylabel("RMS formation error (m)")
+    ax_err.set_title("formation error, every run")
+    ax_err.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out

@@ -598,6 +598,7 @@ def run_experiment(
         return entry
     entry["mission"] = mission
     entry["assumptions"] = _header_comment(path)
+    results = []
     for run in exp.runs:
         t0 = time.perf_counter()
         try:
@@ -633,6 +634,13 @@ def run_experiment(
             summary["plot"] = img.name
         summary["report_wall_s"] = round(time.perf_counter() - t0, 2)
         entry["runs"][run.slug] = summary
+        results.append((run.label, res))
+    if plots and len(results) >= 2:
+        from .plot import plot_compare
+
+        img = img_dir / f"{exp.mission}_compare.png"
+        plot_compare(results, img, exp.title)
+        entry["compare_plot"] = img.name
     entry["status"] = (
         "ran"
         if entry["runs"] and not entry["errors"]
@@ -837,6 +845,10 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
                     )
                 if r.get("plan"):
                     w("")
+            if e.get("compare_plot"):
+                rel = Path(img_dir.name) / e["compare_plot"]
+                w(f"![{exp.title} — runs compared]({rel.as_posix()})")
+                w("")
             for r in e["runs"].values():
                 if r.get("plot"):
                     rel = Path(img_dir.name) / r["plot"]

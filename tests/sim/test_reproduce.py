@@ -32,6 +32,7 @@ def test_report_lists_missing_and_runs_present(tmp_path) -> None:
     assert "> Our setup: two drones swap places." in md  # assumptions from the file header
     assert "| `without_avoidance_min_distance_m` | 0 |" in md
     assert "![" in md and (tmp_path / "docs" / "img" / "vvf_overlap_with.png").exists()
+    assert (tmp_path / "docs" / "img" / "vvf_overlap_compare.png").exists()  # runs overlaid
     doc = json.loads(out.with_suffix(".json").read_text())
     runs = doc["vvf_overlap"]["runs"]
     assert set(runs) == {"with", "without"}
