@@ -38,6 +38,7 @@ from .iapf_forces import (
     target_force,
 )
 from .neighbours import pairs_within
+from .show_apf import _check_finite
 
 
 class LeaderParams(LawParams):
@@ -265,6 +266,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
             raise GuidanceError(f"iapf: pos must be ({n}, 3), got {pos.shape}")
         if state.dt <= 0:
             raise GuidanceError(f"iapf: dt must be > 0 s, got {state.dt}")
+        _check_finite("iapf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
         x_star = self.formation_offsets(state)
         vel = self._velocities(state)
@@ -403,6 +405,7 @@ class TraditionalAPF(_VirtualLeaderLaw):
         pos = np.asarray(state.pos, dtype=float)
         if pos.shape != (state.n, 3):
             raise GuidanceError(f"apf: pos must be ({state.n}, 3), got {pos.shape}")
+        _check_finite("apf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
         x_b = led.x[None, :] + self.formation_offsets(state)[w]
         v = p.k_att * (x_b - pos[w])

@@ -138,6 +138,7 @@ class ConsensusShowAPF(GuidanceLaw):
         vel = np.asarray(state.vel, dtype=float)
         if pos.shape != (n, 3) or vel.shape != (n, 3):
             raise GuidanceError(f"show_apf: pos/vel must be ({n}, 3), got {pos.shape}/{vel.shape}")
+        _check_finite("show_apf", state, pos, vel)
         out_index = np.full(n, -1, dtype=int)
         out_index[w] = np.arange(len(w))
         target = self._targets(state)
@@ -325,6 +326,15 @@ class ConsensusShowAPF(GuidanceLaw):
         closing = -np.einsum("nmk,nmk->nm", rel, away)
         s = self._obstacle_speed(dist, closing)
         return np.einsum("nm,nmk->nk", s, away)
+
+
+def _check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndarray) -> None:
+    """NaN/inf positions would poison every neighbour sum: name the vehicles instead."""
+    if np.isfinite(pos).all() and np.isfinite(vel).all():
+        return
+    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
+    ids = [int(x) for x in np.asarray(state.ids)[bad]]
+    raise GuidanceError(f"{law}: non-finite position or velocity for vehicle ids {ids}")
 
 
 def _sum_rows(idx: np.ndarray, values: np.ndarray, n_rows: int) -> np.ndarray:

@@ -352,3 +352,11 @@ def test_iapf_beats_traditional_apf_around_an_obstacle() -> None:
         assert e[:, 0].max() > 0.5  # the follower really had to avoid
     assert err["iapf"] < err["apf"]
     assert math.isfinite(rec["iapf"]) and math.isfinite(rec["apf"])
+
+
+@pytest.mark.parametrize("cls", [ImprovedAPF, TraditionalAPF])
+def test_non_finite_state_names_the_vehicle(cls) -> None:
+    vel = np.zeros((2, 3))
+    vel[0, 1] = np.inf
+    with pytest.raises(GuidanceError, match=r"vehicle ids \[1\]"):
+        cls().compute(_state(np.zeros((2, 3)), vel=vel))

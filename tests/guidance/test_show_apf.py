@@ -338,3 +338,9 @@ def test_sphere_to_ring_with_a_stalled_drone() -> None:
     assert m0["collisions"] >= 1
     assert m0["min_separation_m"] < radius
     assert m["formation_error_final_m"] < 0.1  # every healthy drone on its ring slot
+
+
+def test_non_finite_positions_name_the_vehicle() -> None:
+    st_ = _state([[0, 0, -10], [np.nan, 0, -10], [3, 0, -10]])
+    with pytest.raises(GuidanceError, match=r"vehicle ids \[2\]"):
+        _law().compute(st_)
