@@ -21,7 +21,10 @@ from sitl_mock.geofence import validate_fence_items
 from .conftest import MISSIONS
 
 ALL = sorted(MISSIONS.glob("*.yaml"))
-OURS = [MISSIONS / n for n in ("demo.yaml", "show_transition.yaml", "fixedwing_canyon.yaml")]
+OURS = [
+    MISSIONS / n
+    for n in ("demo.yaml", "demo_small.yaml", "show_transition.yaml", "fixedwing_canyon.yaml")
+]
 
 
 @pytest.mark.parametrize("path", ALL, ids=[p.stem for p in ALL])
