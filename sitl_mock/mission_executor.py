@@ -167,10 +167,11 @@ class MissionExecutor:
         pos = self._pos(pos_ned)
         if seq is not None:
             self._check_seq(seq)
-            self.current_seq = seq
-        elif self.state == STATE_COMPLETE:
+        if self.state == STATE_COMPLETE:
             self.current_seq = 0
-            self._jumps.clear()
+            self._jumps.clear()  # a new run repeats its DO_JUMPs again
+        if seq is not None:
+            self.current_seq = seq
         self.state = STATE_ACTIVE
         self._enter(self.current_seq, now, pos)
 

@@ -326,3 +326,22 @@ def test_frame_origin_offsets_home_and_all_targets():
     assert f_b.pos_at("reached", 1)[:2] == pytest.approx([30.0, 10.0], abs=2.5)
     assert np.hypot(*(f_b.pos[:2] - shift[:2])) < 2.5
     assert np.hypot(*f_a.pos[:2]) < 2.5
+
+
+def test_restart_after_complete_repeats_do_jumps():
+    items = [
+        takeoff(0, 3.0),
+        wp(1, 6.0, 0.0, 3.0),
+        MissionItem(2, 2, 177, param1=1.0, param2=1.0),
+    ]
+    ex = MissionExecutor(items, HOME, PARAMS, "multicopter")
+    first = fly(ex)
+    assert first.reached() == [0, 1, 2, 1, 2]
+    ex.start(first.t, first.pos, seq=1)
+    again = []
+    for _ in range(400):
+        ex.step(0.0, [6.0, 0.0, -3.0], [0.0, 0.0, 0.0])
+        again += [e.seq for e in ex.pop_events() if e.kind == "reached"]
+        if ex.state == mx.STATE_COMPLETE:
+            break
+    assert again == [1, 2, 1, 2]  # the jump counter was reset for the new run
