@@ -190,7 +190,8 @@ NOTES: dict[str, str] = {
         "traditional APF never does (it keeps {apf[formation_error_steady_m]:.2f} m of steady "
         "error), so 'recovery time halved' cannot be a ratio here. The paper defines neither the "
         "traditional APF nor the obstacles, offsets or eta; ours are in the mission header and the "
-        "law notes. Not reproduced: 'ultimately stabilizing at the target' - after "
+        "law notes (the baseline is law `apf` with its own defaults: the mission's Table 2 block "
+        "parameterises `iapf`). Not reproduced: 'ultimately stabilizing at the target' - after "
         "{iapf[duration_s]:.0f} s the fleet's centre is still {iapf[final_target_distance_m]:.1f} m "
         "from (19, 19, 19) and moving toward it."
     ),
@@ -200,13 +201,13 @@ NOTES: dict[str, str] = {
         "and Voronoi graph are our own (the paper's map is not given), so the chosen paths can "
         "only match in character; here the lead takes a longer candidate than the follower, as in "
         "the paper, but it is the third shortest of its three rather than the second. Formation "
-        "error is not meaningful for this planner mission (no formation slots are flown)."
+        "metrics do not apply to this planner mission (no formation slots are flown)."
     ),
     "hvk_different_start": (
         "Both vehicles take their shortest candidate and arrive together "
         "({with[arrival_time_spread_s]:.0f} s spread), as in the paper; lengths and speeds are "
-        "within about 5 %. The map is ours (docs/guidance/hvk.md). Formation error is not "
-        "meaningful for this planner mission."
+        "within about 5 %. The map is ours (docs/guidance/hvk.md). Formation metrics do not "
+        "apply to this planner mission."
     ),
 }
 
@@ -674,7 +675,18 @@ METRIC_ROWS = [
 ]
 
 
+FORMATION_KEYS = {
+    "formation_error_rms_m",
+    "formation_error_steady_m",
+    "convergence_time_s",
+    "recovery_time_s",
+    "mean_excursion_recovery_s",
+}
+
+
 def _cell(m: dict, key: str) -> str:
+    if m.get("plan") and key in FORMATION_KEYS:
+        return "n/a (planner)"  # vehicles fly their own planned paths, not formation slots
     if key == "_violations":
         return f"{m.get('obstacle_violations', 0)} / {m.get('geofence_violations', 0)}"
     return _fmt(m.get(key))
