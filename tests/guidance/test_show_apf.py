@@ -181,12 +181,18 @@ def test_adjacency_weights_scale_and_unlinked_pairs_still_repel() -> None:
     assert half.info["v_form"][0, 0] == pytest.approx(0.5 * base)
 
 
-def test_higher_priority_drone_is_pushed_less() -> None:
-    pos = [[0, 0, -10], [1.5, 0, -10]]
-    st_ = _state(pos, priority=np.array([5.0, 1.0]))
-    out = _law(attraction="none", priority_gain=0.5).compute(st_)
+@given(st.floats(-5, 5), st.floats(-5, 5), st.floats(1.05, 2.9), st.floats(0.05, 2.0))
+@settings(max_examples=50, deadline=None)
+def test_higher_priority_drone_is_pushed_less(p0, p1, d, gain) -> None:
+    st_ = _state([[0, 0, -10], [d, 0, -10]], priority=np.array([p0, p1]))
+    out = _law(attraction="none", priority_gain=gain).compute(st_)
     push = np.linalg.norm(out.info["v_form"], axis=1)
-    assert push[0] < push[1]
+    if p0 > p1 + 1e-9:
+        assert push[0] < push[1]
+    elif p1 > p0 + 1e-9:
+        assert push[1] < push[0]
+    else:
+        assert push[0] == pytest.approx(push[1])
 
 
 def test_subset_rows_equal_the_full_computation() -> None:
