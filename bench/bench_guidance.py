@@ -266,7 +266,12 @@ def main() -> None:
     for name, cap in MAX_N.items():
         print(f"  note: {name} timed up to N={cap} only (its first call plans: minutes beyond)")
 
-    print("\nper agent (own row only), us per tick; % of a 20 ms period")
+    calib = np.random.default_rng(7).normal(size=(11, 3))
+    floor = time_calls(lambda _k: pairs_within(calib, RADIUS, np.array([0])), 2000, 2.0)[0]
+    print(
+        "\nper agent (own row only), us per tick; % of a 20 ms period "
+        f"(calibration: one pairs_within call on 11 points takes {floor * 1e6:.0f} us here)"
+    )
     print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}")
     for name in sorted(LAW_REGISTRY):
         try:
