@@ -22,6 +22,7 @@ from pymavlink import mavutil
 
 from companion.geodesy import DEFAULT_HOME
 from sitl_mock.faults import FaultConfig
+from sitl_mock.modes import FlightMode
 from sitl_mock.testing import PortAllocator, fleet_in_thread, running_fleet, wait_until
 
 pytestmark = pytest.mark.timeout(90)
@@ -328,3 +329,29 @@ def test_mavutil_float_mission_item_upload_and_download():
             conn.mav.mission_ack_send(1, 1, 0, 0)
         finally:
             conn.close()
+
+
+async def test_mavsdk_uploaded_fence_breach_triggers_gf_action_rtl():
+    base = PORTS.block(1)
+    params = {**QUICK, "GF_ACTION": 3, "RTL_RETURN_ALT": 6.0}
+    async with running_fleet(1, base, params=params) as fleet, Client(base) as c:
+        v = fleet.vehicle(1)
+        corners = [(-10.0, -10.0), (-10.0, 10.0), (10.0, 10.0), (10.0, -10.0)]
+        fence = [
+            raw(i, 5, 5001, (4.0, 0, 0, 0), *ll(n, e), mtype=1) for i, (n, e) in enumerate(corners)
+        ]
+        await c.mission.upload_geofence(fence)
+        out = ll(40.0, 0.0)
+        await c.mission.upload_mission(
+            [
+                raw(0, 6, 22, (0, 0, 0, NAN), *ll(0.0, 0.0), z=4.0, current=1),
+                raw(1, 6, 16, (0, 1.0, 0, NAN), *out, 4.0),
+            ]
+        )
+        await ActionAsync(c.system).arm()
+        await c.mission.start_mission()
+        await wait_until(lambda: v.mode == FlightMode.RTL, 30.0, what="RTL on fence breach")
+        assert any("Geofence breached" in t for _, _, t in v.statustexts)
+        assert 9.0 < v.pos[0] < 25.0  # left the 10 m square, then turned back
+        await wait_until(lambda: v.landed, 30.0, what="landed at home")
+        assert math.hypot(v.pos[0], v.pos[1]) < 2.5
