@@ -25,7 +25,7 @@ from .hvk_graph import Threats
 from .hvk_plan import CooperativePlan, PlanSettings, VehiclePlan, plan
 from .hvk_rules import RuleSettings, resolve_conflicts
 
-WINDOW = 64  # polyline segments searched around the last progress each tick
+WINDOW = 24  # polyline segments searched from the last progress each tick
 
 
 class HVKParams(LawParams):
@@ -85,38 +85,69 @@ class HVKParams(LawParams):
         )
 
 
-class _Follower:
-    """Per-vehicle path-following memory: the polyline and the progress along it."""
+class PathTracker:
+    """Every planned vehicle's polyline in padded arrays, and its progress along it.
 
-    def __init__(self, vp: VehiclePlan) -> None:
-        self.plan = vp
-        self.pts = vp.path
-        self.cum = vp.cumulative
-        self.seg = 0
-        self.s = 0.0
+    Per tick the projection is searched in a window of ``WINDOW`` segments starting at the
+    last segment reached, vectorised over vehicles, so the cost per tick is O(N * WINDOW)
+    whatever the path lengths (a 2 h flight has a few hundred polyline points).
+    """
 
-    def progress(self, p: np.ndarray) -> tuple[float, float]:
-        """Arc length of the projection of ``p`` (searching a window ahead) and cross-track."""
-        lo = self.seg
-        hi = min(len(self.pts) - 1, lo + WINDOW)
-        a = self.pts[lo:hi]
-        b = self.pts[lo + 1 : hi + 1]
-        ab = b - a
-        den = np.maximum((ab * ab).sum(1), 1e-12)
-        t = np.clip(((p - a) * ab).sum(1) / den, 0.0, 1.0)
-        c = a + t[:, None] * ab
-        d = np.linalg.norm(c - p, axis=1)
-        k = int(np.argmin(d))
-        self.seg = lo + k
-        self.s = max(self.s, float(self.cum[lo + k] + t[k] * np.sqrt(den[k])))
-        return self.s, float(d[k])
+    def __init__(self, vehicles: list[VehiclePlan]) -> None:
+        self.ids = np.array([v.id for v in vehicles], dtype=int)
+        self.index = {int(v.id): k for k, v in enumerate(vehicles)}
+        pmax = max(len(v.path) for v in vehicles)
+        n = len(vehicles)
+        self.pts = np.zeros((n, pmax, 3))
+        self.cum = np.zeros((n, pmax))
+        self.nseg = np.zeros(n, dtype=int)
+        for k, v in enumerate(vehicles):
+            m = len(v.path)
+            self.pts[k, :m] = v.path
+            self.pts[k, m:] = v.path[-1]
+            c = v.cumulative
+            self.cum[k, :m] = c
+            self.cum[k, m:] = c[-1]
+            self.nseg[k] = max(m - 1, 1)
+        self.total = self.cum[:, -1].copy()
+        self.speed = np.array([v.speed for v in vehicles], dtype=float)
+        self.seg = np.zeros(n, dtype=int)
+        self.s = np.zeros(n)
+        self._win = np.arange(WINDOW)
+        # per-segment constants so a tick does no more than gather and a few products
+        self.ab = self.pts[:, 1:] - self.pts[:, :-1]  # (n, pmax-1, 3)
+        self.len2 = np.maximum((self.ab * self.ab).sum(-1), 1e-12)
+        self.seglen = np.sqrt(self.len2)
 
-    def point_at(self, s: float) -> np.ndarray:
-        s = min(max(s, 0.0), float(self.cum[-1]))
-        k = int(np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.pts) - 2))
-        seg = self.cum[k + 1] - self.cum[k]
-        t = (s - self.cum[k]) / seg if seg > 0 else 0.0
-        return self.pts[k] + t * (self.pts[k + 1] - self.pts[k])
+    def _window(self, k: np.ndarray) -> np.ndarray:
+        return np.minimum(self.seg[k, None] + self._win[None, :], self.nseg[k, None] - 1)
+
+    def project(self, k: np.ndarray, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Progress (arc length, never decreasing) and cross-track distance of tracks ``k``."""
+        idx = self._window(k)
+        rows_ = k[:, None]
+        a = self.pts[rows_, idx]
+        ab = self.ab[rows_, idx]
+        ap = pos[:, None, :] - a
+        t = np.minimum(np.maximum((ap * ab).sum(-1) / self.len2[rows_, idx], 0.0), 1.0)
+        off = ap - t[..., None] * ab
+        d2 = (off * off).sum(-1)
+        j = np.argmin(d2, axis=1)
+        r = np.arange(len(k))
+        seg = idx[r, j]
+        s = self.cum[k, seg] + t[r, j] * self.seglen[k, seg]
+        self.seg[k] = seg
+        self.s[k] = np.maximum(self.s[k], s)
+        return self.s[k], np.sqrt(d2[r, j])
+
+    def point_at(self, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Points at arc lengths ``s`` on tracks ``k`` (searched from the current segment)."""
+        idx = self._window(k)
+        s = np.minimum(s, self.total[k])
+        j = np.maximum((self.cum[k[:, None], idx] <= s[:, None]).sum(axis=1) - 1, 0)
+        seg = idx[np.arange(len(k)), j]
+        t = np.minimum(np.maximum((s - self.cum[k, seg]) / self.seglen[k, seg], 0.0), 1.0)
+        return self.pts[k, seg] + t[:, None] * self.ab[k, seg]
 
 
 class HierarchicalVoronoiPlanner(GuidanceLaw):
@@ -129,7 +160,9 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
 
     def reset(self) -> None:
         self.plan_result: CooperativePlan | None = None
-        self._followers: dict[int, _Follower] = {}
+        self.tracker: PathTracker | None = None
+        self._threats: Threats | None = None
+        self._lookup_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def make_plan(self, state: FormationState) -> CooperativePlan:
         """Plan from the state's positions and goals (every row must have a finite goal)."""
@@ -151,7 +184,8 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
             t0=state.t,
         )
         self.plan_result = result
-        self._followers = {v.id: _Follower(v) for v in result.vehicles}
+        self.tracker = PathTracker(result.vehicles)
+        self._lookup_cache = {}
         self._threats = threats
         return result
 
@@ -161,37 +195,36 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
             self.make_plan(state)
         assert self.plan_result is not None
         r = rows(state, who)
+        tr = self.tracker
+        assert tr is not None
         out = np.zeros((len(r), 3))
         arrived = np.zeros(len(r), dtype=bool)
-        cross = np.zeros(len(r))
-        elapsed = state.t - self.plan_result.t0
-        t_left = self.plan_result.arrival_time - elapsed
-        for k, row in enumerate(r):
-            f = self._followers.get(int(state.ids[row]))
-            if f is None:
-                continue  # a vehicle the plan does not know: no command
-            pos = np.asarray(state.pos[row], dtype=float)
-            s, cross[k] = f.progress(pos)
-            remaining = float(f.cum[-1]) - s
-            speed = f.plan.speed
+        cross = np.full(len(r), np.nan)
+        sel, k = self._lookup(state.ids[r])
+        if len(sel):
+            pos = np.asarray(state.pos, dtype=float)[r[sel]]
+            s_now, cross[sel] = tr.project(k, pos)
+            remaining = tr.total[k] - s_now
+            speed = tr.speed[k].copy()
             if p.time_keeping:
-                speed = remaining / t_left if t_left > 1e-3 else p.v_max
-            speed = float(np.clip(speed, p.v_min, p.v_max))
-            if remaining <= speed * state.dt or remaining < 1.0:
-                arrived[k] = True
-                out[k] = self._orbit(pos, f.pts[-1], p)
-                continue
-            carrot = f.point_at(s + max(speed * p.lookahead_time, 1.0))
+                t_left = self.plan_result.arrival_time - (state.t - self.plan_result.t0)
+                speed = remaining / t_left if t_left > 1e-3 else np.full(len(k), p.v_max)
+            speed = np.minimum(np.maximum(speed, p.v_min), p.v_max)
+            done = (remaining <= speed * state.dt) | (remaining < 1.0)
+            carrot = tr.point_at(k, s_now + np.maximum(speed * p.lookahead_time, 1.0))
             d = carrot - pos
-            nrm = float(np.linalg.norm(d))
-            out[k] = d / nrm * speed if nrm > 1e-9 else 0.0
+            nrm = np.sqrt((d * d).sum(1))
+            cmd = d * (speed / np.maximum(nrm, 1e-9))[:, None]
+            cmd[nrm <= 1e-9] = 0.0
+            for q in np.flatnonzero(done):
+                cmd[q] = self._orbit(pos[q], tr.pts[k[q], -1], p)
+            out[sel] = cmd
+            arrived[sel] = done
         rule = [""] * len(r)
         if p.avoidance and p.traffic_rules and state.n > 1:
             res = resolve_conflicts(
                 state.pos,
-                np.where(
-                    np.isin(np.arange(state.n), r)[:, None], _scatter(state.n, r, out), state.vel
-                ),
+                _merge_rows(state.vel, r, out),
                 state.ids,
                 state.priorities(),
                 RuleSettings(
@@ -218,6 +251,22 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
             },
         )
 
+    def _lookup(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Output rows the plan knows and their track indices (cached per id list)."""
+        key = ids.tobytes()
+        hit = self._lookup_cache.get(key)
+        if hit is None:
+            tr = self.tracker
+            assert tr is not None
+            known = np.array([int(i) in tr.index for i in ids], dtype=bool)
+            sel = np.flatnonzero(known)
+            k = np.array([tr.index[int(i)] for i in ids[sel]], dtype=int)
+            hit = (sel, k)
+            if len(self._lookup_cache) > 64:
+                self._lookup_cache.clear()
+            self._lookup_cache[key] = hit
+        return hit
+
     @staticmethod
     def _orbit(pos: np.ndarray, centre: np.ndarray, p: HVKParams) -> np.ndarray:
         """After arrival: circle the goal at the turn radius (a fixed-wing cannot stop)."""
@@ -233,7 +282,8 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
         return np.array([v2[0], v2[1], 0.5 * (centre[2] - pos[2])])
 
 
-def _scatter(n: int, r: np.ndarray, values: np.ndarray) -> np.ndarray:
-    full = np.zeros((n, values.shape[1]))
+def _merge_rows(base: np.ndarray, r: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``base`` with rows ``r`` replaced by ``values`` (commands of the rows being computed)."""
+    full = np.array(base, dtype=float, copy=True)
     full[r] = values
     return full

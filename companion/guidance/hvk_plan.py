@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .base import GuidanceError
 from .hvk_graph import (
@@ -29,6 +30,7 @@ from .hvk_graph import (
 )
 
 Interval = tuple[float, float]
+CONFLICT_CHECK_BUDGET = 256  # path combinations checked for separation before settling
 
 
 def merge_intervals(intervals: list[Interval], tol: float = 1e-9) -> list[Interval]:
@@ -323,8 +325,17 @@ def plan(
         times = sorted({lo for lo, _ in window} | {ln / s.v_max for row in lengths for ln in row})
         times = [t for t in times if in_window(t, window)]
     order = np.argsort(-prio, kind="stable")
+    # at a common T_a every vehicle flies at L_i/T_a, so vehicle i is at arc fraction t/T_a of
+    # its path at time t: the timed trajectories (and their conflicts) do not depend on T_a
+    tracks = _Tracks(starts, goals, smoothed, s.min_separation)
+    w_floor = s.lam * sum(min(c.cost for c in row) for row in cands)
     best = None
+    checks = 0
     for ta in times:
+        if checks >= CONFLICT_CHECK_BUDGET:
+            break  # bounded search: keep the best found (conflicts are listed in the plan)
+        if best is not None and best[3] == 0 and w_floor + (1 - s.lam) * n * ta >= best[0]:
+            break  # times ascend: no later T_a can beat the best conflict-free choice
         feas = [
             [
                 j
@@ -340,11 +351,12 @@ def plan(
             cost = sum(s.lam * cands[i][j].cost + (1 - s.lam) * ta for i, j in enumerate(combo))
             if best is not None and cost >= best[0] and best[3] == 0:
                 break  # combos are sorted by cost: nothing cheaper and conflict-free follows
-            conflicts = _conflicts(combo, smoothed, starts, goals, ta, s, ids)
+            conflicts = tracks.conflicts(combo, ids)
+            checks += 1
             key = (len(conflicts) > 0, cost)
             if best is None or key < (best[3] > 0, best[0]):
                 best = (cost, ta, combo, len(conflicts), conflicts)
-            if not conflicts:
+            if not conflicts or checks >= CONFLICT_CHECK_BUDGET:
                 break
     if best is None:
         raise GuidanceError("hvk: no path combination fits the cooperative window")
@@ -382,20 +394,52 @@ def _timed_polyline(start: np.ndarray, goal: np.ndarray, pts2: np.ndarray) -> np
     return out
 
 
-def _conflicts(
-    combo, smoothed, starts, goals, ta, s: PlanSettings, ids
-) -> list[tuple[int, int, float]]:
-    out = []
-    if s.min_separation <= 0:
+class _Tracks:
+    """Timed trajectories sampled at fixed fractions of T_a, and pairwise conflicts."""
+
+    SAMPLES = 400
+
+    def __init__(self, starts, goals, smoothed, min_separation: float) -> None:
+        self.starts, self.goals, self.smoothed = starts, goals, smoothed
+        self.min_sep = min_separation
+        self._pos: dict[tuple[int, int], np.ndarray] = {}
+        self._cache: dict[tuple[int, ...], list[tuple[int, int, float]]] = {}
+        self.frac = np.linspace(0.0, 1.0, self.SAMPLES)
+
+    def positions(self, i: int, j: int) -> np.ndarray:
+        key = (i, j)
+        if key not in self._pos:
+            pts = _timed_polyline(self.starts[i], self.goals[i], self.smoothed[i][j].points)
+            self._pos[key] = _sample(pts, self.frac * polyline_length(pts))
+        return self._pos[key]
+
+    def conflicts(self, combo: tuple[int, ...], ids) -> list[tuple[int, int, float]]:
+        """Pairs (id, id, min distance) whose trajectories come closer than min_separation."""
+        if self.min_sep <= 0 or len(combo) < 2:
+            return []
+        hit = self._cache.get(combo)
+        if hit is not None:
+            return hit
+        pos = np.stack([self.positions(i, j) for i, j in enumerate(combo)], axis=1)  # (T, N, 3)
+        n = pos.shape[1]
+        best: dict[tuple[int, int], float] = {}
+        if n <= 40:
+            diff = pos[:, :, None, :] - pos[:, None, :, :]
+            d = np.sqrt((diff * diff).sum(-1)).min(axis=0)
+            a, b = np.nonzero(np.triu(d < self.min_sep, 1))
+            best = {(int(x), int(y)): float(d[x, y]) for x, y in zip(a, b, strict=True)}
+        else:
+            for frame in pos:
+                pairs = cKDTree(frame).query_pairs(self.min_sep, output_type="ndarray")
+                if len(pairs) == 0:
+                    continue
+                dist = np.linalg.norm(frame[pairs[:, 0]] - frame[pairs[:, 1]], axis=1)
+                for (x, y), dd in zip(pairs, dist, strict=True):
+                    key = (int(min(x, y)), int(max(x, y)))
+                    best[key] = min(best.get(key, math.inf), float(dd))
+        out = [(int(ids[a]), int(ids[b]), d) for (a, b), d in sorted(best.items())]
+        self._cache[combo] = out
         return out
-    for a, b in itertools.combinations(range(len(combo)), 2):
-        pa = _timed_polyline(starts[a], goals[a], smoothed[a][combo[a]].points)
-        pb = _timed_polyline(starts[b], goals[b], smoothed[b][combo[b]].points)
-        la, lb = polyline_length(pa), polyline_length(pb)
-        d = min_timed_separation(pa, pb, la / ta, lb / ta, ta)
-        if d < s.min_separation:
-            out.append((int(ids[a]), int(ids[b]), d))
-    return out
 
 
 def _vehicle_plan(
