@@ -109,7 +109,7 @@ class Vehicle:
         *,
         clock: Clock | None = None,
         command_timeout_s: float = 0.5,
-        command_retries: int = 3,
+        command_retries: int = 5,
     ) -> None:
         self.link, self.sysid, self.compid = link, sysid, compid
         self.clock: Clock = clock or link.clock
@@ -324,19 +324,50 @@ class Vehicle:
         """Fire-and-forget MAV_CMD_REQUEST_MESSAGE (the answer arrives as telemetry)."""
         self._send_command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, (float(msg_id),), 0)
 
+    async def _command_or_effect(
+        self,
+        command: int,
+        params: tuple[float, ...],
+        effect: Callable[[Telemetry], bool],
+        what: str,
+        effect_timeout_s: float = 2.5,
+    ) -> None:
+        """A command whose effect shows in telemetry: if every ACK was lost (a bad link) but
+        the effect is seen, it succeeded. A real refusal (CommandDenied) is never masked."""
+        try:
+            await self.command(command, *params)
+        except CommandTimeout:
+            try:
+                await self.wait_until(effect, effect_timeout_s, what)
+            except TimeoutError:
+                raise CommandTimeout(
+                    command, self.sysid, self.command_retries + 1, self.command_timeout_s
+                ) from None
+            log.info("sysid %d: %s seen although its ACK was lost", self.sysid, what)
+
     async def arm(self) -> None:
         if self.telemetry.flight_mode in (FlightMode.MISSION, FlightMode.RTL):
             await self.set_mode(FlightMode.HOLD)  # as MAVSDK: never arm into a running mission
-        await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, NAN, NAN, NAN, NAN, NAN, NAN)
+        await self._command_or_effect(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + (NAN,) * 6, lambda t: t.armed, "armed"
+        )
         await self.wait_until(lambda t: t.armed, 4.0, "armed")
 
     async def disarm(self) -> None:
-        await self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, NAN, NAN, NAN, NAN, NAN, NAN)
+        await self._command_or_effect(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+            (0.0,) + (NAN,) * 6,
+            lambda t: not t.armed,
+            "disarmed",
+        )
 
     async def kill(self) -> None:
         """Force-disarm, in the air too (motors stop)."""
-        await self.command(
-            mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, FORCE_MAGIC, NAN, NAN, NAN, NAN, NAN
+        await self._command_or_effect(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+            (0.0, FORCE_MAGIC) + (NAN,) * 5,
+            lambda t: not t.armed,
+            "disarmed (kill)",
         )
 
     async def takeoff(self, altitude_m: float | None = None) -> None:
@@ -345,13 +376,28 @@ class Vehicle:
             if not (math.isfinite(altitude_m) and altitude_m > 0):
                 raise ValueError(f"takeoff altitude must be a positive number, got {altitude_m}")
             await self.set_param("MIS_TAKEOFF_ALT", float(altitude_m))
-        await self.command(mavlink.MAV_CMD_NAV_TAKEOFF, *(NAN,) * 7)
+        await self._command_or_effect(
+            mavlink.MAV_CMD_NAV_TAKEOFF,
+            (NAN,) * 7,
+            lambda t: t.flight_mode is FlightMode.TAKEOFF,
+            "mode TAKEOFF",
+        )
 
     async def land(self) -> None:
-        await self.command(mavlink.MAV_CMD_NAV_LAND, *(NAN,) * 7)
+        await self._command_or_effect(
+            mavlink.MAV_CMD_NAV_LAND,
+            (NAN,) * 7,
+            lambda t: t.flight_mode is FlightMode.LAND,
+            "mode LAND",
+        )
 
     async def return_to_launch(self) -> None:
-        await self.command(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, *(NAN,) * 7)
+        await self._command_or_effect(
+            mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+            (NAN,) * 7,
+            lambda t: t.flight_mode is FlightMode.RTL,
+            "mode RTL",
+        )
 
     async def hold(self) -> None:
         await self.set_mode(FlightMode.HOLD)

@@ -102,9 +102,18 @@ async def test_command_timeout_after_retries(px4) -> None:
     fake, v = px4
     fake.silent_commands.add(mavlink.MAV_CMD_NAV_LAND)
     v.command_timeout_s = 0.1
-    with pytest.raises(CommandTimeout, match="4 attempts"):
+    with pytest.raises(CommandTimeout, match="6 attempts"):
         await v.land()
-    assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == 4
+    assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == 6
+
+
+async def test_lost_acks_but_effect_seen_counts_as_success(px4) -> None:
+    fake, v = px4
+    v.command_timeout_s = 0.1
+    fake.silent_commands.add(mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+    fake.armed = True  # the vehicle armed, but every ACK was lost
+    await v.arm()
+    assert v.telemetry.armed
 
 
 async def test_unsupported_command_and_goto(px4) -> None:
