@@ -241,40 +241,4 @@ def test_invalid_parameters_name_the_culprit(params, culprit) -> None:
         make_law("vvf", params)
 
 
-# --- the paper's experiments, closed loop on the shared dynamics -------------------------------
-
-
-def _fly(mission_file: str, avoidance: bool, dt: float = 0.2) -> dict[tuple[int, int], float]:
-    from companion.mission.loader import load_mission
-    from companion.mission.runtime import MissionRuntime
-    from sitl_mock.dynamics import KinematicState, MulticopterModel
-
-    m = load_mission(MISSIONS / mission_file)
-    rt = MissionRuntime(m, avoidance=avoidance)
-    st_ = KinematicState.create(m.start_ned())
-    model = MulticopterModel()
-    n = len(m.vehicles)
-    dmin = {(a, b): math.inf for a in range(n) for b in range(a + 1, n)}
-    for k in range(int(m.duration / dt)):
-        fs = rt.formation_state(k * dt, dt, st_.pos, st_.vel)
-        model.step(st_, rt.law.compute(fs).velocity, dt)
-        for a, b in dmin:
-            dmin[(a, b)] = min(dmin[(a, b)], float(np.linalg.norm(st_.pos[a] - st_.pos[b])))
-    return dmin
-
-
-def test_overlap_experiment_collides_without_and_not_with_avoidance() -> None:
-    without = _fly("vvf_overlap.yaml", False)
-    assert without[(1, 2)] < 5.0  # the two followers reach the same point
-    with_ = _fly("vvf_overlap.yaml", True)
-    assert min(with_.values()) > 20.0  # outside the warning radius b1
-    # the paper: 61 m; ours must be of that order (the threat radius bounds it from above)
-    assert 40.0 < with_[(1, 2)] < 90.0
-
-
-def test_line_experiment_collides_without_and_not_with_avoidance() -> None:
-    without = _fly("vvf_line.yaml", False)
-    assert without[(0, 2)] < 5.0  # follower 2 runs through the leader
-    with_ = _fly("vvf_line.yaml", True)
-    assert min(with_.values()) > 20.0
-    assert 25.0 < with_[(0, 2)] < 90.0
+# The paper's two experiments run through companion.sim in test_vvf_experiments.py.
