@@ -128,6 +128,7 @@ class _VirtualLeaderLaw(GuidanceLaw):
 
     def reset(self) -> None:
         self._leader: _Leader | None = None
+        self._leader_key: tuple | None = None
         self._prev_ref_vel: np.ndarray | None = None
         self._mem: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
         self._rng = np.random.default_rng(self.params.seed)
@@ -157,16 +158,21 @@ class _VirtualLeaderLaw(GuidanceLaw):
             x, v = led.x.copy(), led.v.copy()
             elapsed = t - led.t
         target = None if state.waypoint is None else np.asarray(state.waypoint, dtype=float)
+        key = (id(state.obstacles), None if target is None else target.tobytes())
         loop = False
         if elapsed > 0:
             n_sub = max(1, math.ceil(elapsed / p.max_dt - 1e-9))
             h = elapsed / n_sub
-            for _ in range(n_sub):
-                u, loop = self._leader_accel(state, x, v, target)
+            for k in range(n_sub):
+                if k == 0 and led is not None and key == self._leader_key:
+                    u, loop = led.a, led.loop_active  # same state, same forces as last tick
+                else:
+                    u, loop = self._leader_accel(state, x, v, target)
                 v = v + u * h
                 x = x + v * h
         u, loop_now = self._leader_accel(state, x, v, target)
         self._leader = _Leader(t, x, v, u, loop or loop_now)
+        self._leader_key = key
         return self._leader
 
     def _leader_accel(
@@ -249,9 +255,11 @@ class ImprovedAPF(_VirtualLeaderLaw):
         if p.alpha6 == 0 or not p.avoidance:
             return np.zeros(3), False
         if p.loop_trigger == "static":
-            fires = float(np.linalg.norm(f_o)) > 0 and float(np.linalg.norm(f_t + f_o)) <= p.eta
+            s = f_t + f_o
+            fires = float(f_o @ f_o) > 0 and math.sqrt(float(s @ s)) <= p.eta
         else:
-            fires = float(np.linalg.norm(f_t + f_o + f_k)) <= p.eta
+            s = f_t + f_o + f_k
+            fires = math.sqrt(float(s @ s)) <= p.eta
         if not fires:
             return np.zeros(3), False
         self.loop_activations += 1

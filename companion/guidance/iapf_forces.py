@@ -33,7 +33,7 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    d = np.linalg.norm(v, axis=-1)
+    d = np.sqrt((v * v).sum(axis=-1))
     return v / np.maximum(d, 1e-12)[..., None], d
 
 
