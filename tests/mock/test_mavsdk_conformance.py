@@ -97,7 +97,7 @@ async def test_failing_check_denies_arm_in_air_disarm_denied_kill_works(
 
 async def test_offboard_velocity_and_position_then_rtl(port_block, fast_flight_params):
     base = port_block(1)
-    params = dict(fast_flight_params, MPC_XY_VEL_MAX=6.0)
+    params = dict(fast_flight_params, MPC_XY_VEL_MAX=6.0, RTL_RETURN_ALT=4.0)
     async with running_fleet(1, base, params=params) as fleet:
         v = fleet.vehicles[0]
         async with mavsdk_systems(fleet.config.offboard_peer_base) as (_, systems):
@@ -112,14 +112,14 @@ async def test_offboard_velocity_and_position_then_rtl(port_block, fast_flight_p
             await off.set_velocity_ned(VelocityNedYaw(2.0, 0.0, 0.0, 0.0))
             await off.start()
             assert v.mode == FlightMode.OFFBOARD
-            await asyncio.sleep(2.0)
+            await asyncio.sleep(1.5)
             assert v.velocity_ned[0] == pytest.approx(2.0, abs=0.2)
             await off.set_velocity_ned(VelocityNedYaw(20.0, 0.0, 0.0, 0.0))
-            await asyncio.sleep(2.0)
+            await asyncio.sleep(1.5)
             assert v.velocity_ned[0] == pytest.approx(6.0, abs=0.3)  # MPC_XY_VEL_MAX
-            await off.set_position_ned(PositionNedYaw(5.0, 5.0, -3.0, 90.0))
+            await off.set_position_ned(PositionNedYaw(6.0, 3.0, -3.0, 90.0))
             await wait_for(
-                lambda: math.dist(v.local_position_ned, (5.0, 5.0, -3.0)) < 0.3, 10.0, "position"
+                lambda: math.dist(v.local_position_ned, (6.0, 3.0, -3.0)) < 0.3, 10.0, "position"
             )
             assert v.yaw == pytest.approx(math.pi / 2, abs=0.1)
             await off.stop()
@@ -132,7 +132,7 @@ async def test_offboard_velocity_and_position_then_rtl(port_block, fast_flight_p
                 return not v.armed
 
             await wait_for(landed_home, 20.0, "RTL lands and disarms")
-            assert max_alt == pytest.approx(5.0, abs=0.6)  # RTL_RETURN_ALT
+            assert max_alt == pytest.approx(4.0, abs=0.5)  # RTL_RETURN_ALT
             assert math.hypot(*v.local_position_ned[:2]) < 1.0
 
 

@@ -402,14 +402,14 @@ def test_set_message_interval_changes_rate_and_get_reports_it():
 
 
 def test_fixed_wing_takeoff_climbs_out_and_loiters():
-    h = VehicleHarness(airframe="fixed_wing", params={"MIS_TAKEOFF_ALT": 20.0})
+    h = VehicleHarness(dt=0.05, airframe="fixed_wing", params={"MIS_TAKEOFF_ALT": 20.0})
     h.advance(1.1)
     assert h.messages("HEARTBEAT")[-1].type == M.MAV_TYPE_FIXED_WING
     h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     h.command(M.MAV_CMD_NAV_TAKEOFF, *([NAN] * 7))
     assert h.advance(30, until=lambda: h.v.mode == FlightMode.HOLD)
     assert h.v.altitude >= 19.0
-    h.advance(60)
+    h.advance(40)
     speed = math.hypot(*h.v.velocity_ned[:2])
     assert speed >= float(h.v.params["FW_AIRSPD_MIN"]) - 0.5  # never hovers
     center = h.v.hold_target
