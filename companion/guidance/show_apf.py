@@ -27,7 +27,6 @@ from .base import (
     LawParams,
     Obstacles,
     rows,
-    saturate,
 )
 from .neighbours import pairs_within
 
@@ -181,7 +180,7 @@ class ConsensusShowAPF(GuidanceLaw):
             v_obs = self._obstacle_velocity(state, pos, vel, w, healthy)
         v = v_form + v_obs + v_nom
         cap = min(p.max_speed, float(state.max_speed))
-        v = saturate(v, cap)
+        v = _cap(v, cap)
         if not all_healthy:
             v[~healthy[w]] = 0.0  # a failed drone holds (the simulator decides what it does)
         return GuidanceOutput(
@@ -192,7 +191,7 @@ class ConsensusShowAPF(GuidanceLaw):
                 "v_nominal": v_nom,
                 "neighbours": n_pairs,
                 "closest_m": closest,
-                "avoiding": np.linalg.norm(v_obs, axis=1) > 0.05,
+                "avoiding": (v_obs * v_obs).sum(axis=1) > 0.05**2,
             },
         )
 
@@ -200,17 +199,19 @@ class ConsensusShowAPF(GuidanceLaw):
 
     def _targets(self, state: FormationState) -> np.ndarray:
         """Own target per row: ``goal`` where given (a show's frame), else ``slot_pos``."""
-        target = np.array(state.slot_pos, dtype=float, copy=True).reshape(state.n, 3)
-        if state.goal is not None:
-            g = np.asarray(state.goal, dtype=float).reshape(state.n, 3)
-            ok = np.all(np.isfinite(g), axis=1)
-            target[ok] = g[ok]
+        slot = np.asarray(state.slot_pos, dtype=float).reshape(state.n, 3)
+        if state.goal is None:
+            return slot
+        target = slot.copy()
+        g = np.asarray(state.goal, dtype=float).reshape(state.n, 3)
+        ok = np.isfinite(g).all(axis=1)
+        target[ok] = g[ok]
         return target
 
     def _nominal(self, state: FormationState, target: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The pre-planned velocity: toward the own target at up to ``nominal_speed``."""
         p = self.params
-        v = saturate(p.k_nominal * (target[w] - state.pos[w]), p.nominal_speed)
+        v = _cap(p.k_nominal * (target[w] - state.pos[w]), p.nominal_speed)
         if p.feed_forward:
             v = v + np.asarray(state.ref_vel, dtype=float)[None, :]
         return v
@@ -335,6 +336,16 @@ def _check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndar
     bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
     ids = [int(x) for x in np.asarray(state.ids)[bad]]
     raise GuidanceError(f"{law}: non-finite position or velocity for vehicle ids {ids}")
+
+
+def _cap(v: np.ndarray, limit: float) -> np.ndarray:
+    """Scale rows of ``v`` down to at most ``limit`` (base.saturate without its generality)."""
+    n2 = (v * v).sum(axis=1)
+    over = n2 > limit * limit
+    if over.any():
+        v = v.copy()
+        v[over] *= (limit / np.sqrt(n2[over]))[:, None]
+    return v
 
 
 def _sum_rows(idx: np.ndarray, values: np.ndarray, n_rows: int) -> np.ndarray:
