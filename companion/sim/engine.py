@@ -264,8 +264,9 @@ def simulate(
             rec_slot[k] = _law_slots(out.info, n, state.slot_pos)
             if record_info and out.info:
                 _record_info(info, out.info, k, T, n)
-            if route_done_time is None and runtime.route_done and len(runtime.waypoints):
-                route_done_time = t
+            if route_done_time is None and len(runtime.waypoints):
+                if _route_done(out.info, runtime, mission):
+                    route_done_time = t
             if k == T - 1:
                 break
             yaw = None
@@ -322,6 +323,16 @@ def simulate(
     )
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
     return result
+
+
+def _route_done(info: dict[str, Any], runtime: MissionRuntime, mission: Mission) -> bool:
+    """Has the route been flown? A law that flies its own (virtual) leader reports it as
+    ``leader_pos``: then its leader must reach the last waypoint, not the runtime's reference."""
+    lp = info.get("leader_pos") if info else None
+    if lp is not None and np.shape(lp) == (3,):
+        wp = mission.route.waypoints[-1]
+        return float(np.linalg.norm(np.asarray(lp) - runtime.waypoints[-1])) <= wp.acceptance_radius
+    return runtime.route_done
 
 
 def _law_slots(info: dict[str, Any], n: int, default: np.ndarray) -> np.ndarray:

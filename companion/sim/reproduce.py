@@ -191,7 +191,10 @@ NOTES: dict[str, str] = {
         "error), so 'recovery time halved' cannot be a ratio here. The paper defines neither the "
         "traditional APF nor the obstacles, offsets or eta; ours are in the mission header and the "
         "law notes (the baseline is law `apf` with its own defaults: the mission's Table 2 block "
-        "parameterises `iapf`). Not reproduced: 'ultimately stabilizing at the target' - after "
+        "parameterises `iapf`). Without the loop force the baseline's leader stays in the local "
+        "minimum before the sphere on its path: its fleet ends "
+        "{apf[final_target_distance_m]:.0f} m from the target, so its formation error is that of "
+        "a formation holding still around a stuck leader. Not reproduced: 'ultimately stabilizing at the target' - after "
         "{iapf[duration_s]:.0f} s the fleet's centre is still {iapf[final_target_distance_m]:.1f} m "
         "from (19, 19, 19) and moving toward it."
     ),
@@ -770,7 +773,8 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
     w(
         "- Control runs at the mission's `guidance.rate_hz`; the dynamics (`sitl_mock/dynamics.py`: "
         "first-order multicopter velocity loop with PX4-like limits, or the point-mass fixed-wing of "
-        "virtual-guidance-route.txt) sub-step at ≤ 0.05 s. Commands pass a limiter (safety speed "
+        "virtual-guidance-route.txt) sub-step at ≤ 0.05 s (multicopter) or ≤ 0.2 s and a fifth of "
+        "the loop time constants (fixed-wing). Commands pass a limiter (safety speed "
         "caps, soft geofence/altitude clip) like PX4 would apply."
     )
     w(
@@ -834,7 +838,10 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
         if e["runs"]:
             w("**Our runs**")
             w("")
-            labels = [r["run_label"] + f" ({r['law']})" for r in e["runs"].values()]
+            labels = [
+                r["run_label"] + ("" if f"({r['law']})" in r["run_label"] else f" ({r['law']})")
+                for r in e["runs"].values()
+            ]
             w("| metric | " + " | ".join(labels) + " |")
             w("|---|" + "---|" * len(labels))
             for label, key in METRIC_ROWS:

@@ -7,6 +7,7 @@ import pytest
 
 from companion.mission.loader import MissionError
 from companion.sim import SimResult, simulate
+from companion.sim.testing import SlotTracker
 
 from .conftest import write
 
@@ -188,3 +189,42 @@ def test_law_diagnostics_recorded_on_request(swap_yaml) -> None:
     assert avoiding.shape == (len(r.times), 3)
     # 1 and 2 pass within the test law's 3 m radius; 3 is never near anyone
     assert avoiding[:, :2].any() and not avoiding[:, 2].any()
+
+
+class OwnLeaderLaw(SlotTracker):
+    """Flies its own virtual leader at 1 m/s north and reports it, as IAPF does."""
+
+    name = "own_leader"
+
+    def compute(self, state, who=None):
+        out = super().compute(state, who)
+        leader = np.array([min(state.t * 1.0, 10.0), 0.0, -10.0])
+        out.info["leader_pos"] = leader
+        out.info["slot_pos"] = leader[None, :] + state.slot_offset * np.array([1, 1, -1])
+        return out
+
+
+OWN = """
+name: own
+vehicles:
+  - {id: 1, start: [0, 0, 10]}
+formation: {leader: virtual, shape: custom, offsets: {1: [0, 0, 0]}}
+route:
+  start: [0, 0, 10]
+  speed: 10
+  waypoints: [{pos: [10, 0, 10], acceptance_radius: 0.5}]
+guidance: {law: own_leader, rate_hz: 10}
+duration: 20
+"""
+
+
+def test_law_flying_its_own_leader_sets_route_time_and_slots(tmp_path, monkeypatch) -> None:
+    from companion.guidance import LAW_REGISTRY
+
+    monkeypatch.setitem(LAW_REGISTRY, "own_leader", f"{__name__}:OwnLeaderLaw")
+    r = simulate(write(tmp_path, OWN))
+    # the runtime's reference (10 m/s) is done after ~1 s; the law's own leader after 9.5 s
+    assert r.metrics["flight_time_s"] == pytest.approx(9.5, abs=0.11)
+    # the recorded slots are the law's, not the runtime's
+    k = int(np.searchsorted(r.times, 5.0))
+    assert r.slot_positions[k, 0, 0] == pytest.approx(5.0)
