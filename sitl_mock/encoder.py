@@ -9,6 +9,7 @@ requires), header, and the X.25 CRC with crc_extra through pymavlink's CRC (fast
 
 from __future__ import annotations
 
+import hashlib
 import struct
 from dataclasses import dataclass
 from typing import Any
@@ -93,9 +94,23 @@ class Framer:
         mav = self.mav
         seq = mav.seq
         mav.seq = (seq + 1) & 0xFF
+        signing = mav.signing
+        if signing.sign_outgoing:
+            return self._signed(spec, payload, seq, signing)
         # header without the 0xFD magic: len, incompat, compat, seq, sysid, compid, msgid[3]
         body = bytes((len(payload), 0, 0, seq)) + self._ids + spec.msgid_bytes + payload
         return b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
+
+    def _signed(self, spec: MessageSpec, payload: bytes, seq: int, signing) -> bytes:
+        """MAVLink 2 signed frame, as pymavlink's sign_packet builds it."""
+        body = bytes((len(payload), 1, 0, seq)) + self._ids + spec.msgid_bytes + payload
+        frame = b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
+        tail = bytes((signing.link_id & 0xFF,)) + (signing.timestamp & 0xFFFFFFFFFFFF).to_bytes(
+            6, "little"
+        )
+        signing.timestamp += 1
+        sig = hashlib.sha256(signing.secret_key + frame + tail).digest()[:6]
+        return frame + tail + sig
 
     def pack_message(self, msg: mavlink2.MAVLink_message) -> bytes:
         """Slow path for rare messages: pymavlink's own pack, same sequence counter."""

@@ -22,6 +22,10 @@ log = logging.getLogger(__name__)
 Address = tuple[str, int]
 
 
+def _allow_unsigned(mav, msgid: int) -> bool:
+    return msgid == mavlink2.MAVLINK_MSG_ID_RADIO_STATUS
+
+
 @dataclass
 class LinkStats:
     rx_datagrams: int = 0
@@ -59,6 +63,26 @@ class VehicleLink:
         self._frames: list[bytes] = []
         self._size = 0
         self._bad_logged = 0
+
+    # -- signing ------------------------------------------------------------------------
+    def set_signing(self, key: bytes | None, timestamp: int, link_id: int = 0) -> None:
+        """MAVLink 2 signing (PX4 v1.17+): with a key, outgoing frames are signed and
+        unsigned or badly signed incoming ones are rejected (RADIO_STATUS excepted)."""
+        sg = self.mav.signing
+        if key is None or not any(key):
+            sg.secret_key = None
+            sg.sign_outgoing = False
+            sg.allow_unsigned_callback = None
+            return
+        sg.secret_key = bytes(key)
+        sg.sign_outgoing = True
+        sg.link_id = link_id
+        sg.timestamp = max(int(timestamp), sg.timestamp)
+        sg.allow_unsigned_callback = _allow_unsigned
+
+    @property
+    def signing(self) -> bool:
+        return self.mav.signing.secret_key is not None
 
     @property
     def destination(self) -> Address:

@@ -522,6 +522,14 @@ class MockVehicle:
             if msg.target_system in (self.sysid, 0):
                 commands.ftp_nak(self, msg, link)
             return
+        if name == "SETUP_SIGNING":
+            if msg.target_system == self.sysid and msg.target_component in (self.compid, 0):
+                key = bytes(msg.secret_key)
+                for i, lk in enumerate(self.links.values()):
+                    lk.set_signing(key, msg.initial_timestamp, link_id=i)
+                state = "enabled" if any(key) else "disabled"
+                log.info("vehicle %d: MAVLink signing %s", self.sysid, state)
+            return
         if name.startswith("MISSION_") and self.mission is not None:
             self._mission_link = link
             self.mission.handle(msg, now)
