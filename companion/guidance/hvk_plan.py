@@ -84,13 +84,36 @@ class SmoothedPath:
     radius_ok: bool  # every corner got R >= the requested radius
 
 
-def smooth_corners(points: np.ndarray, radius: float, arc_step_deg: float = 5.0) -> SmoothedPath:
+def _corner_arc(
+    b: np.ndarray, u1: np.ndarray, u2: np.ndarray, theta: float, r: float, arc_step_deg: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Arc of radius r tangent to the legs B+u1*t and B+u2*t: (points, P1, P2, sweep)."""
+    t = r / math.tan(theta / 2.0)
+    p1 = b + u1 * t
+    p2 = b + u2 * t
+    bis = (u1 + u2) / np.linalg.norm(u1 + u2)
+    centre = b + bis * (r / math.sin(theta / 2.0))
+    a1 = math.atan2(p1[1] - centre[1], p1[0] - centre[0])
+    a2 = math.atan2(p2[1] - centre[1], p2[0] - centre[0])
+    sweep = (a2 - a1 + math.pi) % (2 * math.pi) - math.pi
+    nseg = max(2, int(math.ceil(abs(math.degrees(sweep)) / arc_step_deg)))
+    ang = a1 + sweep * np.linspace(0.0, 1.0, nseg + 1)
+    return centre + r * np.column_stack([np.cos(ang), np.sin(ang)]), p1, p2, sweep
+
+
+def smooth_corners(
+    points: np.ndarray,
+    radius: float,
+    arc_step_deg: float = 5.0,
+    threats: Threats | None = None,
+) -> SmoothedPath:
     """Replace each corner B of A-B-C by an arc of ``radius`` tangent to AB and BC.
 
     The tangent points are P1 = (1-l1)*B + l1*A with l1 = |P1B|/|AB| = R/(tan(theta/2)*|AB|)
     (theta the interior angle at B), P2 likewise on BC; the centre lies on the bisector. If a
-    leg is too short for both of its corners (tangent length > half the leg) the radius there
-    is reduced to fit and ``radius_ok`` is False.
+    leg is too short for both of its corners (tangent length > half the leg), or (with
+    ``threats``) the arc would cut into a threat, the radius there is reduced and
+    ``radius_ok`` is False.
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     keep = [0]
@@ -109,8 +132,7 @@ def smooth_corners(points: np.ndarray, radius: float, arc_step_deg: float = 5.0)
         a, b, c = p[i - 1], p[i], p[i + 1]
         u1 = (a - b) / np.linalg.norm(a - b)
         u2 = (c - b) / np.linalg.norm(c - b)
-        cos_t = float(np.clip(u1 @ u2, -1.0, 1.0))
-        theta = math.acos(cos_t)  # interior angle
+        theta = math.acos(float(np.clip(u1 @ u2, -1.0, 1.0)))  # interior angle
         if theta > math.pi - 1e-6:  # straight through
             continue
         half = math.tan(theta / 2.0)
@@ -119,18 +141,15 @@ def smooth_corners(points: np.ndarray, radius: float, arc_step_deg: float = 5.0)
         if r / half > limit:
             r = limit * half
             ok = False
+        arc, p1, p2, sweep = _corner_arc(b, u1, u2, theta, r, arc_step_deg)
+        if threats is not None and len(threats):
+            for _ in range(12):
+                if np.min(threats.segment_clearance(arc[:-1], arc[1:])) >= 0.0:
+                    break
+                r *= 0.5
+                ok = False
+                arc, p1, p2, sweep = _corner_arc(b, u1, u2, theta, r, arc_step_deg)
         r_used = min(r_used, r)
-        t = r / half
-        p1 = b + u1 * t
-        p2 = b + u2 * t
-        bis = (u1 + u2) / np.linalg.norm(u1 + u2)
-        centre = b + bis * (r / math.sin(theta / 2.0))
-        a1 = math.atan2(*(p1 - centre)[::-1])
-        a2 = math.atan2(*(p2 - centre)[::-1])
-        sweep = (a2 - a1 + math.pi) % (2 * math.pi) - math.pi
-        nseg = max(2, int(math.ceil(abs(math.degrees(sweep)) / arc_step_deg)))
-        ang = a1 + sweep * np.linspace(0.0, 1.0, nseg + 1)
-        arc = centre + r * np.column_stack([np.cos(ang), np.sin(ang)])
         length += float(np.linalg.norm(p1 - prev)) + r * abs(sweep)
         out.extend(arc)
         prev = p2
@@ -159,6 +178,7 @@ class VehiclePlan:
     arrival_set: list[Interval]  # S_i
     planned_length: float = 0.0  # the R_min-smoothed length the window S was computed from
     candidate_lengths: list[float] = field(default_factory=list)  # flown (R_min) per candidate
+    clearance_m: float = math.inf  # smallest distance of the smoothed path to a threat edge
 
     @property
     def cumulative(self) -> np.ndarray:
@@ -209,6 +229,9 @@ class CooperativePlan:
                     "window_s": [[float(a), float(b)] for a, b in self.window],
                     "turn_radius_m": float(v.turn_radius),
                     "load_factor": float(v.load_factor),
+                    "min_clearance_m": float(v.clearance_m)
+                    if math.isfinite(v.clearance_m)
+                    else None,
                     "candidate_lengths_km": [float(ln) / 1000.0 for ln in flown],
                     "candidate_costs": [float(c.cost) for c in v.candidates],
                     "conflicts": [[int(a), int(b), float(d)] for a, b, d in self.conflicts],
@@ -301,7 +324,7 @@ def plan(
         for i in range(n)
     ]
     r_min = s.turn_radius if s.turn_radius is not None else min_turn_radius(s.v_min, s.n_max, s.g)
-    smoothed = [[smooth_corners(c.points, r_min) for c in row] for row in cands]
+    smoothed = [[smooth_corners(c.points, r_min, threats=threats) for c in row] for row in cands]
     # the window uses the lengths actually flown (corners smoothed with R_min)
     lengths = [[sm.length for sm in row] for row in smoothed]
     sets = arrival_sets(lengths, s.v_min, s.v_max)
@@ -363,7 +386,9 @@ def plan(
     cost, ta, combo, _, conflicts = best
     vehicles = []
     for i, j in enumerate(combo):
-        vp = _vehicle_plan(int(ids[i]), cands[i], j, starts[i], goals[i], ta, r_min, s, sets[i])
+        vp = _vehicle_plan(
+            int(ids[i]), cands[i], j, starts[i], goals[i], ta, r_min, s, sets[i], threats
+        )
         vp.candidate_lengths = list(lengths[i])
         vehicles.append(vp)
     return CooperativePlan(ta, window, vehicles, float(cost), conflicts, t0, cg)
@@ -443,21 +468,26 @@ class _Tracks:
 
 
 def _vehicle_plan(
-    vid, cands, j, start, goal, ta, r_min, s: PlanSettings, arrival_set
+    vid, cands, j, start, goal, ta, r_min, s: PlanSettings, arrival_set, threats: Threats
 ) -> VehiclePlan:
     """Smooth the chosen path with a radius flyable at the assigned speed; set the speed."""
     cand = cands[j]
-    planned = smooth_corners(cand.points, r_min).length
+    planned = smooth_corners(cand.points, r_min, threats=threats).length
     root = math.sqrt(s.n_max**2 - 1.0) if s.n_max > 1 else 1.0
     radius = r_min
-    sm = smooth_corners(cand.points, radius)
+    sm = smooth_corners(cand.points, radius, threats=threats)
     speed = sm.length / ta
     if s.turn_radius is None:
         # R_min uses V_min (the paper); at the assigned speed the same n_max needs V^2/(g*root)
         for _ in range(3):
             radius = max(r_min, speed**2 / (s.g * root))
-            sm = smooth_corners(cand.points, radius)
+            sm = smooth_corners(cand.points, radius, threats=threats)
             speed = sm.length / ta
+    clearance = (
+        float(np.min(threats.segment_clearance(sm.points[:-1], sm.points[1:])))
+        if len(threats) and len(sm.points) > 1
+        else math.inf
+    )
     load = math.sqrt(1.0 + (speed**2 / (s.g * max(sm.radius_used, 1e-9))) ** 2)
     if not math.isfinite(sm.radius_used):
         load = 1.0
@@ -474,4 +504,5 @@ def _vehicle_plan(
         load_factor=load,
         arrival_set=arrival_set,
         planned_length=planned,
+        clearance_m=clearance,
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -99,6 +100,17 @@ def test_smoothing_right_angle_by_hand() -> None:
     assert np.allclose(arc[-1], 0.9 * pts[1] + 0.1 * pts[2])
 
 
+def test_smoothing_never_cuts_into_a_threat() -> None:
+    pts = np.array([[0.0, 0.0], [10e3, 0.0], [10e3, 10e3]])
+    # a threat just inside the corner: a 3 km arc would cut through it
+    threat = Threats.circles([(9.3e3, 0.7e3, 300.0)])
+    free = smooth_corners(pts, 3000.0)
+    assert np.min(threat.segment_clearance(free.points[:-1], free.points[1:])) < 0
+    sm = smooth_corners(pts, 3000.0, threats=threat)
+    assert not sm.radius_ok and sm.radius_used < 3000.0
+    assert np.min(threat.segment_clearance(sm.points[:-1], sm.points[1:])) >= 0
+
+
 def test_smoothing_short_legs_reduce_radius_and_say_so() -> None:
     pts = np.array([[0.0, 0.0], [1000.0, 0.0], [1000.0, 1000.0]])
     sm = smooth_corners(pts, 5000.0)
@@ -153,6 +165,7 @@ def test_plan_properties_random_fields(seed: int, k_paths: int, v_min: float, ex
         assert s.v_min - 1e-6 <= v.speed <= s.v_max + 1e-6
         assert v.speed * p.arrival_time == pytest.approx(v.length, rel=1e-6)
         assert in_window(p.arrival_time, v.arrival_set)
+        assert v.clearance_m >= -1e-6  # the smoothed arcs never cut into a threat
     # no T_a earlier in S could serve the chosen paths: the printed cost grows with T
     lengths = [v.planned_length for v in p.vehicles]
     assert p.arrival_time == pytest.approx(max(ln / s.v_max for ln in lengths), rel=1e-9)
@@ -164,6 +177,7 @@ def test_imposed_arrival_time_sets_speeds() -> None:
     free = plan(starts, goals, FIELD, PlanSettings(v_min=20.0, v_max=40.0, min_separation=500.0))
     lo, hi = free.window[0]
     ta = 0.5 * (lo + hi)
+    json.dumps(free.summary(), allow_nan=False)  # the report stores it as JSON
     fixed = plan(
         starts,
         goals,
