@@ -396,6 +396,8 @@ class Agent:
                 rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
                 guard_pos.append(n.pos)
                 guard_r.append(widened if a > keep_s else normal)
+        if self.leader_id is not None and self.leader_id != self.vid and self.leader_id not in ages:
+            return Verdict(Action.HOLD, f"leader {self.leader_id} not heard on the swarm bus")
         if len(rows) == len(self._mission_order):
             ids_arr = None
             order = self._mission_order

@@ -79,6 +79,11 @@ async def _run(a: argparse.Namespace) -> int:
             peers=peers, stale_after_s=fs.neighbour_stale_s,
         ).start()  # fmt: skip
     others = [i for i in mission.ids if i != a.vehicle]
+    if others and swarm is None:
+        logging.warning(
+            "no --peers/--swarm-port: vehicle %d flies without neighbours (a follower holds)",
+            a.vehicle,
+        )
 
     async def gate() -> None:
         # start together: every peer airborne and waiting (or the timeout passes)

@@ -230,3 +230,12 @@ async def test_operator_mode_change_before_formation_stands_down() -> None:
     assert never.cancelled()  # the waiting step was abandoned
     res = await agent._finish(Verdict(Action.YIELD, "x"))
     assert res.outcome == "operator" and v.commands == []
+
+
+def test_follower_without_leader_holds() -> None:
+    mission, clock, swarms, v, agent = make(vid=3)
+    place(v, mission.origin.geo(), (0.0, -6.0, -4.0), clock.now())
+    publish(swarms, 2, (0.0, 6.0, -4.0))  # the other follower, but no leader
+    verdict = agent._tick(0.0)
+    assert verdict is not None and verdict.action is Action.HOLD and "leader 1" in verdict.reason
+    assert v.setpoints == []
