@@ -81,3 +81,13 @@ def test_cli_check_exit_codes(fleet_dir, capsys):
     assert deploy_main(["check", str(fleet_dir / "fleet.yaml")]) == 1
     err = capsys.readouterr().err
     assert "serial.baud" in err and "not a baud rate PX4 supports" in err
+
+
+def test_mission_flight_errors_block_the_fleet(fleet_dir):
+    from .conftest import MISSION
+
+    bad = copy.deepcopy(MISSION)
+    bad["route"]["waypoints"][0]["pos"] = [900, 0, 10]  # outside the 300 m fence circle
+    (fleet_dir / "mission.yaml").write_text(yaml.safe_dump(bad))
+    problems = problems_for(fleet_dir, lambda d: None)
+    assert any("fleet.mission" in p and "geofence" in p for p in problems), problems
