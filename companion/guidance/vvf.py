@@ -97,7 +97,7 @@ def follower_traction(
     paper defines it), k2 along the error beyond, plus ``ref_vel`` (the leader's velocity).
     """
     e = np.asarray(slot, dtype=float) - np.asarray(pos, dtype=float)
-    d = np.linalg.norm(e, axis=-1)
+    d = np.sqrt((e * e).sum(-1))
     safe = np.maximum(d, 1e-12)
     if printed:
         scale = np.where(d > 0, k2 / safe, 0.0)
@@ -135,8 +135,10 @@ def guidance_velocity(v_p: np.ndarray, v_traction: np.ndarray) -> np.ndarray:
 
     Ties (traction exactly along +-V_p, or zero) take -pi/2, so the choice is deterministic.
     """
-    minus = rotate_quarter(v_p, -1.0)
-    dot = np.einsum("...k,...k->...", minus[..., :2], np.asarray(v_traction)[..., :2])
+    v_p = np.asarray(v_p, dtype=float)
+    vt = np.asarray(v_traction, dtype=float)
+    # R(-pi/2) V_p = (e, -n): its dot with the traction decides the sign
+    dot = v_p[..., 1] * vt[..., 0] - v_p[..., 0] * vt[..., 1]
     sign = np.where(dot >= 0.0, -1.0, 1.0)
     return rotate_quarter(v_p, sign)
 
@@ -171,7 +173,7 @@ class VelocityVectorField(GuidanceLaw):
         r = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
         lead = state.leader
-        is_leader = r == lead
+        is_leader = r == lead if lead >= 0 else np.zeros(len(r), dtype=bool)
         # --- traction
         v_t = follower_traction(
             state.slot_pos[r],
@@ -181,7 +183,7 @@ class VelocityVectorField(GuidanceLaw):
             p.follower_traction == "printed",
             state.ref_vel if p.feed_forward and p.follower_traction != "printed" else None,
         )
-        if np.any(is_leader):
+        if lead >= 0 and is_leader.any():
             target = state.waypoint if state.waypoint is not None else pos[lead]
             v_t[is_leader] = leader_traction(
                 np.asarray(target, dtype=float)[None, :],
@@ -214,7 +216,7 @@ class VelocityVectorField(GuidanceLaw):
                 v_a = pairs.sum_into(v_p + v_g, n_out, out_row)
                 if lead >= 0:
                     m = (pairs.j == lead) & (pairs.i != lead)
-                    if np.any(m):
+                    if m.any():
                         w4 = omega(pairs.dist[m], p.k4, p.r_max, p.b2)
                         contrib = pairs.diff[m] * (w4 / dist[m])[:, None]
                         v_lf = np.zeros((n_out, 3))
@@ -225,7 +227,7 @@ class VelocityVectorField(GuidanceLaw):
         return GuidanceOutput(
             velocity=vel,
             info={
-                "avoiding": np.linalg.norm(v_a + v_lf, axis=1) > 0,
+                "avoiding": np.abs(v_a + v_lf).sum(axis=1) > 0,
                 "v_traction": v_t,
                 "v_avoid": v_a,
                 "v_leader_avoid": v_lf,
