@@ -53,6 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override"
     )
     ap.add_argument("--param-file", help="QGroundControl .params file loaded at start")
+    ap.add_argument(
+        "--param-store",
+        help="parameter file that persists PARAM_SETs across runs (loaded if present, saved on exit)",
+    )
     ap.add_argument("--physics-hz", type=float, default=50.0)
     ap.add_argument(
         "--gcs-rates",
@@ -134,6 +138,7 @@ def config_from_args(args: argparse.Namespace) -> FleetConfig:
         start_positions=starts,
         params=params,
         param_file=args.param_file,
+        param_store=args.param_store,
         faults=fault_arg,
         physics_hz=args.physics_hz,
         sitl_gcs_rates=args.gcs_rates == "sitl",

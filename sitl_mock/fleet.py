@@ -28,7 +28,7 @@ from companion.geodesy import DEFAULT_HOME, GeoOrigin
 
 from .dynamics import FixedWingModel, KinematicState, MulticopterModel
 from .faults import FaultConfig, FaultState, resolve
-from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file
+from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file, save_params_file
 from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
 
 log = logging.getLogger(__name__)
@@ -58,6 +58,7 @@ class FleetConfig:
     params: Mapping[str, float | int | str] = field(default_factory=dict)
     vehicle_params: Mapping[int, Mapping[str, float | int | str]] = field(default_factory=dict)
     param_file: str | Path | None = None
+    param_store: str | Path | None = None  # loaded at start if present, saved at stop
     faults: FaultConfig | Mapping[int, FaultConfig] | None = None
     physics_hz: float = 50.0
     sitl_gcs_rates: bool = True
@@ -181,6 +182,7 @@ class MockFleet:
     def _vehicle_config(self, i: int, file_params: Mapping[str, float | int]) -> VehicleConfig:
         c = self.config
         params: dict[str, float | int | str] = dict(file_params)
+        params.update(self._stored_params(i))
         params.update(c.params)
         params.update(c.vehicle_params.get(i, {}))
         if c.vehicles > 1 or "MAV_SYS_ID" not in params:
@@ -198,6 +200,26 @@ class MockFleet:
             sitl_gcs_rates=c.sitl_gcs_rates,
             seed=None if c.seed is None else c.seed * 1000 + i,
         )
+
+    def _stored_params(self, i: int) -> dict[str, float | int]:
+        """Values saved by a previous run (PX4 keeps a parameter file across restarts)."""
+        path = self.config.param_store
+        if path is None or not Path(path).exists():
+            return {}
+        try:
+            values = load_params_file(path, sysid=i + 1, strict=False)
+        except (OSError, ParamError) as exc:
+            raise FleetConfigError(f"param store {path}: {exc}") from None
+        values.pop("MAV_SYS_ID", None)
+        values.pop("MAV_TYPE", None)
+        return values
+
+    def save_params(self, path: str | Path | None = None) -> None:
+        """Write every vehicle's parameters as one QGC .params file (sysid per line)."""
+        target = path if path is not None else self.config.param_store
+        if target is None:
+            raise ValueError("no path given and FleetConfig.param_store is not set")
+        save_params_file(target, [(v.sysid, v.params) for v in self.vehicles])
 
     async def start(self) -> None:
         if self._task is not None:
@@ -255,6 +277,13 @@ class MockFleet:
         )
 
     async def stop(self) -> None:
+        if self._task is not None and self.config.param_store is not None and self.vehicles:
+            try:
+                self.save_params()
+            except OSError as exc:
+                log.warning(
+                    "sitl-mock: could not save parameters to %s: %s", self.config.param_store, exc
+                )
         task, self._task = self._task, None
         if task is not None:
             task.cancel()
@@ -263,6 +292,7 @@ class MockFleet:
             except asyncio.CancelledError:
                 pass
         self._close_transports()
+        await asyncio.sleep(0)  # let the transports really close their sockets (rebinding)
 
     def _close_transports(self) -> None:
         for t in self._transports.values():

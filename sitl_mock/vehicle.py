@@ -773,9 +773,9 @@ class MockVehicle:
         if mode == FlightMode.OFFBOARD:
             return self._offboard_mc(now)
         if mode == FlightMode.TAKEOFF and self.takeoff_target is not None:
-            ramp = _clamp(
-                (now - self.takeoff_started) / max(self.p("MPC_TKO_RAMP_T"), 0.1), 0.2, 1.0
-            )
+            ramp_t = max(self.p("MPC_TKO_RAMP_T"), 0.1)
+            since = now - self.takeoff_started - self.p("COM_SPOOLUP_TIME")
+            ramp = _clamp(since / ramp_t, 0.02, 1.0)  # PX4 ramps the climb speed up
             v = self._goto_velocity(
                 self.takeoff_target, self._cruise(), self.p("MPC_TKO_SPEED") * ramp, down
             )
@@ -1100,7 +1100,7 @@ class MockVehicle:
     def _detect_landing(self, now: float) -> None:
         on_ground = self.pos[2] >= -0.05 and self.vel[2] >= -0.1
         if self.landed:
-            if self.pos[2] < -0.3:
+            if self.pos[2] < -0.1:  # climbing clear of the ground (PX4 ~0.7 s after spool-up)
                 self.landed = False
                 self._ground_since = None
                 if self.armed:
@@ -1136,7 +1136,7 @@ class MockVehicle:
             if self.airframe == FIXED_WING:
                 reached = self.pos[2] <= self.takeoff_target[2]
             else:
-                reached = abs(self.pos[2] - self.takeoff_target[2]) < 0.3
+                reached = abs(self.pos[2] - self.takeoff_target[2]) < 0.1
             if reached:
                 self.mode = FlightMode.HOLD
                 self.hold_target = (

@@ -237,3 +237,17 @@ async def test_scheduled_freeze_and_dropout(port_block):
         await wait_until(lambda: not v0.silent, 2.0, "freeze ends")
         assert fleet.faults[1].dropped_out and v1.silent
         await wait_until(lambda: v0.links["onboard"].stats.tx_messages > sent0, 1.0, "resumed")
+
+
+async def test_param_store_persists_sets_across_restarts(tmp_path, port_block):
+    store = tmp_path / "params.store"
+    base = port_block(2)
+    async with running_fleet(2, base, param_store=str(store)) as fleet:
+        fleet.vehicles[1].params.set("NAV_DLL_ACT", 3)
+        fleet.vehicles[0].params.set("MIS_TAKEOFF_ALT", 9.0)
+    assert store.exists()
+    async with running_fleet(2, base, param_store=str(store)) as fleet:
+        v0, v1 = fleet.vehicles
+        assert (v0.params["NAV_DLL_ACT"], v1.params["NAV_DLL_ACT"]) == (0, 3)
+        assert v0.params["MIS_TAKEOFF_ALT"] == 9.0 and v1.params["MIS_TAKEOFF_ALT"] == 2.5
+        assert (v0.params["MAV_SYS_ID"], v1.params["MAV_SYS_ID"]) == (1, 2)
