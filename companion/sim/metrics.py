@@ -6,9 +6,10 @@ the vehicle ``ids``, plus the mission for the thresholds, obstacles and fence, s
 are JSON-ready: plain floats/ints/lists, ``None`` where a number does not exist.
 
 Definitions (chosen where the papers leave them open):
-- separation is the 3-D distance between vehicle centres; a *collision* / *warning intrusion*
-  is one pair-event: the pair going from >= the radius to < it (a pair already inside at the
-  first sample counts once);
+- separation is the 3-D distance between vehicle centres, minimised over each sample interval
+  assuming straight motion between samples (up to ``DENSE_MAX`` vehicles; above, at samples);
+  a *collision* / *warning intrusion* is one pair-event: the pair going from >= the radius to
+  < it (a pair already inside at the first sample counts once);
 - formation error is |position - slot| for every vehicle except the leader (its slot is
   itself) and except a stalled vehicle after it stalls;
 - convergence / recovery use the worst vehicle's error against ``tolerance_m``
@@ -68,13 +69,15 @@ def separation_metrics(
     collision_radius: float,
     warning_radius: float,
     track_radius: float | None = None,
+    interpolate: bool = True,
 ) -> dict[str, Any]:
     """Minimum separation over time, per pair, collisions and warning intrusions.
 
-    Up to ``DENSE_MAX`` vehicles every pair is tracked exactly. Above it, the global minimum
-    per sample is exact (nearest neighbour from a k-d tree) but ``per_pair`` holds only the
-    pairs that ever came within ``track_radius`` (default 2 x the warning radius), which is
-    all that collision and warning counting need.
+    Up to ``DENSE_MAX`` vehicles every pair is tracked exactly, and with ``interpolate``
+    between samples too (straight motion between samples, closest point of approach). Above
+    it, the global minimum per sample is exact (nearest neighbour from a k-d tree) but
+    ``per_pair`` holds only the pairs that ever came within ``track_radius`` (default 2 x the
+    warning radius) at a sample, which is all that collision and warning counting need.
     """
     t = np.asarray(times, dtype=float)
     pos = np.asarray(positions, dtype=float)
@@ -96,7 +99,7 @@ def separation_metrics(
     if n < 2 or len(t) == 0:
         return out
     if n <= DENSE_MAX:
-        return _separation_dense(t, pos, ids, collision_radius, warning_radius, out)
+        return _separation_dense(t, pos, ids, collision_radius, warning_radius, out, interpolate)
     radius = track_radius if track_radius is not None else 2.0 * warning_radius
     return _separation_tree(t, pos, ids, collision_radius, warning_radius, radius, out)
 
@@ -109,38 +112,77 @@ def _first_and_final(t: np.ndarray, global_min: np.ndarray, rc: float) -> dict[s
     }
 
 
-def _separation_dense(t, pos, ids, rc, rw, out) -> dict[str, Any]:
+def _separation_dense(t, pos, ids, rc, rw, out, interpolate: bool = True) -> dict[str, Any]:
+    """Every pair; with ``interpolate`` the minimum over each sample interval assuming straight
+    motion between samples (closest point of approach), so two fast vehicles crossing between
+    samples are not missed. Collision/warning events are counted on those interval minima."""
     n = pos.shape[1]
+    T = len(t)
     iu, ju = np.triu_indices(n, 1)
     p = len(iu)
+    cols = np.arange(p)
     best = np.full(p, np.inf)
-    best_k = np.zeros(p, dtype=int)
+    best_t = np.zeros(p)
     coll = np.zeros(p, dtype=int)
     warn = np.zeros(p, dtype=int)
-    global_min = np.empty(len(t))
+    global_min = np.empty(T)
     prev_c = prev_w = None
-    for s in range(0, len(t), CHUNK):
-        chunk = pos[s : s + CHUNK]
-        d = np.linalg.norm(chunk[:, iu] - chunk[:, ju], axis=2)  # (Tc, P)
-        k = np.argmin(d, axis=0)
-        dk = d[k, np.arange(p)]
+    first_coll: float | None = None
+    use_int = interpolate and T >= 2
+    for s in range(0, T, CHUNK):
+        e = min(T, s + CHUNK)
+        lo = s - 1 if (use_int and s > 0) else s  # the interval across the chunk boundary
+        rel = pos[lo:e, iu] - pos[lo:e, ju]  # (Tc, P, 3)
+        d = np.linalg.norm(rel, axis=2)
+        global_min[s:e] = d[s - lo :].min(axis=1)
+        if use_int:
+            if e - lo < 2:
+                continue
+            r0 = rel[:-1]
+            dr = rel[1:] - r0
+            a = (dr * dr).sum(axis=2)
+            b = (r0 * dr).sum(axis=2)
+            sstar = np.clip(np.divide(-b, a, out=np.zeros_like(a), where=a > 0), 0.0, 1.0)
+            dm = np.linalg.norm(r0 + sstar[..., None] * dr, axis=2)  # (intervals, P)
+            t0 = t[lo : e - 1]
+            span = t[lo + 1 : e] - t0
+            tt = t0[:, None] + sstar * span[:, None]
+        else:
+            dm = d
+            tt = np.broadcast_to(t[lo:e, None], d.shape)
+        k = np.argmin(dm, axis=0)
+        dk = dm[k, cols]
         better = dk < best
         best[better] = dk[better]
-        best_k[better] = k[better] + s
-        bc, bw = d < rc, d < rw
+        best_t[better] = tt[k, cols][better]
+        bc, bw = dm < rc, dm < rw
         coll += _entries(bc, prev_c)
         warn += _entries(bw, prev_w)
         prev_c, prev_w = bc[-1], bw[-1]
-        global_min[s : s + len(chunk)] = d.min(axis=1)
+        if first_coll is None and bc.any():
+            row = int(np.flatnonzero(bc.any(axis=1))[0])
+            q = np.flatnonzero(bc[row])
+            if use_int:
+                # entry into the collision sphere within the interval: |r0 + s dr| = rc
+                c0 = (r0[row, q] ** 2).sum(axis=1) - rc * rc
+                aa, bb = a[row, q], b[row, q]
+                disc = np.sqrt(np.maximum(bb * bb - aa * c0, 0.0))
+                s_in = np.where(
+                    c0 <= 0, 0.0, np.divide(-bb - disc, aa, out=np.zeros_like(aa), where=aa > 0)
+                )
+                first_coll = float(t0[row] + np.clip(s_in, 0.0, 1.0).min() * span[row])
+            else:
+                first_coll = float(t[lo + row])
     per_pair = {
-        pair_key(ids[a], ids[b]): {"min_m": _f(best[q]), "time_s": _f(t[best_k[q]])}
+        pair_key(ids[a], ids[b]): {"min_m": _f(best[q]), "time_s": _f(best_t[q])}
         for q, (a, b) in enumerate(zip(iu, ju, strict=True))
     }
     q = int(np.argmin(best))
     out.update(_first_and_final(t, global_min, rc))
+    out["first_collision_time_s"] = _f(first_coll)
     out.update(
         min_separation_m=_f(best[q]),
-        min_separation_time_s=_f(t[best_k[q]]),
+        min_separation_time_s=_f(best_t[q]),
         min_separation_pair=pair_key(ids[iu[q]], ids[ju[q]]),
         collisions=int(coll.sum()),
         collision_pairs=sorted(pair_key(ids[iu[q]], ids[ju[q]]) for q in np.flatnonzero(coll)),
@@ -148,6 +190,7 @@ def _separation_dense(t, pos, ids, rc, rw, out) -> dict[str, Any]:
         warning_pairs=sorted(pair_key(ids[iu[q]], ids[ju[q]]) for q in np.flatnonzero(warn)),
         per_pair=per_pair,
         separation_series_m=global_min,
+        separation_interpolated=bool(use_int),
     )
     return out
 
@@ -233,6 +276,7 @@ def _separation_tree(t, pos, ids, rc, rw, radius, out) -> dict[str, Any]:
         per_pair=per_pair,
         per_pair_radius_m=_f(radius),
         separation_series_m=global_min,
+        separation_interpolated=False,
     )
     return out
 

@@ -32,10 +32,14 @@ def test_result_shapes_and_api(swap_yaml) -> None:
     assert list(r.ids) == [1, 2, 3]
     assert r.metrics["duration_s"] == pytest.approx(5.0)
     assert set(r.metrics["per_pair"]) == {"1-2", "1-3", "2-3"}
-    # the recorded minimum is the minimum of the recorded positions
-    d = np.linalg.norm(r.positions[:, 0] - r.positions[:, 1], axis=1)
-    assert r.metrics["per_pair"]["1-2"]["min_m"] == pytest.approx(d.min())
-    assert r.metrics["per_pair"]["1-2"]["time_s"] == pytest.approx(r.times[np.argmin(d)])
+    # the minimum is that of the recorded positions, refined between samples: no larger than
+    # the sampled minimum, smaller by at most one step of relative motion, and next to it
+    rel = r.positions[:, 0] - r.positions[:, 1]
+    d = np.linalg.norm(rel, axis=1)
+    step = np.linalg.norm(np.diff(rel, axis=0), axis=1).max()
+    pair = r.metrics["per_pair"]["1-2"]
+    assert d.min() - step <= pair["min_m"] <= d.min() + 1e-12
+    assert abs(pair["time_s"] - r.times[np.argmin(d)]) <= r.dt + 1e-9
 
 
 def test_head_on_swap_collides_without_avoidance(swap_yaml) -> None:

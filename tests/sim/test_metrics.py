@@ -45,8 +45,28 @@ def test_min_separation_time_and_collision_events() -> None:
     assert m["duration_s"] == pytest.approx(20.0)
     # first below 1 m: 5 cos(x) + 5.5 < 1 first at the sample after t = 5 - acos(0.9)*10/(2 pi)
     first = 5.0 - math.acos(0.9) * 10 / (2 * math.pi)
-    assert first <= m["first_collision_time_s"] < first + 0.05 + 1e-9
+    assert m["first_collision_time_s"] == pytest.approx(first, abs=0.01)
     assert m["final_min_separation_m"] == pytest.approx(10.5)
+
+
+def test_crossing_between_samples_is_caught() -> None:
+    """Two fast vehicles swap sides between two samples 1 s apart: at both samples they are
+    2 m apart, but their straight paths pass 0.5 m apart at t = 0.5 s."""
+    t = np.array([0.0, 1.0, 2.0])
+    pos = np.zeros((3, 2, 3))
+    pos[:, 0, 0] = [-1.0, 1.0, 3.0]  # vehicle 1 north at 2 m/s
+    pos[:, 0, 1] = 0.5
+    pos[:, 1, 0] = [1.0, -1.0, -3.0]  # vehicle 2 south at 2 m/s
+    m = compute_metrics(t, pos, np.zeros_like(pos), [1, 2], mission())
+    assert m["separation_interpolated"] is True
+    assert m["min_separation_m"] == pytest.approx(0.5)
+    assert m["min_separation_time_s"] == pytest.approx(0.5)
+    assert m["collisions"] == 1 and m["warning_intrusions"] == 1
+    # enters the 1 m sphere when 4 |t - 0.5| = sqrt(1 - 0.25)
+    assert m["first_collision_time_s"] == pytest.approx(0.5 - math.sqrt(0.75) / 4)
+    sampled = metrics.separation_metrics(t, pos, [1, 2], 1.0, 3.0, interpolate=False)
+    assert sampled["collisions"] == 0  # what sampling alone would have said
+    assert sampled["min_separation_m"] == pytest.approx(math.hypot(2.0, 0.5))
 
 
 def test_pair_inside_at_start_counts_once_and_far_pairs_none() -> None:
@@ -72,7 +92,7 @@ def test_tree_path_agrees_with_dense(monkeypatch: pytest.MonkeyPatch) -> None:
     T, n = 60, 40
     pos = np.cumsum(rng.normal(0, 0.4, (T, n, 3)), axis=0) + rng.uniform(0, 12, (1, n, 3))
     t = np.arange(T) * 0.1
-    dense = metrics.separation_metrics(t, pos, range(1, n + 1), 1.0, 3.0)
+    dense = metrics.separation_metrics(t, pos, range(1, n + 1), 1.0, 3.0, interpolate=False)
     monkeypatch.setattr(metrics, "DENSE_MAX", 2)
     tree = metrics.separation_metrics(t, pos, range(1, n + 1), 1.0, 3.0)
     assert tree["min_separation_m"] == pytest.approx(dense["min_separation_m"])
