@@ -64,7 +64,7 @@ class VGRParams(LawParams):
     v_max: float = 250.0  # m/s
     leader_speed: float | None = None  # m/s of a real leader; None: hold its airspeed
     # --- steering --------------------------------------------------------------------------
-    k_path: float = 0.004  # rad/s per m of cross-track error
+    k_path: float = 0.0015  # rad/s per m of cross-track error
     k_head: float = 1.0  # 1/s
     turn_feedforward: bool = True
     psi_dot_max_deg: float = 10.0  # deg/s
@@ -86,10 +86,11 @@ class VGRParams(LawParams):
     sin_parallel: float = 0.02  # tracks closer to parallel than this use closest approach
     parallel_miss: float = 150.0  # m, parallel tracks conflict only if they pass closer
     protect_radius: float = 150.0  # m, closer than this is a conflict now (t = 0)
+    miss_radius: float = 0.0  # m, >0: ignore conflicts whose straight-line miss is larger
     avoid_speed: float = 30.0  # m/s the avoider slows by at full strength (other not behind)
     avoid_turn_rate_deg: float = 10.0  # deg/s, full Delta u_psi
     avoid_gamma_deg: float = 10.0  # deg, full Delta gamma
-    avoid_side_rule: Literal["align", "miss"] = "align"
+    avoid_side_rule: Literal["slot", "align", "miss"] = "slot"
     latch_decisions: bool = True  # hold who-avoids / which side per conflict (docs)
     latch_release: float = 0.5  # release a conflict below this fraction of risk_threshold
     # --- fuzzy priority --------------------------------------------------------------------
@@ -145,6 +146,7 @@ class VGRParams(LawParams):
         "sin_parallel",
         "parallel_miss",
         "protect_radius",
+        "miss_radius",
         "avoid_speed",
         "avoid_turn_rate_deg",
         "avoid_gamma_deg",
@@ -330,7 +332,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_speed = np.zeros(m)
         if p.avoidance and p.collision_avoidance and state.n > 1:
             self._avoid(state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma,
-                        prio_value, d_speed)  # fmt: skip
+                        prio_value, d_speed, slots)  # fmt: skip
             v_d = np.clip(v_d + d_speed, p.v_min, p.v_max)
 
         # superposition with precedence: the nominal command is clipped to the headroom the
@@ -430,8 +432,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
         gamma_d[k] = float(self._climb(np.array([pos[2] - wp[2]]))[0])
 
     def _avoid(
-        self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed
-    ):
+        self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed,
+        slots=None,
+    ):  # fmt: skip
         p = self.params
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
@@ -442,11 +445,24 @@ class VirtualGuidanceRoute(GuidanceLaw):
         i, j = pr.i, pr.j
         u, ct = collision_risk(
             pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
-            p.sin_parallel, p.parallel_miss, p.protect_radius,
+            p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
         )  # fmt: skip
-        if p.avoid_side_rule == "align":
+        if p.avoid_side_rule in ("align", "slot"):
             side_i = alignment_side(vel[i], vel[j], ct.miss)
             side_j = alignment_side(vel[j], vel[i], -ct.miss)
+            if p.avoid_side_rule == "slot" and slots is not None:
+                # keep each vehicle on its own side of the other's slot: never cross over
+                ds = slots[i, :2] - slots[j, :2]
+                rgt_i = np.stack([-np.sin(track[i]), np.cos(track[i])], axis=1)
+                rgt_j = np.stack([-np.sin(track[j]), np.cos(track[j])], axis=1)
+                dp = pos[i, :2] - pos[j, :2]
+                lat_i = (ds * rgt_i).sum(axis=1)
+                lat_j = (-ds * rgt_j).sum(axis=1)
+                # only where no crossing is needed (current order = slot order)
+                keep_i = (np.abs(lat_i) > p.protect_radius) & ((dp * rgt_i).sum(axis=1) * lat_i > 0)
+                keep_j = (np.abs(lat_j) > p.protect_radius) & ((-dp * rgt_j).sum(axis=1) * lat_j > 0)
+                side_i = np.where(keep_i, np.sign(lat_i), side_i)
+                side_j = np.where(keep_j, np.sign(lat_j), side_j)
         else:
             side_i = avoidance_side(vel[i], ct.miss)
             side_j = avoidance_side(vel[j], -ct.miss)

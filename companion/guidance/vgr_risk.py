@@ -48,6 +48,7 @@ def conflict_times(
     sin_parallel: float = 0.02,
     parallel_miss: float = 150.0,
     protect_radius: float = 0.0,
+    miss_radius: float = 0.0,
 ) -> ConflictTimes:
     """Times to the predicted conflict point for pairs (rows of (P, 3) arrays, NED)."""
     p_i, v_i, p_j, v_j = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (p_i, v_i, p_j, v_j))
@@ -71,6 +72,9 @@ def conflict_times(
     miss_h = np.linalg.norm(miss[:, :2], axis=1)
     par_ok = miss_h <= parallel_miss
     valid = closing & (t_i >= 0.0) & (t_j >= 0.0) & np.where(crossing, True, par_ok)
+    if miss_radius > 0:
+        # straight-line closest approach must come within miss_radius for a conflict
+        valid &= np.linalg.norm(miss, axis=1) < miss_radius
     if protect_radius > 0:
         # inside the protected zone the conflict is now: t_i = t_j = 0 unless one is coming
         inside = (np.linalg.norm(r, axis=1) < protect_radius) & ~valid
@@ -109,13 +113,16 @@ def collision_risk(
     sin_parallel: float = 0.02,
     parallel_miss: float = 150.0,
     protect_radius: float = 0.0,
+    miss_radius: float = 0.0,
 ) -> tuple[np.ndarray, ConflictTimes]:
     """U_ij per pair (dimensionless; 0 when there is no future conflict) and the times.
 
     ``risk_time="own"`` is the printed form (first term K_t * t_i^2, not symmetric);
     ``"min"`` uses min(t_i, t_j) so U_ij == U_ji.
     """
-    ct = conflict_times(p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius)
+    ct = conflict_times(
+        p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
+    )
     if risk_time == "min":
         t_first = np.minimum(ct.t_i, ct.t_j)
     elif risk_time == "own":
