@@ -32,7 +32,7 @@ class RuleSettings:
     radius: float = 1000.0  # m: conflict distance
     horizon: float = 30.0  # s: look-ahead for the closest point of approach
     climb_speed: float = 15.0  # m/s: above-passing climb rate
-    right_fraction: float = 0.25  # lateral right turn as a fraction of the speed
+    right_fraction: float = 0.5  # lateral right turn / speed (x up to 3 as the miss shrinks)
     right_clearance: float = 2000.0  # m: threats closer than this on the right block the turn
     v_min: float = 0.0  # m/s: speed of a yielding vehicle
 
@@ -78,8 +78,16 @@ def resolve_conflicts(
     speed_j = np.linalg.norm(vel[jj], axis=1)
     cos = (vel[ii] * vel[jj]).sum(1) / np.maximum(speed_i * speed_j, 1e-12)
     prio = np.asarray(priority, dtype=float)
-    for a, b, c, rel, closing in zip(
-        ii[conflict], jj[conflict], cos[conflict], r[conflict], v[conflict], strict=True
+    # the closer the predicted miss, the harder the turn (1x .. 3x right_fraction)
+    urgency = np.clip(1.0 - np.minimum(miss, now) / settings.radius, 0.0, 1.0)
+    for a, b, c, rel, closing, u in zip(
+        ii[conflict],
+        jj[conflict],
+        cos[conflict],
+        r[conflict],
+        v[conflict],
+        urgency[conflict],
+        strict=True,
     ):
         a, b = int(a), int(b)
         first, second = (a, b) if _has_way(a, b, prio, ids) else (b, a)
@@ -87,7 +95,7 @@ def resolve_conflicts(
             blocked = [_right_blocked(x, pos, vel, threats, settings) for x in (a, b)]
             if not any(blocked):
                 for x in (a, b):
-                    dv[x] += _right_of(vel[x]) * settings.right_fraction
+                    dv[x] += _right_of(vel[x]) * settings.right_fraction * (1.0 + 2.0 * u)
                     rule[x] = _add(rule[x], "right-side")
                 continue
             # no room on the right: above-passing by priority (the right-of-way one climbs)

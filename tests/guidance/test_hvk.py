@@ -364,3 +364,67 @@ def test_experiment_synchronised_arrival_without_collision(mission: str) -> None
         assert 1100e3 < v.length < 1500e3  # the paper's scale (~1300 km)
         assert 160.0 <= v.speed <= 220.0
         assert v.radius_ok and v.turn_radius >= min_turn_radius(160.0, 3.0)
+
+
+def _encounter(avoidance: bool, starts, goals) -> tuple[float, set[str]]:
+    """Two small fixed-wings planned through open sky toward crossing goals; min distance."""
+    from sitl_mock.dynamics import FixedWingModel, KinematicState
+
+    law = make_law(
+        "hvk",
+        {
+            "v_min": 15.0,
+            "v_max": 30.0,
+            "n_max": 2.0,
+            "avoidance": avoidance,
+            "conflict_radius": 150.0,
+            "conflict_horizon": 20.0,
+            "climb_speed": 3.0,
+            "min_separation": 0.0,  # let the plan conflict: the rules must resolve it
+            "lookahead_time": 3.0,
+        },
+    )
+    pos0, goals = np.asarray(starts, dtype=float), np.asarray(goals, dtype=float)
+    head = np.arctan2(goals[:, 1] - pos0[:, 1], goals[:, 0] - pos0[:, 0])
+    v0 = np.column_stack([20 * np.cos(head), 20 * np.sin(head), np.zeros(2)])
+    st_ = KinematicState.create(pos0, v0, head)
+    model = FixedWingModel(v_min=15.0, v_max=30.0)
+    dmin, rules = math.inf, set()
+    for k in range(1400):
+        fs = FormationState(
+            t=k * 0.1,
+            dt=0.1,
+            ids=np.array([1, 2]),
+            pos=st_.pos,
+            vel=st_.vel,
+            slot_pos=st_.pos,
+            slot_offset=np.zeros((2, 3)),
+            goal=goals,
+            priority=np.array([2.0, 1.0]),
+        )
+        out = law.compute(fs)
+        rules |= set(out.info["rule"])
+        model.step(st_, out.velocity, 0.1)
+        dmin = min(dmin, float(np.linalg.norm(st_.pos[0] - st_.pos[1])))
+    return dmin, rules
+
+
+@pytest.mark.parametrize(
+    "starts, goals, rule",
+    [
+        # head-on along one line: right-side passing
+        ([[0, 0, -100.0], [0, 4000, -100.0]], [[0, 4000, -100.0], [0, 0, -100.0]], "right-side"),
+        # crossing at right angles: priority passes above, the other yields
+        (
+            [[0, 0, -100.0], [-2000, 2000, -100.0]],
+            [[0, 4000, -100.0], [2000, 2000, -100.0]],
+            "yield",
+        ),
+    ],
+)
+def test_traffic_rules_resolve_planned_conflicts(starts, goals, rule) -> None:
+    without, _ = _encounter(False, starts, goals)
+    assert without < 10.0  # the plans meet: a collision without the rules
+    with_, rules = _encounter(True, starts, goals)
+    assert rule in "+".join(rules)
+    assert with_ > 100.0  # resolved to the order of the 150 m conflict radius
