@@ -271,7 +271,7 @@ def _fmt(x: Any, digits: int = 3) -> str:
             return f"{x:,.0f}"
         return f"{x:.{digits}g}"
     if isinstance(x, (list, tuple)):
-        return ", ".join(_fmt(v, digits) for v in x)
+        return " / ".join(_fmt(v, digits) for v in x)
     return str(x)
 
 
