@@ -232,3 +232,39 @@ def test_law_flying_its_own_leader_sets_route_time_and_slots(tmp_path, monkeypat
     # the recorded slots are the law's, not the runtime's
     k = int(np.searchsorted(r.times, 5.0))
     assert r.slot_positions[k, 0, 0] == pytest.approx(5.0)
+
+
+def test_large_fleet_uses_the_tree_metrics_and_ids_beyond_mavlink(tmp_path) -> None:
+    """300 vehicles (ids past MAVLink's 254: fine offline) on a 2 m grid for 2 s."""
+    from companion.mission.schema import Mission, Vehicle
+    from companion.sim import metrics
+
+    n, cols = 300, 20
+    base = {k: f.default for k, f in Vehicle.model_fields.items() if k != "id"}
+    vehicles = [
+        Vehicle.model_construct(
+            **{**base, "id": i + 1, "start": (2.0 * (i // cols), 2.0 * (i % cols), 20.0)}
+        )
+        for i in range(n)
+    ]
+    m = Mission.model_validate(
+        {
+            "name": "big",
+            "vehicles": vehicles,
+            "formation": {"leader": "virtual", "shape": "grid", "spacing": 1.0},
+            "guidance": {"law": "sim_slot", "rate_hz": 10},
+            "safety": {"collision_radius": 0.5, "warning_radius": 1.5, "min_separation": 1.0},
+        }
+    )
+    # slots 1 m apart, starts 2 m apart: the test law's pull packs them, its push spreads them
+    r = simulate(m, duration=2.0, params={"kp": 1.0})
+    assert n > metrics.DENSE_MAX and r.positions.shape == (21, n, 3)
+    md = r.metrics
+    assert md["separation_interpolated"] is False and md["per_pair_radius_m"] == 3.0
+    # the fleet-wide minimum per sample is exact: check it against brute force at the end
+    last = r.positions[-1]
+    d = np.linalg.norm(last[:, None] - last[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    assert md["final_min_separation_m"] == pytest.approx(d.min())
+    assert md["min_separation_m"] <= d.min()
+    assert all(int(a) <= n and int(b) <= n for a, b in (k.split("-") for k in md["per_pair"]))
