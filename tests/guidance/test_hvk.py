@@ -328,42 +328,25 @@ def test_compute_follows_the_plan_at_the_assigned_speed() -> None:
     assert float(out.velocity[0] @ ahead) > 0
 
 
-def _fly(mission_file: str) -> tuple[dict, object]:
-    from companion.mission.loader import load_mission
-    from companion.mission.runtime import MissionRuntime
-    from sitl_mock.dynamics import FixedWingModel, KinematicState
-
-    m = load_mission(MISSIONS / mission_file)
-    rt = MissionRuntime(m)
-    v0 = np.array([[v.start_speed, 0.0, 0.0] for v in m.vehicles])
-    st_ = KinematicState.create(m.start_ned(), v0)
-    model = FixedWingModel(**m.dynamics["fixed_wing"])
-    dt = 1.0 / m.guidance.rate_hz
-    arrived: dict[int, float] = {}
-    dmin = math.inf
-    for k in range(int(m.duration / dt)):
-        fs = rt.formation_state(k * dt, dt, st_.pos, st_.vel)
-        out = rt.law.compute(fs)
-        model.step(st_, out.velocity, dt)
-        dmin = min(dmin, float(np.linalg.norm(st_.pos[0] - st_.pos[1])))
-        for i in np.flatnonzero(out.info["arrived"]):
-            arrived.setdefault(int(i), k * dt)
-    return {"arrived": arrived, "dmin": dmin, "collision_radius": m.safety.collision_radius}, rt.law
-
-
 @pytest.mark.parametrize("mission", ["hvk_same_start.yaml", "hvk_different_start.yaml"])
 def test_experiment_synchronised_arrival_without_collision(mission: str) -> None:
-    res, law = _fly(mission)
-    p = law.plan_result
+    from companion.sim import simulate
+
+    res = simulate(MISSIONS / mission, duration=7300.0)
+    m = res.metrics
+    p = res.law_object.plan_result
     assert in_window(p.arrival_time, p.window)
-    assert sorted(res["arrived"]) == [0, 1]
-    for t in res["arrived"].values():
+    arrivals = [t for t in m["arrival_time_s"].values() if t is not None]
+    assert len(arrivals) == 2
+    for t in arrivals:
         assert abs(t - p.arrival_time) < 30.0  # both within 30 s of T_a after ~2 h
-    assert res["dmin"] > res["collision_radius"]
+    assert m["arrival_time_spread_s"] < 10.0
+    assert m["collisions"] == 0 and m["obstacle_violations"] == 0
     for v in p.vehicles:
         assert 1100e3 < v.length < 1500e3  # the paper's scale (~1300 km)
         assert 160.0 <= v.speed <= 220.0
         assert v.radius_ok and v.turn_radius >= min_turn_radius(160.0, 3.0)
+        assert v.clearance_m > 0.0
 
 
 def _encounter(avoidance: bool, starts, goals) -> tuple[float, set[str]]:
