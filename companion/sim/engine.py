@@ -172,7 +172,8 @@ def simulate(
 
     ``law``/``params`` override the mission's guidance; ``avoidance`` sets the laws'
     ``avoidance`` flag; ``duration`` defaults to the mission's; ``seed`` to the mission's;
-    ``dt`` is the control period (default 1 / guidance.rate_hz). ``pos_noise_std`` (m) adds
+    ``dt`` is the control period (default 1 / guidance.rate_hz); an explicit ``seed`` also
+    seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
@@ -191,6 +192,8 @@ def simulate(
     ctrl_dt = float(dt if dt is not None else 1.0 / mission.guidance.rate_hz)
     if not (ctrl_dt > 0 and math.isfinite(ctrl_dt)):
         raise MissionError(label, [f"dt: must be a positive number of seconds, got {dt}"])
+    if seed is not None:
+        params = _seed_law(mission, law, params, int(seed))
     seed = int(mission.seed if seed is None else seed)
     try:
         runtime = MissionRuntime(mission, law, params, avoidance)
@@ -323,6 +326,21 @@ def simulate(
     )
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
     return result
+
+
+def _seed_law(
+    mission: Mission, law: str | None, params: dict[str, Any] | None, seed: int
+) -> dict[str, Any] | None:
+    """Hand an explicit run seed to a law that draws random numbers (a ``seed`` parameter,
+    e.g. IAPF's loop-force vector) unless the mission or caller already fixed it."""
+    from companion.guidance import law_class
+
+    name = law or mission.guidance.law
+    fields = getattr(law_class(name).Params, "model_fields", {})
+    mission_params = mission.guidance.params if name == mission.guidance.law else {}
+    if "seed" not in fields or "seed" in (params or {}) or "seed" in mission_params:
+        return params
+    return {**(params or {}), "seed": seed}
 
 
 def _route_done(info: dict[str, Any], runtime: MissionRuntime, mission: Mission) -> bool:

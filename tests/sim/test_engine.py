@@ -268,3 +268,22 @@ def test_large_fleet_uses_the_tree_metrics_and_ids_beyond_mavlink(tmp_path) -> N
     assert md["final_min_separation_m"] == pytest.approx(d.min())
     assert md["min_separation_m"] <= d.min()
     assert all(int(a) <= n and int(b) <= n for a, b in (k.split("-") for k in md["per_pair"]))
+
+
+class SeededParams(SlotTracker.Params):  # type: ignore[misc, valid-type]
+    seed: int = 0
+
+
+class SeededLaw(SlotTracker):
+    name = "seeded"
+    Params = SeededParams
+
+
+def test_explicit_seed_reaches_a_law_with_a_seed_parameter(swap_yaml, monkeypatch) -> None:
+    from companion.guidance import LAW_REGISTRY
+
+    monkeypatch.setitem(LAW_REGISTRY, "seeded", f"{__name__}:SeededLaw")
+    assert simulate(swap_yaml, law="seeded", duration=1, seed=7).law_object.params.seed == 7
+    assert simulate(swap_yaml, law="seeded", duration=1).law_object.params.seed == 0
+    fixed = simulate(swap_yaml, law="seeded", duration=1, seed=7, params={"seed": 2})
+    assert fixed.law_object.params.seed == 2  # the caller's own choice wins
