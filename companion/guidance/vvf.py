@@ -207,7 +207,9 @@ class VelocityVectorField(GuidanceLaw):
             if len(pairs.i):
                 o = out_row[pairs.i]
                 np.minimum.at(nearest, o, pairs.dist)
-                prio = state.priorities()
+                prio = np.array(state.priorities(), dtype=float)
+                if lead >= 0:
+                    prio[lead] = np.inf  # the leader always has right of way (the paper)
                 k3 = p.k3 * self.priority_scale(prio[pairs.i], prio[pairs.j])
                 dist = np.maximum(pairs.dist, 1e-9)
                 w = omega(pairs.dist, k3, p.r_max, p.b1)

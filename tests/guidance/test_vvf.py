@@ -202,6 +202,18 @@ def test_lower_priority_avoids_more(d: float, p_low: float, gap: float) -> None:
     assert _mag(printed[0]) < _mag(printed[1])
 
 
+def test_leader_has_right_of_way_even_with_equal_mission_priorities() -> None:
+    law = make_law("vvf")
+    s = _state(
+        [[0.0, 0.0, 0.0], [0.0, 40.0, 0.0]],
+        leader=0,
+        waypoint=[0.0, 0.0, 0.0],
+        priority=[1.0, 1.0],
+    )
+    v = law.compute(s).info["v_avoid"]
+    assert _mag(v[0]) == pytest.approx(_mag(v[1]) / 1.5**2)
+
+
 def test_subset_rows_match_full_computation() -> None:
     rng = np.random.default_rng(3)
     pos = rng.uniform(-100, 100, size=(12, 3))
