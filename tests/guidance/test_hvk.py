@@ -207,6 +207,19 @@ def test_unreachable_target_is_an_error() -> None:
         plan(np.array([[0.0, 0.0, 0.0]]), np.array([[100e3, 0.0, 0.0]]), Threats.circles(ring))
 
 
+def test_empty_graph_and_bad_k_are_errors() -> None:
+    import networkx as nx
+
+    from companion.guidance.hvk_graph import CorridorGraph
+
+    empty = CorridorGraph(nx.Graph(), np.zeros((0, 2)), FIELD, (0.0, 1.0, 0.0, 1.0))
+    with pytest.raises(GuidanceError, match="corridor graph is empty"):
+        k_shortest_paths(empty, np.zeros(2), np.ones(2), 3)
+    cg = build_corridor_graph(FIELD, np.array([[0.0, 0.0], [120e3, 0.0]]))
+    with pytest.raises(GuidanceError, match="k_paths"):
+        k_shortest_paths(cg, np.zeros(2), np.array([120e3, 0.0]), 0)
+
+
 def test_empty_window_is_an_error() -> None:
     starts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     goals = np.array([[10e3, 0.0, 0.0], [500e3, 0.0, 0.0]])
