@@ -4,7 +4,7 @@
 ``companion.sim.metrics.compute_metrics`` computes the same metrics from any recorded arrays.
 """
 
-from .engine import SimResult, simulate
+from .engine import SimResult, SimulationError, simulate
 from .metrics import compute_metrics
 
-__all__ = ["SimResult", "compute_metrics", "simulate"]
+__all__ = ["SimResult", "SimulationError", "compute_metrics", "simulate"]

@@ -1,6 +1,7 @@
 """``companion simulate MISSION.yaml``: run the lockstep simulator, print metrics, plot, JSON.
 
-Exit status: 0 run completed, 2 the mission/options were rejected before anything ran.
+Exit status: 0 run completed, 2 the mission/options were rejected before anything ran,
+1 a run started but the law failed (the message names the law and the time).
 """
 
 from __future__ import annotations
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from rich.console import Console
 
-    from .engine import simulate
+    from .engine import SimulationError, simulate
 
     console = Console()
     err = Console(stderr=True)
@@ -148,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
         for problem in exc.problems:
             err.print(f"  - {problem}", highlight=False, markup=False, soft_wrap=True)
         return 2
+    except SimulationError as exc:
+        err.print(f"run failed: {exc}", highlight=False, markup=False, soft_wrap=True)
+        return 1
     _flight_check_notes(mission, args.mission, err)
     columns = [
         (r.law + ("" if r.avoidance is not False else " (no avoid.)"), r.summary()) for r in runs

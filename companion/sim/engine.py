@@ -41,6 +41,10 @@ MAX_PHYSICS_DT_FW = 0.2  # s: fixed-wing ceiling; also <= 1/5 of its loop time c
 MAX_INFO_KEYS = 8  # law diagnostics recorded per run (memory bound)
 
 
+class SimulationError(RuntimeError):
+    """A run that started but could not finish (a law raised or returned garbage)."""
+
+
 @dataclass
 class SimResult:
     """One run: recorded arrays (one sample per control tick, t = 0 .. duration) and metrics."""
@@ -241,7 +245,8 @@ def simulate(
             t = float(times[k])
             if single is not None:
                 pos, vel = single.state.pos, single.state.vel
-            else:
+            else:  # fresh arrays: a law keeping a reference must not see them change
+                pos, vel = np.empty((n, 3)), np.empty((n, 3))
                 for g in groups:
                     pos[g.rows] = g.state.pos
                     vel[g.rows] = g.state.vel
@@ -255,8 +260,19 @@ def simulate(
                 h[stalled] = 0.0
                 state.health = h
                 rec_mask[k, stalled] = False
-            out = runtime.law.compute(state)
-            cmd = np.asarray(out.velocity, dtype=float).reshape(n, 3)
+            try:
+                out = runtime.law.compute(state)
+                cmd = np.asarray(out.velocity, dtype=float)
+            except Exception as exc:
+                raise SimulationError(
+                    f"{label}: law {runtime.law_name!r} failed at t = {t:.3f} s: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+            if cmd.shape != (n, 3):
+                raise SimulationError(
+                    f"{label}: law {runtime.law_name!r} returned velocities of shape "
+                    f"{cmd.shape} at t = {t:.3f} s; expected ({n}, 3)"
+                )
             if stalled.any():
                 cmd = cmd.copy()
                 cmd[stalled & ~fw_rows] = 0.0

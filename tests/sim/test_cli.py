@@ -100,3 +100,13 @@ def test_bad_missions_rejected_with_file_field_reason(
 def test_missing_file_rejected(tmp_path, capsys) -> None:
     assert companion_main(["simulate", str(tmp_path / "nope.yaml")]) == 2
     assert "nope.yaml" in capsys.readouterr().err
+
+
+def test_a_failing_law_exits_1_with_the_reason(swap_yaml, tmp_path, monkeypatch, capsys) -> None:
+    from companion.guidance import LAW_REGISTRY
+
+    monkeypatch.setitem(LAW_REGISTRY, "broken", "tests.sim.test_engine:BrokenLaw")
+    out = tmp_path / "r.json"
+    assert companion_main(["simulate", str(swap_yaml), "--law", "broken", "--json", str(out)]) == 1
+    assert "boom" in capsys.readouterr().err
+    assert not out.exists()

@@ -287,3 +287,23 @@ def test_explicit_seed_reaches_a_law_with_a_seed_parameter(swap_yaml, monkeypatc
     assert simulate(swap_yaml, law="seeded", duration=1).law_object.params.seed == 0
     fixed = simulate(swap_yaml, law="seeded", duration=1, seed=7, params={"seed": 2})
     assert fixed.law_object.params.seed == 2  # the caller's own choice wins
+
+
+class BrokenLaw(SlotTracker):
+    """Fails 1 s into the run, like a law hitting a bug mid-flight."""
+
+    name = "broken"
+
+    def compute(self, state, who=None):
+        if state.t >= 1.0:
+            raise ZeroDivisionError("boom")
+        return super().compute(state, who)
+
+
+def test_a_law_failing_mid_run_is_reported_with_its_time(swap_yaml, monkeypatch) -> None:
+    from companion.guidance import LAW_REGISTRY
+    from companion.sim import SimulationError
+
+    monkeypatch.setitem(LAW_REGISTRY, "broken", f"{__name__}:BrokenLaw")
+    with pytest.raises(SimulationError, match=r"law 'broken' failed at t = 1\.000 s.*boom"):
+        simulate(swap_yaml, law="broken")
