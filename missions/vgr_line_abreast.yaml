@@ -10,7 +10,7 @@
 # - Dispersed starts: 1.8-3.5 km behind and up to 1.5 km to the side, +-100 m in altitude,
 #   all at 170 m/s on headings within 20 deg of north.
 # - Coordinated turn: after a 20 km straight leg the route follows a 90 deg right arc of
-#   5 km radius (waypoints every 5 deg): about 1.95 deg/s, 0.6 g of turn acceleration.
+#   5 km radius (waypoints every 2.5 deg): about 1.95 deg/s, 0.6 g of turn acceleration.
 #   The outer wingman (600 m out) needs ~190 m/s, the inner one ~160 m/s.
 name: vgr_line_abreast
 description: >
@@ -33,24 +33,42 @@ route:
   speed: 170.0
   waypoints:
     - {pos: [20000.0, 0.0, 3000.0], acceptance_radius: 150.0}   # 20 km straight leg north
-    - {pos: [20435.8, 19.0, 3000.0], acceptance_radius: 150.0}
-    - {pos: [20868.2, 76.0, 3000.0], acceptance_radius: 150.0}
-    - {pos: [21294.1, 170.4, 3000.0], acceptance_radius: 150.0}
-    - {pos: [21710.1, 301.5, 3000.0], acceptance_radius: 150.0}
-    - {pos: [22113.1, 468.5, 3000.0], acceptance_radius: 150.0}
-    - {pos: [22500.0, 669.9, 3000.0], acceptance_radius: 150.0}
-    - {pos: [22867.9, 904.2, 3000.0], acceptance_radius: 150.0}
-    - {pos: [23213.9, 1169.8, 3000.0], acceptance_radius: 150.0}
-    - {pos: [23535.5, 1464.5, 3000.0], acceptance_radius: 150.0}
-    - {pos: [23830.2, 1786.1, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24095.8, 2132.1, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24330.1, 2500.0, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24531.5, 2886.9, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24698.5, 3289.9, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24829.6, 3705.9, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24924.0, 4131.8, 3000.0], acceptance_radius: 150.0}
-    - {pos: [24981.0, 4564.2, 3000.0], acceptance_radius: 150.0}
-    - {pos: [25000.0, 5000.0, 3000.0], acceptance_radius: 150.0}
+    - {pos: [20218.1, 4.8, 3000.0], acceptance_radius: 100.0}
+    - {pos: [20435.8, 19.0, 3000.0], acceptance_radius: 100.0}
+    - {pos: [20652.6, 42.8, 3000.0], acceptance_radius: 100.0}
+    - {pos: [20868.2, 76.0, 3000.0], acceptance_radius: 100.0}
+    - {pos: [21082.2, 118.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [21294.1, 170.4, 3000.0], acceptance_radius: 100.0}
+    - {pos: [21503.5, 231.4, 3000.0], acceptance_radius: 100.0}
+    - {pos: [21710.1, 301.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [21913.4, 380.6, 3000.0], acceptance_radius: 100.0}
+    - {pos: [22113.1, 468.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [22308.7, 564.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [22500.0, 669.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [22686.5, 783.0, 3000.0], acceptance_radius: 100.0}
+    - {pos: [22867.9, 904.2, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23043.8, 1033.2, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23213.9, 1169.8, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23378.0, 1313.6, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23535.5, 1464.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23686.4, 1622.0, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23830.2, 1786.1, 3000.0], acceptance_radius: 100.0}
+    - {pos: [23966.8, 1956.2, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24095.8, 2132.1, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24217.0, 2313.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24330.1, 2500.0, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24435.1, 2691.3, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24531.5, 2886.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24619.4, 3086.6, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24698.5, 3289.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24768.6, 3496.5, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24829.6, 3705.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24881.5, 3917.8, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24924.0, 4131.8, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24957.2, 4347.4, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24981.0, 4564.2, 3000.0], acceptance_radius: 100.0}
+    - {pos: [24995.2, 4781.9, 3000.0], acceptance_radius: 100.0}
+    - {pos: [25000.0, 5000.0, 3000.0], acceptance_radius: 100.0}
     - {pos: [25000.0, 25000.0, 3000.0], acceptance_radius: 150.0}   # then straight east
 guidance:
   law: vgr

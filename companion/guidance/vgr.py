@@ -66,6 +66,7 @@ class VGRParams(LawParams):
     # --- steering --------------------------------------------------------------------------
     k_path: float = 0.0015  # rad/s per m of cross-track error
     k_head: float = 1.0  # 1/s
+    cross_track_sat: float = 100.0  # m, e_ct -> sat*tanh(e_ct/sat); 0 = printed linear term
     turn_feedforward: bool = True
     psi_dot_max_deg: float = 10.0  # deg/s
     gamma_max_deg: float = 20.0  # deg
@@ -73,7 +74,7 @@ class VGRParams(LawParams):
     k_h: float = 0.003  # rad per m of altitude error
     climb_law: Literal["angle", "printed_rate"] = "angle"
     k_gamma_ap: float = 1.5  # 1/s, autopilot flight-path gain (FixedWingModel.k_gamma)
-    turn_rate_tau: float = 1.0  # s, low-pass on the leader's measured turn rate
+    turn_rate_tau: float = 0.5  # s, low-pass on the leader's measured turn rate
     # --- TTCA collision risk ---------------------------------------------------------------
     collision_avoidance: bool = True
     k_t: float = 1.0  # 1/s^2
@@ -139,6 +140,7 @@ class VGRParams(LawParams):
         "k2",
         "k_path",
         "k_head",
+        "cross_track_sat",
         "k_h",
         "k_t",
         "k_tij",
@@ -300,7 +302,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
         ref = np.asarray(state.ref_pos, dtype=float)
         if p.slot_form == "printed":
             slots = np.empty((state.n, 3))
-            slots[:, :2] = desired_position(ref[:2], psi_l, -offsets[:, 0], offsets[:, 1], "printed")
+            slots[:, :2] = desired_position(
+                ref[:2], psi_l, -offsets[:, 0], offsets[:, 1], "printed"
+            )
             slots[:, 2] = ref[2] + offsets[:, 2]
         elif morph is not None:
             slots = body_to_world(ref, psi_l, offsets)
@@ -383,7 +387,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
                 self._dk[i] = d
         g1, g2 = guidance_route(pxy, sxy, psi_l, dk, p.delta, p.route_form, p.route_direction)
         psi_r, e_ct, e_head = route_errors(pxy, track[rw], g1, g2, psi_l)
-        u = heading_rate_command(e_ct, e_head, p.k_path, p.k_head)
+        u = heading_rate_command(e_ct, e_head, p.k_path, p.k_head, p.cross_track_sat)
         if p.turn_feedforward:
             u = u + dk * omega
         ref_vel = np.asarray(state.ref_vel, dtype=float)
@@ -428,7 +432,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
         )
         if np.hypot(*(wp[:2] - pos[:2])) < 1e-6:
             e_ct, e_head = np.zeros(1), np.zeros(1)
-        u_psi[k] = float(heading_rate_command(e_ct, e_head, p.k_path, p.k_head)[0])
+        u_psi[k] = float(
+            heading_rate_command(e_ct, e_head, p.k_path, p.k_head, p.cross_track_sat)[0]
+        )
         gamma_d[k] = float(self._climb(np.array([pos[2] - wp[2]]))[0])
 
     def _avoid(
@@ -460,15 +466,15 @@ class VirtualGuidanceRoute(GuidanceLaw):
                 lat_j = (-ds * rgt_j).sum(axis=1)
                 # only where no crossing is needed (current order = slot order)
                 keep_i = (np.abs(lat_i) > p.protect_radius) & ((dp * rgt_i).sum(axis=1) * lat_i > 0)
-                keep_j = (np.abs(lat_j) > p.protect_radius) & ((-dp * rgt_j).sum(axis=1) * lat_j > 0)
+                keep_j = (np.abs(lat_j) > p.protect_radius) & (
+                    (-dp * rgt_j).sum(axis=1) * lat_j > 0
+                )
                 side_i = np.where(keep_i, np.sign(lat_i), side_i)
                 side_j = np.where(keep_j, np.sign(lat_j), side_j)
         else:
             side_i = avoidance_side(vel[i], ct.miss)
             side_j = avoidance_side(vel[j], -ct.miss)
-        health = (
-            np.ones(state.n) if state.health is None else np.asarray(state.health, dtype=float)
-        )
+        health = np.ones(state.n) if state.health is None else np.asarray(state.health, dtype=float)
         mp_rate = math.radians(p.mp_turn_rate_deg)
         mp_i = manoeuvring_potential(rates[i], side_i, speed[i], p.v_min, p.v_max, mp_rate)
         mp_j = manoeuvring_potential(rates[j], side_j, speed[j], p.v_min, p.v_max, mp_rate)

@@ -175,10 +175,17 @@ def speed_command(
 
 
 def heading_rate_command(
-    e_ct: np.ndarray, e_head: np.ndarray, k_path: float, k_head: float
+    e_ct: np.ndarray, e_head: np.ndarray, k_path: float, k_head: float, ct_sat: float = 0.0
 ) -> np.ndarray:
-    """u_psi = K_path e_cross-track + K_head e_heading (rad/s), before Delta u_psi."""
-    return k_path * np.asarray(e_ct) + k_head * np.asarray(e_head)
+    """u_psi = K_path e_cross-track + K_head e_heading (rad/s), before Delta u_psi.
+
+    ``ct_sat`` > 0 replaces e_ct by ct_sat * tanh(e_ct / ct_sat): the same slope near the
+    route, but a bounded intercept angle far from it (the printed linear term is ct_sat = 0).
+    """
+    e = np.asarray(e_ct, dtype=float)
+    if ct_sat > 0:
+        e = ct_sat * np.tanh(e / ct_sat)
+    return k_path * e + k_head * np.asarray(e_head)
 
 
 def velocity_from_commands(
