@@ -752,6 +752,13 @@ def write_report(entries: list[dict], out: Path, img_dir: Path, law_docs: Path) 
         "rather than tuned away."
     )
     w("")
+    w(
+        "Re-run one experiment: `companion simulate missions/vvf_overlap.yaml [--no-avoidance] "
+        "[--plot out.png] [--json out.json]`, or several laws on one mission: "
+        "`companion simulate missions/iapf_target.yaml --compare iapf,apf`. Re-generate this page: "
+        "`make reproduce` (about 5 minutes here; `--only STEM ...` for a subset)."
+    )
+    w("")
     w("## Summary")
     w("")
     w("| experiment | mission | status | paper (first claim) | ours | verdict |")
