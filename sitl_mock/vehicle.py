@@ -677,7 +677,13 @@ class MockVehicle:
             return False, "Arming denied: offboard signal lost"
         if self.mode == FlightMode.MISSION and not self.can_run(FlightMode.MISSION, now):
             return False, "Arming denied: no valid mission"
-        if self.mode in (FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.STABILIZED):
+        if self.mode in (
+            FlightMode.MANUAL,
+            FlightMode.ALTCTL,
+            FlightMode.POSCTL,
+            FlightMode.STABILIZED,
+            FlightMode.ACRO,
+        ):  # these need RC / a joystick, which the mock does not have
             return False, "Arming denied: manual control lost"
         self.armed = True
         self.armed_at = now
