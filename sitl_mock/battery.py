@@ -1,9 +1,11 @@
-"""A simple battery drain model: enough for BATTERY_STATUS/SYS_STATUS to move like PX4's.
+"""Battery model: PX4 SITL's battery simulator plus a current estimate.
 
-Current draw depends on whether the motors run and how hard (hover vs. climb/cruise);
-remaining charge is coulomb-counted against BAT1_CAPACITY and the voltage follows a
-linear cell curve between BAT1_V_EMPTY and BAT1_V_CHARGED. BAT_SIM_DRAIN scales drain
-so tests can empty a battery in seconds.
+PX4 SITL drains the simulated battery only while armed, linearly from full to empty over
+SIM_BAT_DRAIN seconds, but never below SIM_BAT_MIN_PCT (default 50 %, so a long SITL
+flight does not end in a low-battery failsafe; set it low to test those). The voltage
+follows a linear cell curve between BAT1_V_EMPTY and BAT1_V_CHARGED; the current is a
+hover-current estimate scaled by effort, and consumed mAh is derived from BAT1_CAPACITY.
+SIM_BAT_DRAIN <= 0 switches to plain coulomb counting against BAT1_CAPACITY.
 """
 
 from __future__ import annotations
@@ -17,17 +19,14 @@ class Battery:
     cells: int = 4
     v_empty: float = 3.6
     v_charged: float = 4.05
-    consumed_mah: float = 0.0
+    remaining: float = 1.0  # fraction 0..1
     current_a: float = 0.5
     idle_current_a: float = 0.5
     hover_current_a: float = 15.0
 
     @property
-    def remaining(self) -> float:
-        """Fraction 0..1."""
-        if self.capacity_mah <= 0:
-            return 1.0
-        return max(0.0, 1.0 - self.consumed_mah / self.capacity_mah)
+    def consumed_mah(self) -> float:
+        return (1.0 - self.remaining) * max(self.capacity_mah, 0.0)
 
     @property
     def cell_voltage(self) -> float:
@@ -37,10 +36,21 @@ class Battery:
     def voltage(self) -> float:
         return self.cell_voltage * self.cells
 
-    def step(self, dt: float, motors_on: bool, effort: float, drain_scale: float = 1.0) -> None:
-        """``effort``: 1 for hover, more when climbing/fast (clipped to 0..3)."""
-        if motors_on:
+    def step(
+        self, dt: float, armed: bool, effort: float, drain_s: float = 60.0, min_pct: float = 50.0
+    ) -> None:
+        """``effort``: 1 for hover, more when climbing/fast (clipped to 0.3..3)."""
+        if armed:
             self.current_a = self.hover_current_a * max(0.3, min(3.0, effort))
         else:
             self.current_a = self.idle_current_a
-        self.consumed_mah += self.current_a * dt / 3.6 * max(0.0, drain_scale)
+            return
+        floor = max(0.0, min(1.0, min_pct / 100.0))
+        if drain_s > 0:
+            drop = dt / drain_s
+        elif self.capacity_mah > 0:
+            drop = self.current_a * dt / 3.6 / self.capacity_mah
+        else:
+            drop = 0.0
+        if self.remaining > floor:
+            self.remaining = max(floor, self.remaining - drop)

@@ -1090,7 +1090,9 @@ class MockVehicle:
         failsafe.check(self, now)
         moving = self.armed and not self.landed
         effort = 1.0 + 0.05 * math.hypot(self.vel[0], self.vel[1]) + 0.2 * max(0.0, -self.vel[2])
-        self.battery.step(dt, self.armed, effort, self.p("BAT_SIM_DRAIN"))
+        self.battery.step(
+            dt, self.armed, effort, self.p("SIM_BAT_DRAIN"), self.p("SIM_BAT_MIN_PCT")
+        )
         if self.gps_noise_std > 0 and moving is not None:
             a = math.exp(-dt / 5.0) if dt > 0 else 1.0
             for i in range(3):

@@ -427,3 +427,17 @@ def test_spawn_origin_is_per_vehicle_like_px4_sitl():
     lat, lon, _ = h.v.frame_origin.to_geodetic((0.0, 10.0, 0.0))
     assert gp.lat == round(float(lat) * 1e7) and gp.lon == round(float(lon) * 1e7)
     assert gp.relative_alt == 0
+
+
+def test_battery_drains_like_px4_sitl_and_low_battery_failsafe():
+    h = VehicleHarness(params={"SIM_BAT_DRAIN": 10.0, "SIM_BAT_MIN_PCT": 5.0, "COM_LOW_BAT_ACT": 3})
+    h.advance(3)
+    assert h.v.battery.remaining == 1.0  # no drain while disarmed
+    arm_and_takeoff(h)
+    assert h.advance(15, until=lambda: h.v.mode == FlightMode.RTL)
+    assert h.v.battery.remaining < float(h.v.params["BAT_CRIT_THR"])
+    assert "Low battery level" in h.statustexts() and "Critical battery level" in h.statustexts()
+    h.advance(5)
+    assert h.v.battery.remaining == pytest.approx(0.05)  # SIM_BAT_MIN_PCT floor
+    bs = h.messages("BATTERY_STATUS")[-1]
+    assert bs.battery_remaining == 5 and bs.charge_state >= M.MAV_BATTERY_CHARGE_STATE_CRITICAL
