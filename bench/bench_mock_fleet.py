@@ -240,6 +240,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--warmup", type=float, default=3.0)
     ap.add_argument("--window", type=float, default=5.0)
     ap.add_argument("--physics-hz", type=float, default=50.0)
+    if argv is None:  # run by `python -m bench`: its argv is not ours
+        argv = sys.argv[1:] if __name__ == "__main__" else []
     args = ap.parse_args(argv)
     print(
         f"mock fleet real-time capacity ({os.cpu_count()} CPUs, shared machine; "
