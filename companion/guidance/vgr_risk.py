@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 U_CAP = 1e9  # risk of an imminent co-located conflict (denominator ~ 0)
+T_MAX = 1e6  # s, times beyond this are "never"
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,13 @@ def conflict_times(
     sj = np.linalg.norm(vjh, axis=1)
     crossing = np.abs(cr) > sin_parallel * si * sj
     safe_cr = np.where(crossing, cr, 1.0)
-    t_i = np.where(crossing, _cross(rh, vjh) / safe_cr, tau)
-    t_j = np.where(crossing, _cross(rh, vih) / safe_cr, tau)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        t_i = np.where(crossing, _cross(rh, vjh) / safe_cr, tau)
+        t_j = np.where(crossing, _cross(rh, vih) / safe_cr, tau)
+    t_i = np.nan_to_num(t_i, nan=T_MAX, posinf=T_MAX, neginf=-T_MAX)
+    t_j = np.nan_to_num(t_j, nan=T_MAX, posinf=T_MAX, neginf=-T_MAX)
+    t_i = np.clip(t_i, -T_MAX, T_MAX)  # nearly parallel crossings: far away, no overflow
+    t_j = np.clip(t_j, -T_MAX, T_MAX)
     # parallel tracks: a conflict only if the closest approach is actually close
     miss_h = np.linalg.norm(miss[:, :2], axis=1)
     par_ok = miss_h <= parallel_miss
