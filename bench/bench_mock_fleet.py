@@ -255,6 +255,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'vehicles':>8} {'worst stream ratio':>19} {'fleet CPU (cores)':>18} "
           f"{'CPU/vehicle ms/s':>17} {'setpoints Hz':>13} {'flying':>7}  verdict  worst stream")  # fmt: skip
     for n in args.vehicles:
+        if not 1 <= n <= 254:
+            print(f"{n:>8}  skipped: MAVLink system ids are 8-bit, one link holds <= 254 vehicles")
+            continue
         r = run_size(n, args.base_port, args.warmup, args.window, args.physics_hz)
         print(
             f"{r.vehicles:>8} {r.worst_ratio:>19.3f} {r.fleet_cpu:>18.2f} "
