@@ -259,6 +259,7 @@ class MockVehicle:
         self.takeoff_started = now
         self.rtl_phase = ""
         self.rtl_phase_since = now
+        self._rtl_climb_xy = (sx, sy)
         self.land_xy: tuple[float, float] = (sx, sy)
         self.offboard_sp: OffboardSetpoint | None = None
         self.last_setpoint_time = -1e9
@@ -644,6 +645,7 @@ class MockVehicle:
     def _start_rtl(self, now: float) -> None:
         self.rtl_phase = "climb"
         self.rtl_phase_since = now
+        self._rtl_climb_xy = (self.pos[0], self.pos[1])
         ret_alt = max(self.p("RTL_RETURN_ALT"), self.altitude)
         rel = ret_alt - (-self.home_ned[2])
         self.statustext(
@@ -718,9 +720,9 @@ class MockVehicle:
             return Command((0.0, 0.0, 15.0))  # motors off in the air: it falls
         if self.landed and not self._wants_to_fly(now):
             return Command((0.0, 0.0, 0.0), frozen=True)
-        if self.airframe == FIXED_WING:
-            return self._control_fw(now)
-        return self._control_mc(now)
+        cmd = self._control_fw(now) if self.airframe == FIXED_WING else self._control_mc(now)
+        self.velocity_target = cmd.vel  # for POSITION_TARGET_* streams
+        return cmd
 
     def _wants_to_fly(self, now: float) -> bool:
         mode = self.mode
@@ -809,13 +811,11 @@ class MockVehicle:
         home = self.home_ned
         ret_z = home[2] - self.p("RTL_RETURN_ALT")
         phase = self.rtl_phase
-        if phase == "climb":
-            target = (self.pos[0], self.pos[1], min(ret_z, self.pos[2]))
+        if phase == "climb":  # straight up where RTL started
+            xy = self._rtl_climb_xy
+            target = (xy[0], xy[1], min(ret_z, self.pos[2]))
             if self.pos[2] <= ret_z + 0.5:
                 self._rtl_next("return", now)
-            self._rtl_climb_xy = (self.pos[0], self.pos[1])
-            xy = getattr(self, "_rtl_climb_xy", (self.pos[0], self.pos[1]))
-            target = (xy[0], xy[1], min(ret_z, target[2]))
         elif phase == "return":
             z = min(ret_z, self._rtl_cruise_z(now))
             target = (home[0], home[1], z)
@@ -877,7 +877,6 @@ class MockVehicle:
             self.position_target = None
         else:
             vel = (0.0, 0.0, 0.0)
-        self.velocity_target = vel  # type: ignore[assignment]
         return Command(self._limit_mc(vel), yaw=sp.yaw, yaw_rate=sp.yaw_rate)  # type: ignore[arg-type]
 
     # fixed-wing ------------------------------------------------------------------------
@@ -1538,8 +1537,7 @@ class MockVehicle:
         t = self.position_target
         o = self.origin_ned
         v = self.velocity_target
-        if t is None:
-            mask = 0b110111111000 & ~0b111000  # velocity only
+        if t is None:  # velocity-only target (type_mask ignores position)
             x = y = z = 0.0
             mask = 0x0DC7
         else:
