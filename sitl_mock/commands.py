@@ -184,10 +184,9 @@ def _takeoff(v, msg, link, now, p, frame, is_int) -> int:
         v._start_takeoff(now, alt if _finite(alt) else None)
         return ACCEPTED
     v.failsafe = False
-    v.mode = FlightMode.TAKEOFF
+    v.set_mode(FlightMode.TAKEOFF, now, reason="takeoff command")
     v._start_takeoff(now, alt if _finite(alt) else None)
-    if _finite(p[3]):
-        v.takeoff_yaw = math.radians(p[3]) if abs(p[3]) > 2 * math.pi else p[3]
+    v.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
     return ACCEPTED
 
 
@@ -210,10 +209,10 @@ def _mission_start(v, msg, link, now, p, frame, is_int) -> int:
         request_mode(v, FlightMode.MISSION, now)
         return ACCEPTED
     prev = v.mode
-    v.mode = FlightMode.MISSION
+    v.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
     ok, why = v.arm(now)
+    v.mode = prev
     if not ok:
-        v.mode = prev
         v.statustext(why, 2, now)
         return TEMP_REJECTED
     v.set_mode(FlightMode.MISSION, now, reason="mission start")
@@ -258,7 +257,7 @@ def _reposition(v, msg, link, now, p, frame, is_int) -> int:
     if _finite(p[0]) and p[0] > 0:
         v.speed_override = float(p[0])
     v.failsafe = False
-    v.mode = FlightMode.HOLD
+    v.set_mode(FlightMode.HOLD, now, reason="reposition")
     v.hold_target = (target[0], target[1], min(target[2], -0.5 if v.landed else target[2]))
     return ACCEPTED
 

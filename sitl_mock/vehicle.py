@@ -256,6 +256,7 @@ class MockVehicle:
         # targets
         self.hold_target: tuple[float, float, float] = tuple(self.pos)  # type: ignore[assignment]
         self.takeoff_target: tuple[float, float, float] | None = None
+        self.takeoff_yaw: float | None = None
         self.takeoff_started = now
         self.rtl_phase = ""
         self.rtl_phase_since = now
@@ -609,12 +610,13 @@ class MockVehicle:
     def set_mode(self, mode: FlightMode, now: float, reason: str = "") -> None:
         """Enter ``mode`` (no checks: callers run the mode gate)."""
         prev = self.mode
+        if prev == mode:
+            return  # re-requesting the current mode changes nothing (no RTL restart)
         self.mode = mode
         if prev == FlightMode.MISSION and mode != FlightMode.MISSION:
             mission_glue.pause(self)
         if mode == FlightMode.HOLD:
-            if prev != FlightMode.HOLD or reason:
-                self.hold_target = self._hold_point()
+            self.hold_target = self._hold_point()
         elif mode == FlightMode.TAKEOFF:
             self._start_takeoff(now)
         elif mode == FlightMode.LAND:
@@ -788,7 +790,7 @@ class MockVehicle:
                 self.takeoff_target, self._cruise(), self.p("MPC_TKO_SPEED") * ramp, down
             )
             self.position_target = self.takeoff_target
-            return Command(self._limit_mc(v))
+            return Command(self._limit_mc(v), yaw=self.takeoff_yaw)
         if mode == FlightMode.LAND:
             alt = self.altitude
             speed = self.p("MPC_LAND_SPEED") if alt < self.p("MPC_LAND_ALT2") else down
