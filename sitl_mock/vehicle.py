@@ -699,6 +699,10 @@ class MockVehicle:
             lat, lon, alt = self._proj.to_geodetic(*self.home_ned)
             self.home = GeoOrigin(lat, lon, alt)
             self.hold_target = self.home_ned
+            out = self.generate(M.MAVLINK_MSG_ID_HOME_POSITION, now, force=True)
+            if out is not None:  # PX4 publishes a new home at once
+                for lk in self.links.values():
+                    lk.send_payload(*out)
         self.statustext("Armed by external command", SEV_INFO, now)
         return True, ""
 
