@@ -79,10 +79,11 @@ def _set_telemetry(v: MavVehicle, origin, ned, now: float) -> None:
     t.flight_mode, t.armed = FlightMode.OFFBOARD, True
 
 
-def _agent(mission: Mission, vid: int, link: MavLink, swarm, clock) -> Agent:
+def _agent(mission: Mission, vid: int, link: MavLink, swarm, clock, offset: float = 0.0) -> Agent:
     v = MavVehicle(link, vid, clock=clock)
     fs = FailsafeConfig(telemetry_stale_s=1.0)
-    a = Agent(mission, v, config=AgentConfig(vehicle_id=vid, failsafe=fs), swarm=swarm, clock=clock)
+    cfg = AgentConfig(vehicle_id=vid, failsafe=fs, phase_offset_s=offset)
+    a = Agent(mission, v, config=cfg, swarm=swarm, clock=clock)
     a.phase = Phase.FORMATION
     return a
 
@@ -122,10 +123,10 @@ PEER = textwrap.dedent(
     import socket, sys, time
     from pymavlink.dialects.v20 import common as m
     port, n, mode = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-    mav = m.MAVLink(None, srcSystem=2, srcComponent=1); mav.robust_parsing = True
+    mav = m.MAVLink(None, srcSystem=1, srcComponent=1); mav.robust_parsing = True
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0))
     s.settimeout(0.5)
-    hb = m.MAVLink_heartbeat_message(2, 12, 129, 6 << 16, 4, 3).pack(mav)
+    hb = m.MAVLink_heartbeat_message(2, 12, 129, 6 << 16, 4, 3).pack(mav)  # sysid 1, OFFBOARD
     s.sendto(hb, ("127.0.0.1", port))
     def gpi(k):
         return m.MAVLink_global_position_int_message(k, 473977420, 85455940, 498000, 10000, 0, 0, 0, 0).pack(mav)
@@ -161,14 +162,18 @@ PEER = textwrap.dedent(
 async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
     mission = bench_mission(3)
     clock = MonotonicClock()
-    link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=2, clock=clock).start()
-    agent = _agent(mission, 2, link, None, clock)
+    link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=1, clock=clock).start()
+    agent = _agent(mission, 1, link, None, clock)  # the leader: needs no neighbours
     vehicle = agent.vehicle
+
+    stopped: list[str] = []
 
     def on_msg(m) -> None:
         if m.get_type() == "GLOBAL_POSITION_INT":
             vehicle.telemetry.flight_mode = FlightMode.OFFBOARD
-            agent._tick(0.0)
+            verdict = agent._tick(0.0)
+            if verdict is not None:
+                stopped.append(verdict.reason)
 
     remove = vehicle.on_message(on_msg)
     proc = await asyncio.create_subprocess_exec(
@@ -176,6 +181,8 @@ async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
     )
     out, _ = await proc.communicate()
     remove()
+    if stopped:
+        raise RuntimeError(f"bench agent refused to tick: {stopped[0]}")
     rtt = np.array([float(x) for x in out.decode().strip().split(",") if x]) * 1e6
     # clocked: 20 Hz ticks against a 50 Hz stream; age of the data each setpoint used
     ages: list[float] = []
@@ -218,7 +225,7 @@ async def many_agents(n: int, seconds: float, sink_port: int = 22960) -> dict[st
     for i, vid in enumerate(mission.ids):
         link = await MavLink(f"udpout://127.0.0.1:{sink_port}", sysid=vid, clock=clock).start()
         links.append(link)
-        a = _agent(mission, vid, link, swarms[vid], clock)
+        a = _agent(mission, vid, link, swarms[vid], clock, offset=0.05 * i / n)  # spread ticks
         _set_telemetry(a.vehicle, origin, starts[i], clock.now())
         swarms[vid].publish(SwarmState(vid, starts[i], np.zeros(3)))
         agents.append(a)
@@ -296,7 +303,7 @@ async def _main() -> None:
         )
     print("\n4. agents sustained at 20 Hz (each >= 19 Hz, max gap < 100 ms)")
     best = 0
-    for n in (25, 50, 100, 150, 200):
+    for n in (25, 50, 75, 100, 150, 200):
         r = await many_agents(n, 4.0)
         ok = r["min_rate_hz"] >= 19.0 and r["max_ms"] < 100.0
         print(

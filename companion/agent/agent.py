@@ -86,6 +86,7 @@ class AgentConfig:
     duration_s: float | None = None  # formation phase cap; None: mission.duration
     law: str | None = None
     law_params: dict[str, Any] | None = None
+    phase_offset_s: float = 0.0  # shift of the tick grid (spreads agents sharing a process)
 
 
 @dataclass
@@ -332,7 +333,10 @@ class Agent:
         limit = (
             self.config.duration_s if self.config.duration_s is not None else self.mission.duration
         )
+        # first tick now (the stream must not pause after the offboard switch), then on a
+        # grid shifted by phase_offset_s so agents sharing a process do not all tick at once
         deadline = self._t0
+        gap = (self.config.phase_offset_s % period) or period  # to the first grid point
         perf = time.perf_counter
         while True:
             c0 = perf()
@@ -344,7 +348,8 @@ class Agent:
                 return Verdict(Action.CONTINUE, "route complete")
             if self.clock.now() - self._t0 >= limit:
                 return Verdict(Action.CONTINUE, f"mission duration {limit:g} s reached")
-            deadline += period
+            deadline += gap
+            gap = period
             now = self.clock.now()
             if now > deadline + period:
                 missed = int((now - deadline) / period)

@@ -227,6 +227,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 duration_s=o.duration_s,
                 law=o.law,
                 law_params=o.law_params,
+                phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
             )
             agents.append(
                 Agent(
