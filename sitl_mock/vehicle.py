@@ -120,6 +120,7 @@ S_TIMESYNC = spec_for(M.MAVLink_timesync_message)
 S_PING = spec_for(M.MAVLink_ping_message)
 S_SYSTEM_TIME = spec_for(M.MAVLink_system_time_message)
 S_POS_TARGET_LOCAL = spec_for(M.MAVLink_position_target_local_ned_message)
+S_ATT_TARGET = spec_for(M.MAVLink_attitude_target_message)
 S_POS_TARGET_GLOBAL = spec_for(M.MAVLink_position_target_global_int_message)
 S_MISSION_CURRENT = spec_for(M.MAVLink_mission_current_message)
 S_STATUSTEXT = spec_for(M.MAVLink_statustext_message)
@@ -1190,6 +1191,7 @@ class MockVehicle:
             M.MAVLINK_MSG_ID_TIMESYNC: self._g_timesync,
             M.MAVLINK_MSG_ID_PING: self._g_ping,
             M.MAVLINK_MSG_ID_SYSTEM_TIME: self._g_system_time,
+            M.MAVLINK_MSG_ID_ATTITUDE_TARGET: self._g_attitude_target,
             M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self._g_target_local,
             M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: self._g_target_global,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._g_mission_current,
@@ -1537,10 +1539,19 @@ class MockVehicle:
             (int((self._unix_offset + now) * 1e6), self._boot_ms(now))
         )
 
+    def _g_attitude_target(self, now: float):
+        q = self.quaternion()
+        thrust = 0.0
+        if self.armed:
+            thrust = 0.5 if self.airframe == MULTICOPTER else 0.65
+        return S_ATT_TARGET, S_ATT_TARGET.payload(
+            (self._boot_ms(now), 0, list(q), 0.0, 0.0, self.yaw_rate, thrust)
+        )
+
     def _g_target_local(self, now: float):
-        if not self.armed and not getattr(self, "_force", False):
-            return None
-        t = self.position_target
+        # streamed whenever the position controller has a target (measured 10 Hz on SITL,
+        # also on the ground in Hold): the hold point when nothing else is commanded
+        t = self.position_target if self.armed else self._hold_point()
         o = self.origin_ned
         v = self.velocity_target
         if t is None:  # velocity-only target (type_mask ignores position)
