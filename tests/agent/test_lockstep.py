@@ -1,0 +1,33 @@
+"""The unchanged agent in deterministic lockstep (in-memory links + ManualClock + mock vehicles)."""
+
+from __future__ import annotations
+
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+
+from companion.agent.lockstep import fly_lockstep
+from companion.mission.loader import load_mission
+
+MISSION = Path(__file__).with_name("quick_line.yaml")
+
+
+async def test_lockstep_flight_completes_and_is_deterministic() -> None:
+    mission = load_mission(MISSION)
+    a = await fly_lockstep(mission, max_time_s=90.0)
+    b = await fly_lockstep(mission, max_time_s=90.0)
+    assert [r.outcome for r in a.results] == ["completed"] * 3
+    assert all(r.landed and r.changes for r in a.results)
+    # same mission, same seed: the same setpoints and the same trajectories, bit for bit
+    assert a.setpoints == b.setpoints
+    assert np.array_equal(a.positions, b.positions)
+    assert all(len(v) > 100 for v in a.setpoints.values())
+    # the formation flew: the leader reached its last waypoint region, nobody came close
+    leader_final = a.positions[-1, 0]
+    assert np.hypot(leader_final[0] - 28.0, leader_final[1]) < 4.0
+    seps = [
+        np.linalg.norm(a.positions[:, i] - a.positions[:, j], axis=1).min()
+        for i, j in combinations(range(3), 2)
+    ]
+    assert min(seps) > mission.safety.warning_radius
