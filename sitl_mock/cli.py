@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         runner(run(cfg, args.duration))
     except (FleetConfigError, OSError) as exc:
-        print(f"sitl-mock: {exc}", file=sys.stderr)
+        print(f"sitl-mock: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -40,6 +40,10 @@ class FleetConfigError(ValueError):
     pass
 
 
+class FleetBindError(OSError):
+    """A fleet socket could not be bound (port in use, bad address)."""
+
+
 @dataclass
 class FleetConfig:
     vehicles: int = 1
@@ -251,20 +255,25 @@ class MockFleet:
             self._fw_model = FixedWingModel(
                 v_min=float(p["FW_AIRSPD_MIN"]), v_max=float(p["FW_AIRSPD_MAX"])
             )
-        try:
-            for i in range(c.vehicles):
-                for link, port in (
-                    (ONBOARD_LINK, c.offboard_bind_base + i),
-                    (GCS_LINK, c.gcs_bind_base + i),
-                ):
+        for i in range(c.vehicles):
+            for link, port in (
+                (ONBOARD_LINK, c.offboard_bind_base + i),
+                (GCS_LINK, c.gcs_bind_base + i),
+            ):
+                try:
                     transport, _ = await loop.create_datagram_endpoint(
                         lambda i=i, link=link: _LinkProtocol(self, i, link),
                         local_addr=(c.bind_host, port),
                     )
-                    self._transports[(i, link)] = transport  # type: ignore[assignment]
-        except OSError as exc:
-            self._close_transports()
-            raise OSError(exc.errno, f"sitl-mock: cannot bind UDP port: {exc}") from exc
+                except OSError as exc:
+                    self._close_transports()
+                    await asyncio.sleep(0)
+                    reason = exc.strerror or str(exc)
+                    raise FleetBindError(
+                        f"cannot bind UDP {c.bind_host}:{port} for vehicle {i} ({link} link): "
+                        f"{reason}"
+                    ) from exc
+                self._transports[(i, link)] = transport  # type: ignore[assignment]
         self._task = asyncio.create_task(self._run(), name="sitl-mock-fleet")
         log.info(
             "sitl-mock: %d %s vehicle(s); onboard %d.. -> %d.., gcs %d.. -> %d",

@@ -251,3 +251,15 @@ async def test_param_store_persists_sets_across_restarts(tmp_path, port_block):
         assert (v0.params["NAV_DLL_ACT"], v1.params["NAV_DLL_ACT"]) == (0, 3)
         assert v0.params["MIS_TAKEOFF_ALT"] == 9.0 and v1.params["MIS_TAKEOFF_ALT"] == 2.5
         assert (v0.params["MAV_SYS_ID"], v1.params["MAV_SYS_ID"]) == (1, 2)
+
+
+async def test_port_in_use_is_a_clear_error_and_nothing_is_left_bound(port_block):
+    from sitl_mock.fleet import FleetBindError
+    from sitl_mock.testing import fleet_config, ports_free
+
+    base = port_block(2)
+    async with running_fleet(2, base):
+        other = MockFleet(fleet_config(2, base))
+        with pytest.raises(FleetBindError, match=rf"UDP 127.0.0.1:{base + 2} for vehicle 0"):
+            await other.start()
+    assert ports_free(base, 2)
