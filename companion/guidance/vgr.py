@@ -42,6 +42,7 @@ from .vgr_route import (
 )
 
 Pair = tuple[float, float]
+_CODE = np.int64(1 << 31)  # pair code = lower id * _CODE + higher id
 
 
 class VGRParams(LawParams):
@@ -83,7 +84,7 @@ class VGRParams(LawParams):
     risk_time: Literal["min", "own"] = "min"
     risk_threshold: float = 0.001  # U at which avoidance starts (t ~ 32 s, same arrival)
     risk_full: float = 2.0  # avoidance at full strength from risk_full * risk_threshold
-    risk_range: float = 5000.0  # m, neighbours considered
+    risk_range: float = 2500.0  # m, neighbours considered (30 s at 80 m/s closing)
     sin_parallel: float = 0.02  # tracks closer to parallel than this use closest approach
     parallel_miss: float = 150.0  # m, parallel tracks conflict only if they pass closer
     protect_radius: float = 150.0  # m, closer than this is a conflict now (t = 0)
@@ -212,28 +213,55 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     def reset(self) -> None:
         self._last_t: float | None = None
-        self._track: dict[int, tuple[float, float, float]] = {}  # id -> (t, track, rate)
+        # per vehicle id (sorted): last time, track and track rate
+        self._track: dict[str, np.ndarray] = {
+            "id": np.zeros(0, dtype=np.int64),
+            "t": np.zeros(0),
+            "track": np.zeros(0),
+            "rate": np.zeros(0),
+        }
         self._ref: tuple[float, float, float] | None = None  # (t, yaw, filtered rate)
         self._dk: dict[int, float] = {}
         self._leader_wp: tuple[np.ndarray, np.ndarray] | None = None  # (previous, current)
         self._morph: tuple[float, tuple[int, ...], MorphResult] | None = None
-        self._conflicts: dict[tuple[int, int], tuple[int, float, float]] = {}
+        # latched conflict decisions per pair code (sorted)
+        self._conflicts: dict[str, np.ndarray] = {
+            "code": np.zeros(0, dtype=np.int64),
+            "avoider": np.zeros(0, dtype=np.int64),
+            "side": np.zeros(0),
+            "vs": np.zeros(0),
+        }
 
     # --- memory ---------------------------------------------------------------------------
 
     def _update_rates(self, state: FormationState, track: np.ndarray) -> np.ndarray:
         """Per-row track rate (rad/s) by finite differences, remembered by vehicle id."""
-        rates = np.zeros(state.n)
-        for k, vid in enumerate(state.ids.tolist()):
-            prev = self._track.get(vid)
-            if prev is not None and state.t > prev[0]:
-                rate = float(wrap_pi(track[k] - prev[1])) / (state.t - prev[0])
-                self._track[vid] = (state.t, float(track[k]), rate)
-                rates[k] = rate
-            elif prev is not None:
-                rates[k] = prev[2]
-            else:
-                self._track[vid] = (state.t, float(track[k]), 0.0)
+        ids = np.asarray(state.ids, dtype=np.int64)
+        mem = self._track
+        k = np.searchsorted(mem["id"], ids)
+        k_ok = np.minimum(k, max(len(mem["id"]) - 1, 0))
+        known = (k < len(mem["id"])) & (mem["id"][k_ok] == ids) if len(mem["id"]) else k < 0
+        rates = np.zeros(len(ids))
+        if np.any(known):
+            kk = k_ok[known]
+            dt = state.t - mem["t"][kk]
+            fresh = dt > 0
+            raw = np.asarray(wrap_pi(track[known] - mem["track"][kk])) / np.where(fresh, dt, 1.0)
+            rate = np.where(fresh, raw, mem["rate"][kk])
+            rates[known] = rate
+            upd = kk[fresh]
+            mem["t"][upd] = state.t
+            mem["track"][upd] = track[known][fresh]
+            mem["rate"][upd] = rate[fresh]
+        if np.any(~known):
+            new_ids = np.concatenate([mem["id"], ids[~known]])
+            order = np.argsort(new_ids, kind="stable")
+            self._track = {
+                "id": new_ids[order],
+                "t": np.concatenate([mem["t"], np.full((~known).sum(), state.t)])[order],
+                "track": np.concatenate([mem["track"], track[~known]])[order],
+                "rate": np.concatenate([mem["rate"], np.zeros((~known).sum())])[order],
+            }
         return rates
 
     def _ref_turn_rate(self, state: FormationState) -> float:
@@ -453,6 +481,15 @@ class VirtualGuidanceRoute(GuidanceLaw):
             pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
             p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
         )  # fmt: skip
+        out_row = np.full(state.n, -1, dtype=int)
+        out_row[idx] = np.arange(len(idx))
+        oi = out_row[i]
+        np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
+        if not np.any(u > p.risk_threshold * p.latch_release):
+            # fast path (steady formation flight): nothing to decide, forget old conflicts
+            if len(self._conflicts["code"]):
+                self._latch(state, idx, i, j, u, u > 1, u, u, u, u)
+            return
         if p.avoid_side_rule in ("align", "slot"):
             side_i = alignment_side(vel[i], vel[j], ct.miss)
             side_j = alignment_side(vel[j], vel[i], -ct.miss)
@@ -495,9 +532,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
                                                vertical_side(z_j, z_i))  # fmt: skip
         strength = np.clip((u / p.risk_threshold - 1.0) / (p.risk_full - 1.0), 0.0, 1.0)
         act = i_avoids & (u > p.risk_threshold)
-        out_row = np.full(state.n, -1, dtype=int)
-        out_row[idx] = np.arange(len(idx))
-        oi = out_row[i]
         rate_full = math.radians(p.avoid_turn_rate_deg)
         gam_full = math.radians(p.avoid_gamma_deg)
         a = act & (oi >= 0)
@@ -519,12 +553,13 @@ class VirtualGuidanceRoute(GuidanceLaw):
         np.maximum.at(s_slow, oi[a & ahead], strength[a & ahead])
         d_speed -= s_slow * p.avoid_speed
         d_gamma += np.where(weight > 0, s_max * gam_full * vert_sum / wsafe, 0.0)
-        np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
         avoiding[oi[a]] = True
         # each row's own fuzzy value in its riskiest pair (diagnostics)
-        for k in np.unique(oi[oi >= 0]):
-            sel = np.flatnonzero(oi == k)
-            pv[k] = val_i[sel[np.argmax(u[sel])]]
+        have = np.flatnonzero(oi >= 0)
+        if len(have):
+            order = have[np.lexsort((u[have], oi[have]))]  # by row, then risk ascending
+            last = np.r_[oi[order][1:] != oi[order][:-1], True]
+            pv[oi[order][last]] = val_i[order][last]
 
     def _latch(self, state, idx, i, j, u, i_avoids, side_i, side_j, vs_i, vs_j):
         """Hold each conflict's decision (who avoids, which way) until its risk subsides.
@@ -533,33 +568,39 @@ class VirtualGuidanceRoute(GuidanceLaw):
         manoeuvring potential, so both vehicles end up weaving (the oscillation the paper's
         priority logic is meant to prevent). A pair's decision is taken when U first exceeds
         the threshold and released when U falls below ``latch_release`` times it.
+        Stored per pair code (lower id, higher id) in sorted arrays: no per-pair Python.
         """
         p = self.params
-        ids = state.ids
-        i_av = i_avoids.copy()
-        side = side_i.copy()
-        vs = vs_i.copy()
-        live: set[tuple[int, int]] = set()
-        release = p.risk_threshold * p.latch_release
-        for q in np.flatnonzero(u > release).tolist():
-            a_id, b_id = int(ids[i[q]]), int(ids[j[q]])
-            key = (min(a_id, b_id), max(a_id, b_id))
-            live.add(key)
-            dec = self._conflicts.get(key)
-            if dec is None:
-                if u[q] <= p.risk_threshold:
-                    continue
-                if i_avoids[q]:
-                    dec = (a_id, float(side_i[q]), float(vs_i[q]))
-                else:
-                    dec = (b_id, float(side_j[q]), float(vs_j[q]))
-                self._conflicts[key] = dec
-            i_av[q] = dec[0] == a_id
-            if i_av[q]:
-                side[q] = dec[1]
-                vs[q] = dec[2]
-        asked = set(ids[idx].tolist())
-        for key in [k for k in self._conflicts if k not in live]:
-            if key[0] in asked or key[1] in asked:
-                del self._conflicts[key]
+        ids = np.asarray(state.ids, dtype=np.int64)
+        a_id, b_id = ids[i], ids[j]
+        code = np.minimum(a_id, b_id) * _CODE + np.maximum(a_id, b_id)
+        mem = self._conflicts
+        live = u > p.risk_threshold * p.latch_release
+        # look up existing decisions
+        k = np.searchsorted(mem["code"], code)
+        k_ok = np.minimum(k, max(len(mem["code"]) - 1, 0))
+        found = (mem["code"][k_ok] == code) if len(mem["code"]) else np.zeros(len(code), bool)
+        found &= live
+        new = live & ~found & (u > p.risk_threshold)
+        av_id = np.where(i_avoids, a_id, b_id)
+        av_side = np.where(i_avoids, side_i, side_j)
+        av_vs = np.where(i_avoids, vs_i, vs_j)
+        dec_id = np.where(found, mem["avoider"][k_ok] if len(mem["code"]) else 0, av_id)
+        dec_side = np.where(found, mem["side"][k_ok] if len(mem["code"]) else 0.0, av_side)
+        dec_vs = np.where(found, mem["vs"][k_ok] if len(mem["code"]) else 0.0, av_vs)
+        use = found | new
+        i_av = np.where(use, dec_id == a_id, i_avoids)
+        side = np.where(use & i_av, dec_side, side_i)
+        vs = np.where(use & i_av, dec_vs, vs_i)
+        # keep: live decisions, plus old ones about vehicles we were not asked about
+        asked = np.isin(mem["code"] // _CODE, ids[idx]) | np.isin(mem["code"] % _CODE, ids[idx])
+        keep_old = ~asked | np.isin(mem["code"], code[live])
+        codes = np.concatenate([mem["code"][keep_old], code[new]])
+        uniq, first = np.unique(codes, return_index=True)
+        self._conflicts = {
+            "code": uniq,
+            "avoider": np.concatenate([mem["avoider"][keep_old], av_id[new]])[first],
+            "side": np.concatenate([mem["side"][keep_old], av_side[new]])[first],
+            "vs": np.concatenate([mem["vs"][keep_old], av_vs[new]])[first],
+        }
         return i_av, side, vs

@@ -116,8 +116,8 @@ def test_subset_rows_match_the_full_computation():
 
 
 def crossing(health=(1.0, 1.0), priority=(1.0, 1.0), params=None):
-    """Two wingmen whose straight tracks meet at (2000, 0) in ~10 s, slots straight ahead."""
-    pos = np.array([[0.0, 0.0, -3000.0], [2000.0, -1700.0, -3000.0]])
+    """Two wingmen whose straight tracks meet at (1000, 0) in 5 s, slots straight ahead."""
+    pos = np.array([[0.0, 0.0, -3000.0], [1000.0, -850.0, -3000.0]])
     vel = np.array([[200.0, 0.0, 0.0], [0.0, 170.0, 0.0]])
     slots = pos + 3.0 * vel  # each slot ahead on its own track
     s = state(pos, vel, slots, health=health, priority=priority)
