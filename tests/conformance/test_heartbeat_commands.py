@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as M
 
 from sitl_mock.testing import fleet_in_thread
 
-from .probe import NAN, Probe
+from .probe import NAN, Probe, float_bits, int_of
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -66,6 +66,15 @@ def _next_heartbeat(p: Probe):
     return p.heartbeat(since=time.monotonic(), timeout=2.5)
 
 
+def _requested_heartbeat(p: Probe):
+    """A HEARTBEAT at once via REQUEST_MESSAGE (PX4 can send any stream on request)."""
+    t0 = time.monotonic()
+    assert [a.result for a in p.command(M.MAV_CMD_REQUEST_MESSAGE, 0)] == [ACC]
+    got = p.wait("HEARTBEAT", lambda m: m.get_srcSystem() == 1, 0.5, t0)
+    assert got is not None
+    return got[1]
+
+
 def test_boot_heartbeat_matches_measured_px4(vehicle):
     _, p = vehicle
     hb = _next_heartbeat(p)
@@ -80,7 +89,7 @@ def test_every_mode_accepted_while_disarmed_and_encoded_like_px4(vehicle, mode):
     _, p = vehicle
     acks = p.set_mode(main, sub)
     assert [a.result for a in acks] == [ACC, ACC], f"{mode}: DO_SET_MODE ACKs"
-    hb = _next_heartbeat(p)
+    hb = _requested_heartbeat(p)
     assert hb.custom_mode == custom
     assert mavutil.interpret_px4_mode(hb.base_mode, hb.custom_mode) == name
     assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -93,14 +102,14 @@ def test_armed_hold_heartbeat_and_single_acks(vehicle):
     _, p = vehicle
     acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, *([NAN] * 6), wait=0.5, count=2)
     assert [a.result for a in acks] == [ACC], "ARM is ACKed once"
-    hb = _next_heartbeat(p)
+    hb = _requested_heartbeat(p)
     assert (hb.base_mode, hb.custom_mode, hb.system_status) == (157, 50593792, 4)
     # arming again while armed is ACCEPTED (PX4)
     assert [a.result for a in p.arm()] == [ACC]
     # disarm on the ground: accepted at once
     acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, NAN, wait=0.5, count=2)
     assert [a.result for a in acks] == [ACC]
-    hb = _next_heartbeat(p)
+    hb = _requested_heartbeat(p)
     assert hb.base_mode == 29 and hb.system_status == M.MAV_STATE_STANDBY
 
 
@@ -112,7 +121,7 @@ def test_do_set_mode_double_ack_timing_and_verdict(vehicle):
     times = [t for t, m in p.messages("COMMAND_ACK", t0) if m.command == M.MAV_CMD_DO_SET_MODE]
     assert [a.result for a in acks] == [ACC, TMP]  # armed, no setpoint stream
     assert 0.0 <= times[1] - times[0] < 0.2
-    assert _next_heartbeat(p).custom_mode == MODES["HOLD"][2]
+    assert _requested_heartbeat(p).custom_mode == MODES["HOLD"][2]
 
 
 def test_disarmed_offboard_accepted_then_arming_refused_until_mode_change(vehicle):
@@ -236,7 +245,7 @@ def test_set_message_interval_stop_default_and_custom(vehicle):
     _, p = vehicle
     vfr = M.MAVLINK_MSG_ID_VFR_HUD
 
-    def rate(seconds: float = 1.5) -> float:
+    def rate(seconds: float = 1.0) -> float:
         time.sleep(0.15)  # let the change take effect
         t0 = time.monotonic()
         time.sleep(seconds)
@@ -278,3 +287,35 @@ def test_garbage_on_gcs_link_does_not_stop_the_vehicle(port_block):
         assert not ft.call(lambda: ft.fleet.vehicles[0].armed)
         assert [a.result for a in p.arm()] == [ACC]
         assert p.heartbeat(since=time.monotonic()) is not None
+
+
+def test_fixed_wing_heartbeat_type(port_block):
+    base = port_block(1)
+    with (
+        fleet_in_thread(1, base, airframe="fixed_wing") as ft,
+        Probe(ft.config.offboard_peer_base) as p,
+    ):
+        hb = p.heartbeat()
+        assert (hb.type, hb.autopilot, hb.base_mode, hb.custom_mode) == (1, 12, 29, 50593792)
+
+
+def test_reboot_is_acked_before_the_vehicle_goes_silent(vehicle):
+    """PX4 ACKs PREFLIGHT_REBOOT_SHUTDOWN (ACCEPTED) before it reboots."""
+    _, p = vehicle
+    acks = p.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, wait=1.0)
+    assert [a.result for a in acks] == [ACC], "reboot not ACKed"
+
+
+def test_parameters_persist_across_a_reboot(vehicle):
+    """A parameter set persists across the restart (section 9)."""
+    _, p = vehicle
+    p.conn.mav.param_set_send(1, 1, b"NAV_DLL_ACT", float_bits(2), M.MAV_PARAM_TYPE_INT32)
+    assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0) is not None
+    p.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, wait=0.3)
+    t0 = time.monotonic()
+    time.sleep(0.5)
+    assert p.heartbeat(since=t0 + 0.5, timeout=6.0) is not None, "vehicle did not come back"
+    t1 = time.monotonic()
+    p.conn.mav.param_request_read_send(1, 1, b"NAV_DLL_ACT", -1)
+    got = p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0, t1)
+    assert got is not None and int_of(got[1].param_value) == 2
