@@ -240,7 +240,7 @@ class Vehicle:
             self.link.codec.command_long_encode(self.sysid, self.compid, command, confirmation, *p)
         )
 
-    def _ack_for(self, command: int) -> asyncio.Future[Any]:
+    def _ack_match(self, command: int) -> Callable[[Any], bool]:
         me_sys, me_comp = self.link.sysid, self.link.compid
 
         def match(m: Any) -> bool:
@@ -248,7 +248,7 @@ class Vehicle:
             tc = getattr(m, "target_component", 0)
             return m.command == command and ts in (0, me_sys) and tc in (0, me_comp)
 
-        return self.expect(mavlink.MAVLINK_MSG_ID_COMMAND_ACK, match)
+        return match
 
     async def command(
         self,
@@ -261,39 +261,54 @@ class Vehicle:
     ) -> int:
         """COMMAND_LONG with retries; returns ACCEPTED or raises CommandDenied/CommandTimeout.
 
-        ``settle_s`` > 0 keeps listening that long after the first ACK and takes the last one.
+        Every ACK for the command is collected from before the first send, so two ACKs that
+        arrive together are both seen; ``settle_s`` > 0 waits that long after the first ACK
+        and the LAST one decides (PX4's DO_SET_MODE: ACCEPTED, then the verdict).
         """
         timeout_s = self.command_timeout_s if timeout_s is None else timeout_s
         retries = self.command_retries if retries is None else retries
         attempts = retries + 1
-        for attempt in range(attempts):
-            fut = self._ack_for(command)
-            if send is not None:
-                send(attempt)
-            else:
-                self._send_command_long(command, params, attempt)
+        match = self._ack_match(command)
+        acks: list[Any] = []
+        waiter: list[asyncio.Future[None]] = []
+        loop = asyncio.get_running_loop()
+
+        def collect(m: Any) -> None:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_COMMAND_ACK and match(m):
+                acks.append(m)
+                if waiter and not waiter[0].done():
+                    waiter[0].set_result(None)
+
+        async def next_ack(timeout: float) -> bool:
+            waiter[:] = [loop.create_future()]
             try:
-                ack = await wait_future(fut, timeout_s, self.clock)
+                await wait_future(waiter[0], timeout, self.clock)
+                return True
             except TimeoutError:
-                continue
-            result = ack.result
-            while result == mavlink.MAV_RESULT_IN_PROGRESS:
-                fut = self._ack_for(command)
-                try:
-                    result = (await wait_future(fut, 10 * timeout_s, self.clock)).result
-                except TimeoutError:
-                    raise CommandTimeout(command, self.sysid, attempt + 1, timeout_s) from None
-            if settle_s > 0:
-                while True:
-                    fut = self._ack_for(command)
-                    try:
-                        result = (await wait_future(fut, settle_s, self.clock)).result
-                    except TimeoutError:
-                        break
-            if result != mavlink.MAV_RESULT_ACCEPTED:
-                raise CommandDenied(command, self.sysid, result, self._last_text())
-            return result
-        raise CommandTimeout(command, self.sysid, attempts, timeout_s)
+                return False
+
+        remove = self.on_message(collect)
+        try:
+            for attempt in range(attempts):
+                seen = len(acks)
+                if send is not None:
+                    send(attempt)
+                else:
+                    self._send_command_long(command, params, attempt)
+                if len(acks) == seen and not await next_ack(timeout_s):
+                    continue
+                while acks[-1].result == mavlink.MAV_RESULT_IN_PROGRESS:
+                    if not await next_ack(10 * timeout_s):
+                        raise CommandTimeout(command, self.sysid, attempt + 1, timeout_s)
+                if settle_s > 0:
+                    await self.clock.sleep(settle_s)
+                result = acks[-1].result
+                if result != mavlink.MAV_RESULT_ACCEPTED:
+                    raise CommandDenied(command, self.sysid, result, self._last_text())
+                return result
+            raise CommandTimeout(command, self.sysid, attempts, timeout_s)
+        finally:
+            remove()
 
     async def command_int(
         self,
