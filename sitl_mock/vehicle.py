@@ -678,6 +678,13 @@ class MockVehicle:
             return False, self.arming_failure
         if self.battery.remaining < self.p("BAT_EMERGEN_THR"):
             return False, "Arming denied: battery level too low"
+        if self.fence is not None and int(self.p("GF_ACTION")) != 0:
+            try:
+                outside = self.fence.enabled and self.fence.breached(self.pos)
+            except ValueError:
+                outside = False
+            if outside:
+                return False, "Arming denied: vehicle outside geofence"
         if self.mode == FlightMode.OFFBOARD and not self.offboard_signal_ok(now):
             return False, "Arming denied: offboard signal lost"
         if self.mode == FlightMode.MISSION and not self.can_run(FlightMode.MISSION, now):

@@ -96,3 +96,20 @@ def test_mission_mode_gate_while_armed():
     h.v.mission.store(0, _mission(h))
     acks = h.command(M.MAV_CMD_DO_SET_MODE, 129, 4, 4)
     assert acks[-1].result == M.MAV_RESULT_ACCEPTED and h.v.mode == FlightMode.MISSION
+
+
+def test_arming_outside_an_inclusion_fence_is_refused():
+    h = VehicleHarness(start_ned=(50.0, 0.0, 0.0))
+    o = h.v.frame_origin
+    corners = [(-6.0, -6.0), (-6.0, 6.0), (6.0, 6.0), (6.0, -6.0)]
+    fence = [
+        MissionItem(i, 5, 5001, 0, 1, 4.0, 0, 0, 0, *o.to_int7((n, e, 0.0))[:2], 0.0, 1)
+        for i, (n, e) in enumerate(corners)
+    ]
+    h.v.mission.store(1, fence)
+    h.advance(0.1)
+    acks = h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert acks[-1].result == M.MAV_RESULT_TEMPORARILY_REJECTED and not h.v.armed
+    assert "Arming denied: vehicle outside geofence" in h.statustexts()
+    h.v.set_position((0.0, 0.0, 0.0))
+    assert h.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)[-1].result == M.MAV_RESULT_ACCEPTED
