@@ -93,7 +93,13 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
             "HEARTBEAT", lambda m: m.get_srcSystem() == 2 and not m.base_mode & 128, 15.0, t_arm2
         )
         assert off2 is not None
-        assert 9.5 <= off2[0] - t_arm2 <= 13.0, f"preflight disarm after {off2[0] - t_arm2:.1f}s"
+        t_text2 = _first_text(p2, "Disarmed by auto preflight disarming", t_arm2)
+        t_off2 = (t_text2 if t_text2 is not None else off2[0]) - t_arm2
+        print(
+            f"takeoff detected {t_detect - t0:.2f} s, Hold {hold[0] - t0:.2f} s, "
+            f"land->disarm {t_disarm - t_landed:.2f} s, preflight disarm {t_off2:.2f} s"
+        )
+        assert 9.5 <= t_off2 <= 13.0, f"preflight disarm after {t_off2:.1f} s (PX4 ~11.8 s)"
         # takeoff to 2.5 m reaches Hold at ~7 s on PX4 SIH (section 9)
         assert 4.5 <= t_hold <= 9.5, f"Hold after {t_hold:.1f} s"
 
@@ -132,6 +138,10 @@ def test_offboard_loss_failsafe_rtl_timing_status_and_climb(port_block):
         assert t_rtl_text is not None and t_rtl_text - t_last == pytest.approx(1.1, abs=0.3)
         t_rtl = _mode_time(p, RTL, t_last)
         assert t_rtl is not None and t_rtl - t_last <= 2.3, "HEARTBEAT AUTO.RTL 1.2-1.9 s"
+        print(
+            f"offboard loss: Failsafe text {t_fs - t_last:.2f} s, RTL text "
+            f"{t_rtl_text - t_last:.2f} s, RTL heartbeat {t_rtl - t_last:.2f} s"
+        )
         rtl_hb = [m for t, m in p.messages("HEARTBEAT", t_rtl, src=(1, 1))][0]
         assert rtl_hb.system_status == M.MAV_STATE_CRITICAL
         assert rtl_hb.base_mode == 157
@@ -155,7 +165,7 @@ def test_datalink_loss_triggers_nav_dll_act_after_com_dl_loss_t(port_block):
         assert [a.result for a in gcs.arm()] == [ACC]
         gcs.command(M.MAV_CMD_NAV_TAKEOFF, *([NAN] * 7))
         t_last = time.monotonic()
-        for _ in range(4):  # a GCS heartbeat at 1 Hz while it climbs
+        for _ in range(3):  # a GCS heartbeat at 1 Hz while it climbs
             gcs.gcs_heartbeat()
             t_last = time.monotonic()
             time.sleep(1.0)
@@ -164,6 +174,7 @@ def test_datalink_loss_triggers_nav_dll_act_after_com_dl_loss_t(port_block):
             "HEARTBEAT", lambda m: m.custom_mode == RTL and m.get_srcSystem() == 1, 6.0, t_last
         )
         assert got is not None, "no RTL after data-link loss"
+        print(f"data-link loss: RTL heartbeat {got[0] - t_last:.2f} s after the last GCS beat")
         assert 3.0 <= got[0] - t_last <= 3.0 + 1.5, f"RTL after {got[0] - t_last:.1f} s"
         assert got[1].system_status == M.MAV_STATE_CRITICAL
         t_text = _first_text(gcs, "Connection to ground station lost", t_last)
