@@ -345,15 +345,14 @@ class Vehicle:
         params: tuple[float, ...],
         effect: Callable[[Telemetry], bool],
         what: str,
-        effect_timeout_s: float = 2.5,
     ) -> None:
         """A command whose effect shows in telemetry: if every ACK was lost (a bad link) but
         the effect is seen, it succeeded. A real refusal (CommandDenied) is never masked."""
         try:
             await self.command(command, *params)
         except CommandTimeout:
-            try:
-                await self.wait_until(effect, effect_timeout_s, what)
+            try:  # PX4 HEARTBEATs come at 1 Hz: 2.5 s at the default 0.5 s command timeout
+                await self.wait_until(effect, 5 * self.command_timeout_s, what)
             except TimeoutError:
                 raise CommandTimeout(
                     command, self.sysid, self.command_retries + 1, self.command_timeout_s
