@@ -365,7 +365,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         if p.avoidance and p.collision_avoidance and state.n > 1:
             self._avoid(state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma,
                         prio_value, d_speed, slots)  # fmt: skip
-            v_d = np.clip(v_d + d_speed, p.v_min, p.v_max)
+            v_d = np.clip(v_d + d_speed, *self._speed_bounds(state))
 
         # superposition with precedence: the nominal command is clipped to the headroom the
         # avoidance correction leaves inside the rate / angle limits
@@ -427,10 +427,17 @@ class VirtualGuidanceRoute(GuidanceLaw):
             v_ref = np.full(len(rw), float(np.linalg.norm(ref_vel)))
         vd = speed_command(v_ref, e_long, speed[rw], track[rw], psi_r, p.k1, p.k2)
         alt_err = -(slots[rw, 2] - pos[rw, 2])  # desired altitude - altitude
-        v_d[w] = np.clip(vd, p.v_min, p.v_max)
+        v_d[w] = np.clip(vd, *self._speed_bounds(state))
         u_psi[w] = u
         gamma_d[w] = self._climb(alt_err)
         dk_out[w] = dk
+
+    def _speed_bounds(self, state: FormationState) -> tuple[float, float]:
+        """The paper's v_min..v_max for fixed-wing; a multicopter may hover (0..max_speed)."""
+        p = self.params
+        if state.airframe == "fixed_wing":
+            return p.v_min, p.v_max
+        return 0.0, min(p.v_max, float(state.max_speed))
 
     def _climb(self, alt_err: np.ndarray) -> np.ndarray:
         p = self.params
@@ -445,7 +452,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         lr = state.leader
         pos = np.asarray(state.pos[lr], dtype=float)
         v = p.leader_speed if p.leader_speed is not None else float(speed[lr])
-        v_d[k] = float(np.clip(v, p.v_min, p.v_max))
+        v_d[k] = float(np.clip(v, *self._speed_bounds(state)))
         wp = state.waypoint
         if wp is None:
             return
