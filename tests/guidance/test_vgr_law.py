@@ -159,3 +159,71 @@ def test_avoider_gives_way_by_slowing_and_changing_altitude():
     # descends (same altitude: the avoider climbs)
     assert np.linalg.norm(out.velocity[1]) < np.linalg.norm(base.velocity[1]) - 5.0
     assert out.velocity[1, 2] < -1.0
+
+
+def crossing_state(health, t=0.0):
+    pos = np.array([[0.0, 0.0, -3000.0], [1000.0, -850.0, -3000.0]])
+    vel = np.array([[200.0, 0.0, 0.0], [0.0, 170.0, 0.0]])
+    return state(pos, vel, pos + 3.0 * vel, health=health, t=t)
+
+
+def test_conflict_decision_is_latched_until_the_risk_subsides():
+    latched = make_law("vgr")
+    fresh = make_law("vgr", {"latch_decisions": False})
+    for law in (latched, fresh):
+        assert list(law.compute(crossing_state((1.0, 0.2))).info["avoiding"]) == [False, True]
+    # health flips a moment later: the latched law keeps vehicle 2 avoiding
+    later = crossing_state((0.2, 1.0), t=0.05)
+    assert list(latched.compute(later).info["avoiding"]) == [False, True]
+    assert list(fresh.compute(later).info["avoiding"]) == [True, False]
+    # once the pair is no longer in conflict the decision is forgotten
+    apart = state([[0.0, 0.0, -3000.0], [0.0, 2000.0, -3000.0]],
+                  [[170.0, 0.0, 0.0], [170.0, 0.0, 0.0]],
+                  [[600.0, 0.0, -3000.0], [600.0, 2000.0, -3000.0]], t=0.1)  # fmt: skip
+    assert not latched.compute(apart).info["avoiding"].any()
+    assert list(latched.compute(crossing_state((0.2, 1.0), t=0.15)).info["avoiding"]) == [
+        True,
+        False,
+    ]
+
+
+def test_two_agents_computing_their_own_rows_agree_who_avoids():
+    s = crossing_state((0.6, 0.6))
+    a = make_law("vgr").compute(s, who=np.array([0])).info["avoiding"][0]
+    b = make_law("vgr").compute(s, who=np.array([1])).info["avoiding"][0]
+    assert a != b  # exactly one of them gives way
+
+
+def test_side_by_side_inside_the_protected_zone_is_a_conflict():
+    pos = [[0.0, 0.0, -3000.0], [0.0, 80.0, -3000.0]]
+    vel = [[170.0, 0.0, 0.0], [170.0, 0.0, 0.0]]
+    slots = [[0.0, 0.0, -3000.0], [0.0, 80.0, -3000.0]]
+    on = make_law("vgr").compute(state(pos, vel, slots))
+    off = make_law("vgr", {"protect_radius": 0.0}).compute(state(pos, vel, slots))
+    assert on.info["avoiding"].sum() == 1
+    assert not off.info["avoiding"].any()  # the printed TTCA alone sees no closing, no risk
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"route_form": "printed", "route_direction": "printed"},
+        {"slot_form": "printed"},
+        {"blend": "switch"},
+        {"climb_law": "printed_rate"},
+        {"speed_feedforward": "leader", "turn_feedforward": False, "cross_track_sat": 0.0},
+        {"risk_time": "own", "latch_decisions": False, "avoid_side_rule": "miss"},
+    ],
+)
+def test_printed_options_run(params):
+    pos = [[0.0, 0.0, -3000.0], [-900.0, 700.0, -2900.0], [-400.0, -500.0, -3000.0]]
+    vel = [[170.0, 0.0, 0.0], [190.0, -20.0, 2.0], [160.0, 30.0, 0.0]]
+    slots = [[0.0, 0.0, -3000.0], [0.0, 300.0, -3000.0], [0.0, -300.0, -3000.0]]
+    law = make_law("vgr", {**params, "leader_speed": 170.0})
+    for k in range(3):
+        s = state(pos, vel, slots, leader=0, t=0.05 * k)
+        s.waypoint = np.array([20000.0, 0.0, -3000.0])
+        out = law.compute(s)
+        assert np.all(np.isfinite(out.velocity))
+        speed = np.linalg.norm(out.velocity, axis=1)
+        assert np.all((speed >= 120.0 - 1e-6) & (speed <= 250.0 + 1e-6))
