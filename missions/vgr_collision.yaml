@@ -8,8 +8,10 @@
 # - The manoeuvre is not described; ours is a cross-over: four UAVs in a 300 m line-abreast
 #   at 170 m/s (vehicle 1 leads), and at t = 20 s wingmen 2 (300 m right) and 4 (600 m
 #   right) swap sides of each other, 4 also dropping 0.0 m back, so their paths cross.
-# - Same point-mass fixed-wing limits as vgr_line_abreast.yaml. Health is 1 for all, so the
-#   fuzzy priority ties and the hierarchy (mission priority) decides: vehicle 4 avoids.
+# - Same point-mass fixed-wing limits as vgr_line_abreast.yaml. Health is 1 for all; at the
+#   conflict's onset 2 and 4 fly straight and level at 170 m/s, so their fuzzy values tie and
+#   the hierarchy (mission priority) decides: vehicle 4 avoids, and the law holds that
+#   decision until the conflict is over (docs/guidance/vgr.md, "latched").
 name: vgr_collision
 description: >
   VGR scenario 3: two wingmen of a 300 m line-abreast swap slots at 170 m/s; their paths
