@@ -7,7 +7,7 @@
 # Assumptions where the paper is silent (docs/guidance/vgr.md):
 # - The manoeuvre is not described; ours is a cross-over: four UAVs in a 300 m line-abreast
 #   at 170 m/s (vehicle 1 leads), and at t = 20 s wingmen 2 (300 m right) and 4 (600 m
-#   right) swap sides of each other, 4 also dropping 0.0 m back, so their paths cross.
+#   right) swap sides of each other, 4 also dropping 400 m back, so their paths cross.
 # - Same point-mass fixed-wing limits as vgr_line_abreast.yaml. Health is 1 for all; at the
 #   conflict's onset 2 and 4 fly straight and level at 170 m/s, so their fuzzy values tie and
 #   the hierarchy (mission priority) decides: vehicle 4 avoids, and the law holds that
