@@ -305,9 +305,9 @@ class Agent:
         from companion.mission.items import vehicle_items
 
         items = vehicle_items(self.mission, self.vid)
+        # an empty list uploads a count of 0, which clears what an earlier mission left behind
         for mtype, lst in ((0, items.mission), (1, items.fence), (2, items.rally)):
-            if lst or mtype == 0:
-                await mission_transfer.upload(self.vehicle, lst, mtype)
+            await mission_transfer.upload(self.vehicle, lst, mtype)
 
     async def _takeoff(self) -> None:
         alt = float(self.mission.takeoff_altitude)
