@@ -74,15 +74,15 @@ guidance:
   law: vgr
   rate_hz: 20.0
   params:
-    leader_speed: 170.0
-    v_min: 120.0
+    leader_speed: 170.0        # the paper's formation speed, m/s (leader flies the route)
+    v_min: 120.0               # speed limits the law plans with = dynamics below
     v_max: 250.0
-    psi_dot_max_deg: 10.0
-    gamma_max_deg: 20.0
-    k_ap: 1.2
-    k_gamma_ap: 1.5
+    psi_dot_max_deg: 10.0      # |psi_dot| <= psi_dot_max (the paper's constraint)
+    gamma_max_deg: 20.0        # flight-path angle limit
+    k_ap: 1.2                  # = dynamics.fixed_wing.k_psi (track rate realised exactly)
+    k_gamma_ap: 1.5            # = dynamics.fixed_wing.k_gamma
 dynamics:
-  fixed_wing:
+  fixed_wing:                  # point-mass FixedWingModel with jet-like limits (paper: F-15)
     v_min: 120.0
     v_max: 250.0
     a_min: -8.0
