@@ -114,105 +114,196 @@ EXPERIMENTS: list[Experiment] = [
 
 # Our reading of the differences, per mission stem, written after looking at the numbers.
 # Templates: ``{with[...]}``/``{without[...]}``/``{iapf[...]}``/``{apf[...]}`` are that run's
-# metrics, filled at generation time so the prose never drifts from the tables.
+# metrics and ``{x[...]}`` phrases derived from them (``_derived``), filled at generation time
+# so that no sentence can contradict the tables after a law changes.
 NOTES: dict[str, str] = {
     "vvf_overlap": (
         "Qualitatively as the paper: without avoidance the two followers meet (first below the "
-        "{without[collision_radius_m]:g} m collision radius at {without[first_collision_time_s]:.0f} s, "
-        "distance {without[final_min_separation_m]:.2g} m at the end; paper: 0 by ~130 s); with it "
-        "the minimum is {with[min_separation_m]:.0f} m at {with[min_separation_time_s]:.0f} s and "
-        "the pair settles at {with[final_min_separation_m]:.0f} m (paper: 61 m at 138 s, ~66 m). "
-        "Our collision comes later than the paper's because the followers close on the common slot "
-        "under the law's proportional traction and a first-order velocity loop, where the paper "
-        "integrates the commanded velocity directly (p += V dt); the printed constant-speed "
-        "traction cannot be used as is (paper-errata.md). The start is the right-angled V, not the "
-        "printed collinear start, which contradicts the paper's own distances. With avoidance the "
-        "followers cannot both hold the shared slot, so the formation error stays at "
-        "{with[formation_error_steady_m]:.0f} m by construction, not as a failure."
+        "{without[collision_radius_m]:g} m collision radius at "
+        "{without[first_collision_time_s]:.0f} s, distance {without[final_min_separation_m]:.2g} m "
+        "at the end; paper: 0 by ~130 s); with it the minimum is {with[min_separation_m]:.0f} m at "
+        "{with[min_separation_time_s]:.0f} s and the pair ends {with[final_min_separation_m]:.0f} m "
+        "apart (paper: 61 m at 138 s, settling near 66 m). Our collision comes {x[when]} than the "
+        "paper's: the followers close on the common slot under the law's proportional traction and "
+        "a first-order velocity loop, where the paper integrates the commanded velocity directly "
+        "(p += V dt); the printed constant-speed traction cannot be used as is (paper-errata.md). "
+        "The start is the right-angled V, not the printed collinear start, which contradicts the "
+        "paper's own distances. With avoidance the followers cannot both hold the shared slot, so "
+        "the formation error stays at {with[formation_error_steady_m]:.0f} m by construction."
     ),
     "vvf_line": (
         "Without avoidance follower 2 runs through the leader ({without[min_separation_m]:.2g} m at "
         "{without[min_separation_time_s]:.0f} s; paper: 0 at 210 s). The paper gives no command "
-        "time and a direct V-to-line switch would never bring the follower through the leader, so "
+        "time, and a direct V-to-line switch would never bring the follower through the leader, so "
         "the mission commands a column at 60 s and the line at 160 s: the collision time is ours, "
-        "not the paper's. With avoidance the leader-follower minimum is "
-        "{with[min_separation_m]:.0f} m at {with[min_separation_time_s]:.0f} s (paper: 43 m at "
-        "186 s): the follower swings round the leader's side under the guidance velocity before "
-        "the traction can press it deep into the leader's 80 m threat radius. The paper's smaller "
-        "figure would need a traction stronger against k4 than its printed values give "
-        "(docs/guidance/vvf.md)."
+        "not the paper's. With avoidance the closest approach is {with[min_separation_m]:.0f} m at "
+        "{with[min_separation_time_s]:.0f} s (paper: 43 m at 186 s); the law notes "
+        "(docs/guidance/vvf.md) explain why the follower keeps further from the leader than the "
+        "paper's figure."
     ),
     "vgr_line_abreast": (
         "The steady-state error ({with[formation_error_steady_m]:.2g} m RMS over the last 20 %) is "
-        "below the paper's 5 m, and the formation converges within the 15 m tolerance after "
-        "{with[convergence_time_s]:.0f} s from the dispersed starts. This does not mean our "
-        "controller beats the paper's: we fly a point-mass model with first-order loops and no "
-        "wind or turbulence, where the paper flies a nonlinear F-15 model. During the join two "
-        "wingmen pass {with[min_separation_m]:.0f} m apart at {with[min_separation_time_s]:.0f} s "
-        "(no collision at the 20 m radius); the paper reports no join-phase separation."
+        "{x[vs5]} the paper's 5 m, and every wingman is within the 15 m tolerance for good after "
+        "{with[convergence_time_s]:.0f} s from the dispersed starts. A small error is expected and "
+        "is no evidence of a better controller: we fly a point-mass model with first-order loops "
+        "and no wind or turbulence, where the paper flies a nonlinear F-15 model. The closest two "
+        "aircraft came was {with[min_separation_m]:.0f} m, at {with[min_separation_time_s]:.0f} s."
     ),
     "vgr_canyon": (
         "The shape change is measured from positions alone: at its narrowest the formation is "
         "{with[narrowest_shape][shape]} ({with[narrowest_shape][lateral_m]:.0f} m across, "
         "{with[narrowest_shape][longitudinal_m]:.0f} m long, at "
-        "{with[narrowest_shape][time_s]:.0f} s) and it re-forms to "
-        "{with[formation_error_final_m]:.2g} m final error; no wall is touched (minimum clearance "
-        "{with[min_obstacle_clearance_m]:.0f} m). The paper gives no canyon geometry; ours (two "
+        "{with[narrowest_shape][time_s]:.0f} s), and it ends {with[formation_error_final_m]:.2g} m "
+        "RMS from the original slots; the closest any aircraft came to a wall is "
+        "{with[min_obstacle_clearance_m]:.0f} m. The paper gives no canyon geometry; ours (two "
         "5 km walls 400 m apart) is in the mission header. The steady-state error here "
         "({with[formation_error_steady_m]:.2g} m) includes the last part of re-forming."
     ),
     "vgr_collision": (
-        "The outcome agrees: without the collision module the 150 m threshold is violated, with "
-        "it the separation stays above it ({with[min_separation_m]:.0f} m vs the paper's ~165 m). "
-        "Our unavoided minimum ({without[min_separation_m]:.0f} m) is well below the paper's "
-        "~110 m because the paper does not describe its 'aggressive manoeuvre'; ours is a cross-over "
-        "of two wingmen whose nominal paths really cross, so that number is set by our geometry, "
-        "not by the law."
+        "Threshold outcome: {x[threshold]}. With the module the minimum is "
+        "{with[min_separation_m]:.0f} m (paper: ~165 m). Our unavoided minimum "
+        "({without[min_separation_m]:.0f} m) is {x[vs110]} the paper's ~110 m; the paper does not "
+        "describe its 'aggressive manoeuvre', ours is a cross-over of two wingmen whose nominal "
+        "paths really cross, so that number is set by our geometry rather than by the law."
     ),
     "show_sphere_ring": (
-        "Zero collisions with avoidance; without it the expansion hits the stalled drone "
-        "({without[collisions]} collision, {without[min_separation_m]:.2f} m at "
-        "{without[min_separation_time_s]:.1f} s). The article is conceptual and gives no numbers "
-        "for this case, so the setup is entirely ours (mission header). Our closest approach with "
-        "avoidance, {with[min_separation_m]:.3f} m, is a hair inside d_min = 1 m although the "
-        "barrier is 'virtually impassable' in continuous time. It is the vehicles' lag, not the "
-        "control step: the PX4-like velocity loop (tau 0.35 s, 4 m/s² acceleration limit) cannot "
-        "follow the barrier's command at once. Measured once by hand: at 100 Hz control the "
-        "minimum is still 0.98 m, with near-ideal tracking (tau 0.01 s) it is 1.20 m > d_min. "
-        "Formation accuracy at the end: "
-        "{with[formation_error_final_m]:.1g} m RMS on the ring."
+        "{x[collisions]} The article is conceptual and gives no numbers for this case, so the setup "
+        "is entirely ours (mission header). {x[d_min]} Formation accuracy at the end: "
+        "{with[formation_error_final_m]:.1g} m RMS from the ring slots."
     ),
     "iapf_target": (
-        "The direction of both claims holds. Average (RMS) formation error: improved APF "
-        "{iapf[formation_error_rms_m]:.2f} m vs our traditional APF {apf[formation_error_rms_m]:.2f} m "
-        "(paper: ~30 % lower). Recovery: the improved APF comes back within the 0.5 m tolerance "
-        "after every obstacle detour (mean {iapf[mean_excursion_recovery_s]:.0f} s), while the "
-        "traditional APF never does (it keeps {apf[formation_error_steady_m]:.2f} m of steady "
-        "error), so 'recovery time halved' cannot be a ratio here. The paper defines neither the "
-        "traditional APF nor the obstacles, offsets or eta; ours are in the mission header and the "
-        "law notes (the baseline is law `apf` with its own defaults: the mission's Table 2 block "
-        "parameterises `iapf`). Without the loop force the baseline's leader stays in the local "
-        "minimum before the sphere on its path: its fleet ends "
-        "{apf[final_target_distance_m]:.0f} m from the target, so its formation error is that of "
-        "a formation holding still around a stuck leader. Not reproduced: 'ultimately stabilizing at the target' - after "
-        "{iapf[duration_s]:.0f} s the fleet's centre is still {iapf[final_target_distance_m]:.1f} m "
-        "from (19, 19, 19) and moving toward it."
+        "Average (RMS) formation error: improved APF {iapf[formation_error_rms_m]:.2f} m vs our "
+        "traditional APF {apf[formation_error_rms_m]:.2f} m, {x[reduction]} (paper: ~30 % lower). "
+        "{x[recovery]} The paper defines neither the traditional APF nor the obstacles, offsets or "
+        "eta; ours are in the mission header and the law notes (the baseline is law `apf` with "
+        "its own defaults: the mission's Table 2 block parameterises `iapf`). The baseline's fleet "
+        "ends {apf[final_target_distance_m]:.1f} m from the target{x[apf_stuck]}. {x[target]}"
     ),
     "hvk_same_start": (
-        "Arrival is synchronised ({with[arrival_time_spread_s]:.0f} s spread) at the planned "
-        "T_a, and lengths and speeds are within about 5 % of the paper's. Our threat field "
-        "and Voronoi graph are our own (the paper's map is not given), so the chosen paths can "
-        "only match in character; here the lead takes a longer candidate than the follower, as in "
-        "the paper, but it is the third shortest of its three rather than the second. Formation "
-        "metrics do not apply to this planner mission (no formation slots are flown)."
+        "Arrival is {x[sync]} at the planned T_a. {x[paths]} Our threat field and Voronoi graph "
+        "are our own (the paper's map is not given), so chosen paths can only match in character; "
+        "lengths and speeds are compared in the table. Formation metrics do not apply to this "
+        "planner mission (no formation slots are flown)."
     ),
     "hvk_different_start": (
-        "Both vehicles take their shortest candidate and arrive together "
-        "({with[arrival_time_spread_s]:.0f} s spread), as in the paper; lengths and speeds are "
-        "within about 5 %. The map is ours (docs/guidance/hvk.md). Formation metrics do not "
-        "apply to this planner mission."
+        "Arrival is {x[sync]} at the planned T_a. {x[paths]} The map is ours "
+        "(docs/guidance/hvk.md). Formation metrics do not apply to this planner mission."
     ),
 }
+
+_ORDINAL = {1: "shortest", 2: "second shortest", 3: "third shortest"}
+
+
+def _compare_word(ours: float, paper: float) -> str:
+    r = ours / paper
+    if r < 0.7:
+        return "well below"
+    if r < 0.9:
+        return "below"
+    if r <= 1.1:
+        return "close to"
+    return "above" if r <= 1.5 else "well above"
+
+
+def _plan_phrase(run: dict) -> str:
+    parts = []
+    for p in run.get("plan") or []:
+        lengths = list(p.get("candidate_lengths_km") or [])
+        k = int(p.get("path_index", -1))
+        if 0 <= k < len(lengths):
+            rank = sorted(lengths).index(lengths[k]) + 1
+            parts.append(f"vehicle {p['id']} flies its {_ORDINAL.get(rank, f'#{rank}')} candidate")
+    return ("By length, " + " and ".join(parts) + ".") if parts else ""
+
+
+def _derived(stem: str, runs: dict[str, dict]) -> dict[str, str]:
+    """Phrases whose wording depends on the numbers (so they cannot go stale)."""
+    w, wo = runs.get("with", {}), runs.get("without", {})
+    x: dict[str, str] = {}
+    if stem == "vvf_overlap" and wo.get("first_collision_time_s") is not None:
+        x["when"] = "later" if wo["first_collision_time_s"] > 130 else "earlier"
+    if stem == "vgr_line_abreast" and w.get("formation_error_steady_m") is not None:
+        x["vs5"] = "below" if w["formation_error_steady_m"] < 5.0 else "above"
+    if stem == "vgr_collision" and w and wo:
+        thr = 150.0
+        a = (wo.get("min_separation_m") or math.inf) < thr
+        b = (w.get("min_separation_m") or 0.0) >= thr
+        x["threshold"] = (
+            "agrees, violated without avoidance and kept with it"
+            if a and b
+            else f"differs, without avoidance {'violated' if a else 'kept'} and with it "
+            f"{'kept' if b else 'violated'}"
+        )
+        if wo.get("min_separation_m") is not None:
+            x["vs110"] = _compare_word(wo["min_separation_m"], 110.0)
+    if stem == "show_sphere_ring" and w:
+        c0, c1 = wo.get("collisions"), w.get("collisions")
+        if c0:
+            tail = (
+                f"; without it the expansion hits the stalled drone ({c0} collision(s), "
+                f"{wo['min_separation_m']:.2f} m at {wo['min_separation_time_s']:.1f} s)."
+            )
+        else:
+            tail = "; without it there is none either."
+        x["collisions"] = f"{c1} collision(s) with avoidance" + tail
+        ms = w.get("min_separation_m")
+        if ms is not None and ms < 1.0:
+            x["d_min"] = (
+                f"Our closest approach with avoidance, {ms:.3f} m, is a hair inside d_min = 1 m "
+                "although the barrier is 'virtually impassable' in continuous time. It is the "
+                "vehicles' lag, not the control step: the PX4-like velocity loop (tau 0.35 s, "
+                "4 m/s² acceleration limit) cannot follow the barrier's command at once (checked by "
+                "hand once: at 100 Hz control the minimum stayed 0.98 m; with near-ideal tracking, "
+                "tau 0.01 s, it was 1.20 m)."
+            )
+        elif ms is not None:
+            x["d_min"] = f"The closest approach with avoidance, {ms:.3f} m, respects d_min = 1 m."
+    if stem == "iapf_target":
+        a, b = runs.get("iapf", {}), runs.get("apf", {})
+        if a.get("formation_error_rms_m") and b.get("formation_error_rms_m"):
+            red = 1.0 - a["formation_error_rms_m"] / b["formation_error_rms_m"]
+            x["reduction"] = f"{abs(red):.0%} {'lower' if red > 0 else 'higher'}"
+        ra, rb = a.get("mean_excursion_recovery_s"), b.get("mean_excursion_recovery_s")
+        tol = a.get("formation_tolerance_m") or 0.0
+        if ra is not None and rb is None and b.get("excursions"):
+            x["recovery"] = (
+                f"Recovery: the improved APF comes back within the {tol:g} m tolerance after its "
+                f"detours (mean {ra:.0f} s); the traditional APF does not come back at all "
+                f"({b.get('formation_error_steady_m') or 0:.2f} m steady error), so the 'halved' "
+                "claim holds in direction but cannot be a ratio here."
+            )
+        elif ra is not None and rb is not None:
+            x["recovery"] = (
+                f"Mean recovery after a detour: {ra:.0f} s vs {rb:.0f} s (ratio {ra / rb:.2f}; "
+                "paper: 0.5)."
+            )
+        else:
+            x["recovery"] = "Recovery times could not be measured for both runs (see the table)."
+        dist = b.get("final_target_distance_m")
+        x["apf_stuck"] = (
+            " (without the loop force its leader stops in the local minimum before the sphere on "
+            "its path, so its formation error is that of a formation holding still)"
+            if dist is not None and dist > 5.0
+            else ""
+        )
+        d = a.get("final_target_distance_m")
+        if d is not None and d <= 1.0:
+            x["target"] = f"The improved APF's fleet ends {d:.1f} m from (19, 19, 19)."
+        elif d is not None:
+            x["target"] = (
+                "Not reproduced: 'ultimately stabilizing at the target': after "
+                f"{a.get('duration_s') or 0:.0f} s the improved APF's fleet centre is still "
+                f"{d:.1f} m from (19, 19, 19)."
+            )
+    if stem.startswith("hvk") and w:
+        spread = w.get("arrival_time_spread_s")
+        x["sync"] = (
+            f"synchronised ({spread:.0f} s spread)"
+            if spread is not None and spread <= 30
+            else f"not synchronised (spread {_fmt(spread)} s)"
+        )
+        x["paths"] = _plan_phrase(w)
+    return x
 
 
 def render_note(stem: str, runs: dict[str, dict]) -> str | None:
@@ -221,8 +312,8 @@ def render_note(stem: str, runs: dict[str, dict]) -> str | None:
     if template is None:
         return None
     try:
-        return template.format(**runs)
-    except (KeyError, TypeError, ValueError, IndexError):
+        return template.format(**runs, x=_derived(stem, runs))
+    except (KeyError, TypeError, ValueError, IndexError, ZeroDivisionError):
         return (
             "_The commentary for this experiment refers to numbers this run did not produce "
             "(a run failed or a metric is missing); see the tables above._"
