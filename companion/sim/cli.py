@@ -38,6 +38,7 @@ ROWS: list[tuple[str, str, str]] = [
     ("energy proxy ∫|a|² (m²/s³)", "total_energy_proxy", "{:.1f}"),
     ("duration (s)", "duration_s", "{:.1f}"),
     ("speed (x real time)", "realtime_factor", "{:.0f}"),
+    ("  per CPU second", "realtime_factor_cpu", "{:.0f}"),
 ]
 
 
