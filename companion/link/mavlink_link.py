@@ -239,7 +239,7 @@ class MavLink:
             raw = bytes(msg.get_msgbuf())
             for hook in self._raw_hooks:
                 hook(raw, "rx", src)
-        if msg.id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
+        if msg.get_msgId() == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             self._on_heartbeat(s, msg, now)
         for fn in self._handlers.get(src, ()):
             fn(msg)
