@@ -24,15 +24,15 @@ vehicles:          # id = MAVLink system id (PX4 SITL instance i has id i+1)
     start: [0.0, 0.0, 0.0]   # on the ground at the origin
   - id: 2
     priority: 2.0
-    start: [-6.0, 6.0, 0.0]  # behind and to the right: its wedge slot
+    start: [-8.0, 8.0, 0.0]  # behind and to the right: its wedge slot
   - id: 3
     priority: 1.0
-    start: [-6.0, -6.0, 0.0] # behind and to the left
+    start: [-8.0, -8.0, 0.0] # behind and to the left
 
 formation:
   leader: 1                  # vehicle 1 flies the route; the others keep their slots
-  shape: wedge               # slots 6 m back and 6 m to each side of the leader
-  spacing: 6.0
+  shape: wedge               # slots 8 m back and 8 m to each side of the leader
+  spacing: 8.0
   topology: bidirectional_leader_follower
   changes:
     # once the leader has passed waypoint 0 the followers trade sides: both cross behind the
@@ -40,8 +40,8 @@ formation:
     - at_waypoint: 0
       shape: custom
       offsets:
-        2: [-6.0, -6.0, 0.0]   # vehicle 2 goes left
-        3: [-6.0, 6.0, 0.0]    # vehicle 3 goes right
+        2: [-8.0, -8.0, 0.0]   # vehicle 2 goes left
+        3: [-8.0, 8.0, 0.0]    # vehicle 3 goes right
 
 route:
   speed: 4.0                 # m/s cruise (a follower needs spare speed to catch up: max is 12)
@@ -65,9 +65,9 @@ guidance:
     s1: 10.0                 # m: the leader brakes onto a waypoint inside this
     sm: 30.0                 # m: waypoint detection distance
     d_tmax: 5.0              # m: follower traction saturates beyond this slot error
-    r_max: 8.0               # m: threat radius, avoidance acts inside it
-    b1: 2.0                  # m: warning radius between drones
-    b2: 2.0                  # m: warning radius around the leader
+    r_max: 10.0              # m: threat radius, avoidance acts inside it
+    b1: 3.0                  # m: warning radius between drones
+    b2: 3.0                  # m: warning radius around the leader
 
 safety:
   collision_radius: 1.0      # closer than this counts as a collision

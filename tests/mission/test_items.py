@@ -47,14 +47,15 @@ def test_follower_waypoints_are_route_moved_by_slot_in_heading() -> None:
         if vid == 1:  # the leader flies the route itself
             for g, r in zip(got, route, strict=True):
                 assert np.allclose(g, r, atol=0.02)
-    # vehicle 2: wedge slot (-6 back, +6 right) arriving north at waypoints 0 and 1; after the
-    # change at waypoint 0 it takes the custom slot (-6, -6): at waypoint 2 the heading is east
+    # vehicle 2: wedge slot (-s back, +s right) arriving north at waypoints 0 and 1; after the
+    # change at waypoint 0 it takes the custom slot (-s, -s): at waypoint 2 the heading is east
+    sp = m.formation.spacing
     v2 = [ned_of(m, i) for i in mission_items(m, 2) if i.command == CMD_NAV_WAYPOINT]
-    assert np.allclose(v2[0], [24.0, 6.0, -10.0], atol=0.02)
-    assert np.allclose(v2[1], [74.0, -6.0, -10.0], atol=0.02)
-    expect = body_to_world(route[2], math.pi / 2, np.array([[-6.0, -6.0, 0.0]]))[0]
+    assert np.allclose(v2[0], [30.0 - sp, sp, -10.0], atol=0.02)
+    assert np.allclose(v2[1], [80.0 - sp, -sp, -10.0], atol=0.02)
+    expect = body_to_world(route[2], math.pi / 2, np.array([[-sp, -sp, 0.0]]))[0]
     assert np.allclose(v2[2], expect, atol=0.02)
-    assert np.allclose(v2[2], [86.0, 24.0, -10.0], atol=0.02)
+    assert np.allclose(v2[2], [80.0 + sp, 30.0 - sp, -10.0], atol=0.02)
 
 
 def test_item_structure_and_frames() -> None:
