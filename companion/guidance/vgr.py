@@ -92,6 +92,7 @@ class VGRParams(LawParams):
     avoid_speed: float = 30.0  # m/s the avoider slows by at full strength (other not behind)
     avoid_turn_rate_deg: float = 10.0  # deg/s, full Delta u_psi
     avoid_gamma_deg: float = 10.0  # deg, full Delta gamma
+    avoid_vsep: float = 200.0  # m above/below the other the avoider holds (0: off)
     avoid_side_rule: Literal["slot", "align", "miss"] = "slot"
     latch_decisions: bool = True  # hold who-avoids / which side per conflict (docs)
     latch_release: float = 0.5  # release a conflict below this fraction of risk_threshold
@@ -153,6 +154,7 @@ class VGRParams(LawParams):
         "avoid_speed",
         "avoid_turn_rate_deg",
         "avoid_gamma_deg",
+        "avoid_vsep",
         "tie_tolerance",
         "latch_release",
         "morph_clearance",
@@ -362,9 +364,13 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_gamma = np.zeros(m)
         prio_value = np.full(m, np.nan)
         d_speed = np.zeros(m)
+        alt_target = np.full(m, np.nan)
         if p.avoidance and p.collision_avoidance and state.n > 1:
             self._avoid(state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma,
-                        prio_value, d_speed, slots)  # fmt: skip
+                        prio_value, d_speed, slots, alt_target)  # fmt: skip
+            tgt = np.isfinite(alt_target)
+            if np.any(tgt):
+                gamma_d[tgt] = self._climb(alt_target[tgt] + pos[idx[tgt], 2])
             v_d = np.clip(v_d + d_speed, *self._speed_bounds(state))
 
         # superposition with precedence: the nominal command is clipped to the headroom the
@@ -474,7 +480,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     def _avoid(
         self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed,
-        slots=None,
+        slots=None, alt_target=None,
     ):  # fmt: skip
         p = self.params
         pos = np.asarray(state.pos, dtype=float)
@@ -561,6 +567,17 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_speed -= s_slow * p.avoid_speed
         d_gamma += np.where(weight > 0, s_max * gam_full * vert_sum / wsafe, 0.0)
         avoiding[oi[a]] = True
+        if p.avoid_vsep > 0 and alt_target is not None:
+            # hold a vertical offset from the other while the (latched) conflict lasts, so a
+            # wingman whose slot is across another's lane can pass over or under it instead
+            # of being pushed back by its own altitude hold
+            held = i_avoids & (u > p.risk_threshold * p.latch_release) & (oi >= 0)
+            if np.any(held):
+                q = np.flatnonzero(held)
+                q = q[np.lexsort((u[q], oi[q]))]
+                last = np.r_[oi[q][1:] != oi[q][:-1], True]
+                q = q[last]
+                alt_target[oi[q]] = -pos[j[q], 2] + vs[q] * p.avoid_vsep
         # each row's own fuzzy value in its riskiest pair (diagnostics)
         have = np.flatnonzero(oi >= 0)
         if len(have):

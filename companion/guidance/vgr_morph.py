@@ -6,6 +6,7 @@ d_avoid whose lane is clear; a conflict check against the slots already placed (
 priority first) rejects offsets closer than ``min_separation`` to another slot, and then a
 longitudinal adjustment d_long (steps of ``long_step`` backwards) is added. Among the clear,
 conflict-free candidates the least disruptive one wins: cost |d_avoid| + long_weight*|d_long|.
+Slots side by side keep their original lateral order (no crossing of lanes to get there).
 A corridor narrower than ``min_separation`` therefore turns line-abreast into line-astern;
 once every lane is clear again the cost-0 original slots win and the formation re-forms.
 """
@@ -143,6 +144,12 @@ def morph_formation(
             d = np.hypot(fwd - new[other, 0], right - new[other, 1])
             dz = abs(off[row, 2] - new[other, 2])
             ok &= np.hypot(d, dz) >= s.min_separation
+            # side by side with a placed slot: keep the original lateral order, so no two
+            # wingmen have to cross each other's lane to reach their new slots
+            order = np.sign(off[row, 1] - off[other, 1])
+            abreast = np.abs(fwd - new[other, 0]) < s.min_separation
+            if order != 0:
+                ok &= ~abreast | (np.sign(right - new[other, 1]) == order)
         if not np.any(ok):
             feasible[row] = False
             placed.append(int(row))
