@@ -41,10 +41,10 @@ def _mode_time(p: Probe, custom: int, since: float, sysid: int = 1) -> float | N
 def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
     """Vehicle 1: NaN takeoff -> AUTO.TAKEOFF -> Hold at MIS_TAKEOFF_ALT -> land ->
     'Disarmed by landing' COM_DISARM_LAND after 'Landing detected'. Meanwhile vehicle 2
-    is armed on the ground and must auto-disarm after COM_DISARM_PRFLT (~11.8 s measured)."""
+    is armed on the ground and must auto-disarm after COM_DISARM_PRFLT (set to 5 s; PX4 took 11.8 s for 10 s)."""
     base = port_block(2)
     with (
-        fleet_in_thread(2, base) as ft,
+        fleet_in_thread(2, base, vehicle_params={1: {"COM_DISARM_PRFLT": 5.0}}) as ft,
         Probe(ft.config.offboard_peer_base) as p,
         Probe(ft.config.offboard_peer_base + 1) as p2,
     ):
@@ -72,7 +72,9 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
         ess = p.wait("EXTENDED_SYS_STATE", since=hold[0], timeout=1.0)[1]
         assert ess.landed_state == M.MAV_LANDED_STATE_IN_AIR
         t_hold = hold[0] - t0
-        # land
+        # land (a faster descent than the 0.7 m/s default keeps the test short)
+        p.conn.mav.param_set_send(1, 1, b"MPC_LAND_SPEED", 2.0, 9)
+        assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0)
         t1 = time.monotonic()
         acks = p.command(M.MAV_CMD_NAV_LAND, *([NAN] * 7), count=2, wait=0.5)
         assert [a.result for a in acks] == [ACC], "LAND is ACKed once"
@@ -99,7 +101,8 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
             f"takeoff detected {t_detect - t0:.2f} s, Hold {hold[0] - t0:.2f} s, "
             f"land->disarm {t_disarm - t_landed:.2f} s, preflight disarm {t_off2:.2f} s"
         )
-        assert 9.5 <= t_off2 <= 13.0, f"preflight disarm after {t_off2:.1f} s (PX4 ~11.8 s)"
+        # PX4: 11.8 s for the 10 s default, i.e. COM_DISARM_PRFLT plus up to ~2 s
+        assert 4.8 <= t_off2 <= 7.5, f"preflight disarm after {t_off2:.1f} s (COM_DISARM_PRFLT 5)"
         # takeoff to 2.5 m reaches Hold at ~7 s on PX4 SIH (section 9)
         assert 4.5 <= t_hold <= 9.5, f"Hold after {t_hold:.1f} s"
 

@@ -56,8 +56,8 @@ CAPS = (
 @pytest.fixture
 def vehicle(port_block):
     """One vehicle and a probe on its onboard peer port (heartbeat already heard)."""
-    base = port_block(2)
-    with fleet_in_thread(2, base) as ft, Probe(ft.config.offboard_peer_base) as p:
+    base = port_block(1)
+    with fleet_in_thread(1, base) as ft, Probe(ft.config.offboard_peer_base) as p:
         p.heartbeat()
         yield ft, p
 

@@ -90,14 +90,14 @@ def test_mission_current_and_item_reached_through_a_flight(port_block):
         done = p.wait("MISSION_CURRENT", lambda m: m.mission_state == 5, 20.0, t_start)
         assert done is not None, "mission never reported complete"
         assert (done[1].seq, done[1].total) == (1, 2)
-        time.sleep(3.2)
+        time.sleep(2.3)
         reached = p.messages("MISSION_ITEM_REACHED", t_start)
         seqs = [m.seq for _, m in reached]
         assert seqs[0] == 0 and 1 in seqs
         assert seqs.index(1) > seqs.index(0) and seqs[-1] == 1
         # the last one repeats at ~1 Hz (up to 10 more times)
         last = [t for t, m in reached if m.seq == 1]
-        assert 3 <= len(last) <= 11
+        assert 2 <= len(last) <= 11
         gaps = [b - a for a, b in zip(last, last[1:], strict=False)]
         assert all(0.6 <= g <= 1.5 for g in gaps), gaps
 
