@@ -83,6 +83,11 @@ def test_morphed_slots_are_clear_and_conflict_free(half_width, centre_shift):
     d = np.linalg.norm(off[:, None, :] - off[None, :, :], axis=2)
     np.fill_diagonal(d, np.inf)
     assert d.min() >= S.min_separation - 1e-6
+    # side-by-side slots keep their original lateral order: nobody crosses a lane
+    for a in range(4):
+        for b in range(4):
+            if a != b and abs(off[a, 0] - off[b, 0]) < S.min_separation:
+                assert np.sign(off[a, 1] - off[b, 1]) == np.sign(ABREAST[a, 1] - ABREAST[b, 1])
     x_lo = ABREAST[:, 0].min() - S.behind - S.long_step * S.max_long_steps
     x_hi = ABREAST[:, 0].max() + S.lookahead
     lanes = lane_clear(REF, 0.0, off[:, 1], 0.0, x_lo, x_hi, obs, S.clearance, S.sample_step)
