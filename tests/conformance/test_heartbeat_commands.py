@@ -319,3 +319,16 @@ def test_parameters_persist_across_a_reboot(vehicle):
     p.conn.mav.param_request_read_send(1, 1, b"NAV_DLL_ACT", -1)
     got = p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0, t1)
     assert got is not None and int_of(got[1].param_value) == 2
+
+
+@pytest.mark.parametrize("mode", ["MISSION", "POSCTL", "ALTCTL", "MANUAL"])
+def test_armed_mode_gate_rejects_modes_that_cannot_run(vehicle, mode):
+    """Section 3 mode gate: while armed only a mode that can run is taken. MISSION needs a
+    mission; the manual modes need RC/manual control, which the mock has not (it refuses
+    to *arm* in them for that reason, so it must not switch into them armed either)."""
+    _, p = vehicle
+    assert [a.result for a in p.arm()] == [ACC]
+    main, sub = MODES[mode][:2]
+    acks = p.set_mode(main, sub)
+    assert [a.result for a in acks] == [ACC, TMP], f"armed switch to {mode}"
+    assert _requested_heartbeat(p).custom_mode == MODES["HOLD"][2]
