@@ -628,3 +628,47 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "vs": np.concatenate([mem["vs"][keep_old], av_vs[new]])[first],
         }
         return i_av, side, vs
+
+
+# reference speed the defaults are sized for (the paper's 170 m/s formation)
+DEFAULT_SPEED = 170.0
+
+
+def params_for_speed(cruise_speed: float, **overrides) -> dict:
+    """VGR parameters rescaled from the paper's 170 m/s to another cruise speed.
+
+    Distances scale with speed and gains per metre inversely, so every time constant, intercept
+    angle and turn rate stays what it is at 170 m/s (a 15 m/s plane gets a 44 m route distance,
+    a 13 m protected zone, v 10.6..22 m/s). ``overrides`` win. For QGC-imported plans and small
+    fixed-wing UAVs whose missions do not set the law's parameters.
+    """
+    if not (cruise_speed > 0 and math.isfinite(cruise_speed)):
+        raise ValueError(f"params_for_speed: cruise_speed must be > 0 m/s, got {cruise_speed}")
+    d = VGRParams()
+    f = cruise_speed / DEFAULT_SPEED
+    out = {
+        "delta": d.delta * f,
+        "inner_ellipse": (d.inner_ellipse[0] * f, d.inner_ellipse[1] * f),
+        "outer_ellipse": (d.outer_ellipse[0] * f, d.outer_ellipse[1] * f),
+        "v_min": d.v_min * f,
+        "v_max": d.v_max * f,
+        "k_path": d.k_path / f,
+        "cross_track_sat": d.cross_track_sat * f,
+        "k_h": d.k_h / f,
+        "k_d": d.k_d / f**2,
+        "risk_range": d.risk_range * f,
+        "parallel_miss": d.parallel_miss * f,
+        "protect_radius": d.protect_radius * f,
+        "avoid_speed": d.avoid_speed * f,
+        "avoid_vsep": d.avoid_vsep * f,
+        "morph_clearance": d.morph_clearance * f,
+        "morph_min_separation": d.morph_min_separation * f,
+        "morph_lookahead": d.morph_lookahead * f,
+        "morph_behind": d.morph_behind * f,
+        "morph_lateral_range": d.morph_lateral_range * f,
+        "morph_lateral_step": d.morph_lateral_step * f,
+        "morph_long_step": d.morph_long_step * f,
+    }
+    out.update(overrides)
+    VGRParams(**out)  # validate now: a bad override fails here, naming the field
+    return out

@@ -227,3 +227,20 @@ def test_printed_options_run(params):
         assert np.all(np.isfinite(out.velocity))
         speed = np.linalg.norm(out.velocity, axis=1)
         assert np.all((speed >= 120.0 - 1e-6) & (speed <= 250.0 + 1e-6))
+
+
+def test_params_for_speed_rescales_distances_and_gains():
+    from companion.guidance.vgr import params_for_speed
+
+    p = params_for_speed(17.0)
+    assert p["delta"] == pytest.approx(50.0)
+    assert p["v_min"] == pytest.approx(12.0) and p["v_max"] == pytest.approx(25.0)
+    assert p["k_path"] * 17.0 == pytest.approx(0.0015 * 170.0)  # same lateral dynamics
+    assert p["protect_radius"] == pytest.approx(15.0)
+    law = make_law("vgr", p)
+    assert law.params.outer_ellipse == pytest.approx((200.0, 60.0))
+    assert params_for_speed(17.0, leader_speed=17.0)["leader_speed"] == 17.0
+    with pytest.raises(ValueError, match="cruise_speed"):
+        params_for_speed(0.0)
+    with pytest.raises(ValueError, match="v_min"):
+        params_for_speed(17.0, v_min=30.0)

@@ -86,3 +86,25 @@ def test_canyon_morphs_to_line_astern_and_reforms():
 def test_canyon_without_avoidance_hits_the_walls():
     m = run("vgr_canyon", avoidance=False, duration=110.0).metrics
     assert m["obstacle_violations"] > 0
+
+
+def test_small_plane_line_abreast_with_rescaled_parameters():
+    """The same join at 17 m/s and 30 m spacing with ``params_for_speed``: it still holds."""
+    from companion.guidance.vgr import params_for_speed
+
+    f = 0.1
+    m = load_mission(MISSIONS / "vgr_line_abreast.yaml").model_copy(deep=True)
+    for v in m.vehicles:
+        v.start = (v.start[0] * f, v.start[1] * f, 100.0 + (v.start[2] - 3000.0) * f)
+        v.start_speed = 17.0
+    m.formation.spacing = 30.0
+    for w in m.route.waypoints[:1]:
+        w.pos = (w.pos[0] * f, w.pos[1] * f, 100.0)
+    m.route.waypoints = m.route.waypoints[:1]
+    m.guidance.params = params_for_speed(17.0, leader_speed=17.0)
+    m.dynamics = {"fixed_wing": {"v_min": 11.0, "v_max": 26.0, "psi_dot_max": 0.17453}}
+    m.safety.collision_radius, m.safety.warning_radius, m.safety.min_separation = 2.0, 15.0, 25.0
+    m.takeoff_altitude = 100.0
+    r = simulate(m, dt=DT, duration=110.0)
+    assert r.metrics["collisions"] == 0 and r.metrics["min_separation_m"] >= 15.0
+    assert wingman_error(r)[-100:].max() < 1.0
