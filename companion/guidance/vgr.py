@@ -214,7 +214,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
     Params = VGRParams
 
     def reset(self) -> None:
-        self._last_t: float | None = None
         # per vehicle id (sorted): last time, track and track rate
         self._track: dict[str, np.ndarray] = {
             "id": np.zeros(0, dtype=np.int64),
@@ -398,7 +397,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "d_avoid": np.zeros(m) if morph is None else morph.d_avoid[idx],
             "d_long": np.zeros(m) if morph is None else morph.d_long[idx],
         }
-        self._last_t = state.t
         return GuidanceOutput(velocity=v_cmd, info=info)
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
