@@ -24,7 +24,8 @@ from companion.geodesy import GeoOrigin
 from .modes import FlightMode
 
 if TYPE_CHECKING:
-    from .vehicle import Command, MockVehicle
+    from .control import Command
+    from .vehicle import MockVehicle
 
 log = logging.getLogger(__name__)
 
@@ -193,7 +194,8 @@ def _refresh_fence(v: MockVehicle) -> None:
 
 def control(v: MockVehicle, now: float) -> Command:
     """Fly the executor's current target (hold until it has given one)."""
-    from .vehicle import FIXED_WING, Command
+    from .control import Command
+    from .telemetry import FIXED_WING
 
     target = getattr(v, "_mission_target", None)
     if target is None:
