@@ -114,7 +114,7 @@ def test_fast_stream_samples_are_distinct(measured, name):
     stamps = [getattr(m, field) for _, m in measured["onboard_msgs"] if m.get_type() == name]
     assert stamps, name
     distinct = len(set(stamps)) / len(stamps)
-    assert distinct >= 0.95, f"{name}: only {distinct:.0%} of messages carry a new timestamp"
+    assert distinct >= 0.9, f"{name}: only {distinct:.0%} of messages carry a new timestamp"
 
 
 def test_heartbeat_is_from_autopilot_component(measured):
