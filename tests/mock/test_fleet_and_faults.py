@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import math
 import random
 import statistics
@@ -159,8 +160,6 @@ async def test_offboard_failsafe_fires_on_silent_agent_over_lossy_link(port_bloc
         v.set_mode(FlightMode.TAKEOFF, fleet.now())
         await wait_until(lambda: v.mode == FlightMode.HOLD and v.in_air, 10.0, "takeoff")
         # an agent streaming setpoints at 20 Hz through the lossy link, then going silent
-        import asyncio
-
         loop = asyncio.get_running_loop()
         transport, _ = await loop.create_datagram_endpoint(
             asyncio.DatagramProtocol, local_addr=("127.0.0.1", fleet.config.offboard_peer_base)
@@ -263,3 +262,22 @@ async def test_port_in_use_is_a_clear_error_and_nothing_is_left_bound(port_block
         with pytest.raises(FleetBindError, match=rf"UDP 127.0.0.1:{base + 2} for vehicle 0"):
             await other.start()
     assert ports_free(base, 2)
+
+
+async def test_fixed_wing_fleet_batch_physics_climbs_out_and_loiters(port_block):
+    base = port_block(2)
+    params = {"MIS_TAKEOFF_ALT": 8.0, "NAV_LOITER_RAD": 30.0}
+    async with running_fleet(2, base, airframe="fixed_wing", params=params, spacing=50.0) as fleet:
+        for v in fleet.vehicles:
+            assert v.mav_type == M.MAV_TYPE_FIXED_WING
+            assert v.arm(fleet.now())[0]
+            v.set_mode(FlightMode.TAKEOFF, fleet.now())
+        await wait_until(
+            lambda: all(v.mode == FlightMode.HOLD for v in fleet.vehicles), 8.0, "climb-out"
+        )
+        await asyncio.sleep(1.5)
+        for v in fleet.vehicles:
+            assert v.altitude >= 7.0 and v.in_air
+            speed = math.hypot(*v.velocity_ned[:2])
+            assert speed >= float(v.params["FW_AIRSPD_MIN"]) - 0.5  # never hovers
+        assert math.dist(fleet.vehicles[0].position_ned, fleet.vehicles[1].position_ned) > 20.0
