@@ -134,20 +134,6 @@ def test_unknown_item_command_aborts_upload_with_unsupported(port_block):
         assert got is not None and got[1].count == 0
 
 
-def _param_list(p: Probe, timeout: float = 4.0) -> list:
-    t0 = time.monotonic()
-    p.conn.mav.param_request_list_send(1, 1)
-    last_n, quiet_since = 0, time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        n = len(p.messages("PARAM_VALUE", t0))
-        if n != last_n:
-            last_n, quiet_since = n, time.monotonic()
-        elif n and time.monotonic() - quiet_since > 0.4:
-            break
-        time.sleep(0.02)
-    return [m for _, m in p.messages("PARAM_VALUE", t0)]
-
-
 # name: (PX4 type, default) from sections 6 and 9
 DEFAULTS = {
     "COM_OF_LOSS_T": (M.MAV_PARAM_TYPE_REAL32, 1.0),
