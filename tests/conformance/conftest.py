@@ -6,7 +6,7 @@ import pytest
 
 from sitl_mock.testing import PortAllocator
 
-# tests/conformance owns UDP ports 25000-25999 (team port plan); 25500-25503 is also the
+# tests/conformance owns UDP ports 25000-25999 (team port plan); 25980-25983 is the
 # default of the manual mavproxy_check script, so run that one on its own
 _ALLOC = PortAllocator(25000, 25900)  # 25900-25999: module fixtures
 
