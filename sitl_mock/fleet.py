@@ -173,7 +173,7 @@ class MockFleet:
         self.overruns = 0
         self._file_params: dict[str, float | int] = {}
         self._mc_model = MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)
-        self._fw_model: FixedWingModel | None = None
+        self._fw_models: dict[tuple, FixedWingModel] = {}
 
     # ------------------------------------------------------------------ lifecycle
     async def __aenter__(self) -> MockFleet:
@@ -250,11 +250,6 @@ class MockFleet:
         ]
         for v, fs in zip(self.vehicles, self.faults, strict=True):
             v.gps_noise_std = fs.config.gps_noise_m
-        if c.airframe in ("fixed_wing", "fixedwing", "fw", "plane"):
-            p = self.vehicles[0].params
-            self._fw_model = FixedWingModel(
-                v_min=float(p["FW_AIRSPD_MIN"]), v_max=float(p["FW_AIRSPD_MAX"])
-            )
         for i in range(c.vehicles):
             for link, port in (
                 (ONBOARD_LINK, c.offboard_bind_base + i),
@@ -438,20 +433,28 @@ class MockFleet:
             self._flush_link(i, ONBOARD_LINK)
             self._flush_link(i, GCS_LINK)
 
+    def _model_for(self, v: MockVehicle) -> tuple[object, MulticopterModel | FixedWingModel]:
+        """Batch group and model: one for multicopters (limits are applied per vehicle in
+        its controller), one per distinct FW_AIRSPD_MIN/MAX pair for fixed wings."""
+        if v.airframe != FIXED_WING:
+            return "mc", self._mc_model
+        key = ("fw", v.p("FW_AIRSPD_MIN"), v.p("FW_AIRSPD_MAX"))
+        model = self._fw_models.get(key)
+        if model is None:
+            model = FixedWingModel(v_min=float(key[1]), v_max=float(key[2]))
+            self._fw_models[key] = model
+        return key, model
+
     def _physics(self, active: list[tuple[int, MockVehicle]], now: float, dt: float) -> None:
-        groups: dict[bool, list[tuple[MockVehicle, object]]] = {False: [], True: []}
+        groups: dict[object, tuple[object, list[tuple[MockVehicle, object]]]] = {}
         for _, v in active:
             cmd = v.control(now)
             if cmd.frozen:
                 v.freeze()
                 continue
-            groups[v.airframe == FIXED_WING].append((v, cmd))
-        for is_fw, items in groups.items():
-            if not items:
-                continue
-            model = self._fw_model if is_fw else self._mc_model
-            if model is None:
-                continue
+            key, model = self._model_for(v)
+            groups.setdefault(key, (model, []))[1].append((v, cmd))
+        for model, items in groups.values():
             n = len(items)
             rows = [v.state_row() for v, _ in items]
             state = KinematicState(

@@ -281,3 +281,16 @@ async def test_fixed_wing_fleet_batch_physics_climbs_out_and_loiters(port_block)
             speed = math.hypot(*v.velocity_ned[:2])
             assert speed >= float(v.params["FW_AIRSPD_MIN"]) - 0.5  # never hovers
         assert math.dist(fleet.vehicles[0].position_ned, fleet.vehicles[1].position_ned) > 20.0
+
+
+def test_fixed_wing_airspeed_params_are_per_vehicle_in_the_batch():
+    fleet = MockFleet(FleetConfig(vehicles=2, airframe="fixed_wing"))
+    from sitl_mock.vehicle import MockVehicle, VehicleConfig
+
+    a = MockVehicle(VehicleConfig(sysid=1, airframe="fixed_wing"), 0.0)
+    b = MockVehicle(
+        VehicleConfig(sysid=2, airframe="fixed_wing", params={"FW_AIRSPD_MIN": 14.0}), 0.0
+    )
+    (ka, ma), (kb, mb) = fleet._model_for(a), fleet._model_for(b)
+    assert ka != kb and ma.v_min == 10.0 and mb.v_min == 14.0
+    assert fleet._model_for(a)[1] is ma  # cached
