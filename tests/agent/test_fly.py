@@ -1,4 +1,4 @@
-"""End to end on the mock fleet over real UDP (ports 22300-22699).
+"""End to end on the mock fleet over real UDP (ports 22300-22699, see ports.py).
 
 To keep the suite short the independent flights run concurrently in one event loop, each
 with its own fleet, agents and ports.
@@ -18,6 +18,7 @@ from companion.mission.loader import load_mission
 from companion.vehicle import Vehicle
 from sitl_mock.faults import FaultConfig
 from sitl_mock.fleet import FleetConfig, MockFleet
+from tests.agent.ports import block
 
 MISSION = Path(__file__).with_name("quick_line.yaml")
 
@@ -25,22 +26,23 @@ MISSION = Path(__file__).with_name("quick_line.yaml")
 FAST_LANDING = {"MPC_LAND_SPEED": 1.5, "COM_DISARM_LAND": 1.0}  # shorter tests, same logic
 
 
-def opts(k: int, **kw) -> FlyOptions:
+def opts(**kw) -> FlyOptions:
+    p = block()
     return FlyOptions(
         fleet_params=FAST_LANDING,
-        connect_base=22300 + 10 * k,
-        fleet_bind_base=22400 + 10 * k,
-        gcs_bind_base=22500 + 10 * k,
-        gcs_peer_port=22599 - k,
-        swarm_base=22600 + 10 * k,
+        connect_base=p.connect,
+        fleet_bind_base=p.fleet,
+        gcs_bind_base=p.gcs,
+        gcs_peer_port=p.gcs_peer,
+        swarm_base=p.swarm,
         **kw,
     )
 
 
 async def test_three_agents_fly_line_formation_clean_and_lossy(tmp_path) -> None:
     clean, lossy = await asyncio.gather(
-        fly(MISSION, opts(0, log_dir=tmp_path / "clean")),
-        fly(MISSION, opts(1, faults=FaultConfig(loss=0.2, latency_ms=100.0), seed=7)),
+        fly(MISSION, opts(log_dir=tmp_path / "clean")),
+        fly(MISSION, opts(faults=FaultConfig(loss=0.2, latency_ms=100.0), seed=7)),
     )
     warning = load_mission(MISSION).safety.warning_radius
     for report in (clean, lossy):
@@ -78,22 +80,23 @@ duration: 60.0
 """
 
 
-async def _solo(tmp_path: Path, k: int, action: str) -> dict:
-    path = tmp_path / f"solo{k}.yaml"
+async def _solo(tmp_path: Path, action: str) -> dict:
+    p = block()
+    path = tmp_path / f"solo_{action}.yaml"
     path.write_text(SOLO)
     mission = load_mission(path)
     fleet = MockFleet(
         FleetConfig(
             vehicles=1,
-            offboard_bind_base=22400 + 10 * k,
-            offboard_peer_base=22300 + 10 * k,
-            gcs_bind_base=22500 + 10 * k,
-            gcs_peer_port=22599 - k,
+            offboard_bind_base=p.fleet,
+            offboard_peer_base=p.connect,
+            gcs_bind_base=p.gcs,
+            gcs_peer_port=p.gcs_peer,
             home=mission.origin.geo(),
         )
     )
     await fleet.start()
-    link = await MavLink(f"udpin://127.0.0.1:{22300 + 10 * k}", sysid=1).start()
+    link = await MavLink(f"udpin://127.0.0.1:{p.connect}", sysid=1).start()
     gcs = None
     vehicle = Vehicle(link, 1)
     agent = Agent(mission, vehicle, config=AgentConfig(vehicle_id=1, upload=False))
@@ -117,9 +120,7 @@ async def _solo(tmp_path: Path, k: int, action: str) -> dict:
             out["failsafe"] = mock.failsafe
         else:
             # an operator switches to Hold from a ground station on the GCS link
-            gcs = await MavLink(
-                f"udpout://127.0.0.1:{22500 + 10 * k}", sysid=255, compid=190
-            ).start()
+            gcs = await MavLink(f"udpout://127.0.0.1:{p.gcs}", sysid=255, compid=190).start()
             g = Vehicle(gcs, 1)
             await g.wait_connected(5.0)
             await g.set_mode("hold")
@@ -142,18 +143,19 @@ async def _solo(tmp_path: Path, k: int, action: str) -> dict:
     return out
 
 
-async def _cli_sigterm(tmp_path: Path, k: int) -> dict:
+async def _cli_sigterm(tmp_path: Path) -> dict:
     """``companion run`` as its own process; SIGTERM mid-flight -> Hold and a clean exit."""
+    p = block()
     path = tmp_path / "solo_cli.yaml"
     path.write_text(SOLO)
     mission = load_mission(path)
     fleet = MockFleet(
         FleetConfig(
             vehicles=1,
-            offboard_bind_base=22400 + 10 * k,
-            offboard_peer_base=22300 + 10 * k,
-            gcs_bind_base=22500 + 10 * k,
-            gcs_peer_port=22599 - k,
+            offboard_bind_base=p.fleet,
+            offboard_peer_base=p.connect,
+            gcs_bind_base=p.gcs,
+            gcs_peer_port=p.gcs_peer,
             home=mission.origin.geo(),
         )
     )
@@ -161,7 +163,7 @@ async def _cli_sigterm(tmp_path: Path, k: int) -> dict:
     logs = tmp_path / "cli_logs"
     proc = await asyncio.create_subprocess_exec(
         sys.executable, "-m", "companion.cli", "run", "--connect",
-        f"udpin://127.0.0.1:{22300 + 10 * k}", "--mission", str(path), "--vehicle", "1",
+        f"udpin://127.0.0.1:{p.connect}", "--mission", str(path), "--vehicle", "1",
         "--no-upload", "--log-dir", str(logs),
         stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT,
     )  # fmt: skip
@@ -194,7 +196,7 @@ async def _cli_sigterm(tmp_path: Path, k: int) -> dict:
 
 async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path) -> None:
     killed, operator, cli = await asyncio.gather(
-        _solo(tmp_path, 2, "kill"), _solo(tmp_path, 3, "operator"), _cli_sigterm(tmp_path, 4)
+        _solo(tmp_path, "kill"), _solo(tmp_path, "operator"), _cli_sigterm(tmp_path)
     )
     assert cli["rc"] == 0, cli["text"]
     assert "vehicle 1: signal" in cli["text"]

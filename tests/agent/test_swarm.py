@@ -11,6 +11,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from companion.agent.swarm import ROLE_LEADER, LocalSwarm, SwarmBus, SwarmState
 from companion.clock import ManualClock
 from companion.geodesy import DEFAULT_HOME
+from tests.agent.ports import free_port
 
 
 class Listener(asyncio.DatagramProtocol):
@@ -28,11 +29,12 @@ class Listener(asyncio.DatagramProtocol):
 async def test_two_agents_exchange_state_and_ground_station_sees_it() -> None:
     loop = asyncio.get_running_loop()
     gcs = Listener()
-    gtr, _ = await loop.create_datagram_endpoint(lambda: gcs, local_addr=("127.0.0.1", 22703))
-    a = await SwarmBus(1, DEFAULT_HOME, port=22701, host="127.0.0.1",
-                       peers=[("127.0.0.1", 22702), ("127.0.0.1", 22703)], rate_hz=20).start()  # fmt: skip
+    pa, pb, pg = (free_port(22700, 22799) for _ in range(3))
+    gtr, _ = await loop.create_datagram_endpoint(lambda: gcs, local_addr=("127.0.0.1", pg))
+    a = await SwarmBus(1, DEFAULT_HOME, port=pa, host="127.0.0.1",
+                       peers=[("127.0.0.1", pb), ("127.0.0.1", pg)], rate_hz=20).start()  # fmt: skip
     b = await SwarmBus(
-        2, DEFAULT_HOME, port=22702, host="127.0.0.1", peers=[("127.0.0.1", 22701)]
+        2, DEFAULT_HOME, port=pb, host="127.0.0.1", peers=[("127.0.0.1", pa)]
     ).start()
     try:
         a.publish(SwarmState(1, np.array([10.0, -5.0, -12.0]), np.array([1.0, 2.0, -0.5]),
@@ -65,7 +67,15 @@ async def test_two_agents_exchange_state_and_ground_station_sees_it() -> None:
 
 async def test_publish_is_rate_limited() -> None:
     clock = ManualClock()
-    bus = SwarmBus(3, DEFAULT_HOME, port=22704, host="127.0.0.1", peers=[], clock=clock, rate_hz=10)
+    bus = SwarmBus(
+        3,
+        DEFAULT_HOME,
+        port=free_port(22700, 22799),
+        host="127.0.0.1",
+        peers=[],
+        clock=clock,
+        rate_hz=10,
+    )
     await bus.start()
     try:
         for _ in range(10):

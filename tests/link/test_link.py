@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from companion.clock import ManualClock
 from companion.link import MavLink, MemoryTransport, TlogWriter
 from companion.link.transports import SerialTransport, TcpTransport, UdpTransport
+from tests.agent.ports import free_port
 
 
 class Peer(asyncio.DatagramProtocol):
@@ -56,16 +57,17 @@ async def until(cond, timeout: float = 3.0) -> None:
 
 
 async def test_udpin_routes_by_sysid_and_counts_garbage() -> None:
-    link = await MavLink("udpin://127.0.0.1:22001", sysid=200, heartbeat_hz=0).start()
+    port = free_port(22000, 22099)
+    link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=200, heartbeat_hz=0).start()
     a, b = await peer(1), await peer(2)
     try:
         got: dict[int, list] = {1: [], 2: []}
         link.add_handler(lambda m: got[1].append(m), sysid=1)
         link.add_handler(lambda m: got[2].append(m), sysid=2)
-        a.heartbeat(22001)
-        b.heartbeat(22001)
-        a.raw(b"\x00garbage\xfd\x09\xff\xff" * 4, 22001)
-        a.heartbeat(22001)
+        a.heartbeat(port)
+        b.heartbeat(port)
+        a.raw(b"\x00garbage\xfd\x09\xff\xff" * 4, port)
+        a.heartbeat(port)
         await until(lambda: len(got[1]) >= 2 and len(got[2]) >= 1)
         assert link.stats.rx_bad >= 1
         assert link.alive(1) and link.alive(2)
@@ -84,7 +86,7 @@ async def test_udpin_routes_by_sysid_and_counts_garbage() -> None:
 
 
 async def test_udpin_uses_small_datagram_buffer() -> None:
-    t = UdpTransport("in", "127.0.0.1", 22002)
+    t = UdpTransport("in", "127.0.0.1", free_port(22000, 22099))
     await t.open()
     try:
         inner = t._transport
@@ -95,9 +97,10 @@ async def test_udpin_uses_small_datagram_buffer() -> None:
 
 
 async def test_heartbeat_out_and_link_loss_detection() -> None:
-    p = await peer(7, 22003)
+    port = free_port(22000, 22099)
+    p = await peer(7, port)
     link = await MavLink(
-        "udpout://127.0.0.1:22003", sysid=7, heartbeat_hz=5.0, link_timeout_s=0.6
+        f"udpout://127.0.0.1:{port}", sysid=7, heartbeat_hz=5.0, link_timeout_s=0.6
     ).start()
     events: list[tuple[int, bool]] = []
     link.on_link_change(lambda s, up: events.append((s, up)))
@@ -121,7 +124,7 @@ async def test_heartbeat_out_and_link_loss_detection() -> None:
 
 
 async def test_wait_heartbeat_times_out_with_clear_message() -> None:
-    link = await MavLink("udpin://127.0.0.1:22004", heartbeat_hz=0).start()
+    link = await MavLink(f"udpin://127.0.0.1:{free_port(22000, 22099)}", heartbeat_hz=0).start()
     try:
         with pytest.raises(TimeoutError, match="sysid 9"):
             await link.wait_heartbeat(9, timeout=0.2)
@@ -167,8 +170,8 @@ async def test_tcp_reconnects_after_server_drops() -> None:
         await writer.drain()
         await reader.read(100)
 
-    server = await asyncio.start_server(serve, "127.0.0.1", 22005)
-    t = TcpTransport("127.0.0.1", 22005, reconnect_s=0.1)
+    server = await asyncio.start_server(serve, "127.0.0.1", 0)  # TCP: any free port
+    t = TcpTransport("127.0.0.1", server.sockets[0].getsockname()[1], reconnect_s=0.1)
     link = await MavLink(t, sysid=250, heartbeat_hz=0).start()
     try:
         await until(lambda: link.alive(3))

@@ -12,12 +12,13 @@ from companion.link import MavLink
 from companion.vehicle import CommandDenied, CommandTimeout, FlightMode, ParamError, Vehicle
 from companion.vehicle.modes import decode_custom_mode, encode_custom_mode, parse_mode
 from companion.vehicle.vehicle import int32_to_param_float, param_float_to_int32
+from tests.agent.ports import free_port
 from tests.vehicle.fake_px4 import FakePx4
 
 
 @pytest.fixture
-async def px4(request):
-    port = request.param if hasattr(request, "param") else 22101
+async def px4():
+    port = free_port(22100, 22119)
     fake = await FakePx4(port).start()
     link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
     v = Vehicle(link, 1)
@@ -184,7 +185,9 @@ async def test_keep_alive_stream_until_stopped(px4) -> None:
 
 
 async def test_wait_ready_names_what_is_missing() -> None:
-    link = await MavLink("udpout://127.0.0.1:22109", sysid=1, heartbeat_hz=0).start()
+    link = await MavLink(
+        f"udpout://127.0.0.1:{free_port(22100, 22119)}", sysid=1, heartbeat_hz=0
+    ).start()
     v = Vehicle(link, 1)
     try:
         with pytest.raises(TimeoutError, match="HEARTBEAT"):
