@@ -148,7 +148,9 @@ def _mavutil_upload(conn, items, timeout: float = 20.0, retry_s: float = 0.6) ->
     requests = 0
     while time.monotonic() < deadline:
         m = conn.recv_match(
-            type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], timeout=0.1
+            type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
+            timeout=0.1,
+            blocking=True,
         )
         if m is None:
             if time.monotonic() - last_sent > retry_s:  # our COUNT or the final ACK got lost
@@ -194,7 +196,7 @@ def test_mavutil_bad_items_get_px4_ack_codes():
             for bad, code in cases:
                 assert _mavutil_upload(conn, [bad, good[1]])[0] == code
             conn.mav.mission_count_send(1, 1, 600, 0)  # > 500 items
-            ack = conn.recv_match(type="MISSION_ACK", timeout=2)
+            ack = conn.recv_match(type="MISSION_ACK", timeout=2, blocking=True)
             assert ack is not None and ack.type == 4  # NO_SPACE
             stored = ft.call(lambda: ft.fleet.vehicle(1).mission.items(0))
             assert [it.command for it in stored] == [22, 16, 16]
@@ -301,7 +303,9 @@ def test_mavutil_float_mission_item_upload_and_download():
             deadline = time.monotonic() + 10
             while got_ack is None and time.monotonic() < deadline:
                 m = conn.recv_match(
-                    type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], timeout=1
+                    type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
+                    timeout=1,
+                    blocking=True,
                 )
                 if m is None:
                     continue
@@ -317,13 +321,13 @@ def test_mavutil_float_mission_item_upload_and_download():
             assert [(s.frame, s.command) for s in stored] == [(3, 16), (3, 16)]
             assert abs(stored[1].x - 473980000) <= 40 and abs(stored[1].y - 85460000) <= 40
             conn.mav.mission_request_list_send(1, 1, 0)
-            cnt = conn.recv_match(type="MISSION_COUNT", timeout=3)
+            cnt = conn.recv_match(type="MISSION_COUNT", timeout=3, blocking=True)
             assert cnt is not None and cnt.count == 2
             conn.mav.mission_request_send(1, 1, 0, 0)
-            first = conn.recv_match(type="MISSION_ITEM", timeout=3)
+            first = conn.recv_match(type="MISSION_ITEM", timeout=3, blocking=True)
             assert first is not None and first.seq == 0 and first.current == 1
             conn.mav.mission_request_send(1, 1, 1, 0)
-            item = conn.recv_match(type="MISSION_ITEM", timeout=3)
+            item = conn.recv_match(type="MISSION_ITEM", timeout=3, blocking=True)
             assert item is not None and item.seq == 1 and item.frame == 3
             assert abs(item.x - 47.398) < 1e-5 and abs(item.y - 8.546) < 1e-5 and item.z == 12.0
             conn.mav.mission_ack_send(1, 1, 0, 0)
