@@ -386,6 +386,7 @@ def _reboot(v, msg, link, now, p, frame, is_int) -> int:
         return DENIED
     v.ack(link, msg, msg.command, ACCEPTED)
     v.reboot_until = now + 2.0
+    v.reboot_flush = set(v.links)  # the ACK leaves before the vehicle goes silent
     return _NO_ACK
 
 
@@ -474,9 +475,8 @@ def mission_current_payload(v: MockVehicle, force: bool = False):
     ms = v.mission
     if ms is None:
         return None
-    count = len(ms.items(0))
-    if count == 0 and not force:
-        return None
+    # Streamed with or without a mission: PX4 publishes mission_result from boot, and
+    # reports "no mission" as seq 0 / total 65535 / state NO_MISSION (reference section 9).
     state = mission_state(v)
     msg = ms.mission_current_msg(state)
     return S_MISSION_CURRENT, S_MISSION_CURRENT.payload(

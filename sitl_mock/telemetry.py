@@ -160,16 +160,18 @@ class TelemetryMixin:
     def generate(
         self, msgid: int, now: float, force: bool = False
     ) -> tuple[MessageSpec, bytes] | None:
-        """Encoded payload for a stream message (cached within one tick: same content)."""
+        """Encoded payload for a stream message (cached per tick and sample time, so both
+        links share one encoding of the same sample)."""
+        key = (self._tick, now)
         cached = self._payload_cache.get(msgid)
-        if cached is not None and cached[0] == self._tick and not force:
+        if cached is not None and cached[0] == key and not force:
             return cached[1]  # type: ignore[return-value]
         gen = self._generators.get(msgid)
         if gen is None:
             return None
         self._force = force
         out = gen(now)
-        self._payload_cache[msgid] = (self._tick, out)  # type: ignore[assignment]
+        self._payload_cache[msgid] = (key, out)  # type: ignore[assignment]
         return out
 
     def _emit_streams(self, now: float) -> None:
@@ -177,12 +179,20 @@ class TelemetryMixin:
             return
         for lk in self.links.values():
             for msgid, count in lk.streams.due(now):
-                out = self.generate(msgid, now)
-                if out is None:
+                if count == 1:
+                    out = self.generate(msgid, now)
+                    if out is not None:
+                        lk.send_payload(*out)
                     continue
-                spec, payload = out
-                for _ in range(count):
-                    lk.send_payload(spec, payload)
+                # A stream faster than the physics tick (ATTITUDE at 100 Hz on 50 Hz physics)
+                # sends each message as its own sample, time-stamped at its slot in the tick,
+                # as PX4 emits a stream per estimator update, never the same sample twice.
+                interval = lk.streams.streams[msgid].interval
+                for k in range(count - 1, -1, -1):
+                    out = self.generate(msgid, now - k * interval)
+                    if out is None:
+                        break
+                    lk.send_payload(*out)
 
     def _boot_ms(self, now: float) -> int:
         return int((now - self.boot_time) * 1000) & 0xFFFFFFFF

@@ -67,6 +67,15 @@ from .telemetry import (  # noqa: F401  (CAPABILITIES, PX4_VERSION, S_MISSION_CU
     param_value_payload,
 )
 
+MANUAL_CONTROL_MODES = frozenset(
+    {
+        FlightMode.MANUAL,
+        FlightMode.ALTCTL,
+        FlightMode.POSCTL,
+        FlightMode.STABILIZED,
+        FlightMode.ACRO,
+    }
+)
 log = logging.getLogger(__name__)
 M = mavlink2
 
@@ -183,12 +192,13 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self._statustext_id = 0
         self._ping_seq = 0
         self._tick = 0
-        self._payload_cache: dict[int, tuple[int, bytes | None]] = {}
+        self._payload_cache: dict[int, tuple[tuple[int, float], bytes | None]] = {}
         self._last_update = now
         self.gps_offset = [0.0, 0.0, 0.0]  # injected GPS error (faults), fleet frame m
         self.gps_noise_std = 0.0
         self.silent = False  # freeze fault: the vehicle sends nothing
         self.reboot_until: float | None = None
+        self.reboot_flush: set[str] = set()  # links still to send what was queued before reboot
 
         self.links: dict[str, VehicleLink] = {
             ONBOARD_LINK: VehicleLink(
@@ -298,6 +308,10 @@ class MockVehicle(ControlMixin, TelemetryMixin):
     def drain(self, link: str) -> list[bytes]:
         """Datagrams waiting on ``link`` (empty while frozen/rebooting)."""
         lk = self.links[link]
+        if self.reboot_until is not None and link in self.reboot_flush:
+            # the reboot command's ACK (queued before the reboot began) still goes out
+            self.reboot_flush.discard(link)
+            return [] if self.silent else lk.drain()
         if self.silent or self.reboot_until is not None:
             lk.discard()
             return []
@@ -575,7 +589,9 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             return self.offboard_signal_ok(now)
         if mode == FlightMode.MISSION:
             return self.mission is not None and self.mission.has_valid_mission
-        return True
+        # manual-control modes require RC / a joystick (PX4's mode requirements); the mock has
+        # none, so an armed switch into them is refused like arming in them is
+        return mode not in MANUAL_CONTROL_MODES
 
     # ------------------------------------------------------------------ arming
     def arm(self, now: float) -> tuple[bool, str]:
@@ -597,13 +613,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             return False, "Arming denied: offboard signal lost"
         if self.mode == FlightMode.MISSION and not self.can_run(FlightMode.MISSION, now):
             return False, "Arming denied: no valid mission"
-        if self.mode in (
-            FlightMode.MANUAL,
-            FlightMode.ALTCTL,
-            FlightMode.POSCTL,
-            FlightMode.STABILIZED,
-            FlightMode.ACRO,
-        ):  # these need RC / a joystick, which the mock does not have
+        if self.mode in MANUAL_CONTROL_MODES:  # these need RC / a joystick; the mock has none
             return False, "Arming denied: manual control lost"
         self.armed = True
         self.armed_at = now
