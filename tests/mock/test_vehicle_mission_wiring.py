@@ -30,10 +30,13 @@ def _mission(h: VehicleHarness) -> list[MissionItem]:
 FAST = {"MPC_Z_VEL_MAX_DN": 3.0, "MPC_Z_V_AUTO_DN": 3.0, "MPC_LAND_SPEED": 2.0}
 
 
-def test_mission_current_only_with_a_mission_then_states_progress():
+def test_mission_current_no_mission_form_then_states_progress():
     h = VehicleHarness(params=FAST)
     h.advance(2.1)
-    assert h.messages("MISSION_CURRENT") == []  # no mission: not streamed
+    # no mission: streamed at 1 Hz as PX4 does, seq 0 / total 65535 / state NO_MISSION
+    none = h.messages("MISSION_CURRENT")
+    assert len(none) >= 2
+    assert all((m.seq, m.total, m.mission_state) == (0, 65535, 1) for m in none)
     h.v.mission.store(0, _mission(h))
     h.advance(1.1)
     mc = h.messages("MISSION_CURRENT")[-1]
