@@ -220,11 +220,16 @@ class ControlMixin:
             return _clamp(self.speed_override, self.p("FW_AIRSPD_MIN"), self.p("FW_AIRSPD_MAX"))
         return self.p("FW_AIRSPD_TRIM")
 
-    def _fw_goto(self, target: tuple[float, float, float]) -> tuple[float, float, float]:
-        """Fly towards a point, loiter around it once within the loiter radius."""
+    def _fw_goto(
+        self, target: tuple[float, float, float], loiter_near: bool = True
+    ) -> tuple[float, float, float]:
+        """Fly towards a point; with ``loiter_near`` (a hold / reposition point) circle it once
+        within the loiter radius. Mission waypoints pass ``loiter_near=False``: their
+        acceptance radius (~ the turn radius) is far inside the loiter radius, so the
+        aircraft must fly at the point itself, as PX4's mission navigation does."""
         dx, dy = target[0] - self.pos[0], target[1] - self.pos[1]
         d = math.hypot(dx, dy)
-        if d < self.p("NAV_LOITER_RAD") * 1.2:
+        if d < 1e-6 or (loiter_near and d < self.p("NAV_LOITER_RAD") * 1.2):
             return self._fw_loiter(target)
         s = self._fw_speed()
         vz = _clamp(

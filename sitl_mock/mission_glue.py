@@ -217,7 +217,7 @@ def control(v: MockVehicle, now: float) -> Command:
         if action == "takeoff" and v.landed:
             s = v._fw_speed()
             return Command((s * math.cos(v.yaw), s * math.sin(v.yaw), -v.p("FW_T_CLMB_MAX")))
-        return Command(v._fw_goto(target))
+        return Command(v._fw_goto(target, loiter_near=False))
     up, down = v.p("MPC_Z_V_AUTO_UP"), v.p("MPC_Z_V_AUTO_DN")
     cruise = speed if speed is not None and speed > 0 else v._cruise()
     if action == "land":

@@ -11,6 +11,7 @@ import math
 from pymavlink.dialects.v20 import common as M
 
 from companion.vehicle.mission_item import MissionItem
+from sitl_mock.modes import FlightMode
 from sitl_mock.testing import VehicleHarness
 
 NAN = float("nan")
@@ -81,3 +82,25 @@ def test_multicopter_mission_with_speed_jump_and_rtl_item():
     assert math.hypot(h.v.pos[0], h.v.pos[1]) < 1.5  # and landed at home
     states = [m.mission_state for m in h.messages("MISSION_CURRENT")]
     assert 3 in states and states[-1] == 5
+
+
+def test_fixed_wing_mission_flies_and_loiters_over_home_after_rtl():
+    h = VehicleHarness(airframe="fixed_wing", params={"RTL_RETURN_ALT": 40.0})
+    items = [
+        MissionItem(0, 6, 22, 1, 1, 0, 0, 0, NAN, *at(h, 300, 0), 30.0),
+        MissionItem(1, 6, 16, 0, 1, 0, 0, 0, NAN, *at(h, 500, 300), 40.0),
+        MissionItem(2, 6, 16, 0, 1, 0, 0, 0, NAN, *at(h, 100, 400), 40.0),
+        MissionItem(3, 2, 20, 0, 1, 0, 0, 0, 0),
+    ]
+    assert upload(h, items) == M.MAV_MISSION_ACCEPTED
+    acks = h.command(M.MAV_CMD_MISSION_START, 0, 3)
+    assert acks[-1].result == M.MAV_RESULT_ACCEPTED
+    ex = lambda: h.v.mission_executor  # noqa: E731
+    assert h.advance(400, until=lambda: ex() is not None and ex().state == 5)
+    reached = list(dict.fromkeys(m.seq for m in h.messages("MISSION_ITEM_REACHED")))
+    assert reached == [0, 1, 2, 3]
+    assert h.v.armed and not h.v.landed and h.v.mode == FlightMode.MISSION
+    # it keeps circling home: stays within a few loiter radii and airborne
+    h.advance(30)
+    assert math.hypot(h.v.pos[0], h.v.pos[1]) < 3 * 80.0
+    assert -h.v.pos[2] > 20.0
