@@ -171,8 +171,22 @@ async def run(cfg: FleetConfig, duration: float | None) -> None:
             pass
 
 
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """'--start -6,6' -> '--start=-6,6': argparse would take '-6,6' for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for a in it:
+        if a in ("--start", "--home"):
+            nxt = next(it, None)
+            out.append(a if nxt is None else f"{a}={nxt}")
+        else:
+            out.append(a)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(_join_negative_values(argv))
     logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s: %(message)s")
     cfg = config_from_args(args)
     try:
