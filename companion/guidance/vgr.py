@@ -45,6 +45,11 @@ Pair = tuple[float, float]
 _CODE = np.int64(1 << 31)  # pair code = lower id * _CODE + higher id
 
 
+def _clip(x, lo, hi):
+    """np.clip via the bare ufuncs: np.clip's wrapper dominates on one agent's few rows."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 class VGRParams(LawParams):
     """Parameters of the VGR law. The paper prints no numbers except 300 m spacing, 170 m/s
     and the 150 m safety distance; the defaults here are ours, sized for those (see docs)."""
@@ -239,6 +244,17 @@ class VirtualGuidanceRoute(GuidanceLaw):
         """Per-row track rate (rad/s) by finite differences, remembered by vehicle id."""
         ids = np.asarray(state.ids, dtype=np.int64)
         mem = self._track
+        if len(ids) == len(mem["id"]) and np.array_equal(ids, mem["id"]):
+            # steady case (same fleet, same order): every row is known at k = row, so skip
+            # the id lookup; the same update as below, in place
+            dt = state.t - mem["t"]
+            fresh = dt > 0
+            raw = np.asarray(wrap_pi(track - mem["track"])) / np.where(fresh, dt, 1.0)
+            rates = np.where(fresh, raw, mem["rate"])
+            mem["t"][fresh] = state.t
+            mem["track"][fresh] = track[fresh]
+            mem["rate"][fresh] = rates[fresh]
+            return rates
         k = np.searchsorted(mem["id"], ids)
         k_ok = np.minimum(k, max(len(mem["id"]) - 1, 0))
         known = (k < len(mem["id"])) & (mem["id"][k_ok] == ids) if len(mem["id"]) else k < 0
@@ -318,7 +334,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
         track = np.arctan2(vel[:, 1], vel[:, 0])
-        speed = np.linalg.norm(vel, axis=1)
+        speed = np.sqrt((vel * vel).sum(axis=1))  # linalg.norm costs more on few rows
         rates = self._update_rates(state, track)
         omega = self._ref_turn_rate(state)
         psi_max = math.radians(p.psi_dot_max_deg)
@@ -370,15 +386,15 @@ class VirtualGuidanceRoute(GuidanceLaw):
             tgt = np.isfinite(alt_target)
             if np.any(tgt):
                 gamma_d[tgt] = self._climb(alt_target[tgt] + pos[idx[tgt], 2])
-            v_d = np.clip(v_d + d_speed, *self._speed_bounds(state))
+            v_d = _clip(v_d + d_speed, *self._speed_bounds(state))
 
         # superposition with precedence: the nominal command is clipped to the headroom the
         # avoidance correction leaves inside the rate / angle limits
         u_room = np.maximum(psi_max - np.abs(d_upsi), 0.0)
-        u_total = np.clip(np.clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
+        u_total = _clip(_clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
         if p.climb_law == "angle":
             g_room = np.maximum(gamma_max - np.abs(d_gamma), 0.0)
-            g_total = np.clip(np.clip(gamma_d, -g_room, g_room) + d_gamma, -gamma_max, gamma_max)
+            g_total = _clip(_clip(gamma_d, -g_room, g_room) + d_gamma, -gamma_max, gamma_max)
         else:  # printed: u_gamma is a flight-path-angle rate, realised by the autopilot gain
             horiz = np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-9)
             gamma_now = np.arctan2(-vel[idx, 2], horiz)
@@ -401,6 +417,10 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params
+        if len(rw) == 1 and p.blend == "linear":
+            self._wingman_one(state, int(rw[0]), int(w[0]), slots, track, speed, omega,
+                              v_d, u_psi, gamma_d, dk_out)  # fmt: skip
+            return
         psi_l = float(state.ref_yaw)
         pos = np.asarray(state.pos, dtype=float)
         pxy = pos[rw, :2]
@@ -431,10 +451,69 @@ class VirtualGuidanceRoute(GuidanceLaw):
             v_ref = np.full(len(rw), float(np.linalg.norm(ref_vel)))
         vd = speed_command(v_ref, e_long, speed[rw], track[rw], psi_r, p.k1, p.k2)
         alt_err = -(slots[rw, 2] - pos[rw, 2])  # desired altitude - altitude
-        v_d[w] = np.clip(vd, *self._speed_bounds(state))
+        v_d[w] = _clip(vd, *self._speed_bounds(state))
         u_psi[w] = u
         gamma_d[w] = self._climb(alt_err)
         dk_out[w] = dk
+
+    def _wingman_one(self, state, row, k, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
+        """``_wingmen`` for one row (an agent's own) in ``math`` scalars, the same formulas as
+        ``blend_dk`` / ``guidance_route`` / ``route_errors`` / ``speed_command``: numpy calls
+        on 1-element arrays cost more than the arithmetic (~150 us of overhead per row)."""
+        p = self.params
+        psi_l = float(state.ref_yaw)
+        c, s = math.cos(psi_l), math.sin(psi_l)
+        px, py, pz = (float(x) for x in state.pos[row])
+        sx, sy, sz = (float(x) for x in slots[row])
+        ex, ey = sx - px, sy - py
+        e_long = ex * c + ey * s
+        e_lat = ex * -s + ey * c
+        # blend_dk: 1 inside the inner ellipse, 0 outside the outer, linear along the ray
+        e = math.hypot(e_long, e_lat)
+        if e > 1e-12:
+            (ai, bi), (ao, bo) = p.inner_ellipse, p.outer_ellipse
+            r_in = e / math.sqrt((e_long / ai) ** 2 + (e_lat / bi) ** 2)
+            r_out = e / math.sqrt((e_long / ao) ** 2 + (e_lat / bo) ** 2)
+            dk = min(max((r_out - e) / max(r_out - r_in, 1e-12), 0.0), 1.0)
+        else:
+            dk = 1.0
+        # guidance_route
+        ux, uy = (c, s) if p.route_direction == "heading" else (-s, c)
+        bx, by = px + dk * (sx - px), py + dk * (sy - py)
+        if p.route_form == "printed":
+            g1x, g1y = bx + p.delta * ux, by + p.delta * uy
+            g2x, g2y = g1x + p.delta * ux, g1y + p.delta * uy
+        else:
+            lead = max((px - sx) * ux + (py - sy) * uy, 0.0)
+            g1x, g1y = bx, by
+            g2x, g2y = sx + (p.delta + lead) * ux, sy + (p.delta + lead) * uy
+        # route_errors
+        trk = float(track[row])
+        dx, dy = g2x - g1x, g2y - g1y
+        psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else psi_l
+        e_ct = (g1x - px) * -math.sin(psi_r) + (g1y - py) * math.cos(psi_r)
+        e_head = (psi_r - trk + math.pi) % (2.0 * math.pi) - math.pi
+        if p.cross_track_sat > 0:
+            e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
+        u = p.k_path * e_ct + p.k_head * e_head
+        if p.turn_feedforward:
+            u = u + dk * omega
+        rvx, rvy, rvz = (float(x) for x in state.ref_vel)
+        if p.speed_feedforward == "slot":
+            ax, ay = sx - float(state.ref_pos[0]), sy - float(state.ref_pos[1])
+            v_ref = math.hypot(math.hypot(rvx + omega * -ay, rvy + omega * ax), rvz)
+        else:
+            v_ref = math.sqrt(rvx * rvx + rvy * rvy + rvz * rvz)
+        vd = v_ref + p.k1 * e_long + p.k2 * (v_ref - float(speed[row]) * math.cos(trk - psi_r))
+        lo, hi = self._speed_bounds(state)
+        v_d[k] = min(max(vd, lo), hi)
+        u_psi[k] = u
+        g = p.k_h * -(sz - pz)
+        if p.climb_law == "angle":
+            g_max = math.radians(p.gamma_max_deg)
+            g = min(max(g, -g_max), g_max)
+        gamma_d[k] = g
+        dk_out[k] = dk
 
     def _speed_bounds(self, state: FormationState) -> tuple[float, float]:
         """The paper's v_min..v_max for fixed-wing; a multicopter may hover (0..max_speed)."""
@@ -447,34 +526,51 @@ class VirtualGuidanceRoute(GuidanceLaw):
         p = self.params
         g = p.k_h * alt_err
         if p.climb_law == "angle":
-            return np.clip(g, -math.radians(p.gamma_max_deg), math.radians(p.gamma_max_deg))
+            return _clip(g, -math.radians(p.gamma_max_deg), math.radians(p.gamma_max_deg))
         return g
 
     def _leader(self, state, k, track, speed, v_d, u_psi, gamma_d) -> None:
-        """A real leader flies its route: path following on the segment to its waypoint."""
+        """A real leader flies its route: path following on the segment to its waypoint.
+
+        One row: scalar ``math`` arithmetic (same formulas as ``route_errors`` /
+        ``heading_rate_command`` / ``_climb``), since numpy calls on 1-element arrays cost
+        more than the arithmetic itself.
+        """
         p = self.params
         lr = state.leader
-        pos = np.asarray(state.pos[lr], dtype=float)
+        px, py, pz = (float(c) for c in state.pos[lr])
+        lo, hi = self._speed_bounds(state)
         v = p.leader_speed if p.leader_speed is not None else float(speed[lr])
-        v_d[k] = float(np.clip(v, *self._speed_bounds(state)))
+        v_d[k] = min(max(v, lo), hi)
         wp = state.waypoint
         if wp is None:
             return
-        wp = np.asarray(wp, dtype=float)
-        if self._leader_wp is None:
-            self._leader_wp = (pos.copy(), wp.copy())
-        elif not np.allclose(self._leader_wp[1], wp):
-            self._leader_wp = (self._leader_wp[1], wp.copy())
-        prev = self._leader_wp[0]
-        _, e_ct, e_head = route_errors(
-            pos[None, :2], track[lr : lr + 1], prev[None, :2], wp[None, :2], track[lr]
-        )
-        if np.hypot(*(wp[:2] - pos[:2])) < 1e-6:
-            e_ct, e_head = np.zeros(1), np.zeros(1)
-        u_psi[k] = float(
-            heading_rate_command(e_ct, e_head, p.k_path, p.k_head, p.cross_track_sat)[0]
-        )
-        gamma_d[k] = float(self._climb(np.array([pos[2] - wp[2]]))[0])
+        wx, wy, wz = (float(c) for c in wp)
+        mem = self._leader_wp
+        if mem is None:
+            self._leader_wp = (np.array([px, py, pz]), np.array([wx, wy, wz]))
+        elif not all(
+            abs(a - b) <= 1e-8 + 1e-5 * abs(b)
+            for a, b in zip(mem[1].tolist(), (wx, wy, wz), strict=True)
+        ):  # np.allclose(previous waypoint, wp)
+            self._leader_wp = (mem[1], np.array([wx, wy, wz]))
+        qx, qy = (float(c) for c in self._leader_wp[0][:2])
+        trk = float(track[lr])
+        if math.hypot(wx - px, wy - py) < 1e-6:
+            e_ct = e_head = 0.0
+        else:
+            dx, dy = wx - qx, wy - qy
+            psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else trk
+            e_ct = (qx - px) * -math.sin(psi_r) + (qy - py) * math.cos(psi_r)
+            e_head = (psi_r - trk + math.pi) % (2.0 * math.pi) - math.pi
+        if p.cross_track_sat > 0:
+            e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
+        u_psi[k] = p.k_path * e_ct + p.k_head * e_head
+        g = p.k_h * (pz - wz)
+        if p.climb_law == "angle":
+            g_max = math.radians(p.gamma_max_deg)
+            g = min(max(g, -g_max), g_max)
+        gamma_d[k] = g
 
     def _avoid(
         self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed,
@@ -492,11 +588,16 @@ class VirtualGuidanceRoute(GuidanceLaw):
             pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
             p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
         )  # fmt: skip
-        out_row = np.full(state.n, -1, dtype=int)
-        out_row[idx] = np.arange(len(idx))
-        oi = out_row[i]
-        np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
-        if not np.any(u > p.risk_threshold * p.latch_release):
+        if len(idx) == 1:
+            # one agent's row: every pair is its own (no row map, no ufunc.at scatter)
+            oi = np.zeros(len(i), dtype=int)
+            risk_max[0] = np.maximum(risk_max[0], u.max())
+        else:
+            out_row = np.full(state.n, -1, dtype=int)
+            out_row[idx] = np.arange(len(idx))
+            oi = out_row[i]
+            np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
+        if not (u > p.risk_threshold * p.latch_release).any():
             # fast path (steady formation flight): nothing to decide, forget old conflicts
             if len(self._conflicts["code"]):
                 self._latch(state, idx, i, j, u, u > 1, u, u, u, u)

@@ -18,10 +18,12 @@ default) it uses min(t_i, t_j) so both vehicles see the same number and agree wh
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+SCALAR_PAIRS = 24  # up to this many pairs conflict_times runs the scalar loop
 U_CAP = 1e9  # risk of an imminent co-located conflict (denominator ~ 0)
 T_MAX = 1e6  # s, times beyond this are "never"
 
@@ -52,38 +54,43 @@ def conflict_times(
     miss_radius: float = 0.0,
 ) -> ConflictTimes:
     """Times to the predicted conflict point for pairs (rows of (P, 3) arrays, NED)."""
+    # core ufuncs only (hypot/sqrt instead of linalg.norm, minimum/maximum instead of clip and
+    # nan_to_num): with one agent's ~10 pairs numpy's per-call overhead is the whole cost
     p_i, v_i, p_j, v_j = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (p_i, v_i, p_j, v_j))
+    if len(p_i) <= SCALAR_PAIRS and p_i.shape == v_i.shape == p_j.shape == v_j.shape:
+        return _conflict_times_scalar(
+            p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
+        )
     r = p_j - p_i
     w = v_j - v_i
-    closing = (r * w).sum(axis=1) < 0.0
+    rw = (r * w).sum(axis=1)
+    closing = rw < 0.0
     w2 = (w * w).sum(axis=1)
-    tau = np.where(w2 > 1e-12, -(r * w).sum(axis=1) / np.maximum(w2, 1e-12), 0.0)
+    tau = np.where(w2 > 1e-12, -rw / np.maximum(w2, 1e-12), 0.0)
     tau = np.maximum(tau, 0.0)
     miss = r + w * tau[:, None]
 
     rh, vih, vjh = r[:, :2], v_i[:, :2], v_j[:, :2]
     cr = _cross(vih, vjh)
-    si = np.linalg.norm(vih, axis=1)
-    sj = np.linalg.norm(vjh, axis=1)
+    si = np.hypot(vih[:, 0], vih[:, 1])
+    sj = np.hypot(vjh[:, 0], vjh[:, 1])
     crossing = np.abs(cr) > sin_parallel * si * sj
     safe_cr = np.where(crossing, cr, 1.0)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         t_i = np.where(crossing, _cross(rh, vjh) / safe_cr, tau)
         t_j = np.where(crossing, _cross(rh, vih) / safe_cr, tau)
-    t_i = np.nan_to_num(t_i, nan=T_MAX, posinf=T_MAX, neginf=-T_MAX)
-    t_j = np.nan_to_num(t_j, nan=T_MAX, posinf=T_MAX, neginf=-T_MAX)
-    t_i = np.clip(t_i, -T_MAX, T_MAX)  # nearly parallel crossings: far away, no overflow
-    t_j = np.clip(t_j, -T_MAX, T_MAX)
+    # NaN -> T_MAX, +-inf and nearly parallel crossings -> +-T_MAX (far away, no overflow)
+    t_i = np.where(np.isnan(t_i), T_MAX, np.minimum(np.maximum(t_i, -T_MAX), T_MAX))
+    t_j = np.where(np.isnan(t_j), T_MAX, np.minimum(np.maximum(t_j, -T_MAX), T_MAX))
     # parallel tracks: a conflict only if the closest approach is actually close
-    miss_h = np.linalg.norm(miss[:, :2], axis=1)
-    par_ok = miss_h <= parallel_miss
-    valid = closing & (t_i >= 0.0) & (t_j >= 0.0) & np.where(crossing, True, par_ok)
+    par_ok = np.hypot(miss[:, 0], miss[:, 1]) <= parallel_miss
+    valid = closing & (t_i >= 0.0) & (t_j >= 0.0) & (crossing | par_ok)
     if miss_radius > 0:
         # straight-line closest approach must come within miss_radius for a conflict
-        valid &= np.linalg.norm(miss, axis=1) < miss_radius
+        valid &= np.sqrt((miss * miss).sum(axis=1)) < miss_radius
     if protect_radius > 0:
         # inside the protected zone the conflict is now: t_i = t_j = 0 unless one is coming
-        inside = (np.linalg.norm(r, axis=1) < protect_radius) & ~valid
+        inside = (np.sqrt((r * r).sum(axis=1)) < protect_radius) & ~valid
         t_i = np.where(inside, 0.0, t_i)
         t_j = np.where(inside, 0.0, t_j)
         valid = valid | inside
@@ -91,6 +98,64 @@ def conflict_times(
     z_j = p_j[:, 2] + v_j[:, 2] * t_j
     d_z = np.abs(z_i - z_j)
     return ConflictTimes(t_i=t_i, t_j=t_j, d_z=d_z, valid=valid, miss=miss)
+
+
+def _conflict_times_scalar(
+    p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
+) -> ConflictTimes:
+    """``conflict_times`` pair by pair in ``math`` scalars, for one agent's few pairs.
+
+    The same formulas in the same operation order: a Python loop over ~10 pairs is cheaper
+    than the ~60 numpy calls of the vectorised form (each ~1 us of overhead on tiny arrays).
+    """
+    cols = ([], [], [], [])  # t_i, t_j, d_z, valid
+    miss = []
+    for (pix, piy, piz), (vix, viy, viz), (pjx, pjy, pjz), (vjx, vjy, vjz) in zip(
+        p_i.tolist(), v_i.tolist(), p_j.tolist(), v_j.tolist(), strict=True
+    ):
+        rx, ry, rz = pjx - pix, pjy - piy, pjz - piz
+        wx, wy, wz = vjx - vix, vjy - viy, vjz - viz
+        rw = rx * wx + ry * wy + rz * wz
+        w2 = wx * wx + wy * wy + wz * wz
+        tau = -rw / w2 if w2 > 1e-12 else 0.0
+        if tau < 0.0:  # np.maximum(tau, 0): NaN stays NaN
+            tau = 0.0
+        mx, my, mz = rx + wx * tau, ry + wy * tau, rz + wz * tau
+        cr = vix * vjy - viy * vjx
+        crossing = abs(cr) > sin_parallel * math.hypot(vix, viy) * math.hypot(vjx, vjy)
+        if crossing:
+            t_i = (rx * vjy - ry * vjx) / cr
+            t_j = (rx * viy - ry * vix) / cr
+        else:
+            t_i = t_j = tau
+        if not -T_MAX <= t_i <= T_MAX:  # NaN and beyond +-T_MAX (as the vectorised form)
+            t_i = -T_MAX if t_i < 0.0 else T_MAX
+        if not -T_MAX <= t_j <= T_MAX:
+            t_j = -T_MAX if t_j < 0.0 else T_MAX
+        valid = (
+            rw < 0.0
+            and t_i >= 0.0
+            and t_j >= 0.0
+            and (crossing or math.hypot(mx, my) <= parallel_miss)
+        )
+        if miss_radius > 0:
+            valid = valid and math.sqrt(mx * mx + my * my + mz * mz) < miss_radius
+        if protect_radius > 0 and not valid:
+            if math.sqrt(rx * rx + ry * ry + rz * rz) < protect_radius:
+                t_i = t_j = 0.0
+                valid = True
+        cols[0].append(t_i)
+        cols[1].append(t_j)
+        cols[2].append(abs((piz + viz * t_i) - (pjz + vjz * t_j)))
+        cols[3].append(valid)
+        miss.append((mx, my, mz))
+    return ConflictTimes(
+        t_i=np.array(cols[0], dtype=float),
+        t_j=np.array(cols[1], dtype=float),
+        d_z=np.array(cols[2], dtype=float),
+        valid=np.array(cols[3], dtype=bool),
+        miss=np.array(miss, dtype=float).reshape(-1, 3),
+    )
 
 
 def risk_from_times(

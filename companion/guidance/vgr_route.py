@@ -199,6 +199,9 @@ def velocity_from_commands(
     psi_c = np.asarray(track, dtype=float) + np.asarray(u_psi, dtype=float) / k_ap
     g = np.asarray(gamma, dtype=float)
     s = np.asarray(speed, dtype=float)
-    return np.stack(
-        [s * np.cos(g) * np.cos(psi_c), s * np.cos(g) * np.sin(psi_c), -s * np.sin(g)], axis=-1
-    )
+    sc = s * np.cos(g)
+    out = np.empty(np.broadcast_shapes(psi_c.shape, g.shape, s.shape) + (3,))
+    out[..., 0] = sc * np.cos(psi_c)  # filled in place: np.stack costs more on few rows
+    out[..., 1] = sc * np.sin(psi_c)
+    out[..., 2] = -s * np.sin(g)
+    return out
