@@ -580,10 +580,18 @@ class VirtualGuidanceRoute(GuidanceLaw):
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
         who = None if len(idx) == state.n else idx
-        pr = pairs_within(pos, p.risk_range, who)
-        if len(pr.i) == 0:
+        if len(idx) == 1:
+            # one agent's row: the dense branch of pairs_within inline (same j, same order)
+            d = pos[idx[0]] - pos
+            near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
+            near[idx[0]] = False
+            j = np.flatnonzero(near)
+            i = np.full(len(j), idx[0])
+        else:
+            pr = pairs_within(pos, p.risk_range, who)
+            i, j = pr.i, pr.j
+        if len(i) == 0:
             return
-        i, j = pr.i, pr.j
         u, ct = collision_risk(
             pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
             p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,

@@ -194,6 +194,19 @@ def collision_risk(
     ct = conflict_times(
         p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
     )
+    if risk_time not in ("min", "own"):
+        raise ValueError(f"risk_time must be 'min' or 'own', got {risk_time!r}")
+    if len(ct.t_i) <= SCALAR_PAIRS:
+        # few pairs: risk_from_times in scalars (the same formula), cheaper than ~15 ufuncs
+        cap = 1.0 / U_CAP
+        u = []
+        for ti, tj, dz, ok in zip(
+            ct.t_i.tolist(), ct.t_j.tolist(), ct.d_z.tolist(), ct.valid.tolist(), strict=True
+        ):
+            tf = min(ti, tj) if risk_time == "min" else ti
+            den = k_t * (tf * tf) + k_tij * ((ti - tj) * (ti - tj)) + k_d * (dz * dz)
+            u.append((1.0 / den if den > cap else U_CAP) if ok else 0.0)
+        return np.array(u, dtype=float), ct
     if risk_time == "min":
         t_first = np.minimum(ct.t_i, ct.t_j)
     elif risk_time == "own":
