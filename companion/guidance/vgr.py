@@ -390,6 +390,12 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
         # superposition with precedence: the nominal command is clipped to the headroom the
         # avoidance correction leaves inside the rate / angle limits
+        if m == 1 and p.climb_law == "angle":
+            v_cmd, u_total = self._one_command(
+                v_d, u_psi, gamma_d, d_upsi, d_gamma, float(track[idx[0]]), psi_max, gamma_max
+            )
+            return GuidanceOutput(velocity=v_cmd, info=self._info(dk_out, risk_max, avoiding,
+                                  prio_value, u_total, slots, idx, morph))  # fmt: skip
         u_room = np.maximum(psi_max - np.abs(d_upsi), 0.0)
         u_total = _clip(_clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
         if p.climb_law == "angle":
@@ -400,7 +406,28 @@ class VirtualGuidanceRoute(GuidanceLaw):
             gamma_now = np.arctan2(-vel[idx, 2], horiz)
             g_total = np.clip(gamma_now + (gamma_d + d_gamma) / p.k_gamma_ap, -gamma_max, gamma_max)
         v_cmd = velocity_from_commands(v_d, track[idx], u_total, g_total, p.k_ap)
-        info = {
+        info = self._info(dk_out, risk_max, avoiding, prio_value, u_total, slots, idx, morph)
+        return GuidanceOutput(velocity=v_cmd, info=info)
+
+    def _one_command(self, v_d, u_psi, gamma_d, d_upsi, d_gamma, trk, psi_max, gamma_max):
+        """The superposition and ``velocity_from_commands`` for one row in ``math`` scalars
+        (angle climb law): a dozen numpy calls on 1-element arrays cost ~15 us."""
+        du, dg = float(d_upsi[0]), float(d_gamma[0])
+        room = max(psi_max - abs(du), 0.0)
+        ut = min(max(min(max(float(u_psi[0]), -room), room) + du, -psi_max), psi_max)
+        room = max(gamma_max - abs(dg), 0.0)
+        g = min(max(min(max(float(gamma_d[0]), -room), room) + dg, -gamma_max), gamma_max)
+        v = float(v_d[0])
+        psi_c = trk + ut / self.params.k_ap
+        sc = v * math.cos(g)
+        v_cmd = np.array([[sc * math.cos(psi_c), sc * math.sin(psi_c), -v * math.sin(g)]])
+        return v_cmd, np.array([ut])
+
+    @staticmethod
+    def _info(dk_out, risk_max, avoiding, prio_value, u_total, slots, idx, morph) -> dict:
+        """The diagnostics of ``compute`` (shared by the one-row and the general tail)."""
+        m = len(idx)
+        return {
             "d_k": dk_out,
             "risk_max": risk_max,
             "avoiding": avoiding,
@@ -413,7 +440,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "d_avoid": np.zeros(m) if morph is None else morph.d_avoid[idx],
             "d_long": np.zeros(m) if morph is None else morph.d_long[idx],
         }
-        return GuidanceOutput(velocity=v_cmd, info=info)
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params

@@ -43,6 +43,13 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def _rows(a) -> np.ndarray:
+    """``np.atleast_2d(np.asarray(a, float))``, skipped for arrays that already are (cheaper)."""
+    if type(a) is np.ndarray and a.ndim == 2 and a.dtype == np.float64:
+        return a
+    return np.atleast_2d(np.asarray(a, dtype=float))
+
+
 def conflict_times(
     p_i: np.ndarray,
     v_i: np.ndarray,
@@ -56,7 +63,7 @@ def conflict_times(
     """Times to the predicted conflict point for pairs (rows of (P, 3) arrays, NED)."""
     # core ufuncs only (hypot/sqrt instead of linalg.norm, minimum/maximum instead of clip and
     # nan_to_num): with one agent's ~10 pairs numpy's per-call overhead is the whole cost
-    p_i, v_i, p_j, v_j = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (p_i, v_i, p_j, v_j))
+    p_i, v_i, p_j, v_j = (_rows(a) for a in (p_i, v_i, p_j, v_j))
     if len(p_i) <= SCALAR_PAIRS and p_i.shape == v_i.shape == p_j.shape == v_j.shape:
         return _conflict_times_scalar(
             p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
