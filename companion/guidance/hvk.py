@@ -234,6 +234,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
                     v_min=p.v_min,
                 ),
                 self._threats,
+                None if len(r) == state.n else r,
             )
             out = out + res.dv[r]
             cap = res.speed_cap[r]

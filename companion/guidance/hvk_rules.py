@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .hvk_graph import Threats
-from .neighbours import pairs_within
+from .neighbours import KDTREE_MIN, pairs_within
 
 HEAD_ON_COS = -0.7  # velocity directions more than ~134 deg apart
 OVERTAKE_COS = 0.7  # less than ~46 deg apart
@@ -51,8 +51,14 @@ def resolve_conflicts(
     priority: np.ndarray,
     settings: RuleSettings,
     threats: Threats | None = None,
+    who: np.ndarray | None = None,
 ) -> Resolution:
-    """Velocity corrections for every row from the traffic rules (pure, vectorised by pair)."""
+    """Velocity corrections for every row from the traffic rules (pure, vectorised by pair).
+
+    ``who``: only these rows' corrections are needed (an agent's own row). Below
+    ``KDTREE_MIN`` vehicles the pairs not touching them are then skipped: the same pairs in
+    the same order for those rows, so the same numbers there; other rows are left partial.
+    """
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)
     n = len(pos)
@@ -62,9 +68,16 @@ def resolve_conflicts(
     if n < 2:
         return Resolution(dv, cap, rule)
     reach = settings.radius + settings.horizon * 2.0 * float(np.max(np.linalg.norm(vel, axis=1)))
-    pairs = pairs_within(pos, reach)
-    keep = pairs.i < pairs.j  # one entry per unordered pair
-    ii, jj = pairs.i[keep], pairs.j[keep]
+    if who is not None and n < KDTREE_MIN:
+        # pairs touching ``who`` only, as unordered (lower, higher) sorted like the dense
+        # full search below returns them (row-major), so labels and sums come in that order
+        pr = pairs_within(pos, reach, np.asarray(who, dtype=int))
+        code = np.unique(np.minimum(pr.i, pr.j) * n + np.maximum(pr.i, pr.j))
+        ii, jj = code // n, code % n
+    else:
+        pairs = pairs_within(pos, reach)
+        keep = pairs.i < pairs.j  # one entry per unordered pair
+        ii, jj = pairs.i[keep], pairs.j[keep]
     if len(ii) == 0:
         return Resolution(dv, cap, rule)
     r = pos[jj] - pos[ii]
