@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import logging
 import signal
 import sys
 from pathlib import Path
 from typing import Any
 
-from companion.agent.options import add_failsafe_args, failsafe_from_args
+from companion.agent.options import add_failsafe_args, failsafe_from_args, run_cli
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -106,14 +105,4 @@ async def _fly(a: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    a = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")  # fmt: skip
-    from companion.link.loop import run
-    from companion.mission.loader import MissionError
-
-    try:
-        return run(_fly(a))
-    except (MissionError, ValueError, OSError) as exc:
-        print(f"companion fly: {exc}", file=sys.stderr)
-        return 2
+    return run_cli("companion fly", build_parser(), _fly, argv)

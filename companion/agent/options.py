@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import logging
+import sys
+from collections.abc import Callable, Coroutine
+from typing import Any
 
 from companion.safety.failsafe import FailsafeConfig
 
@@ -84,3 +88,27 @@ def parse_peers(text: str | None) -> list[tuple[str, int]]:
             raise ValueError(f"peer {part!r}: port out of range")
         out.append((host, p))
     return out
+
+
+def run_cli(
+    prog: str,
+    parser: argparse.ArgumentParser,
+    body: Callable[[argparse.Namespace], Coroutine[Any, Any, int]],
+    argv: list[str] | None,
+) -> int:
+    """Shared entry of ``companion run`` / ``companion fly``: parse, set up logging, run
+    ``body`` on the project's event loop, and turn bad input into exit code 2 with a
+    one-line message instead of a traceback."""
+    a = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if getattr(a, "verbose", False) else logging.WARNING,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+    from companion.link.loop import run
+    from companion.mission.loader import MissionError
+
+    try:
+        return run(body(a))
+    except (MissionError, ValueError, OSError) as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2

@@ -11,7 +11,12 @@ import signal
 import sys
 from pathlib import Path
 
-from companion.agent.options import add_failsafe_args, failsafe_from_args, parse_peers
+from companion.agent.options import (
+    add_failsafe_args,
+    failsafe_from_args,
+    parse_peers,
+    run_cli,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -129,14 +134,4 @@ async def _run(a: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    a = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if a.verbose else logging.WARNING,
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")  # fmt: skip
-    from companion.link.loop import run
-    from companion.mission.loader import MissionError
-
-    try:
-        return run(_run(a))
-    except (MissionError, ValueError, OSError) as exc:
-        print(f"companion run: {exc}", file=sys.stderr)
-        return 2
+    return run_cli("companion run", build_parser(), _run, argv)

@@ -54,3 +54,21 @@ def write_fleet(d: Path, data: dict) -> Path:
     p = d / "fleet.yaml"
     p.write_text(yaml.safe_dump(data))
     return p
+
+
+def param_rows(path) -> list:
+    """A bundle's .params rows with typed values, read by the mock's own file parser."""
+    from types import SimpleNamespace
+
+    from sitl_mock.params import read_params_file
+
+    return [
+        SimpleNamespace(
+            sysid=e.sysid,
+            compid=e.compid,
+            name=e.name,
+            type=e.ptype,
+            value=int(e.value) if e.ptype == 6 else float(e.value),
+        )
+        for e in read_params_file(path)
+    ]

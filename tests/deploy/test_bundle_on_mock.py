@@ -14,12 +14,14 @@ from pathlib import Path
 import pytest
 
 from companion.deploy.fleet import load_fleet
-from companion.deploy.params_file import read_params
 from companion.deploy.render import render_fleet
 from companion.link.mavlink_link import MavLink
 from companion.mission import load_mission
 from companion.vehicle.vehicle import Vehicle
+from sitl_mock.params import load_params_file
 from sitl_mock.testing import fleet_ports, running_fleet
+
+from .conftest import param_rows
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "deploy" / "fleet.example.yaml"
@@ -54,8 +56,12 @@ def exec_start_argv(unit: Path, env: dict[str, str], install_dir: str) -> list[s
 async def test_params_file_loads_into_mock_and_reads_back(tmp_path):
     bundles = render_fleet(load_fleet(EXAMPLE), EXAMPLE, tmp_path / "out")
     b = bundles[1]  # vehicle 2
-    rows = read_params(b.directory / f"px4-vehicle-{b.vehicle_id}.params")
+    rows = param_rows(b.directory / f"px4-vehicle-{b.vehicle_id}.params")
     assert len(rows) >= 10
+    # the mock's strict loader knows every name with PX4's type (what --param-file does)
+    assert set(load_params_file(b.directory / f"px4-vehicle-{b.vehicle_id}.params")) == {
+        r.name for r in rows
+    }
     ports = fleet_ports(3, PORTS)
     async with running_fleet(3, PORTS):
         link = await MavLink(

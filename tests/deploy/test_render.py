@@ -14,10 +14,9 @@ import pytest
 import yaml
 
 from companion.deploy.fleet import load_fleet
-from companion.deploy.params_file import read_params
 from companion.deploy.render import render_fleet
 
-from .conftest import fleet_dict, write_fleet
+from .conftest import fleet_dict, param_rows, write_fleet
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -77,7 +76,7 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
 
 def test_params_file_has_vehicle_settings(fleet_dir, tmp_path):
     bundles = render(tmp_path, fleet_dir / "fleet.yaml")
-    rows = {r.name: r for r in read_params(bundles[2].directory / "px4-vehicle-3.params")}
+    rows = {r.name: r for r in param_rows(bundles[2].directory / "px4-vehicle-3.params")}
     assert rows["MAV_SYS_ID"].value == 3 and rows["MAV_SYS_ID"].type == 6
     assert rows["MAV_1_CONFIG"].value == 102  # TELEM 2
     assert rows["MAV_1_MODE"].value == 2  # Onboard
