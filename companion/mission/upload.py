@@ -169,19 +169,8 @@ async def _upload(
     progress: Callable[[int, int], None] | None = None,
     attempts: int = 3,
 ) -> None:
-    """Upload, retrying a refusal that comes before any item moved (vehicle still busy)."""
-    for attempt in range(attempts):
-        try:
-            await upload(
-                link, items, mission_type, sysid=vid, progress=progress, timeout_s=step_timeout_s
-            )
-            return
-        except MissionTransferError as exc:
-            busy = exc.code == mavlink.MAV_MISSION_ERROR and exc.seq is None
-            if not busy or attempt == attempts - 1:
-                raise
-            await _end_download(link, vid, mission_type)
-            await asyncio.sleep(0.3)
+    """Upload one list (the transfer client retries a vehicle still busy with a read-back)."""
+    await upload(link, items, mission_type, sysid=vid, progress=progress, timeout_s=step_timeout_s)
 
 
 async def _replace_list(

@@ -176,6 +176,7 @@ async def upload(
         last_sent: int | None = None
         highest = -1
         budget = retries
+        busy_left = 3
         while True:
             m = await s.next(timeout_s, mission_type)
             if m is None:
@@ -220,6 +221,16 @@ async def upload(
                             progress(n, n)
                         return
                     continue  # stale ACK of an earlier transfer
+                if m.type == mavlink.MAV_MISSION_ERROR and last_sent is None and busy_left > 0:
+                    # Refused before any item moved: the vehicle is still in an earlier
+                    # transfer (typically our closing ACK of a read-back was lost on a lossy
+                    # link, so it keeps serving that list). Close it and ask again.
+                    busy_left -= 1
+                    for t in MISSION_TYPE_NAMES:
+                        s.send(s.link.codec.mission_ack_encode(s.sysid, s.compid, 0, t))
+                    await s.clock.sleep(0.3)
+                    s.send(count_msg)
+                    continue
                 raise MissionTransferError(
                     f"{what} upload to sysid {s.sysid} rejected at item {last_sent}",
                     code=m.type,
