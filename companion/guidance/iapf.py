@@ -26,8 +26,15 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import FormationState, GuidanceError, GuidanceLaw, GuidanceOutput, LawParams, rows
-from .base import saturate as _saturate
+from .base import (
+    FormationState,
+    GuidanceError,
+    GuidanceLaw,
+    GuidanceOutput,
+    LawParams,
+    rows,
+    saturate,
+)
 from .iapf_forces import (
     balance_force,
     damping_force,
@@ -121,6 +128,41 @@ class _Leader:
     loop_active: bool = False
 
 
+@dataclass
+class _IdIndex:
+    """Row bookkeeping of one ``ids`` array, kept while the ids do not change (an agent's
+    neighbour set changes rarely): building it costs an argsort and a pass over the ids."""
+
+    key: bytes
+    order: np.ndarray  # rows in id order (stable: equal ids keep row order)
+    rank: np.ndarray  # each row's position in ``order``
+    rows_of: dict[int, list[int]]  # vehicle id -> its rows
+    ring_of: dict[int, np.ndarray]  # row -> its ring neighbours (2, 1), filled on demand
+
+    @classmethod
+    def build(cls, ids: np.ndarray, key: bytes) -> _IdIndex:
+        order = np.argsort(ids, kind="stable")
+        rank = np.empty(len(ids), dtype=int)
+        rank[order] = np.arange(len(ids))
+        rows_of: dict[int, list[int]] = {}
+        for r, vid in enumerate(ids.tolist()):
+            rows_of.setdefault(int(vid), []).append(r)
+        return cls(key, order, rank, rows_of, {})
+
+    def ring(self, w: np.ndarray) -> np.ndarray:
+        """(2, len(w)): the previous and the next row in id order (a ring) of each row."""
+        n = len(self.order)
+        if len(w) != 1:
+            rank_w = self.rank[w]
+            return np.stack([self.order[(rank_w - 1) % n], self.order[(rank_w + 1) % n]])
+        r = int(w[0]) % n
+        hit = self.ring_of.get(r)
+        if hit is None:
+            k = int(self.rank[r])
+            hit = self.ring_of[r] = self.order[[[(k - 1) % n], [(k + 1) % n]]]
+        return hit
+
+
 class _VirtualLeaderLaw(GuidanceLaw):
     """Shared: the virtual leader, obstacle and repulsion sums, per-id memory."""
 
@@ -131,6 +173,7 @@ class _VirtualLeaderLaw(GuidanceLaw):
         self._leader_key: tuple | None = None
         self._prev_ref_vel: np.ndarray | None = None
         self._mem: dict[int, tuple[float, np.ndarray, np.ndarray]] = {}
+        self._ids_index: _IdIndex | None = None
         self._rng = np.random.default_rng(self.params.seed)
         self.loop_activations = 0
 
@@ -183,7 +226,7 @@ class _VirtualLeaderLaw(GuidanceLaw):
         f_t = (
             np.zeros(3)
             if target is None
-            else target_force(x[None], target[None], p.alpha1, p.d_tmin, p.target_form)[0]
+            else target_force(x, target, p.alpha1, p.d_tmin, p.target_form)
         )
         f_o = (
             self.obstacle_forces(state, x[None], p.alpha4, p.d_o)[0] if p.avoidance else np.zeros(3)
@@ -216,25 +259,39 @@ class _VirtualLeaderLaw(GuidanceLaw):
         form: str = "inverse",
     ) -> np.ndarray:
         """Sum over drones within d_safe of |F_rep| n_ij for rows ``w`` (spatial index)."""
+        if len(w) == 1:
+            return _repulsion_one_row(pos, int(w[0]), alpha3, d_safe, form)
         pairs = pairs_within(pos, d_safe, who=None if len(w) == len(pos) else w)
         out = np.zeros((len(w), 3))
         if len(pairs.i) == 0:
             return out
         index = np.full(len(pos), -1, dtype=int)
         index[w] = np.arange(len(w))
-        mag = repulsion_magnitude(pairs.dist, alpha3, d_safe, form)
-        vec = mag[:, None] * pairs.diff / np.maximum(pairs.dist, 1e-12)[:, None]
+        vec = _repulsion_vectors(pairs.diff, pairs.dist, alpha3, d_safe, form)
         return pairs.sum_into(vec, len(w), index)
 
+    def id_index(self, state: FormationState) -> _IdIndex:
+        """The ``_IdIndex`` of ``state.ids``, rebuilt only when the ids change."""
+        ids = np.asarray(state.ids)
+        key = ids.dtype.str.encode() + ids.tobytes()
+        idx = self._ids_index
+        if idx is None or idx.key != key:
+            idx = self._ids_index = _IdIndex.build(ids, key)
+        return idx
+
     @staticmethod
-    def formation_offsets(state: FormationState) -> np.ndarray:
+    def formation_offsets(
+        state: FormationState, sel: np.ndarray | slice = slice(None)
+    ) -> np.ndarray:
         """x*_i: each slot relative to the reference, as the mission geometry sets it."""
-        return np.asarray(state.slot_pos, dtype=float) - np.asarray(state.ref_pos, dtype=float)
+        slots = np.asarray(state.slot_pos, dtype=float)[sel]
+        return slots - np.asarray(state.ref_pos, dtype=float)
 
     def _info(self, led: _Leader, x_b: np.ndarray, pos: np.ndarray) -> dict:
+        err = pos - x_b
         return {
             "slot_pos": x_b,  # the balance points this law steers to (its own leader)
-            "slot_error_m": np.linalg.norm(pos - x_b, axis=1),  # |x_i - x_b| per row
+            "slot_error_m": np.sqrt((err * err).sum(axis=1)),  # |x_i - x_b| per row (= norm)
             "leader_pos": led.x.copy(),
             "leader_vel": led.v.copy(),
             "loop_force": led.loop_active,
@@ -279,24 +336,29 @@ class ImprovedAPF(_VirtualLeaderLaw):
         x_star = self.formation_offsets(state)
         vel = self._velocities(state)
         adj, lead_w = self._graph(state)
+        ring = None
+        if adj is None and p.topology == "ring" and n >= 2:
+            ring = self.id_index(state).ring(w)
+        sel = _row_selector(w, n)
         n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
         h = state.dt / n_sub
         x = pos.copy()  # predicted within the tick (measured at its start)
         v = vel.copy()
-        x_d = led.x.copy()
-        v_d = led.v.copy()
+        x_d = led.x[None, :].copy()  # (1, 3): no broadcasting against the rows' (k, 3)
+        v_d = led.v[None, :].copy()
+        a_d = led.a[None, :]
         for _ in range(n_sub):
-            u = self._accel(state, x, v, w, x_star, x_d, v_d, led.a, adj, lead_w)
+            u = self._accel(state, x, v, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring)
             if p.max_accel is not None:
-                u = _saturate(u, p.max_accel)
-            v_new = _saturate(v[w] + u * h, p.max_speed)
-            x[w] = x[w] + v_new * h
-            v[w] = v_new
+                u = _cap(u, p.max_accel)
+            v_new = _cap(v[sel] + u * h, p.max_speed)
+            x[sel] = x[sel] + v_new * h
+            v[sel] = v_new
             x_d = x_d + v_d * h
-            v_d = v_d + led.a * h
-        self._remember(state, w, vel[w], v[w])
-        x_b = led.x[None, :] + x_star[w]
-        return GuidanceOutput(velocity=v[w].copy(), info=self._info(led, x_b, pos[w]))
+            v_d = v_d + a_d * h
+        self._remember(state, w, vel[sel], v[sel])
+        x_b = led.x[None, :] + x_star[sel]
+        return GuidanceOutput(velocity=v[sel].copy(), info=self._info(led, x_b, pos[sel]))
 
     def _accel(
         self,
@@ -304,29 +366,32 @@ class ImprovedAPF(_VirtualLeaderLaw):
         x: np.ndarray,
         v: np.ndarray,
         w: np.ndarray,
+        sel: np.ndarray | slice,
         x_star: np.ndarray,
         x_d: np.ndarray,
         v_d: np.ndarray,
         a_d: np.ndarray,
         adj: np.ndarray | None,
         lead_w: float,
+        ring: np.ndarray | None,
     ) -> np.ndarray:
+        """u_i for rows ``w`` (``sel`` selects the same rows, a slice for one row)."""
         p = self.params
-        z = x - x_star  # x_i - x*_i for every row
-        e_x = z[w] - x_d
-        e_v = v[w] - v_d
-        coupling = _graph_sum(adj, z, v, w, p.gamma, p.topology, state.ids)
+        x_w, v_w, xs_w = x[sel], v[sel], x_star[sel]
+        e_x = (x_w - xs_w) - x_d  # z_i - x_d, z_i = x_i - x*_i
+        e_v = v_w - v_d
+        coupling = _graph_sum(adj, x, x_star, v, w, sel, p.gamma, p.topology, ring)
         coupling += lead_w * (e_x + p.gamma * e_v)
-        f_b = balance_force(x[w], x_d + x_star[w], p.alpha2, p.d_bmin)
-        f_k = damping_force(v[w], p.alpha5)
+        f_b = balance_force(x_w, x_d + xs_w, p.alpha2, p.d_bmin)
+        f_k = damping_force(v_w, p.alpha5)
         if p.avoidance:
             f_rep = self.repulsion_forces(x, w, p.alpha3, p.d_safe, p.repulsion_form)
-            f_o = self.obstacle_forces(state, x[w], p.alpha4, p.d_o)
+            f_o = self.obstacle_forces(state, x_w, p.alpha4, p.d_o)
         else:
             f_rep = f_o = np.zeros((len(w), 3))
         f_i = p.k1 * f_b + p.k2 * f_rep + p.k3 * f_o + p.k4 * f_k
         return (
-            a_d[None, :]
+            a_d
             - sal(e_x, p.alpha, p.a, p.b, p.sal_form)
             - sal(e_v, p.alpha * p.gamma, p.a, p.b, p.sal_form)
             - coupling
@@ -344,16 +409,18 @@ class ImprovedAPF(_VirtualLeaderLaw):
     def _velocities(self, state: FormationState) -> np.ndarray:
         """The double integrators' velocities: remembered by id, measured when unknown."""
         vel = np.asarray(state.vel, dtype=float).copy()
+        if not self._mem:
+            return vel
         t = float(state.t)
-        for r, vid in enumerate(state.ids):
-            m = self._mem.get(int(vid))
-            if m is None:
-                continue
-            t_m, before, after = m
-            if t == t_m:
-                vel[r] = before  # the same tick again: recompute from the same start
-            elif t > t_m:
-                vel[r] = after
+        rows_of = self.id_index(state).rows_of
+        if len(self._mem) <= len(rows_of):  # an agent remembers its own id only
+            found = ((rows_of.get(vid, ()), m) for vid, m in self._mem.items())
+        else:
+            found = ((rs, self._mem.get(vid)) for vid, rs in rows_of.items())
+        for rs, m in found:
+            if m is not None:
+                for r in rs:
+                    vel[r] = _remembered(m, t, vel[r])
         return vel
 
     def _remember(
@@ -364,34 +431,93 @@ class ImprovedAPF(_VirtualLeaderLaw):
             self._mem[int(state.ids[r])] = (t, before[k].copy(), after[k].copy())
 
 
+def _remembered(
+    m: tuple[float, np.ndarray, np.ndarray], t: float, measured: np.ndarray
+) -> np.ndarray:
+    """A remembered velocity at ``t``: the same tick again recomputes from the same start."""
+    t_m, before, after = m
+    if t == t_m:
+        return before
+    return after if t > t_m else measured
+
+
+def _row_selector(w: np.ndarray, n: int) -> np.ndarray | slice:
+    """``w`` as an index: a slice for one valid row (a view, ~5x cheaper than fancy indexing)."""
+    if len(w) == 1 and 0 <= w[0] < n:
+        r = int(w[0])
+        return slice(r, r + 1)
+    return w
+
+
+def _cap(v: np.ndarray, limit: float) -> np.ndarray:
+    """base.saturate(v, limit); one row in Python floats (the same operations and bits)."""
+    if v.shape != (1, 3):
+        return saturate(v, limit)
+    a, b, c = v[0].tolist()
+    norm = math.sqrt(a * a + b * b + c * c)  # numpy sums three elements as (a + b) + c
+    if not norm > limit:  # NaN: left as is, as np.where does
+        return v
+    return v * (limit / max(norm, 1e-12))
+
+
+def _repulsion_vectors(
+    diff: np.ndarray, dist: np.ndarray, alpha3: float, d_safe: float, form: str
+) -> np.ndarray:
+    """|F_rep| n_ij per pair (P, 3), n_ij = diff / dist (from the neighbour to the vehicle)."""
+    mag = repulsion_magnitude(dist, alpha3, d_safe, form)
+    return mag[:, None] * diff / np.maximum(dist, 1e-12)[:, None]
+
+
+def _repulsion_one_row(
+    pos: np.ndarray, r: int, alpha3: float, d_safe: float, form: str
+) -> np.ndarray:
+    """F_rep (1, 3) of row ``r``: pairs_within's dense search for one row, inline.
+
+    The same pairs in the same (row) order, the same distance rounding (norm = sqrt of the
+    summed squares) and the same sequential sum as ``Pairs.sum_into``'s bincount.
+    """
+    diff = pos[r] - pos
+    dist = np.sqrt((diff * diff).sum(axis=1))
+    near = dist < d_safe
+    near[r] = False
+    if not near.any():
+        return np.zeros((1, 3))
+    vec = _repulsion_vectors(diff[near], dist[near], alpha3, d_safe, form)
+    return vec.sum(axis=0, keepdims=True)
+
+
 def _graph_sum(
     adj: np.ndarray | None,
-    z: np.ndarray,
+    x: np.ndarray,
+    x_star: np.ndarray,
     v: np.ndarray,
     w: np.ndarray,
+    sel: np.ndarray | slice,
     gamma: float,
     topology: str,
-    ids: np.ndarray,
+    ring: np.ndarray | None,
 ) -> np.ndarray:
-    """sum_j a_ij [(z_i - z_j) + gamma (v_i - v_j)] for rows ``w`` (followers only)."""
-    s = z + gamma * v
+    """sum_j a_ij [(z_i - z_j) + gamma (v_i - v_j)], z = x - x*, for rows ``w`` (followers).
+
+    ``ring``: the rows' previous and next rows in id order (``_IdIndex.ring``), for ``ring``.
+    """
     if adj is not None:
+        s = (x - x_star) + gamma * v
         a = adj[w]
-        return a.sum(axis=1)[:, None] * s[w] - a @ s
-    n = len(z)
+        return a.sum(axis=1)[:, None] * s[sel] - a @ s
+    n = len(x)
     if topology == "none" or n < 2:
         return np.zeros((len(w), 3))
     if topology == "all":
-        return n * s[w] - s.sum(axis=0)[None, :]
+        s = (x - x_star) + gamma * v
+        return n * s[sel] - s.sum(axis=0)[None, :]
     # ring over the vehicles in id order: each hears the previous and the next
-    order = np.argsort(ids, kind="stable")
-    rank = np.empty(n, dtype=int)
-    rank[order] = np.arange(n)
-    prev = order[(rank - 1) % n]
-    nxt = order[(rank + 1) % n]
+    assert ring is not None
+    s_w = (x[sel] - x_star[sel]) + gamma * v[sel]
+    s_prev, s_next = (x[ring] - x_star[ring]) + gamma * v[ring]
     if n == 2:
-        return s[w] - s[nxt[w]]
-    return 2 * s[w] - s[prev[w]] - s[nxt[w]]
+        return s_w - s_next
+    return 2 * s_w - s_prev - s_next
 
 
 class TraditionalAPF(_VirtualLeaderLaw):
@@ -415,9 +541,11 @@ class TraditionalAPF(_VirtualLeaderLaw):
             raise GuidanceError(f"apf: pos must be ({state.n}, 3), got {pos.shape}")
         _check_finite("apf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
-        x_b = led.x[None, :] + self.formation_offsets(state)[w]
-        v = p.k_att * (x_b - pos[w])
+        sel = _row_selector(w, state.n)
+        pos_w = pos[sel]
+        x_b = led.x[None, :] + self.formation_offsets(state, sel)
+        v = p.k_att * (x_b - pos_w)
         if p.avoidance:
             v = v + p.k_rep * self.repulsion_forces(pos, w, p.alpha3, p.d_safe)
-            v = v + p.k_obs * self.obstacle_forces(state, pos[w], p.alpha4, p.d_o)
-        return GuidanceOutput(velocity=_saturate(v, p.max_speed), info=self._info(led, x_b, pos[w]))
+            v = v + p.k_obs * self.obstacle_forces(state, pos_w, p.alpha4, p.d_o)
+        return GuidanceOutput(velocity=_cap(v, p.max_speed), info=self._info(led, x_b, pos_w))

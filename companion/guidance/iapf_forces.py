@@ -2,11 +2,22 @@
 
 Each has the working form (default) and, where it can run at all, the printed form; the
 choices are argued in docs/guidance/iapf.md and paper-errata.md. Vectors are rows (N, 3).
+
+An agent evaluates one row per tick, where numpy's per-call overhead (~0.5 us a ufunc) is most
+of the cost: ``sal``, ``target_force`` and ``balance_force`` then take a scalar path for a
+single 3-vector (``SMALL``). It performs the same float operations in the same order (numpy
+sums three elements as (a + b) + c; powers still go through numpy), so it gives the same
+bits; tests/guidance/test_iapf_fast_path.py checks both paths against each other.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+SMALL = 3
+"""Element count up to which the force functions use the scalar path (one 3-vector)."""
 
 
 def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.ndarray:
@@ -18,6 +29,8 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
     powers so it evaluates; it is not restoring and the pieces do not meet.
     """
     x = np.asarray(x, dtype=float)
+    if x.size <= SMALL and form in ("fal", "printed"):
+        return _sal_small(x, p, a, b, form)
     outer = x * x > b
     ax = np.abs(x)
     if form == "fal":
@@ -32,9 +45,43 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
     raise ValueError(f"sal: unknown form {form!r} (use 'fal' or 'printed')")
 
 
+def _sal_small(x: np.ndarray, p: float, a: float, b: float, form: str) -> np.ndarray:
+    """``sal`` on a few elements with Python floats (same operations, order and pow)."""
+    xs = x.ravel().tolist()
+    powers = (np.abs(x) ** a).ravel().tolist()  # numpy's pow, whatever its rounding
+    out = []
+    if form == "fal":
+        lin_gain = b ** ((a - 1.0) / 2.0)
+        for xi, pw in zip(xs, powers, strict=True):
+            far = xi * xi > b  # then xi != 0: np.sign(xi) is copysign(1, xi)
+            out.append(p * math.copysign(1.0, xi) * pw if far else p * xi * lin_gain)
+    else:
+        inner_div = b ** (1.0 - a)
+        for xi, pw in zip(xs, powers, strict=True):
+            far = xi * xi > b
+            out.append(
+                math.copysign(1.0, xi) * pw / (2.0 * p * xi)
+                if far
+                else xi * p * xi * xi / inner_div
+            )
+    return np.array(out).reshape(x.shape)
+
+
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = np.sqrt((v * v).sum(axis=-1))
     return v / np.maximum(d, 1e-12)[..., None], d
+
+
+def _radial_small(v: np.ndarray, magnitude: float, d: float) -> np.ndarray:
+    """``magnitude`` * v/|v| for one 3-vector ``v`` with norm ``d`` (as ``_unit`` scales)."""
+    m = max(d, 1e-12) if d == d else d  # np.maximum propagates NaN, max() would not
+    return np.array([magnitude * (c / m) for c in v.ravel().tolist()]).reshape(v.shape)
+
+
+def _norm_small(v: np.ndarray) -> float:
+    """|v| of one 3-vector, summed as numpy sums three elements: (a*a + b*b) + c*c."""
+    a, b, c = v.ravel().tolist()
+    return math.sqrt(a * a + b * b + c * c)
 
 
 def target_force(
@@ -46,19 +93,31 @@ def target_force(
     never settles). ``saturated`` (working): alpha1*d*n below d_tmin, alpha1*d_tmin*n beyond
     (bounded far away, proportional near, zero at the target).
     """
-    n, d = _unit(np.asarray(x_t, dtype=float) - np.asarray(x, dtype=float))
+    if form not in ("printed", "saturated"):
+        raise ValueError(f"target_force: unknown form {form!r}")
+    diff = np.asarray(x_t, dtype=float) - np.asarray(x, dtype=float)
+    if diff.size == 3:
+        d = _norm_small(diff)
+        if form == "printed":  # np.where: NaN >= d_tmin is False
+            mag = alpha1 * d if d >= d_tmin else d_tmin
+        else:  # np.minimum, which keeps a NaN
+            mag = alpha1 * (d if not d >= d_tmin else d_tmin)
+        return _radial_small(diff, mag, d)
+    n, d = _unit(diff)
     if form == "printed":
         mag = np.where(d >= d_tmin, alpha1 * d, d_tmin)
-    elif form == "saturated":
-        mag = alpha1 * np.minimum(d, d_tmin)
     else:
-        raise ValueError(f"target_force: unknown form {form!r}")
+        mag = alpha1 * np.minimum(d, d_tmin)
     return mag[..., None] * n
 
 
 def balance_force(x: np.ndarray, x_b: np.ndarray, alpha2: float, d_bmin: float) -> np.ndarray:
     """F_b = alpha2*d*n_bi for d >= d_bmin, else 0 (as printed)."""
-    n, d = _unit(np.asarray(x_b, dtype=float) - np.asarray(x, dtype=float))
+    diff = np.asarray(x_b, dtype=float) - np.asarray(x, dtype=float)
+    if diff.size == 3:
+        d = _norm_small(diff)
+        return _radial_small(diff, alpha2 * d if d >= d_bmin else 0.0, d)
+    n, d = _unit(diff)
     return np.where(d >= d_bmin, alpha2 * d, 0.0)[..., None] * n
 
 
