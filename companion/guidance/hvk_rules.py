@@ -16,15 +16,18 @@ Output is a velocity correction per vehicle plus a label saying which rule acted
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .hvk_graph import Threats
-from .neighbours import KDTREE_MIN, pairs_within
+from .neighbours import pairs_within
 
 HEAD_ON_COS = -0.7  # velocity directions more than ~134 deg apart
 OVERTAKE_COS = 0.7  # less than ~46 deg apart
+RIGHT_SIDE, ABOVE, HOLD_LEVEL, YIELD = range(4)  # rule codes, LABELS[code] in Resolution.rule
+LABELS = ("right-side", "above", "hold-level", "yield")
 
 
 @dataclass(frozen=True)
@@ -55,9 +58,10 @@ def resolve_conflicts(
 ) -> Resolution:
     """Velocity corrections for every row from the traffic rules (pure, vectorised by pair).
 
-    ``who``: only these rows' corrections are needed (an agent's own row). Below
-    ``KDTREE_MIN`` vehicles the pairs not touching them are then skipped: the same pairs in
-    the same order for those rows, so the same numbers there; other rows are left partial.
+    Pairs are taken as unordered (lower row, higher row) in row-major order and the rules'
+    effects are applied in that order, so a row's sum and label do not depend on how the pairs
+    were found. ``who``: only these rows' corrections are needed (an agent's own row): only
+    pairs touching them are examined, at any fleet size; other rows are then left partial.
     """
     pos = np.asarray(pos, dtype=float)
     vel = np.asarray(vel, dtype=float)
@@ -65,97 +69,317 @@ def resolve_conflicts(
     dv = np.zeros((n, 3))
     cap = np.full(n, np.inf)
     rule = [""] * n
-    if n < 2:
+    if n > 1 and who is not None and len(who) == 1:
+        w = int(who[0])
+        d = pos - pos[w]
+        reach = _reach(vel, settings)
+        near = (d * d).sum(1) < reach * reach
+        near[w] = False
+        js = np.flatnonzero(near)
+        if len(js) <= SCALAR_MAX:
+            dv[w], cap[w], rule[w] = _resolve_one_row(
+                pos, vel, ids, priority, settings, threats, w, js
+            )
+            return Resolution(dv, cap, rule)
+    c = _conflicts(pos, vel, ids, priority, settings, threats, who) if n > 1 else None
+    if c is None:
         return Resolution(dv, cap, rule)
-    reach = settings.radius + settings.horizon * 2.0 * float(np.max(np.linalg.norm(vel, axis=1)))
-    if who is not None and n < KDTREE_MIN:
-        # pairs touching ``who`` only, as unordered (lower, higher) sorted like the dense
-        # full search below returns them (row-major), so labels and sums come in that order
-        pr = pairs_within(pos, reach, np.asarray(who, dtype=int))
-        code = np.unique(np.minimum(pr.i, pr.j) * n + np.maximum(pr.i, pr.j))
-        ii, jj = code // n, code % n
-    else:
-        pairs = pairs_within(pos, reach)
-        keep = pairs.i < pairs.j  # one entry per unordered pair
-        ii, jj = pairs.i[keep], pairs.j[keep]
-    if len(ii) == 0:
-        return Resolution(dv, cap, rule)
-    r = pos[jj] - pos[ii]
-    v = vel[jj] - vel[ii]
-    vv = np.maximum((v * v).sum(1), 1e-12)
-    t_cpa = np.clip(-(r * v).sum(1) / vv, 0.0, settings.horizon)
-    miss = np.linalg.norm(r + v * t_cpa[:, None], axis=1)
-    now = np.linalg.norm(r, axis=1)
-    conflict = (miss < settings.radius) | (now < settings.radius)
-    speed_i = np.linalg.norm(vel[ii], axis=1)
-    speed_j = np.linalg.norm(vel[jj], axis=1)
-    cos = (vel[ii] * vel[jj]).sum(1) / np.maximum(speed_i * speed_j, 1e-12)
-    prio = np.asarray(priority, dtype=float)
-    # the closer the predicted miss, the harder the turn (1x .. 3x right_fraction)
-    urgency = np.clip(1.0 - np.minimum(miss, now) / settings.radius, 0.0, 1.0)
-    for a, b, c, rel, closing, u in zip(
-        ii[conflict],
-        jj[conflict],
-        cos[conflict],
-        r[conflict],
-        v[conflict],
-        urgency[conflict],
-        strict=True,
-    ):
-        a, b = int(a), int(b)
-        first, second = (a, b) if _has_way(a, b, prio, ids) else (b, a)
-        if c <= HEAD_ON_COS:
-            blocked = [_right_blocked(x, pos, vel, threats, settings) for x in (a, b)]
-            if not any(blocked):
-                for x in (a, b):
-                    dv[x] += _right_of(vel[x]) * settings.right_fraction * (1.0 + 2.0 * u)
-                    rule[x] = _add(rule[x], "right-side")
-                continue
-            # no room on the right: above-passing by priority (the right-of-way one climbs)
-            dv[first, 2] -= settings.climb_speed
-            rule[first] = _add(rule[first], "above")
-            rule[second] = _add(rule[second], "hold-level")
-        elif c >= OVERTAKE_COS:
-            # the one behind (relative position against its velocity) overtakes from above
-            behind = a if float(rel @ vel[a]) > 0 else b
-            if float(closing @ rel) < 0 or np.linalg.norm(rel) < settings.radius:
-                dv[behind, 2] -= settings.climb_speed
-                rule[behind] = _add(rule[behind], "above")
-        else:
-            # crossing / merging: right of way passes first and above, the other yields
-            dv[first, 2] -= settings.climb_speed
-            rule[first] = _add(rule[first], "above")
-            cap[second] = min(cap[second], settings.v_min)
-            rule[second] = _add(rule[second], "yield")
+    events = _events_one_by_one if len(c.a) <= SCALAR_MAX else _events_vectorised
+    ev_row, ev_val, ev_lab, yielding = events(c, settings)
+    np.add.at(dv, ev_row, ev_val)
+    cap[yielding] = settings.v_min
+    wanted = np.unique(ev_row) if who is None else np.intersect1d(ev_row, who)
+    for x in wanted.tolist():
+        codes = ev_lab[ev_row == x].tolist()
+        rule[x] = "+".join(LABELS[k] for k in dict.fromkeys(codes))
     return Resolution(dv, cap, rule)
 
 
-def _has_way(a: int, b: int, prio: np.ndarray, ids: np.ndarray) -> bool:
-    """True if row a has right of way over row b: higher priority, then lower id."""
-    if prio[a] != prio[b]:
-        return bool(prio[a] > prio[b])
-    return bool(ids[a] < ids[b])
+def _reach(vel: np.ndarray, s: RuleSettings) -> float:
+    """Pairs farther apart than this cannot come within ``radius`` inside the horizon."""
+    return s.radius + s.horizon * 2.0 * float(np.sqrt((vel * vel).sum(1).max()))
+
+
+def _resolve_one_row(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    ids: np.ndarray,
+    priority: np.ndarray,
+    s: RuleSettings,
+    threats: Threats | None,
+    w: int,
+    js: np.ndarray,
+) -> tuple[tuple[float, float, float], float, str]:
+    """Row ``w``'s correction, cap and label from its pairs with rows ``js``, in Python floats.
+
+    An agent needs only its own row, and with ~10 neighbours a loop over floats costs a
+    fraction of the array set-up; the same arithmetic in the same order as ``_conflicts`` and
+    the event builders (tests/guidance/test_hvk_fast_path.py holds them to the first loop).
+    """
+    dx = dy = dz = 0.0
+    cap = math.inf
+    labels: list[int] = []
+    if len(js) == 0:
+        return (dx, dy, dz), cap, ""
+    prio = np.asarray(priority, dtype=float)
+    pw, vw = pos[w].tolist(), vel[w].tolist()
+    pr_w, id_w = float(prio[w]), int(ids[w])
+    radius, horizon = s.radius, s.horizon
+    blocked: dict[int, bool] = {}
+
+    def is_blocked(x: int) -> bool:
+        if x not in blocked:
+            blocked[x] = bool(_right_blocked(pos, vel, threats, s, np.array([x]))[x])
+        return blocked[x]
+
+    for j, pj, vj, pr_j, id_j in zip(
+        js.tolist(),
+        pos[js].tolist(),
+        vel[js].tolist(),
+        prio[js].tolist(),
+        np.asarray(ids)[js].tolist(),
+        strict=True,
+    ):
+        w_is_a = w < j  # pairs are (lower row a, higher row b)
+        (pa, va, pr_a, id_a), (pb, vb, pr_b, id_b) = (
+            ((pw, vw, pr_w, id_w), (pj, vj, pr_j, id_j))
+            if w_is_a
+            else ((pj, vj, pr_j, id_j), (pw, vw, pr_w, id_w))
+        )
+        rx, ry, rz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        vx, vy, vz = vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]
+        vv = max(vx * vx + vy * vy + vz * vz, 1e-12)
+        t = min(max(-(rx * vx + ry * vy + rz * vz) / vv, 0.0), horizon)
+        mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
+        miss = math.sqrt(mx * mx + my * my + mz * mz)
+        now = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if not (miss < radius or now < radius):
+            continue
+        speeds = math.sqrt(va[0] * va[0] + va[1] * va[1] + va[2] * va[2]) * math.sqrt(
+            vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]
+        )
+        cos = (va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2]) / max(speeds, 1e-12)
+        a_way = pr_a > pr_b or (pr_a == pr_b and id_a < id_b)
+        w_first = a_way == w_is_a
+        if cos <= HEAD_ON_COS:
+            if not (is_blocked(w) or is_blocked(j)):
+                urgency = min(max(1.0 - min(miss, now) / radius, 0.0), 1.0)
+                gain = s.right_fraction * (1.0 + 2.0 * urgency)
+                dx += -vw[1] * gain
+                dy += vw[0] * gain
+                labels.append(RIGHT_SIDE)
+            elif w_first:
+                dz -= s.climb_speed
+                labels.append(ABOVE)
+            else:
+                labels.append(HOLD_LEVEL)
+        elif cos >= OVERTAKE_COS:
+            if vx * rx + vy * ry + vz * rz < 0 or now < radius:
+                a_behind = rx * va[0] + ry * va[1] + rz * va[2] > 0
+                if a_behind == w_is_a:
+                    dz -= s.climb_speed
+                    labels.append(ABOVE)
+        elif w_first:  # crossing / merging: right of way passes first and above
+            dz -= s.climb_speed
+            labels.append(ABOVE)
+        else:  # ... the other yields
+            cap = s.v_min
+            labels.append(YIELD)
+    return (dx, dy, dz), cap, "+".join(LABELS[k] for k in dict.fromkeys(labels))
+
+
+SCALAR_MAX = 32  # pairs up to which a Python loop beats setting up the masked arrays
+
+
+@dataclass
+class _Conflicts:
+    """Conflicting pairs (a < b, row-major) and the per-pair facts the rules branch on."""
+
+    a: np.ndarray
+    b: np.ndarray
+    urgency: np.ndarray  # 0 .. 1: how close the predicted miss is (right turn 1x .. 3x)
+    head_on: np.ndarray
+    overtaking: np.ndarray
+    a_has_way: np.ndarray  # higher priority, then lower id
+    a_behind: np.ndarray  # a is the one behind (b lies ahead along a's velocity)
+    overtake_now: np.ndarray  # closing in, or already inside the conflict radius
+    blocked: np.ndarray  # (N,) rows with a threat on their right (head-on rows only)
+    right_a: np.ndarray  # (P, 3) a's horizontal velocity turned right
+    right_b: np.ndarray
+
+
+def _conflicts(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    ids: np.ndarray,
+    priority: np.ndarray,
+    s: RuleSettings,
+    threats: Threats | None,
+    who: np.ndarray | None,
+) -> _Conflicts | None:
+    """Pairs closer than ``radius`` now or at their closest approach within ``horizon``."""
+    reach = _reach(vel, s)
+    ii, jj = _unordered_pairs(pos, reach, who)
+    if len(ii) == 0:
+        return None
+    r = pos[jj] - pos[ii]
+    v = vel[jj] - vel[ii]
+    vv = np.maximum((v * v).sum(1), 1e-12)
+    t_cpa = np.minimum(np.maximum(-(r * v).sum(1) / vv, 0.0), s.horizon)
+    miss = _norm(r + v * t_cpa[:, None])
+    now = _norm(r)
+    conflict = (miss < s.radius) | (now < s.radius)
+    if not conflict.any():
+        return None
+    a, b, r, v = ii[conflict], jj[conflict], r[conflict], v[conflict]
+    miss, now = miss[conflict], now[conflict]
+    va, vb = vel[a], vel[b]
+    cos = (va * vb).sum(1) / np.maximum(_norm(va) * _norm(vb), 1e-12)
+    prio = np.asarray(priority, dtype=float)
+    ids = np.asarray(ids)
+    head = cos <= HEAD_ON_COS
+    return _Conflicts(
+        a=a,
+        b=b,
+        urgency=np.minimum(np.maximum(1.0 - np.minimum(miss, now) / s.radius, 0.0), 1.0),
+        head_on=head,
+        overtaking=~head & (cos >= OVERTAKE_COS),
+        a_has_way=(prio[a] > prio[b]) | ((prio[a] == prio[b]) & (ids[a] < ids[b])),
+        a_behind=(r * va).sum(1) > 0,
+        overtake_now=((v * r).sum(1) < 0) | (now < s.radius),
+        blocked=_right_blocked(pos, vel, threats, s, a[head], b[head]),
+        right_a=_right_of(va),
+        right_b=_right_of(vb),
+    )
+
+
+Events = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _events_one_by_one(c: _Conflicts, s: RuleSettings) -> Events:
+    """The rules pair by pair in Python: (row, dv, rule code) per effect, and who yields."""
+    rows: list[int] = []
+    vals: list[np.ndarray] = []
+    labs: list[int] = []
+    yielding: list[int] = []
+    climb = np.array([0.0, 0.0, -s.climb_speed])
+    level = np.zeros(3)
+    blocked = c.blocked.tolist()
+    for k, (a, b, head, over, a_way, a_behind, now) in enumerate(
+        zip(
+            c.a.tolist(),
+            c.b.tolist(),
+            c.head_on.tolist(),
+            c.overtaking.tolist(),
+            c.a_has_way.tolist(),
+            c.a_behind.tolist(),
+            c.overtake_now.tolist(),
+            strict=True,
+        )
+    ):
+        first, second = (a, b) if a_way else (b, a)
+        if head and not (blocked[a] or blocked[b]):
+            gain = s.right_fraction * (1.0 + 2.0 * float(c.urgency[k]))
+            rows += (a, b)
+            vals += (c.right_a[k] * gain, c.right_b[k] * gain)
+            labs += (RIGHT_SIDE, RIGHT_SIDE)
+        elif head:  # no room on the right: the right-of-way one climbs, the other holds
+            rows += (first, second)
+            vals += (climb, level)
+            labs += (ABOVE, HOLD_LEVEL)
+        elif over:
+            if now:
+                rows.append(a if a_behind else b)
+                vals.append(climb)
+                labs.append(ABOVE)
+        else:  # crossing / merging: right of way passes first and above, the other yields
+            rows += (first, second)
+            vals += (climb, level)
+            labs += (ABOVE, YIELD)
+            yielding.append(second)
+    return (
+        np.array(rows, dtype=int),
+        np.array(vals).reshape(-1, 3),
+        np.array(labs, dtype=int),
+        np.array(yielding, dtype=int),
+    )
+
+
+def _events_vectorised(c: _Conflicts, s: RuleSettings) -> Events:
+    """The same effects as ``_events_one_by_one`` built with masks (many conflicts)."""
+    a, b = c.a, c.b
+    first = np.where(c.a_has_way, a, b)
+    second = np.where(c.a_has_way, b, a)
+    right = c.head_on & ~(c.blocked[a] | c.blocked[b])
+    up = c.head_on & ~right
+    overtake = c.overtaking & c.overtake_now
+    crossing = ~c.head_on & ~c.overtaking
+    climb = np.array([0.0, 0.0, -s.climb_speed])
+    # every rule acts on at most two rows per pair: slot 0 then slot 1, pair by pair
+    p = len(a)
+    row = np.zeros((p, 2), dtype=int)
+    val = np.zeros((p, 2, 3))
+    lab = np.full((p, 2), -1)
+    gain = s.right_fraction * (1.0 + 2.0 * c.urgency[right])[:, None]
+    row[right] = np.column_stack([a[right], b[right]])
+    val[right, 0] = c.right_a[right] * gain
+    val[right, 1] = c.right_b[right] * gain
+    lab[right] = RIGHT_SIDE
+    row[up] = np.column_stack([first[up], second[up]])
+    val[up, 0] = climb
+    lab[up] = (ABOVE, HOLD_LEVEL)
+    row[overtake, 0] = np.where(c.a_behind, a, b)[overtake]
+    val[overtake, 0] = climb
+    lab[overtake, 0] = ABOVE
+    row[crossing] = np.column_stack([first[crossing], second[crossing]])
+    val[crossing, 0] = climb
+    lab[crossing] = (ABOVE, YIELD)
+    act = lab.ravel() >= 0
+    return row.ravel()[act], val.reshape(-1, 3)[act], lab.ravel()[act], second[crossing]
+
+
+def _unordered_pairs(
+    pos: np.ndarray, reach: float, who: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unordered pairs (lower, higher) closer than ``reach``, row-major; touching ``who`` if given."""
+    n = len(pos)
+    if who is None:
+        pr = pairs_within(pos, reach)
+        keep = pr.i < pr.j
+        code = np.sort(pr.i[keep] * n + pr.j[keep])
+    else:
+        pr = pairs_within(pos, reach, np.asarray(who, dtype=int))
+        code = np.unique(np.minimum(pr.i, pr.j) * n + np.maximum(pr.i, pr.j))
+    return code // n, code % n
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    return np.sqrt((x * x).sum(1))
 
 
 def _right_of(v: np.ndarray) -> np.ndarray:
-    """Unit vector to the right of the horizontal velocity (NED: right of north is east)."""
-    h = np.array([-v[1], v[0], 0.0])
-    n = np.linalg.norm(h)
-    return h / n * np.linalg.norm(v[:2]) if n > 1e-9 else h
+    """Per row, the horizontal velocity turned 90 deg right (NED: right of north is east)."""
+    return np.column_stack([-v[:, 1], v[:, 0], np.zeros(len(v))])
 
 
 def _right_blocked(
-    x: int, pos: np.ndarray, vel: np.ndarray, threats: Threats | None, s: RuleSettings
-) -> bool:
+    pos: np.ndarray,
+    vel: np.ndarray,
+    threats: Threats | None,
+    s: RuleSettings,
+    *row_sets: np.ndarray,
+) -> np.ndarray:
+    """(N,) True for the given rows with a threat within ``right_clearance`` on their right."""
+    out = np.zeros(len(pos), dtype=bool)
     if threats is None or len(threats) == 0:
-        return False
-    side = _right_of(vel[x])
-    nrm = np.linalg.norm(side)
-    if nrm < 1e-9:
-        return False
-    probe = pos[x, :2] + side[:2] / nrm * s.right_clearance
-    return bool(np.any(threats.segment_clearance(pos[x, :2], probe)[0] < 0.0))
-
-
-def _add(label: str, what: str) -> str:
-    return what if not label else (label if what in label.split("+") else f"{label}+{what}")
+        return out
+    rows = np.unique(np.concatenate(row_sets)) if row_sets else np.zeros(0, dtype=int)
+    side = _right_of(vel[rows])[:, :2]
+    nrm = _norm(side)
+    ok = nrm >= 1e-9
+    rows, side, nrm = rows[ok], side[ok], nrm[ok]
+    if len(rows):
+        start = pos[rows, :2]
+        probe = start + side / nrm[:, None] * s.right_clearance
+        out[rows] = np.any(threats.segment_clearance(start, probe) < 0.0, axis=1)
+    return out
