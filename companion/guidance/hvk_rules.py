@@ -132,7 +132,10 @@ def _resolve_one_row(
             blocked[x] = bool(_right_blocked(pos, vel, threats, s, np.array([x]))[x])
         return blocked[x]
 
-    for j, pj, vj, pr_j, id_j in zip(
+    wx, wy, wz = pw
+    ux, uy, uz = vw
+    speed_w = math.sqrt(ux * ux + uy * uy + uz * uz)
+    for j, (px, py, pz), (qx, qy, qz), pr_j, id_j in zip(
         js.tolist(),
         pos[js].tolist(),
         vel[js].tolist(),
@@ -140,33 +143,32 @@ def _resolve_one_row(
         np.asarray(ids)[js].tolist(),
         strict=True,
     ):
-        w_is_a = w < j  # pairs are (lower row a, higher row b)
-        (pa, va, pr_a, id_a), (pb, vb, pr_b, id_b) = (
-            ((pw, vw, pr_w, id_w), (pj, vj, pr_j, id_j))
-            if w_is_a
-            else ((pj, vj, pr_j, id_j), (pw, vw, pr_w, id_w))
-        )
-        rx, ry, rz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
-        vx, vy, vz = vb[0] - va[0], vb[1] - va[1], vb[2] - va[2]
-        vv = max(vx * vx + vy * vy + vz * vz, 1e-12)
-        t = min(max(-(rx * vx + ry * vy + rz * vz) / vv, 0.0), horizon)
+        # relative position/velocity of j seen from w; the pair (a < b) has them negated when
+        # j is a, exactly (IEEE negation), and every quantity below is even in that sign
+        rx, ry, rz = px - wx, py - wy, pz - wz
+        vx, vy, vz = qx - ux, qy - uy, qz - uz
+        vv = vx * vx + vy * vy + vz * vz
+        if vv < 1e-12:
+            vv = 1e-12
+        t = -(rx * vx + ry * vy + rz * vz) / vv
+        t = 0.0 if t < 0.0 else (horizon if t > horizon else t)
         mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
         miss = math.sqrt(mx * mx + my * my + mz * mz)
         now = math.sqrt(rx * rx + ry * ry + rz * rz)
         if not (miss < radius or now < radius):
             continue
-        speeds = math.sqrt(va[0] * va[0] + va[1] * va[1] + va[2] * va[2]) * math.sqrt(
-            vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]
-        )
-        cos = (va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2]) / max(speeds, 1e-12)
-        a_way = pr_a > pr_b or (pr_a == pr_b and id_a < id_b)
-        w_first = a_way == w_is_a
+        w_is_a = w < j
+        speed_j = math.sqrt(qx * qx + qy * qy + qz * qz)
+        speeds = speed_w * speed_j  # products commute exactly: the pair's order is moot here
+        dot = ux * qx + uy * qy + uz * qz
+        cos = dot / (speeds if speeds > 1e-12 else 1e-12)
+        w_first = pr_w > pr_j or (pr_w == pr_j and id_w < id_j)  # right of way (ids unique)
         if cos <= HEAD_ON_COS:
             if not (is_blocked(w) or is_blocked(j)):
                 urgency = min(max(1.0 - min(miss, now) / radius, 0.0), 1.0)
                 gain = s.right_fraction * (1.0 + 2.0 * urgency)
-                dx += -vw[1] * gain
-                dy += vw[0] * gain
+                dx += -uy * gain
+                dy += ux * gain
                 labels.append(RIGHT_SIDE)
             elif w_first:
                 dz -= s.climb_speed
@@ -175,8 +177,13 @@ def _resolve_one_row(
                 labels.append(HOLD_LEVEL)
         elif cos >= OVERTAKE_COS:
             if vx * rx + vy * ry + vz * rz < 0 or now < radius:
-                a_behind = rx * va[0] + ry * va[1] + rz * va[2] > 0
-                if a_behind == w_is_a:
+                # the one behind has the other ahead along its own velocity
+                w_behind = (
+                    rx * ux + ry * uy + rz * uz > 0
+                    if w_is_a
+                    else not -(rx * qx + ry * qy + rz * qz) > 0
+                )
+                if w_behind:
                     dz -= s.climb_speed
                     labels.append(ABOVE)
         elif w_first:  # crossing / merging: right of way passes first and above
