@@ -14,8 +14,11 @@ and every deviation from the printed paper: docs/guidance/vgr.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Literal
+from dataclasses import dataclass
+from itertools import repeat
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import field_validator, model_validator
@@ -27,7 +30,16 @@ from .formation import body_to_world
 from .neighbours import pairs_within
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
 from .vgr_morph import MorphResult, MorphSettings, morph_formation
-from .vgr_risk import alignment_side, avoidance_side, collision_risk, vertical_side
+from .vgr_risk import (
+    SCALAR_PAIRS,
+    alignment_side,
+    avoidance_side,
+    collision_risk,
+    conflict_times_from_pairs,
+    pair_conflicts,
+    pair_risk,
+    vertical_side,
+)
 from .vgr_route import (
     blend_dk,
     desired_position,
@@ -39,6 +51,7 @@ from .vgr_route import (
     speed_command,
     switch_dk,
     velocity_from_commands,
+    wrap_angle,
 )
 
 Pair = tuple[float, float]
@@ -210,6 +223,42 @@ class VGRParams(LawParams):
         return self
 
 
+class RowAvoidance(NamedTuple):
+    """The avoidance layer's result for one row in scalars (the one-row path)."""
+
+    risk_max: float = 0.0
+    avoiding: bool = False
+    d_upsi: float = 0.0
+    d_gamma: float = 0.0
+    prio_value: float = math.nan
+    d_speed: float = 0.0
+    alt_target: float = math.nan
+
+
+@dataclass
+class Avoidance:
+    """The avoidance layer's corrections and diagnostics per output row (arrays of length m)."""
+
+    risk_max: np.ndarray
+    avoiding: np.ndarray
+    d_upsi: np.ndarray
+    d_gamma: np.ndarray
+    prio_value: np.ndarray
+    d_speed: np.ndarray
+    alt_target: np.ndarray
+
+    @classmethod
+    def none(cls, m: int) -> Avoidance:
+        """No conflict: zero corrections, NaN where a value only exists in a conflict."""
+        return cls(np.zeros(m), np.zeros(m, dtype=bool), np.zeros(m), np.zeros(m),
+                   np.full(m, np.nan), np.zeros(m), np.full(m, np.nan))  # fmt: skip
+
+    def row(self, k: int) -> RowAvoidance:
+        return RowAvoidance(*(float(a[k]) for a in dataclasses.astuple(self)))._replace(
+            avoiding=bool(self.avoiding[k])
+        )
+
+
 class VirtualGuidanceRoute(GuidanceLaw):
     """VGR formation keeping + TTCA/fuzzy-priority collision avoidance + morphing."""
 
@@ -217,6 +266,18 @@ class VirtualGuidanceRoute(GuidanceLaw):
     title = "Virtual guidance route with TTCA risk, fuzzy priority and formation morphing"
     paper = "virtual-guidance-route.txt"
     Params = VGRParams
+
+    scalar_paths = True
+    """One row (an agent's own) in ``math`` scalars; tests turn it off to compare with the
+    vectorised code on the same row."""
+
+    def __init__(self, params: VGRParams | dict | None = None) -> None:
+        super().__init__(params)
+        # per-parameter constants, once (params are frozen)
+        p = self.params
+        self._psi_max = math.radians(p.psi_dot_max_deg)
+        self._gamma_max = math.radians(p.gamma_max_deg)
+        self._live_risk = p.risk_threshold * p.latch_release  # a conflict is held above this
 
     def reset(self) -> None:
         # per vehicle id (sorted): last time, track and track rate
@@ -226,6 +287,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "track": np.zeros(0),
             "rate": np.zeros(0),
         }
+        self._track_t: float | None = None  # the time of every remembered track, if all share it
         self._ref: tuple[float, float, float] | None = None  # (t, yaw, filtered rate)
         self._dk: dict[int, float] = {}
         self._leader_wp: tuple[np.ndarray, np.ndarray] | None = None  # (previous, current)
@@ -244,9 +306,20 @@ class VirtualGuidanceRoute(GuidanceLaw):
         """Per-row track rate (rad/s) by finite differences, remembered by vehicle id."""
         ids = np.asarray(state.ids, dtype=np.int64)
         mem = self._track
-        if len(ids) == len(mem["id"]) and np.array_equal(ids, mem["id"]):
+        if len(ids) == len(mem["id"]) and (ids == mem["id"]).all():
             # steady case (same fleet, same order): every row is known at k = row, so skip
             # the id lookup; the same update as below, in place
+            t0 = self._track_t
+            if t0 is not None:
+                # every track was taken at t0 (the usual tick): one dt, no masks
+                if not state.t > t0:
+                    return mem["rate"].copy()
+                rates = np.asarray(wrap_pi(track - mem["track"])) / (state.t - t0)
+                mem["t"].fill(state.t)
+                mem["track"] = track.copy()
+                mem["rate"] = rates.copy()
+                self._track_t = state.t
+                return rates
             dt = state.t - mem["t"]
             fresh = dt > 0
             raw = np.asarray(wrap_pi(track - mem["track"])) / np.where(fresh, dt, 1.0)
@@ -254,7 +327,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
             mem["t"][fresh] = state.t
             mem["track"][fresh] = track[fresh]
             mem["rate"][fresh] = rates[fresh]
+            self._track_t = state.t if fresh.all() else None
             return rates
+        self._track_t = None
         k = np.searchsorted(mem["id"], ids)
         k_ok = np.minimum(k, max(len(mem["id"]) - 1, 0))
         known = (k < len(mem["id"])) & (mem["id"][k_ok] == ids) if len(mem["id"]) else k < 0
@@ -290,7 +365,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         if state.t <= t0:
             return rate0
         dt = state.t - t0
-        raw = float(wrap_pi(state.ref_yaw - yaw0)) / dt
+        raw = wrap_angle(float(state.ref_yaw) - float(yaw0)) / dt
         a = dt / (p.turn_rate_tau + dt)
         rate = rate0 + a * (raw - rate0)
         self._ref = (state.t, state.ref_yaw, rate)
@@ -329,6 +404,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
     # --- the law --------------------------------------------------------------------------
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        row = self._single_row(state, who)
+        if row is not None:
+            return self._compute_row(state, row)
         p = self.params
         idx = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
@@ -337,11 +415,76 @@ class VirtualGuidanceRoute(GuidanceLaw):
         speed = np.sqrt((vel * vel).sum(axis=1))  # linalg.norm costs more on few rows
         rates = self._update_rates(state, track)
         omega = self._ref_turn_rate(state)
-        psi_max = math.radians(p.psi_dot_max_deg)
-        gamma_max = math.radians(p.gamma_max_deg)
-
-        # desired slots (morphed if an obstacle is ahead)
+        psi_max, gamma_max = self._psi_max, self._gamma_max
         morph = self._morphed_offsets(state)
+        slots = self._slots(state, morph)
+
+        m = len(idx)
+        v_d = np.zeros(m)
+        u_psi = np.zeros(m)
+        gamma_d = np.zeros(m)
+        dk_out = np.full(m, np.nan)
+        is_leader = idx == state.leader if state.leader >= 0 else np.zeros(m, dtype=bool)
+        w = np.flatnonzero(~is_leader)
+        if len(w):
+            rw = idx[w]
+            self._wingmen(state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out)
+        if np.any(is_leader):
+            k = int(np.flatnonzero(is_leader)[0])
+            lr = state.leader
+            v_d[k], u_psi[k], gamma_d[k] = self._leader(state, float(speed[lr]), float(track[lr]))
+
+        # TTCA collision avoidance (Delta u_psi, Delta gamma) for the lower-priority vehicle
+        av = Avoidance.none(m)
+        if p.avoidance and p.collision_avoidance and state.n > 1:
+            self._avoid(state, idx, track, speed, rates, slots, av)
+            tgt = np.isfinite(av.alt_target)
+            if np.any(tgt):
+                gamma_d[tgt] = self._climb(av.alt_target[tgt] + pos[idx[tgt], 2])
+            v_d = _clip(v_d + av.d_speed, *self._speed_bounds(state))
+
+        # superposition with precedence: the nominal command is clipped to the headroom the
+        # avoidance correction leaves inside the rate / angle limits
+        d_upsi, d_gamma = av.d_upsi, av.d_gamma
+        u_room = np.maximum(psi_max - np.abs(d_upsi), 0.0)
+        u_total = _clip(_clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
+        if p.climb_law == "angle":
+            g_room = np.maximum(gamma_max - np.abs(d_gamma), 0.0)
+            g_total = _clip(_clip(gamma_d, -g_room, g_room) + d_gamma, -gamma_max, gamma_max)
+        else:  # printed: u_gamma is a flight-path-angle rate, realised by the autopilot gain
+            horiz = np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-9)
+            gamma_now = np.arctan2(-vel[idx, 2], horiz)
+            g_total = np.clip(gamma_now + (gamma_d + d_gamma) / p.k_gamma_ap, -gamma_max, gamma_max)
+        v_cmd = velocity_from_commands(v_d, track[idx], u_total, g_total, p.k_ap)
+        info = {
+            "d_k": dk_out,
+            "risk_max": av.risk_max,
+            "avoiding": av.avoiding,
+            "priority_value": av.prio_value,
+            "u_psi": u_total,
+            "slot": slots[idx],
+            **self._morph_info(morph, idx),
+        }
+        return GuidanceOutput(velocity=v_cmd, info=info)
+
+    def _single_row(self, state: FormationState, who: np.ndarray | None) -> int | None:
+        """The row when ``who`` asks for exactly one (the agent's case), else None."""
+        if not self.scalar_paths or who is None:
+            return None
+        if type(who) is np.ndarray and who.shape == (1,) and who.dtype.kind in "iu":
+            row = int(who[0])  # the usual np.array([row]): no rows() normalisation
+        else:
+            idx = rows(state, who)
+            if len(idx) != 1:
+                return None
+            row = int(idx[0])
+        return row if 0 <= row < state.n else None
+
+    def _slots(self, state: FormationState, morph: MorphResult | None) -> np.ndarray:
+        """Every row's desired position now (morphed if an obstacle is ahead); a real
+        leader's slot is where it is."""
+        p = self.params
+        pos = np.asarray(state.pos, dtype=float)
         offsets = morph.offsets if morph is not None else np.asarray(state.slot_offset, float)
         psi_l = float(state.ref_yaw)
         ref = np.asarray(state.ref_pos, dtype=float)
@@ -357,95 +500,159 @@ class VirtualGuidanceRoute(GuidanceLaw):
             slots = np.asarray(state.slot_pos, dtype=float).copy()
         if state.leader >= 0:
             slots[state.leader] = pos[state.leader]
-
-        m = len(idx)
-        v_d = np.zeros(m)
-        u_psi = np.zeros(m)
-        gamma_d = np.zeros(m)
-        dk_out = np.full(m, np.nan)
-        is_leader = idx == state.leader if state.leader >= 0 else np.zeros(m, dtype=bool)
-        w = np.flatnonzero(~is_leader)
-        if len(w):
-            rw = idx[w]
-            self._wingmen(state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out)
-        if np.any(is_leader):
-            k = int(np.flatnonzero(is_leader)[0])
-            self._leader(state, k, track, speed, v_d, u_psi, gamma_d)
-
-        # TTCA collision avoidance (Delta u_psi, Delta gamma) for the lower-priority vehicle
-        risk_max = np.zeros(m)
-        avoiding = np.zeros(m, dtype=bool)
-        d_upsi = np.zeros(m)
-        d_gamma = np.zeros(m)
-        prio_value = np.full(m, np.nan)
-        d_speed = np.zeros(m)
-        alt_target = np.full(m, np.nan)
-        if p.avoidance and p.collision_avoidance and state.n > 1:
-            self._avoid(state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma,
-                        prio_value, d_speed, slots, alt_target)  # fmt: skip
-            tgt = np.isfinite(alt_target)
-            if np.any(tgt):
-                gamma_d[tgt] = self._climb(alt_target[tgt] + pos[idx[tgt], 2])
-            v_d = _clip(v_d + d_speed, *self._speed_bounds(state))
-
-        # superposition with precedence: the nominal command is clipped to the headroom the
-        # avoidance correction leaves inside the rate / angle limits
-        if m == 1 and p.climb_law == "angle":
-            v_cmd, u_total = self._one_command(
-                v_d, u_psi, gamma_d, d_upsi, d_gamma, float(track[idx[0]]), psi_max, gamma_max
-            )
-            return GuidanceOutput(velocity=v_cmd, info=self._info(dk_out, risk_max, avoiding,
-                                  prio_value, u_total, slots, idx, morph))  # fmt: skip
-        u_room = np.maximum(psi_max - np.abs(d_upsi), 0.0)
-        u_total = _clip(_clip(u_psi, -u_room, u_room) + d_upsi, -psi_max, psi_max)
-        if p.climb_law == "angle":
-            g_room = np.maximum(gamma_max - np.abs(d_gamma), 0.0)
-            g_total = _clip(_clip(gamma_d, -g_room, g_room) + d_gamma, -gamma_max, gamma_max)
-        else:  # printed: u_gamma is a flight-path-angle rate, realised by the autopilot gain
-            horiz = np.maximum(np.hypot(vel[idx, 0], vel[idx, 1]), 1e-9)
-            gamma_now = np.arctan2(-vel[idx, 2], horiz)
-            g_total = np.clip(gamma_now + (gamma_d + d_gamma) / p.k_gamma_ap, -gamma_max, gamma_max)
-        v_cmd = velocity_from_commands(v_d, track[idx], u_total, g_total, p.k_ap)
-        info = self._info(dk_out, risk_max, avoiding, prio_value, u_total, slots, idx, morph)
-        return GuidanceOutput(velocity=v_cmd, info=info)
-
-    def _one_command(self, v_d, u_psi, gamma_d, d_upsi, d_gamma, trk, psi_max, gamma_max):
-        """The superposition and ``velocity_from_commands`` for one row in ``math`` scalars
-        (angle climb law): a dozen numpy calls on 1-element arrays cost ~15 us."""
-        du, dg = float(d_upsi[0]), float(d_gamma[0])
-        room = max(psi_max - abs(du), 0.0)
-        ut = min(max(min(max(float(u_psi[0]), -room), room) + du, -psi_max), psi_max)
-        room = max(gamma_max - abs(dg), 0.0)
-        g = min(max(min(max(float(gamma_d[0]), -room), room) + dg, -gamma_max), gamma_max)
-        v = float(v_d[0])
-        psi_c = trk + ut / self.params.k_ap
-        sc = v * math.cos(g)
-        v_cmd = np.array([[sc * math.cos(psi_c), sc * math.sin(psi_c), -v * math.sin(g)]])
-        return v_cmd, np.array([ut])
+        return slots
 
     @staticmethod
-    def _info(dk_out, risk_max, avoiding, prio_value, u_total, slots, idx, morph) -> dict:
-        """The diagnostics of ``compute`` (shared by the one-row and the general tail)."""
+    def _morph_info(morph: MorphResult | None, idx: np.ndarray | list[int]) -> dict:
+        """The morphing diagnostics of rows ``idx``."""
         m = len(idx)
-        return {
-            "d_k": dk_out,
-            "risk_max": risk_max,
-            "avoiding": avoiding,
-            "priority_value": prio_value,
-            "u_psi": u_total,
-            "slot": slots[idx],
-            "morphed": np.zeros(m, dtype=bool)
-            if morph is None
-            else (morph.d_avoid[idx] != 0) | (morph.d_long[idx] != 0),
-            "d_avoid": np.zeros(m) if morph is None else morph.d_avoid[idx],
-            "d_long": np.zeros(m) if morph is None else morph.d_long[idx],
+        if morph is None:
+            return {
+                "morphed": np.zeros(m, dtype=bool),
+                "d_avoid": np.zeros(m),
+                "d_long": np.zeros(m),
+            }
+        d_avoid, d_long = morph.d_avoid[idx], morph.d_long[idx]
+        return {"morphed": (d_avoid != 0) | (d_long != 0), "d_avoid": d_avoid, "d_long": d_long}
+
+    # --- one row --------------------------------------------------------------------------
+
+    def _compute_row(self, state: FormationState, row: int) -> GuidanceOutput:
+        """``compute`` for one row (an agent's own) in ``math`` scalars.
+
+        The same formulas as the vectorised path, which tests/guidance/test_vgr_fast_path.py
+        compares it with: numpy costs ~1 us per call on 1-element arrays, more than the
+        arithmetic, so only the per-fleet parts (track memory, neighbour search) use arrays.
+        """
+        p = self.params
+        pos = np.asarray(state.pos, dtype=float)
+        vel = np.asarray(state.vel, dtype=float)
+        track = np.arctan2(vel[:, 1], vel[:, 0])
+        rates = self._update_rates(state, track)
+        omega = self._ref_turn_rate(state)
+        morph = self._morphed_offsets(state)
+        slots = None  # every row's slot, built only when needed
+        if morph is None and p.slot_form == "rotation":
+            slot = (pos if row == state.leader else np.asarray(state.slot_pos, float))[row]
+        else:
+            slots = self._slots(state, morph)
+            slot = slots[row]
+        vx, vy, vz = vel[row].tolist()
+        spd = math.sqrt(vx * vx + vy * vy + vz * vz)  # the vectorised speed, bit for bit
+        trk = float(track[row])
+
+        dk = math.nan
+        if row == state.leader:
+            v, u, g = self._leader(state, spd, trk)
+        elif p.blend == "linear":
+            v, u, g, dk = self._wingman_one(state, row, slot.tolist(), spd, trk, omega)
+        else:  # the hysteresis blend keeps d_k per vehicle: the vectorised form on one row
+            slots = self._slots(state, morph) if slots is None else slots
+            out = np.zeros((4, 1))
+            out[3] = np.nan
+            speed = np.sqrt((vel * vel).sum(axis=1))
+            self._wingmen(state, np.array([row]), np.array([0]), slots, track, speed, omega, *out)
+            v, u, g, dk = out[:, 0].tolist()
+
+        av = RowAvoidance()
+        if p.avoidance and p.collision_avoidance and state.n > 1:
+            av = self._avoid_row(state, row, track, rates, slots, morph)
+            if math.isfinite(av.alt_target):
+                g = self._climb_one(av.alt_target + float(pos[row, 2]))
+            lo, hi = self._speed_bounds(state)
+            v = min(max(v + av.d_speed, lo), hi)
+
+        # superposition with precedence (as in compute)
+        psi_max, gamma_max = self._psi_max, self._gamma_max
+        du, dg = av.d_upsi, av.d_gamma
+        room = max(psi_max - abs(du), 0.0)
+        ut = min(max(min(max(u, -room), room) + du, -psi_max), psi_max)
+        if p.climb_law == "angle":
+            room = max(gamma_max - abs(dg), 0.0)
+            gt = min(max(min(max(g, -room), room) + dg, -gamma_max), gamma_max)
+        else:
+            gamma_now = math.atan2(-vz, max(math.hypot(vx, vy), 1e-9))
+            gt = min(max(gamma_now + (g + dg) / p.k_gamma_ap, -gamma_max), gamma_max)
+        # velocity_from_commands
+        psi_c = trk + ut / p.k_ap
+        sc = v * math.cos(gt)
+        v_cmd = np.array([[sc * math.cos(psi_c), sc * math.sin(psi_c), -v * math.sin(gt)]])
+        info = {
+            "d_k": np.array([dk]),
+            "risk_max": np.array([av.risk_max]),
+            "avoiding": np.array([av.avoiding]),
+            "priority_value": np.array([av.prio_value]),
+            "u_psi": np.array([ut]),
+            "slot": slot[None, :].copy(),
+            **self._morph_info(morph, [row]),
         }
+        return GuidanceOutput(velocity=v_cmd, info=info)
+
+    def _avoid_row(
+        self,
+        state: FormationState,
+        row: int,
+        track: np.ndarray,
+        rates: np.ndarray,
+        slots: np.ndarray | None,
+        morph: MorphResult | None,
+    ) -> RowAvoidance:
+        """``_avoid`` for one row: its pairs only, scalar risks for few neighbours, and arrays
+        only once some pair is (or was) in conflict."""
+        p = self.params
+        pos = np.asarray(state.pos, dtype=float)
+        vel = np.asarray(state.vel, dtype=float)
+        # pairs_within's dense branch for one row, inline (same j, same order)
+        d = pos[row] - pos
+        near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
+        near[row] = False
+        j = np.flatnonzero(near)
+        if len(j) == 0:
+            return RowAvoidance()
+        if len(j) <= SCALAR_PAIRS:
+            # collision_risk's scalar form, one agent against its neighbours
+            pcs = pair_conflicts(
+                repeat(pos[row].tolist()), repeat(vel[row].tolist()), pos[j].tolist(),
+                vel[j].tolist(), p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
+            )  # fmt: skip
+            own = p.risk_time == "own"
+            k_t, k_tij, k_d = p.k_t, p.k_tij, p.k_d
+            us = [pair_risk(c[0], c[1], c[2], c[3], k_t, k_tij, k_d, own) for c in pcs]
+            u_max = max(us)
+            if not (u_max > self._live_risk or len(self._conflicts["code"])):
+                return RowAvoidance(risk_max=u_max)  # steady flight: nothing to decide
+            u, ct = np.array(us), conflict_times_from_pairs(pcs)
+            i = np.full(len(j), row)
+        else:
+            i = np.full(len(j), row)
+            u, ct = collision_risk(
+                pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
+                p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
+            )  # fmt: skip
+            u_max = float(u.max())
+        idx = np.array([row])
+        if not u_max > self._live_risk:
+            if len(self._conflicts["code"]):
+                self._latch(state, idx, i, j, u, u > 1, u, u, u, u)  # forget old conflicts
+            return RowAvoidance(risk_max=u_max)
+        av = Avoidance.none(1)
+        av.risk_max[0] = u_max
+        slots = self._slots(state, morph) if slots is None else slots
+        vel_sq = vel * vel
+        speed = np.sqrt(vel_sq.sum(axis=1))
+        self._resolve(state, idx, i, j, np.zeros(len(j), dtype=int), u, ct, track, speed, rates,
+                      slots, av)  # fmt: skip
+        return av.row(0)
+
+    # --- nominal commands -----------------------------------------------------------------
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params
-        if len(rw) == 1 and p.blend == "linear":
-            self._wingman_one(state, int(rw[0]), int(w[0]), slots, track, speed, omega,
-                              v_d, u_psi, gamma_d, dk_out)  # fmt: skip
+        if len(rw) == 1 and p.blend == "linear" and self.scalar_paths:
+            row = int(rw[0])
+            v_d[w], u_psi[w], gamma_d[w], dk_out[w] = self._wingman_one(
+                state, row, slots[row].tolist(), float(speed[row]), float(track[row]), omega
+            )
             return
         psi_l = float(state.ref_yaw)
         pos = np.asarray(state.pos, dtype=float)
@@ -482,15 +689,20 @@ class VirtualGuidanceRoute(GuidanceLaw):
         gamma_d[w] = self._climb(alt_err)
         dk_out[w] = dk
 
-    def _wingman_one(self, state, row, k, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
-        """``_wingmen`` for one row (an agent's own) in ``math`` scalars, the same formulas as
-        ``blend_dk`` / ``guidance_route`` / ``route_errors`` / ``speed_command``: numpy calls
-        on 1-element arrays cost more than the arithmetic (~150 us of overhead per row)."""
+    def _wingman_one(
+        self, state: FormationState, row: int, slot: list[float], spd: float, trk: float,
+        omega: float,
+    ) -> tuple[float, float, float, float]:  # fmt: skip
+        """``_wingmen`` for one row in ``math`` scalars, the same formulas as ``blend_dk`` /
+        ``guidance_route`` / ``route_errors`` / ``speed_command``: numpy calls on 1-element
+        arrays cost more than the arithmetic (~150 us of overhead per row).
+
+        Returns (v_d, u_psi, gamma_d, d_k)."""
         p = self.params
         psi_l = float(state.ref_yaw)
         c, s = math.cos(psi_l), math.sin(psi_l)
-        px, py, pz = (float(x) for x in state.pos[row])
-        sx, sy, sz = (float(x) for x in slots[row])
+        px, py, pz = np.asarray(state.pos[row], dtype=float).tolist()
+        sx, sy, sz = slot
         ex, ey = sx - px, sy - py
         e_long = ex * c + ey * s
         e_lat = ex * -s + ey * c
@@ -514,32 +726,25 @@ class VirtualGuidanceRoute(GuidanceLaw):
             g1x, g1y = bx, by
             g2x, g2y = sx + (p.delta + lead) * ux, sy + (p.delta + lead) * uy
         # route_errors
-        trk = float(track[row])
         dx, dy = g2x - g1x, g2y - g1y
         psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else psi_l
         e_ct = (g1x - px) * -math.sin(psi_r) + (g1y - py) * math.cos(psi_r)
-        e_head = (psi_r - trk + math.pi) % (2.0 * math.pi) - math.pi
+        e_head = wrap_angle(psi_r - trk)
         if p.cross_track_sat > 0:
             e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
         u = p.k_path * e_ct + p.k_head * e_head
         if p.turn_feedforward:
             u = u + dk * omega
-        rvx, rvy, rvz = (float(x) for x in state.ref_vel)
+        rvx, rvy, rvz = np.asarray(state.ref_vel, dtype=float).tolist()
         if p.speed_feedforward == "slot":
-            ax, ay = sx - float(state.ref_pos[0]), sy - float(state.ref_pos[1])
+            rpx, rpy = np.asarray(state.ref_pos, dtype=float).tolist()[:2]
+            ax, ay = sx - rpx, sy - rpy
             v_ref = math.hypot(math.hypot(rvx + omega * -ay, rvy + omega * ax), rvz)
         else:
             v_ref = math.sqrt(rvx * rvx + rvy * rvy + rvz * rvz)
-        vd = v_ref + p.k1 * e_long + p.k2 * (v_ref - float(speed[row]) * math.cos(trk - psi_r))
+        vd = v_ref + p.k1 * e_long + p.k2 * (v_ref - spd * math.cos(trk - psi_r))
         lo, hi = self._speed_bounds(state)
-        v_d[k] = min(max(vd, lo), hi)
-        u_psi[k] = u
-        g = p.k_h * -(sz - pz)
-        if p.climb_law == "angle":
-            g_max = math.radians(p.gamma_max_deg)
-            g = min(max(g, -g_max), g_max)
-        gamma_d[k] = g
-        dk_out[k] = dk
+        return min(max(vd, lo), hi), u, self._climb_one(-(sz - pz)), dk
 
     def _speed_bounds(self, state: FormationState) -> tuple[float, float]:
         """The paper's v_min..v_max for fixed-wing; a multicopter may hover (0..max_speed)."""
@@ -549,93 +754,92 @@ class VirtualGuidanceRoute(GuidanceLaw):
         return 0.0, min(p.v_max, float(state.max_speed))
 
     def _climb(self, alt_err: np.ndarray) -> np.ndarray:
-        p = self.params
-        g = p.k_h * alt_err
-        if p.climb_law == "angle":
-            return _clip(g, -math.radians(p.gamma_max_deg), math.radians(p.gamma_max_deg))
+        """Flight-path command from the altitude error (desired - actual), per row."""
+        g = self.params.k_h * alt_err
+        if self.params.climb_law == "angle":
+            return _clip(g, -self._gamma_max, self._gamma_max)
         return g
 
-    def _leader(self, state, k, track, speed, v_d, u_psi, gamma_d) -> None:
+    def _climb_one(self, alt_err: float) -> float:
+        """``_climb`` for one row in scalars."""
+        g = self.params.k_h * alt_err
+        if self.params.climb_law == "angle":
+            return min(max(g, -self._gamma_max), self._gamma_max)
+        return g
+
+    def _leader(self, state: FormationState, spd: float, trk: float) -> tuple[float, float, float]:
         """A real leader flies its route: path following on the segment to its waypoint.
 
         One row: scalar ``math`` arithmetic (same formulas as ``route_errors`` /
         ``heading_rate_command`` / ``_climb``), since numpy calls on 1-element arrays cost
-        more than the arithmetic itself.
+        more than the arithmetic itself. ``spd``/``trk``: its speed and track.
+        Returns (v_d, u_psi, gamma_d).
         """
         p = self.params
         lr = state.leader
-        px, py, pz = (float(c) for c in state.pos[lr])
+        px, py, pz = np.asarray(state.pos[lr], dtype=float).tolist()
         lo, hi = self._speed_bounds(state)
-        v = p.leader_speed if p.leader_speed is not None else float(speed[lr])
-        v_d[k] = min(max(v, lo), hi)
+        v = min(max(p.leader_speed if p.leader_speed is not None else spd, lo), hi)
         wp = state.waypoint
         if wp is None:
-            return
-        wx, wy, wz = (float(c) for c in wp)
+            return v, 0.0, 0.0
+        wx, wy, wz = np.asarray(wp, dtype=float).tolist()
         mem = self._leader_wp
         if mem is None:
             self._leader_wp = (np.array([px, py, pz]), np.array([wx, wy, wz]))
-        elif not all(
-            abs(a - b) <= 1e-8 + 1e-5 * abs(b)
-            for a, b in zip(mem[1].tolist(), (wx, wy, wz), strict=True)
-        ):  # np.allclose(previous waypoint, wp)
-            self._leader_wp = (mem[1], np.array([wx, wy, wz]))
-        qx, qy = (float(c) for c in self._leader_wp[0][:2])
-        trk = float(track[lr])
+        else:
+            prev = mem[1].tolist()
+            if prev != [wx, wy, wz] and not all(
+                abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in zip(prev, (wx, wy, wz), strict=True)
+            ):  # np.allclose(previous waypoint, wp)
+                self._leader_wp = (mem[1], np.array([wx, wy, wz]))
+        qx, qy = self._leader_wp[0].tolist()[:2]
         if math.hypot(wx - px, wy - py) < 1e-6:
             e_ct = e_head = 0.0
         else:
             dx, dy = wx - qx, wy - qy
             psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else trk
             e_ct = (qx - px) * -math.sin(psi_r) + (qy - py) * math.cos(psi_r)
-            e_head = (psi_r - trk + math.pi) % (2.0 * math.pi) - math.pi
+            e_head = wrap_angle(psi_r - trk)
         if p.cross_track_sat > 0:
             e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
-        u_psi[k] = p.k_path * e_ct + p.k_head * e_head
-        g = p.k_h * (pz - wz)
-        if p.climb_law == "angle":
-            g_max = math.radians(p.gamma_max_deg)
-            g = min(max(g, -g_max), g_max)
-        gamma_d[k] = g
+        return v, p.k_path * e_ct + p.k_head * e_head, self._climb_one(pz - wz)
 
-    def _avoid(
-        self, state, idx, track, speed, rates, risk_max, avoiding, d_upsi, d_gamma, pv, d_speed,
-        slots=None, alt_target=None,
-    ):  # fmt: skip
+    # --- avoidance ------------------------------------------------------------------------
+
+    def _avoid(self, state, idx, track, speed, rates, slots, av: Avoidance) -> None:
+        """TTCA risk over every pair of rows ``idx``; decisions into ``av``."""
         p = self.params
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
-        who = None if len(idx) == state.n else idx
-        if len(idx) == 1:
-            # one agent's row: the dense branch of pairs_within inline (same j, same order)
-            d = pos[idx[0]] - pos
-            near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
-            near[idx[0]] = False
-            j = np.flatnonzero(near)
-            i = np.full(len(j), idx[0])
-        else:
-            pr = pairs_within(pos, p.risk_range, who)
-            i, j = pr.i, pr.j
+        pr = pairs_within(pos, p.risk_range, None if len(idx) == state.n else idx)
+        i, j = pr.i, pr.j
         if len(i) == 0:
             return
         u, ct = collision_risk(
             pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
             p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
         )  # fmt: skip
-        if len(idx) == 1:
-            # one agent's row: every pair is its own (no row map, no ufunc.at scatter)
-            oi = np.zeros(len(i), dtype=int)
-            risk_max[0] = np.maximum(risk_max[0], u.max())
-        else:
-            out_row = np.full(state.n, -1, dtype=int)
-            out_row[idx] = np.arange(len(idx))
-            oi = out_row[i]
-            np.maximum.at(risk_max, oi[oi >= 0], u[oi >= 0])
-        if not (u > p.risk_threshold * p.latch_release).any():
+        out_row = np.full(state.n, -1, dtype=int)
+        out_row[idx] = np.arange(len(idx))
+        oi = out_row[i]
+        np.maximum.at(av.risk_max, oi[oi >= 0], u[oi >= 0])
+        if not (u > self._live_risk).any():
             # fast path (steady formation flight): nothing to decide, forget old conflicts
             if len(self._conflicts["code"]):
                 self._latch(state, idx, i, j, u, u > 1, u, u, u, u)
             return
+        self._resolve(state, idx, i, j, oi, u, ct, track, speed, rates, slots, av)
+
+    def _resolve(self, state, idx, i, j, oi, u, ct, track, speed, rates, slots, av: Avoidance):
+        """Who avoids in each live pair (fuzzy priority, latched) and the corrections.
+
+        ``oi`` maps each pair to its output row (-1: a row not asked about)."""
+        p = self.params
+        pos = np.asarray(state.pos, dtype=float)
+        vel = np.asarray(state.vel, dtype=float)
+        avoiding, d_upsi, d_gamma, d_speed = av.avoiding, av.d_upsi, av.d_gamma, av.d_speed
+        pv, alt_target = av.prio_value, av.alt_target
         if p.avoid_side_rule in ("align", "slot"):
             side_i = alignment_side(vel[i], vel[j], ct.miss)
             side_j = alignment_side(vel[j], vel[i], -ct.miss)
@@ -700,11 +904,11 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_speed -= s_slow * p.avoid_speed
         d_gamma += np.where(weight > 0, s_max * gam_full * vert_sum / wsafe, 0.0)
         avoiding[oi[a]] = True
-        if p.avoid_vsep > 0 and alt_target is not None:
+        if p.avoid_vsep > 0:
             # hold a vertical offset from the other while the (latched) conflict lasts, so a
             # wingman whose slot is across another's lane can pass over or under it instead
             # of being pushed back by its own altitude hold
-            held = i_avoids & (u > p.risk_threshold * p.latch_release) & (oi >= 0)
+            held = i_avoids & (u > self._live_risk) & (oi >= 0)
             if np.any(held):
                 q = np.flatnonzero(held)
                 q = q[np.lexsort((u[q], oi[q]))]

@@ -19,6 +19,7 @@ default) it uses min(t_i, t_j) so both vehicles see the same number and agree wh
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,9 +66,11 @@ def conflict_times(
     # nan_to_num): with one agent's ~10 pairs numpy's per-call overhead is the whole cost
     p_i, v_i, p_j, v_j = (_rows(a) for a in (p_i, v_i, p_j, v_j))
     if len(p_i) <= SCALAR_PAIRS and p_i.shape == v_i.shape == p_j.shape == v_j.shape:
-        return _conflict_times_scalar(
-            p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
-        )
+        rows = pair_conflicts(
+            p_i.tolist(), v_i.tolist(), p_j.tolist(), v_j.tolist(),
+            sin_parallel, parallel_miss, protect_radius, miss_radius,
+        )  # fmt: skip
+        return conflict_times_from_pairs(rows)
     r = p_j - p_i
     w = v_j - v_i
     rw = (r * w).sum(axis=1)
@@ -107,18 +110,31 @@ def conflict_times(
     return ConflictTimes(t_i=t_i, t_j=t_j, d_z=d_z, valid=valid, miss=miss)
 
 
-def _conflict_times_scalar(
-    p_i, v_i, p_j, v_j, sin_parallel, parallel_miss, protect_radius, miss_radius
-) -> ConflictTimes:
+PairConflict = tuple[float, float, float, bool, float, float, float]
+"""One pair's (t_i, t_j, d_z, valid, miss_x, miss_y, miss_z) from ``pair_conflicts``."""
+
+
+def pair_conflicts(
+    p_i: Iterable[Sequence[float]],
+    v_i: Iterable[Sequence[float]],
+    p_j: Iterable[Sequence[float]],
+    v_j: Iterable[Sequence[float]],
+    sin_parallel: float,
+    parallel_miss: float,
+    protect_radius: float,
+    miss_radius: float,
+) -> list[PairConflict]:
     """``conflict_times`` pair by pair in ``math`` scalars, for one agent's few pairs.
 
-    The same formulas in the same operation order: a Python loop over ~10 pairs is cheaper
-    than the ~60 numpy calls of the vectorised form (each ~1 us of overhead on tiny arrays).
+    Rows are (x, y, z) triples (``ndarray.tolist()``; ``itertools.repeat`` for one agent
+    against all its neighbours). The same formulas in the same operation order: a Python
+    loop over ~10 pairs is cheaper than the ~60 numpy calls of the vectorised form (each
+    ~1 us of overhead on tiny arrays).
     """
-    cols = ([], [], [], [])  # t_i, t_j, d_z, valid
-    miss = []
+    out = []
+    # not strict: p_i / v_i may be endless repeats of the agent's own row
     for (pix, piy, piz), (vix, viy, viz), (pjx, pjy, pjz), (vjx, vjy, vjz) in zip(
-        p_i.tolist(), v_i.tolist(), p_j.tolist(), v_j.tolist(), strict=True
+        p_i, v_i, p_j, v_j, strict=False
     ):
         rx, ry, rz = pjx - pix, pjy - piy, pjz - piz
         wx, wy, wz = vjx - vix, vjy - viy, vjz - viz
@@ -151,18 +167,25 @@ def _conflict_times_scalar(
             if math.sqrt(rx * rx + ry * ry + rz * rz) < protect_radius:
                 t_i = t_j = 0.0
                 valid = True
-        cols[0].append(t_i)
-        cols[1].append(t_j)
-        cols[2].append(abs((piz + viz * t_i) - (pjz + vjz * t_j)))
-        cols[3].append(valid)
-        miss.append((mx, my, mz))
-    return ConflictTimes(
-        t_i=np.array(cols[0], dtype=float),
-        t_j=np.array(cols[1], dtype=float),
-        d_z=np.array(cols[2], dtype=float),
-        valid=np.array(cols[3], dtype=bool),
-        miss=np.array(miss, dtype=float).reshape(-1, 3),
-    )
+        out.append((t_i, t_j, abs((piz + viz * t_i) - (pjz + vjz * t_j)), valid, mx, my, mz))
+    return out
+
+
+def conflict_times_from_pairs(pairs: list[PairConflict]) -> ConflictTimes:
+    """The ``ConflictTimes`` arrays of ``pair_conflicts`` rows (one array call, then views)."""
+    a = np.array(pairs, dtype=float).reshape(-1, 7)
+    return ConflictTimes(t_i=a[:, 0], t_j=a[:, 1], d_z=a[:, 2], valid=a[:, 3] != 0.0, miss=a[:, 4:])
+
+
+def pair_risk(
+    t_i: float, t_j: float, d_z: float, valid: bool, k_t: float, k_tij: float, k_d: float, own: bool
+) -> float:
+    """``risk_from_times`` for one pair in scalars (0 if not ``valid``); ``own``: printed t_i."""
+    if not valid:
+        return 0.0
+    tf = t_i if own else min(t_i, t_j)
+    den = k_t * (tf * tf) + k_tij * ((t_i - t_j) * (t_i - t_j)) + k_d * (d_z * d_z)
+    return 1.0 / den if den > 1.0 / U_CAP else U_CAP
 
 
 def risk_from_times(
@@ -204,15 +227,14 @@ def collision_risk(
     if risk_time not in ("min", "own"):
         raise ValueError(f"risk_time must be 'min' or 'own', got {risk_time!r}")
     if len(ct.t_i) <= SCALAR_PAIRS:
-        # few pairs: risk_from_times in scalars (the same formula), cheaper than ~15 ufuncs
-        cap = 1.0 / U_CAP
-        u = []
-        for ti, tj, dz, ok in zip(
-            ct.t_i.tolist(), ct.t_j.tolist(), ct.d_z.tolist(), ct.valid.tolist(), strict=True
-        ):
-            tf = min(ti, tj) if risk_time == "min" else ti
-            den = k_t * (tf * tf) + k_tij * ((ti - tj) * (ti - tj)) + k_d * (dz * dz)
-            u.append((1.0 / den if den > cap else U_CAP) if ok else 0.0)
+        # few pairs: risk_from_times in scalars (pair_risk, the same formula)
+        own = risk_time == "own"
+        u = [
+            pair_risk(ti, tj, dz, ok, k_t, k_tij, k_d, own)
+            for ti, tj, dz, ok in zip(
+                ct.t_i.tolist(), ct.t_j.tolist(), ct.d_z.tolist(), ct.valid.tolist(), strict=True
+            )
+        ]
         return np.array(u, dtype=float), ct
     if risk_time == "min":
         t_first = np.minimum(ct.t_i, ct.t_j)

@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import copy
+from itertools import repeat
 
 import numpy as np
 import pytest
 
-from companion.guidance import FormationState, make_law
-from companion.guidance.vgr_risk import SCALAR_PAIRS, T_MAX, conflict_times
+from companion.guidance import FormationState, make_law, vgr_risk
+from companion.guidance.vgr_risk import (
+    SCALAR_PAIRS,
+    T_MAX,
+    collision_risk,
+    conflict_times,
+    conflict_times_from_pairs,
+    pair_conflicts,
+    pair_risk,
+    risk_from_times,
+)
 from companion.guidance.vgr_route import heading_rate_command, route_errors
 
 
@@ -60,7 +70,7 @@ def test_own_row_matches_the_full_computation_over_ticks(seed, options):
             # so it legitimately differs between a one-row and an all-rows call)
             for key in ("u_psi", "risk_max", "avoiding", "d_k", "slot"):
                 a, b = out.info[key][0], ref.info[key][r]
-            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), key
+                assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), key
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -78,6 +88,68 @@ def test_leader_scalar_path_matches_the_route_functions(seed):
     u = heading_rate_command(e_ct, e_head, p.k_path, p.k_head, p.cross_track_sat)[0]
     lim = np.radians(p.psi_dot_max_deg)
     assert np.allclose(out.info["u_psi"][0], np.clip(u, -lim, lim), rtol=1e-12, atol=1e-15)
+
+
+def track_memory_copies(law):
+    """Three copies of a law's track memory, each forced down one branch of _update_rates:
+    one shared time (no masks), per-row times (masked update), and the id lookup."""
+    uniform = copy.deepcopy(law)
+    assert uniform._track_t is not None
+    masked = copy.deepcopy(law)
+    masked._track_t = None
+    lookup = copy.deepcopy(law)
+    mem = lookup._track  # one extra remembered id forces the searchsorted branch
+    lookup._track = {
+        "id": np.append(mem["id"], 999),
+        "t": np.append(mem["t"], 0.0),
+        "track": np.append(mem["track"], 0.0),
+        "rate": np.append(mem["rate"], 0.0),
+    }
+    return uniform, masked, lookup
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_track_rate_branches_agree_over_ticks(seed):
+    # forward ticks, a repeated time and one going back (both keep the old rates)
+    rng = np.random.default_rng(seed)
+    law = make_law("vgr", {"collision_avoidance": False})
+    s = random_state(seed)
+    law.compute(s)
+    law.compute(random_state(seed, t=0.05))  # now every track shares one time
+    last = 0.05
+    for t in (0.1, 0.3, 0.3, 0.2, 0.35, 0.4):
+        s = random_state(seed, t=t)
+        s.vel = s.vel + rng.normal(0.0, 20.0, s.vel.shape)
+        track = np.arctan2(s.vel[:, 1], s.vel[:, 0])
+        uniform, masked, lookup = track_memory_copies(law)
+        a = uniform._update_rates(s, track)
+        b = masked._update_rates(s, track)
+        c = lookup._update_rates(s, track)
+        assert np.array_equal(a, b) and np.array_equal(a, c), t
+        for key in ("t", "track", "rate"):
+            assert np.array_equal(uniform._track[key], masked._track[key]), (t, key)
+            assert np.array_equal(uniform._track[key], lookup._track[key][:-1]), (t, key)
+        assert uniform._track_t == max(t, last)
+        # the masked update finds one shared time again once every row was updated
+        assert masked._track_t == (t if t > last else None)
+        law._update_rates(s, track)
+        last = max(t, last)
+    # the repeated and the earlier time returned the rates of t = 0.3 unchanged
+    assert law._track_t == 0.4
+
+
+def test_leader_waypoint_memory_follows_allclose():
+    s = random_state(2)
+    law = make_law("vgr")
+    law.compute(s, who=np.array([0]))
+    start, wp = (a.copy() for a in law._leader_wp)
+    s.waypoint = wp * (1 + 1e-7)  # np.allclose: the same waypoint, the route segment stays
+    law.compute(s, who=np.array([0]))
+    assert np.array_equal(law._leader_wp[0], start) and np.array_equal(law._leader_wp[1], wp)
+    s.waypoint = wp + 10.0  # a new one: the segment now starts at the old waypoint
+    law.compute(s, who=np.array([0]))
+    assert np.array_equal(law._leader_wp[0], wp)
+    assert np.array_equal(law._leader_wp[1], wp + 10.0)
 
 
 def test_track_rate_steady_path_matches_the_id_lookup():
@@ -146,3 +218,37 @@ def test_conflict_times_match_the_general_formulas(seed):
             assert np.array_equal(ct.valid, valid[sl])
             assert np.allclose(ct.t_i, t_i[sl]) and np.allclose(ct.t_j, t_j[sl])
             assert np.allclose(ct.miss, miss[sl])
+
+
+@pytest.mark.parametrize("risk_time", ["min", "own"])
+def test_scalar_risk_matches_the_vectorised_formula(risk_time, monkeypatch):
+    rng = np.random.default_rng(7)
+    p_i, p_j = rng.uniform(-2000, 2000, (2, 20, 3))
+    v_i, v_j = rng.normal(0.0, 150.0, (2, 20, 3))
+    p_j[0] = p_i[0]  # co-located, same altitude: the U_CAP case
+    p_j[1] = p_i[1] + [50.0, 0.0, 0.0]  # inside the protected zone
+    args = (3.0, 100.0, 0.0278, risk_time, 0.02, 150.0, 300.0, 0.0)
+    u_s, ct_s = collision_risk(p_i, v_i, p_j, v_j, *args)
+    # one agent against many (what the one-row path does): the same rows
+    one = pair_conflicts(repeat(p_i[3].tolist()), repeat(v_i[3].tolist()), p_j.tolist(),
+                         v_j.tolist(), 0.02, 150.0, 300.0, 0.0)  # fmt: skip
+    ct_one = conflict_times_from_pairs(one)
+    ct_3 = conflict_times(np.repeat(p_i[3:4], 20, 0), np.repeat(v_i[3:4], 20, 0), p_j, v_j,
+                          0.02, 150.0, 300.0, 0.0)  # fmt: skip
+    monkeypatch.setattr(vgr_risk, "SCALAR_PAIRS", 0)
+    u_v, ct_v = collision_risk(p_i, v_i, p_j, v_j, *args)
+    ct_3v = conflict_times(np.repeat(p_i[3:4], 20, 0), np.repeat(v_i[3:4], 20, 0), p_j, v_j,
+                           0.02, 150.0, 300.0, 0.0)  # fmt: skip
+    assert u_s[0] == vgr_risk.U_CAP and u_s[1] > 0 and np.count_nonzero(u_s) > 2
+    assert np.allclose(u_s, u_v, rtol=1e-12, atol=0.0)
+    for ct_a, ct_b in ((ct_s, ct_v), (ct_one, ct_3v), (ct_3, ct_3v)):
+        assert np.array_equal(ct_a.valid, ct_b.valid)
+        for key in ("t_i", "t_j", "d_z", "miss"):
+            a, b = getattr(ct_a, key), getattr(ct_b, key)
+            assert a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=1e-9), key
+    risks = [pair_risk(*row[:4], 3.0, 100.0, 0.0278, risk_time == "own") for row in one]
+    u_3v = risk_from_times(
+        ct_3v.t_i if risk_time == "own" else np.minimum(ct_3v.t_i, ct_3v.t_j),
+        ct_3v.t_i, ct_3v.t_j, ct_3v.d_z, 3.0, 100.0, 0.0278,
+    )  # fmt: skip
+    assert np.allclose(risks, np.where(ct_3v.valid, u_3v, 0.0), rtol=1e-12, atol=0.0)

@@ -1,0 +1,231 @@
+"""VGR's scalar one-row path (an agent's own row) against the vectorised code on that row.
+
+A seeded sweep over neighbour counts (0, 1, 5, 10, 100, some out of range), obstacles on/off
+and every option/regime of the law, flown over several ticks so that track rates, latched
+conflicts (taken, held, released), the held vertical offset and morphing all occur. The
+reference is the same law with ``scalar_paths`` off and ``vgr_risk.SCALAR_PAIRS = 0``, so its
+row goes through the vectorised route, risk and command formulas, including the memory.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from companion.guidance import FormationState, make_law, vgr, vgr_risk
+from companion.guidance.base import Obstacles
+
+TICKS = 6
+DT = 0.5  # s between ticks (vehicles move ~85 m: conflicts start and end within a run)
+
+OPTIONS = {
+    "default": {},
+    "printed_route": {"route_form": "printed", "route_direction": "printed"},
+    "printed_slot": {"slot_form": "printed"},
+    "switch": {"blend": "switch"},
+    "printed_rate": {"climb_law": "printed_rate"},
+    "leader_ff": {
+        "speed_feedforward": "leader",
+        "turn_feedforward": False,
+        "cross_track_sat": 0.0,
+        "leader_speed": 170.0,
+    },  # fmt: skip
+    "own_miss": {"risk_time": "own", "avoid_side_rule": "miss", "miss_radius": 900.0},
+    "align_unlatched": {"avoid_side_rule": "align", "latch_decisions": False, "avoid_vsep": 0.0},
+    "no_avoidance": {"avoidance": False},
+    "no_protect": {"protect_radius": 0.0, "collision_avoidance": True},
+}
+
+
+def make_state(seed: int, n: int, t: float = 0.0, *, obstacles: bool = False) -> FormationState:
+    """n vehicles ~170 m/s, heading ~north, within ~3 km (some beyond the 2.5 km risk range);
+    a few pairs placed inside the protected zone or head-on so that conflicts happen. Every
+    third seed is steady formation flight instead: nearly parallel tracks, small risks only."""
+    rng = np.random.default_rng(seed)
+    steady = seed % 3 == 1
+    pos = np.column_stack(
+        [rng.uniform(-1500, 1500, n), rng.uniform(-1500, 1500, n), rng.uniform(-3300, -2700, n)]
+    )
+    heading = rng.normal(0.0, 0.02 if steady else 0.6, n)
+    speed = rng.uniform(165.0, 175.0, n) if steady else rng.uniform(130.0, 240.0, n)
+    vel = np.column_stack([speed * np.cos(heading), speed * np.sin(heading), rng.normal(0, 4, n)])
+    if n >= 4 and not steady:
+        pos[2] = pos[1] + [60.0, 90.0, 30.0]  # inside 150 m of row 1
+        pos[3] = pos[1] + [1800.0, 200.0, 0.0]  # head-on with row 1
+        vel[3] = -vel[1] + [0.0, 15.0, 0.0]
+    slot = pos + rng.normal(0.0, 400.0, (n, 3))
+    slot[:, 2] = pos[:, 2] + rng.normal(0.0, 60.0, n)
+    leader = int(rng.integers(-1, min(n, 3)))
+    ref = pos[max(leader, 0)].copy()
+    obs = Obstacles()
+    if obstacles:
+        ahead = ref + 3000.0 * np.array([math.cos(heading[0]), math.sin(heading[0]), 0.0])
+        obs = Obstacles(
+            cyl_centers=ahead[None, :2] + rng.normal(0, 200, (1, 2)),
+            cyl_radii=np.array([400.0]),
+            cyl_top_down=np.array([-np.inf]),
+        )
+    return FormationState(
+        t=t,
+        dt=DT,
+        ids=np.arange(1, n + 1) * 3,
+        pos=pos,
+        vel=vel,
+        slot_pos=slot,
+        slot_offset=rng.normal(0.0, 500.0, (n, 3)) * [1.0, 1.0, 0.05],
+        leader=leader,
+        ref_pos=ref,
+        ref_vel=vel[max(leader, 0)].copy(),
+        ref_yaw=float(heading[max(leader, 0)]),
+        waypoint=None if seed % 5 == 4 else ref + rng.normal(0.0, 4000.0, 3),
+        priority=None if seed % 2 else rng.integers(0, 3, n).astype(float),
+        health=None if seed % 3 == 2 else rng.uniform(0.2, 1.0, n),
+        obstacles=obs,
+        airframe="fixed_wing" if seed % 2 else "multicopter",
+        max_speed=200.0,
+    )
+
+
+def advance(state: FormationState, rng: np.random.Generator) -> FormationState:
+    """The next tick: everyone moves on and turns/accelerates a little."""
+    s = copy.copy(state)
+    s.t = state.t + DT
+    s.pos = state.pos + DT * state.vel
+    turn = rng.normal(0.0, 0.08, state.n)
+    c, sn = np.cos(turn), np.sin(turn)
+    vx, vy, vz = state.vel.T
+    v = np.column_stack([c * vx - sn * vy, sn * vx + c * vy, vz])
+    s.vel = v * rng.uniform(0.97, 1.03, (state.n, 1))
+    s.ref_pos = state.ref_pos + DT * state.ref_vel
+    s.ref_yaw = state.ref_yaw + float(turn[0])
+    s.slot_pos = state.slot_pos + DT * state.vel
+    return s
+
+
+def reference_law(options: dict):
+    law = make_law("vgr", options)
+    law.scalar_paths = False  # the vectorised path, also for one row
+    return law
+
+
+def assert_same(fast, ref, label: str) -> None:
+    assert fast.velocity.shape == ref.velocity.shape == (1, 3), label
+    assert np.allclose(fast.velocity, ref.velocity, rtol=1e-12, atol=1e-12), label
+    assert fast.info.keys() == ref.info.keys(), label
+    for key, a in fast.info.items():
+        b = ref.info[key]
+        assert a.shape == b.shape and a.dtype == b.dtype, (label, key)
+        if a.dtype == bool:
+            assert np.array_equal(a, b), (label, key)
+        else:
+            assert np.allclose(a, b, rtol=1e-12, atol=0.0, equal_nan=True), (label, key)
+
+
+def assert_same_memory(fast, ref, label: str) -> None:
+    for key in ("code", "avoider", "side", "vs"):
+        assert np.array_equal(fast._conflicts[key], ref._conflicts[key]), (label, key)
+    for key in ("id", "t", "track", "rate"):
+        assert np.allclose(fast._track[key], ref._track[key], rtol=1e-12, atol=1e-15), label
+    assert fast._dk == ref._dk, label
+    assert (fast._leader_wp is None) == (ref._leader_wp is None), label
+    if fast._leader_wp is not None:
+        for a, b in zip(fast._leader_wp, ref._leader_wp, strict=True):
+            assert np.array_equal(a, b), label
+
+
+def fly(options: dict, seed: int, n: int, rows: list[int], obstacles: bool, seen: Counter):
+    """Both paths, row by row, over TICKS ticks; counts which regimes occurred in ``seen``."""
+    state = make_state(seed, n, obstacles=obstacles)
+    rng = np.random.default_rng(seed + 1000)
+    laws = {r: (make_law("vgr", options), reference_law(options)) for r in rows}
+    for tick in range(TICKS):
+        for r, (fast, ref) in laws.items():
+            label = f"{options} seed={seed} n={n} row={r} tick={tick}"
+            held = len(fast._conflicts["code"])
+            a = fast.compute(state, who=np.array([r]))
+            b = ref.compute(state, who=np.array([r]))
+            assert_same(a, b, label)
+            assert_same_memory(fast, ref, label)
+            seen["rows"] += 1
+            seen["avoiding"] += int(a.info["avoiding"][0])
+            seen["latched"] += int(len(fast._conflicts["code"]) > 0)
+            seen["released"] += int(len(fast._conflicts["code"]) < held)
+            seen["risk"] += int(a.info["risk_max"][0] > 0)
+            seen["small_risk"] += int(0 < a.info["risk_max"][0] < fast._live_risk and not held)
+            seen["morphed"] += int(a.info["morphed"][0])
+            seen["leader"] += int(r == state.leader)
+        state = advance(state, rng)
+
+
+@pytest.fixture
+def vectorised_risk(monkeypatch):
+    """The reference's collision_risk takes the vectorised form for any number of pairs
+    (the one-row path keeps its own threshold, bound when vgr was imported above)."""
+    monkeypatch.setattr(vgr_risk, "SCALAR_PAIRS", 0)
+    assert vgr.SCALAR_PAIRS == 24
+
+
+@pytest.mark.parametrize("name", sorted(OPTIONS))
+def test_one_row_matches_the_vectorised_path_over_ticks(name, vectorised_risk):
+    seen: Counter = Counter()
+    for seed in range(6):
+        for n in (1, 2, 6, 11):  # 0, 1, 5, 10 neighbours
+            fly(OPTIONS[name], seed, n, sorted({0, 1, n - 1} & set(range(n))), False, seen)
+    assert seen["rows"] > 100
+    if OPTIONS[name].get("avoidance", True):
+        # the sweep really went through the conflict branches, not only steady flight
+        assert seen["risk"] > 20 and seen["avoiding"] > 5 and seen["leader"] > 5
+        assert seen["small_risk"] > 5  # steady flight: risks below the threshold
+        if OPTIONS[name].get("latch_decisions", True):
+            assert seen["latched"] > 5 and seen["released"] > 0
+    else:
+        assert seen["risk"] == 0 and seen["avoiding"] == 0
+
+
+@pytest.mark.parametrize("name", ["default", "switch", "own_miss", "printed_rate"])
+def test_one_row_matches_with_100_neighbours(name, vectorised_risk):
+    # more than SCALAR_PAIRS pairs: the one-row path's vectorised risk branch
+    seen: Counter = Counter()
+    for seed in range(2):
+        fly(OPTIONS[name], seed, 101, [0, 1, 2, 57], False, seen)
+    assert seen["risk"] > 10 and seen["avoiding"] > 0
+
+
+@pytest.mark.parametrize("name", ["default", "printed_slot"])
+def test_one_row_matches_with_obstacles_and_morphing(name, vectorised_risk):
+    seen: Counter = Counter()
+    for seed in range(3):
+        fly(OPTIONS[name], seed, 6, [0, 2, 5], True, seen)
+    assert seen["morphed"] > 0  # some slot was moved around the obstacle
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_one_row_matches_the_all_rows_call_on_a_first_tick(seed):
+    # without memory (first tick) the agent's own row is the fleet computation's row
+    s = make_state(seed, 11)
+    full = make_law("vgr").compute(s)
+    for r in range(s.n):
+        out = make_law("vgr").compute(s, who=np.array([r]))
+        assert np.allclose(out.velocity[0], full.velocity[r], rtol=1e-12, atol=1e-9)
+        for key in ("u_psi", "risk_max", "avoiding", "d_k", "slot", "d_avoid"):
+            a, b = out.info[key][0], full.info[key][r]
+            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), (r, key)
+
+
+def test_every_spelling_of_one_row_takes_the_same_path():
+    s = make_state(3, 11)
+    ref = reference_law({}).compute(s, who=np.array([4]))
+    for who in (np.array([4]), np.array([4], dtype=np.int32), [4], 4, np.arange(11) == 4):
+        law = make_law("vgr")
+        assert law._single_row(s, who) == 4
+        out = law.compute(s, who=who)
+        assert np.allclose(out.velocity, ref.velocity, rtol=1e-12, atol=1e-9), who
+    # several rows, or none, are not the one-row case
+    law = make_law("vgr")
+    assert law._single_row(s, np.array([1, 2])) is None
+    assert law._single_row(s, None) is None
+    assert law._single_row(s, np.array([], dtype=int)) is None
