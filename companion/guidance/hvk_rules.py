@@ -76,11 +76,9 @@ def resolve_conflicts(
         near = (d * d).sum(1) < reach * reach
         near[w] = False
         js = np.flatnonzero(near)
-        if len(js) <= SCALAR_MAX:
-            dv[w], cap[w], rule[w] = _resolve_one_row(
-                pos, vel, ids, priority, settings, threats, w, js
-            )
-            return Resolution(dv, cap, rule)
+        one_row = _resolve_one_row if len(js) <= SCALAR_MAX else _resolve_one_row_arrays
+        dv[w], cap[w], rule[w] = one_row(pos, vel, ids, priority, settings, threats, w, js)
+        return Resolution(dv, cap, rule)
     c = _conflicts(pos, vel, ids, priority, settings, threats, who) if n > 1 else None
     if c is None:
         return Resolution(dv, cap, rule)
@@ -195,7 +193,70 @@ def _resolve_one_row(
     return (dx, dy, dz), cap, "+".join(LABELS[k] for k in dict.fromkeys(labels))
 
 
-SCALAR_MAX = 32  # pairs up to which a Python loop beats setting up the masked arrays
+def _resolve_one_row_arrays(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    ids: np.ndarray,
+    priority: np.ndarray,
+    s: RuleSettings,
+    threats: Threats | None,
+    w: int,
+    js: np.ndarray,
+) -> tuple[tuple[float, float, float], float, str]:
+    """``_resolve_one_row`` over arrays of its pairs (many neighbours)."""
+    rel = pos[js] - pos[w]
+    rv = vel[js] - vel[w]
+    vv = np.maximum((rv * rv).sum(1), 1e-12)
+    t = np.minimum(np.maximum(-(rel * rv).sum(1) / vv, 0.0), s.horizon)
+    miss = _norm(rel + rv * t[:, None])
+    now = _norm(rel)
+    conflict = (miss < s.radius) | (now < s.radius)
+    if not conflict.any():
+        return (0.0, 0.0, 0.0), math.inf, ""
+    js, rel, rv, miss, now = (
+        js[conflict],
+        rel[conflict],
+        rv[conflict],
+        miss[conflict],
+        now[conflict],
+    )
+    vw, vj = vel[w], vel[js]
+    speed_w = math.sqrt(float((vw * vw).sum()))
+    cos = (vj * vw).sum(1) / np.maximum(speed_w * _norm(vj), 1e-12)
+    prio = np.asarray(priority, dtype=float)
+    pr_w, pr_j = prio[w], prio[js]
+    id_j = np.asarray(ids)[js]
+    w_first = (pr_w > pr_j) | ((pr_w == pr_j) & (ids[w] < id_j))
+    head = cos <= HEAD_ON_COS
+    over = ~head & (cos >= OVERTAKE_COS)
+    cross = ~head & ~over
+    right = head
+    if head.any() and threats is not None and len(threats):
+        blocked = _right_blocked(pos, vel, threats, s, np.array([w]), js[head])
+        right = head & ~(blocked[w] | blocked[js])
+    w_behind = np.where(js > w, (rel * vw).sum(1) > 0, (rel * vj).sum(1) >= 0)
+    overtake = over & (((rv * rel).sum(1) < 0) | (now < s.radius)) & w_behind
+    up = head & ~right
+    climbs = (up & w_first) | overtake | (cross & w_first)
+    yields = cross & ~w_first
+    urgency = 1.0 - np.minimum(miss[right], now[right]) / s.radius
+    gain = s.right_fraction * (1.0 + 2.0 * np.minimum(np.maximum(urgency, 0.0), 1.0))
+    code = np.select(
+        [right, climbs, up, yields], [RIGHT_SIDE, ABOVE, HOLD_LEVEL, YIELD], default=-1
+    )
+    labels = dict.fromkeys(code[code >= 0].tolist())
+    return (
+        (
+            float((-vw[1] * gain).sum()),
+            float((vw[0] * gain).sum()),
+            -s.climb_speed * int(np.count_nonzero(climbs)),
+        ),
+        s.v_min if yields.any() else math.inf,
+        "+".join(LABELS[k] for k in labels),
+    )
+
+
+SCALAR_MAX = 64  # pairs up to which a Python float loop beats the array set-up (measured ~70)
 
 
 @dataclass
@@ -348,7 +409,7 @@ def _events_vectorised(c: _Conflicts, s: RuleSettings) -> Events:
 def _unordered_pairs(
     pos: np.ndarray, reach: float, who: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Unordered pairs (lower, higher) closer than ``reach``, row-major; touching ``who`` if given."""
+    """Unordered pairs (lower, higher) closer than ``reach``, row-major (touching ``who``)."""
     n = len(pos)
     if who is None:
         pr = pairs_within(pos, reach)

@@ -73,14 +73,17 @@ def test_resolver_equals_the_pair_loop(seed, n, with_threats, path):
     _same(new, ref, range(n))
 
 
-def test_the_sweep_exercises_every_rule(path):
+def test_the_sweep_exercises_every_rule_on_every_row_alone(path):
     seen: set[str] = set()
     for seed in range(12):
         for n in (6, 12, 40):
             pos, vel, ids, prio = _encounters(seed, n)
             for threats in (None, _threats(seed, pos)):
-                res = resolve_conflicts(pos, vel, ids, prio, SETTINGS, threats)
-                seen |= {x for r in res.rule for x in r.split("+") if x}
+                full = resolve_conflicts(pos, vel, ids, prio, SETTINGS, threats)
+                for i in range(n):  # each agent alone (the one-row paths) agrees with the fleet
+                    own = resolve_conflicts(pos, vel, ids, prio, SETTINGS, threats, np.array([i]))
+                    _same(own, full, [i])
+                    seen |= {x for x in own.rule[i].split("+") if x}
     assert seen == {"right-side", "above", "hold-level", "yield"}
 
 
