@@ -149,10 +149,13 @@ class _IdIndex:
             rows_of.setdefault(int(vid), []).append(r)
         return cls(key, order, rank, rows_of, {})
 
-    def ring(self, w: np.ndarray) -> np.ndarray:
-        """(2, len(w)): the previous and the next row in id order (a ring) of each row."""
+    def ring(self, w: np.ndarray, cache_one: bool = True) -> np.ndarray:
+        """(2, len(w)): the previous and the next row in id order (a ring) of each row.
+
+        One row (``cache_one``) is looked up once per row and kept.
+        """
         n = len(self.order)
-        if len(w) != 1:
+        if len(w) != 1 or not cache_one:
             rank_w = self.rank[w]
             return np.stack([self.order[(rank_w - 1) % n], self.order[(rank_w + 1) % n]])
         r = int(w[0]) % n
@@ -167,6 +170,10 @@ class _VirtualLeaderLaw(GuidanceLaw):
     """Shared: the virtual leader, obstacle and repulsion sums, per-id memory."""
 
     params: LeaderParams
+    one_row_path: bool = True
+    """An agent's own row (``who`` of one row) takes the fast path: a row slice, the inline
+    neighbour search, the cached ring and the scalar speed cap. False sends it through the
+    general array path (the reference of tests/guidance/test_iapf_fast_path.py)."""
 
     def reset(self) -> None:
         self._leader: _Leader | None = None
@@ -198,7 +205,7 @@ class _VirtualLeaderLaw(GuidanceLaw):
             x, v = np.asarray(state.ref_pos, dtype=float).copy(), np.zeros(3)
             elapsed = 0.0
         else:
-            x, v = led.x.copy(), led.v.copy()
+            x, v = led.x, led.v  # not modified in place: each step makes new arrays
             elapsed = t - led.t
         target = None if state.waypoint is None else np.asarray(state.waypoint, dtype=float)
         key = (id(state.obstacles), None if target is None else target.tobytes())
@@ -259,7 +266,7 @@ class _VirtualLeaderLaw(GuidanceLaw):
         form: str = "inverse",
     ) -> np.ndarray:
         """Sum over drones within d_safe of |F_rep| n_ij for rows ``w`` (spatial index)."""
-        if len(w) == 1:
+        if len(w) == 1 and self.one_row_path:
             return _repulsion_one_row(pos, int(w[0]), alpha3, d_safe, form)
         pairs = pairs_within(pos, d_safe, who=None if len(w) == len(pos) else w)
         out = np.zeros((len(w), 3))
@@ -312,8 +319,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
         if p.alpha6 == 0 or not p.avoidance:
             return np.zeros(3), False
         if p.loop_trigger == "static":
-            s = f_t + f_o
-            fires = float(f_o @ f_o) > 0 and math.sqrt(float(s @ s)) <= p.eta
+            fires = float(f_o @ f_o) > 0 and math.sqrt(float((s := f_t + f_o) @ s)) <= p.eta
         else:
             s = f_t + f_o + f_k
             fires = math.sqrt(float(s @ s)) <= p.eta
@@ -338,25 +344,28 @@ class ImprovedAPF(_VirtualLeaderLaw):
         adj, lead_w = self._graph(state)
         ring = None
         if adj is None and p.topology == "ring" and n >= 2:
-            ring = self.id_index(state).ring(w)
-        sel = _row_selector(w, n)
+            ring = self.id_index(state).ring(w, self.one_row_path)
+        sel = _row_selector(w, n) if self.one_row_path else w
+        cap = _cap if self.one_row_path else saturate
         n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
         h = state.dt / n_sub
-        x = pos.copy()  # predicted within the tick (measured at its start)
-        v = vel.copy()
-        x_d = led.x[None, :].copy()  # (1, 3): no broadcasting against the rows' (k, 3)
-        v_d = led.v[None, :].copy()
+        x = pos.copy() if n_sub > 1 else pos  # predicted within the tick (measured at its start)
+        v_start = vel[sel].copy()
+        v = vel  # a fresh copy from _velocities
+        x_d = led.x[None, :]  # (1, 3): no broadcasting against the rows' (k, 3); not mutated
+        v_d = led.v[None, :]
         a_d = led.a[None, :]
-        for _ in range(n_sub):
+        for k in range(n_sub):
             u = self._accel(state, x, v, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring)
             if p.max_accel is not None:
-                u = _cap(u, p.max_accel)
-            v_new = _cap(v[sel] + u * h, p.max_speed)
-            x[sel] = x[sel] + v_new * h
+                u = cap(u, p.max_accel)
+            v_new = cap(v[sel] + u * h, p.max_speed)
             v[sel] = v_new
-            x_d = x_d + v_d * h
-            v_d = v_d + a_d * h
-        self._remember(state, w, vel[sel], v[sel])
+            if k < n_sub - 1:  # the predicted positions only feed the next sub-step
+                x[sel] = x[sel] + v_new * h
+                x_d = x_d + v_d * h
+                v_d = v_d + a_d * h
+        self._remember(state, w, v_start, v[sel])
         x_b = led.x[None, :] + x_star[sel]
         return GuidanceOutput(velocity=v[sel].copy(), info=self._info(led, x_b, pos[sel]))
 
@@ -478,8 +487,8 @@ def _repulsion_one_row(
     """
     diff = pos[r] - pos
     dist = np.sqrt((diff * diff).sum(axis=1))
+    dist[r] = np.inf  # not its own neighbour
     near = dist < d_safe
-    near[r] = False
     if not near.any():
         return np.zeros((1, 3))
     vec = _repulsion_vectors(diff[near], dist[near], alpha3, d_safe, form)
@@ -513,8 +522,9 @@ def _graph_sum(
         return n * s[sel] - s.sum(axis=0)[None, :]
     # ring over the vehicles in id order: each hears the previous and the next
     assert ring is not None
-    s_w = (x[sel] - x_star[sel]) + gamma * v[sel]
-    s_prev, s_next = (x[ring] - x_star[ring]) + gamma * v[ring]
+    s = (x - x_star) + gamma * v
+    s_w = s[sel]
+    s_prev, s_next = s[ring]
     if n == 2:
         return s_w - s_next
     return 2 * s_w - s_prev - s_next
@@ -541,11 +551,12 @@ class TraditionalAPF(_VirtualLeaderLaw):
             raise GuidanceError(f"apf: pos must be ({state.n}, 3), got {pos.shape}")
         _check_finite("apf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
-        sel = _row_selector(w, state.n)
+        sel = _row_selector(w, state.n) if self.one_row_path else w
+        cap = _cap if self.one_row_path else saturate
         pos_w = pos[sel]
         x_b = led.x[None, :] + self.formation_offsets(state, sel)
         v = p.k_att * (x_b - pos_w)
         if p.avoidance:
             v = v + p.k_rep * self.repulsion_forces(pos, w, p.alpha3, p.d_safe)
             v = v + p.k_obs * self.obstacle_forces(state, pos_w, p.alpha4, p.d_o)
-        return GuidanceOutput(velocity=_cap(v, p.max_speed), info=self._info(led, x_b, pos_w))
+        return GuidanceOutput(velocity=cap(v, p.max_speed), info=self._info(led, x_b, pos_w))
