@@ -223,6 +223,22 @@ class VGRParams(LawParams):
         return self
 
 
+LIST_SEARCH = 32  # up to this many vehicles an agent's neighbour search runs in Python floats
+
+
+def _rows_within(pl: list[list[float]], row: int, radius: float) -> list[int]:
+    """Rows closer than ``radius`` to row ``row`` (itself excluded), ascending: the dense
+    one-row branch of ``pairs_within`` in Python floats (the same sums and sqrt, bit for bit),
+    cheaper than ~8 numpy calls on a dozen rows."""
+    px, py, pz = pl[row]
+    out = []
+    for k, (x, y, z) in enumerate(pl):
+        dx, dy, dz = px - x, py - y, pz - z
+        if math.sqrt(dx * dx + dy * dy + dz * dz) < radius and k != row:
+            out.append(k)
+    return out
+
+
 class RowAvoidance(NamedTuple):
     """The avoidance layer's result for one row in scalars (the one-row path)."""
 
@@ -306,7 +322,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         """Per-row track rate (rad/s) by finite differences, remembered by vehicle id."""
         ids = np.asarray(state.ids, dtype=np.int64)
         mem = self._track
-        if len(ids) == len(mem["id"]) and (ids == mem["id"]).all():
+        if ids.tobytes() == mem["id"].tobytes():  # array_equal, 20x cheaper on a few rows
             # steady case (same fleet, same order): every row is known at k = row, so skip
             # the id lookup; the same update as below, in place
             t0 = self._track_t
@@ -314,7 +330,11 @@ class VirtualGuidanceRoute(GuidanceLaw):
                 # every track was taken at t0 (the usual tick): one dt, no masks
                 if not state.t > t0:
                     return mem["rate"].copy()
-                rates = np.asarray(wrap_pi(track - mem["track"])) / (state.t - t0)
+                rates = track - mem["track"]  # wrap_pi in place, then / dt
+                rates += math.pi
+                np.remainder(rates, 2.0 * math.pi, out=rates)
+                rates -= math.pi
+                rates /= state.t - t0
                 mem["t"].fill(state.t)
                 mem["track"] = track.copy()
                 mem["rate"] = rates.copy()
@@ -520,7 +540,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
     def _compute_row(self, state: FormationState, row: int) -> GuidanceOutput:
         """``compute`` for one row (an agent's own) in ``math`` scalars.
 
-        The same formulas as the vectorised path, which tests/guidance/test_vgr_fast_path.py
+        The same formulas as the vectorised path, which tests/guidance/test_vgr_one_row.py
         compares it with: numpy costs ~1 us per call on 1-element arrays, more than the
         arithmetic, so only the per-fleet parts (track memory, neighbour search) use arrays.
         """
@@ -603,34 +623,48 @@ class VirtualGuidanceRoute(GuidanceLaw):
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
         # pairs_within's dense branch for one row, inline (same j, same order)
-        d = pos[row] - pos
-        near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
-        near[row] = False
-        j = np.flatnonzero(near)
-        if len(j) == 0:
+        if len(pos) <= LIST_SEARCH:
+            pl, vl = pos.tolist(), vel.tolist()
+            jj = _rows_within(pl, row, p.risk_range)
+            pj, vj = [pl[k] for k in jj], [vl[k] for k in jj]
+        else:
+            d = pos[row] - pos
+            near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
+            near[row] = False
+            jj = np.flatnonzero(near)
+            pj = vj = None
+        if len(jj) == 0:
             return RowAvoidance()
-        if len(j) <= SCALAR_PAIRS:
-            # collision_risk's scalar form, one agent against its neighbours
-            pcs = pair_conflicts(
-                repeat(pos[row].tolist()), repeat(vel[row].tolist()), pos[j].tolist(),
-                vel[j].tolist(), p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
-            )  # fmt: skip
+        j = np.asarray(jj, dtype=int)
+        if len(jj) <= SCALAR_PAIRS:
+            # collision_risk's scalar form, one agent against its neighbours; the times of
+            # every pair only once some pair is live
+            if pj is None:
+                pj, vj = pos[j].tolist(), vel[j].tolist()
+            own_p, own_v = pos[row].tolist(), vel[row].tolist()
+            args = (p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius)
+            pcs = pair_conflicts(repeat(own_p), repeat(own_v), pj, vj, *args, skip_receding=True)
             own = p.risk_time == "own"
             k_t, k_tij, k_d = p.k_t, p.k_tij, p.k_d
-            us = [pair_risk(c[0], c[1], c[2], c[3], k_t, k_tij, k_d, own) for c in pcs]
+            us = [
+                0.0 if c is None else pair_risk(c[0], c[1], c[2], c[3], k_t, k_tij, k_d, own)
+                for c in pcs
+            ]
             u_max = max(us)
             if not (u_max > self._live_risk or len(self._conflicts["code"])):
                 return RowAvoidance(risk_max=u_max)  # steady flight: nothing to decide
-            u, ct = np.array(us), conflict_times_from_pairs(pcs)
-            i = np.full(len(j), row)
-        else:
-            i = np.full(len(j), row)
+            u = np.array(us)
+            ct = conflict_times_from_pairs(
+                pair_conflicts(repeat(own_p), repeat(own_v), pj, vj, *args)
+            )
+        else:  # the vectorised form, the own row broadcast against its neighbours
             u, ct = collision_risk(
-                pos[i], vel[i], pos[j], vel[j], p.k_t, p.k_tij, p.k_d, p.risk_time,
-                p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
+                pos[row : row + 1], vel[row : row + 1], pos[j], vel[j], p.k_t, p.k_tij, p.k_d,
+                p.risk_time, p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
             )  # fmt: skip
             u_max = float(u.max())
         idx = np.array([row])
+        i = np.full(len(j), row)
         if not u_max > self._live_risk:
             if len(self._conflicts["code"]):
                 self._latch(state, idx, i, j, u, u > 1, u, u, u, u)  # forget old conflicts
@@ -638,8 +672,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         av = Avoidance.none(1)
         av.risk_max[0] = u_max
         slots = self._slots(state, morph) if slots is None else slots
-        vel_sq = vel * vel
-        speed = np.sqrt(vel_sq.sum(axis=1))
+        speed = np.sqrt((vel * vel).sum(axis=1))
         self._resolve(state, idx, i, j, np.zeros(len(j), dtype=int), u, ct, track, speed, rates,
                       slots, av)  # fmt: skip
         return av.row(0)

@@ -40,8 +40,9 @@ class ConflictTimes:
     miss: np.ndarray  # (P, 3) j relative to i at the closest approach of the relative motion
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+def _sum_rows(a: np.ndarray) -> np.ndarray:
+    """``a.sum(axis=1)`` without the method's Python wrapper (the same reduction)."""
+    return np.add.reduce(a, axis=1)
 
 
 def _rows(a) -> np.ndarray:
@@ -61,7 +62,9 @@ def conflict_times(
     protect_radius: float = 0.0,
     miss_radius: float = 0.0,
 ) -> ConflictTimes:
-    """Times to the predicted conflict point for pairs (rows of (P, 3) arrays, NED)."""
+    """Times to the predicted conflict point for pairs (rows of (P, 3) arrays, NED).
+
+    ``p_i`` / ``v_i`` may also be one row (1, 3) for one vehicle against P others."""
     # core ufuncs only (hypot/sqrt instead of linalg.norm, minimum/maximum instead of clip and
     # nan_to_num): with one agent's ~10 pairs numpy's per-call overhead is the whole cost
     p_i, v_i, p_j, v_j = (_rows(a) for a in (p_i, v_i, p_j, v_j))
@@ -73,34 +76,33 @@ def conflict_times(
         return conflict_times_from_pairs(rows)
     r = p_j - p_i
     w = v_j - v_i
-    rw = (r * w).sum(axis=1)
+    rw = _sum_rows(r * w)
     closing = rw < 0.0
-    w2 = (w * w).sum(axis=1)
+    w2 = _sum_rows(w * w)
     tau = np.where(w2 > 1e-12, -rw / np.maximum(w2, 1e-12), 0.0)
     tau = np.maximum(tau, 0.0)
     miss = r + w * tau[:, None]
 
-    rh, vih, vjh = r[:, :2], v_i[:, :2], v_j[:, :2]
-    cr = _cross(vih, vjh)
-    si = np.hypot(vih[:, 0], vih[:, 1])
-    sj = np.hypot(vjh[:, 0], vjh[:, 1])
-    crossing = np.abs(cr) > sin_parallel * si * sj
+    rx, ry = r[:, 0], r[:, 1]
+    vix, viy, vjx, vjy = v_i[:, 0], v_i[:, 1], v_j[:, 0], v_j[:, 1]
+    cr = vix * vjy - viy * vjx
+    crossing = np.abs(cr) > sin_parallel * np.hypot(vix, viy) * np.hypot(vjx, vjy)
     safe_cr = np.where(crossing, cr, 1.0)
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        t_i = np.where(crossing, _cross(rh, vjh) / safe_cr, tau)
-        t_j = np.where(crossing, _cross(rh, vih) / safe_cr, tau)
-    # NaN -> T_MAX, +-inf and nearly parallel crossings -> +-T_MAX (far away, no overflow)
-    t_i = np.where(np.isnan(t_i), T_MAX, np.minimum(np.maximum(t_i, -T_MAX), T_MAX))
-    t_j = np.where(np.isnan(t_j), T_MAX, np.minimum(np.maximum(t_j, -T_MAX), T_MAX))
+        t_i = np.where(crossing, (rx * vjy - ry * vjx) / safe_cr, tau)
+        t_j = np.where(crossing, (rx * viy - ry * vix) / safe_cr, tau)
+    # NaN -> T_MAX (fmin ignores it), +-inf and nearly parallel crossings -> +-T_MAX
+    t_i = np.fmin(np.maximum(t_i, -T_MAX), T_MAX)
+    t_j = np.fmin(np.maximum(t_j, -T_MAX), T_MAX)
     # parallel tracks: a conflict only if the closest approach is actually close
     par_ok = np.hypot(miss[:, 0], miss[:, 1]) <= parallel_miss
     valid = closing & (t_i >= 0.0) & (t_j >= 0.0) & (crossing | par_ok)
     if miss_radius > 0:
         # straight-line closest approach must come within miss_radius for a conflict
-        valid &= np.sqrt((miss * miss).sum(axis=1)) < miss_radius
+        valid &= np.sqrt(_sum_rows(miss * miss)) < miss_radius
     if protect_radius > 0:
         # inside the protected zone the conflict is now: t_i = t_j = 0 unless one is coming
-        inside = (np.sqrt((r * r).sum(axis=1)) < protect_radius) & ~valid
+        inside = (np.sqrt(_sum_rows(r * r)) < protect_radius) & ~valid
         t_i = np.where(inside, 0.0, t_i)
         t_j = np.where(inside, 0.0, t_j)
         valid = valid | inside
@@ -123,13 +125,16 @@ def pair_conflicts(
     parallel_miss: float,
     protect_radius: float,
     miss_radius: float,
-) -> list[PairConflict]:
+    skip_receding: bool = False,
+) -> list[PairConflict | None]:
     """``conflict_times`` pair by pair in ``math`` scalars, for one agent's few pairs.
 
     Rows are (x, y, z) triples (``ndarray.tolist()``; ``itertools.repeat`` for one agent
     against all its neighbours). The same formulas in the same operation order: a Python
     loop over ~10 pairs is cheaper than the ~60 numpy calls of the vectorised form (each
-    ~1 us of overhead on tiny arrays).
+    ~1 us of overhead on tiny arrays). ``skip_receding``: a pair that is not closing and not
+    inside the protected zone is never valid (zero risk); it gets None instead of its times,
+    for a caller that needs the risks only (half the work in steady flight).
     """
     out = []
     # not strict: p_i / v_i may be endless repeats of the agent's own row
@@ -139,6 +144,10 @@ def pair_conflicts(
         rx, ry, rz = pjx - pix, pjy - piy, pjz - piz
         wx, wy, wz = vjx - vix, vjy - viy, vjz - viz
         rw = rx * wx + ry * wy + rz * wz
+        if skip_receding and not rw < 0.0:
+            if not (protect_radius > 0 and math.sqrt(rx * rx + ry * ry + rz * rz) < protect_radius):
+                out.append(None)
+                continue
         w2 = wx * wx + wy * wy + wz * wz
         tau = -rw / w2 if w2 > 1e-12 else 0.0
         if tau < 0.0:  # np.maximum(tau, 0): NaN stays NaN
