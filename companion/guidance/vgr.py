@@ -14,7 +14,6 @@ and every deviation from the printed paper: docs/guidance/vgr.md.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from itertools import repeat
@@ -61,6 +60,14 @@ _CODE = np.int64(1 << 31)  # pair code = lower id * _CODE + higher id
 def _clip(x, lo, hi):
     """np.clip via the bare ufuncs: np.clip's wrapper dominates on one agent's few rows."""
     return np.minimum(np.maximum(x, lo), hi)
+
+
+def _isin(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.isin(a, b)``; for small arrays one broadcast comparison (np.isin's set machinery
+    costs ~30 us per call on a handful of conflict codes)."""
+    if len(a) * len(b) > 4096:
+        return np.isin(a, b)
+    return (a[:, None] == b[None, :]).any(axis=1)
 
 
 class VGRParams(LawParams):
@@ -270,9 +277,12 @@ class Avoidance:
                    np.full(m, np.nan), np.zeros(m), np.full(m, np.nan))  # fmt: skip
 
     def row(self, k: int) -> RowAvoidance:
-        return RowAvoidance(*(float(a[k]) for a in dataclasses.astuple(self)))._replace(
-            avoiding=bool(self.avoiding[k])
-        )
+        """Row ``k`` in scalars."""
+        return RowAvoidance(
+            float(self.risk_max[k]), bool(self.avoiding[k]), float(self.d_upsi[k]),
+            float(self.d_gamma[k]), float(self.prio_value[k]), float(self.d_speed[k]),
+            float(self.alt_target[k]),
+        )  # fmt: skip
 
 
 class VirtualGuidanceRoute(GuidanceLaw):
@@ -878,16 +888,17 @@ class VirtualGuidanceRoute(GuidanceLaw):
             side_j = alignment_side(vel[j], vel[i], -ct.miss)
             if p.avoid_side_rule == "slot" and slots is not None:
                 # keep each vehicle on its own side of the other's slot: never cross over
-                ds = slots[i, :2] - slots[j, :2]
-                rgt_i = np.stack([-np.sin(track[i]), np.cos(track[i])], axis=1)
-                rgt_j = np.stack([-np.sin(track[j]), np.cos(track[j])], axis=1)
-                dp = pos[i, :2] - pos[j, :2]
-                lat_i = (ds * rgt_i).sum(axis=1)
-                lat_j = (-ds * rgt_j).sum(axis=1)
+                # (dot products with each track's right unit (-sin, cos), column by column)
+                dsx, dsy = slots[i, 0] - slots[j, 0], slots[i, 1] - slots[j, 1]
+                dpx, dpy = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
+                rix, riy = -np.sin(track[i]), np.cos(track[i])
+                rjx, rjy = -np.sin(track[j]), np.cos(track[j])
+                lat_i = dsx * rix + dsy * riy
+                lat_j = -dsx * rjx + -dsy * rjy
                 # only where no crossing is needed (current order = slot order)
-                keep_i = (np.abs(lat_i) > p.protect_radius) & ((dp * rgt_i).sum(axis=1) * lat_i > 0)
+                keep_i = (np.abs(lat_i) > p.protect_radius) & ((dpx * rix + dpy * riy) * lat_i > 0)
                 keep_j = (np.abs(lat_j) > p.protect_radius) & (
-                    (-dp * rgt_j).sum(axis=1) * lat_j > 0
+                    (-dpx * rjx + -dpy * rjy) * lat_j > 0
                 )
                 side_i = np.where(keep_i, np.sign(lat_i), side_i)
                 side_j = np.where(keep_j, np.sign(lat_j), side_j)
@@ -913,7 +924,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
         if p.latch_decisions:
             i_avoids, side_i, vs = self._latch(state, idx, i, j, u, i_avoids, side_i, side_j, vs,
                                                vertical_side(z_j, z_i))  # fmt: skip
-        strength = np.clip((u / p.risk_threshold - 1.0) / (p.risk_full - 1.0), 0.0, 1.0)
+        strength = _clip((u / p.risk_threshold - 1.0) / (p.risk_full - 1.0), 0.0, 1.0)
         act = i_avoids & (u > p.risk_threshold)
         rate_full = math.radians(p.avoid_turn_rate_deg)
         gam_full = math.radians(p.avoid_gamma_deg)
@@ -930,8 +941,10 @@ class VirtualGuidanceRoute(GuidanceLaw):
         wsafe = np.maximum(weight, 1e-300)
         d_upsi += np.where(weight > 0, s_max * rate_full * side_sum / wsafe, 0.0)
         # give way by dropping behind: slow down unless every conflicting other is behind
-        head = np.stack([np.cos(track[i]), np.sin(track[i])], axis=1)
-        ahead = ((pos[j, :2] - pos[i, :2]) * head).sum(axis=1) >= -0.5 * p.protect_radius
+        ahead_by = (pos[j, 0] - pos[i, 0]) * np.cos(track[i]) + (pos[j, 1] - pos[i, 1]) * np.sin(
+            track[i]
+        )  # the other's position along our track
+        ahead = ahead_by >= -0.5 * p.protect_radius
         s_slow = np.zeros(len(idx))
         np.maximum.at(s_slow, oi[a & ahead], strength[a & ahead])
         d_speed -= s_slow * p.avoid_speed
@@ -987,8 +1000,8 @@ class VirtualGuidanceRoute(GuidanceLaw):
         side = np.where(use & i_av, dec_side, side_i)
         vs = np.where(use & i_av, dec_vs, vs_i)
         # keep: live decisions, plus old ones about vehicles we were not asked about
-        asked = np.isin(mem["code"] // _CODE, ids[idx]) | np.isin(mem["code"] % _CODE, ids[idx])
-        keep_old = ~asked | np.isin(mem["code"], code[live])
+        asked = _isin(mem["code"] // _CODE, ids[idx]) | _isin(mem["code"] % _CODE, ids[idx])
+        keep_old = ~asked | _isin(mem["code"], code[live])
         codes = np.concatenate([mem["code"][keep_old], code[new]])
         uniq, first = np.unique(codes, return_index=True)
         self._conflicts = {

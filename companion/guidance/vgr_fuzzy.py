@@ -34,13 +34,18 @@ INPUT_CENTRES = np.array([1.0, 0.75, 0.5, 0.25, 0.0])
 OUTPUT_CENTRES = np.linspace(0.0, 1.0, 5)
 
 
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """``np.clip(x, 0, 1)`` via the bare ufuncs (np.clip's wrapper costs more on few rows)."""
+    return np.minimum(np.maximum(x, 0.0), 1.0)
+
+
 def memberships(x: np.ndarray | float) -> np.ndarray:
     """Degrees (…, 5) of x in the five triangles centred on ``INPUT_CENTRES`` (width 0.25).
 
     Inputs are clipped to [0, 1]; the degrees of each x sum to 1 (a partition of unity).
     """
-    xa = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
-    return np.clip(1.0 - np.abs(xa[..., None] - INPUT_CENTRES) / 0.25, 0.0, 1.0)
+    xa = _clip01(np.asarray(x, dtype=float))
+    return _clip01(1.0 - np.abs(xa[..., None] - INPUT_CENTRES) / 0.25)
 
 
 def fuzzy_priority(health: np.ndarray | float, potential: np.ndarray | float) -> np.ndarray:
@@ -51,7 +56,7 @@ def fuzzy_priority(health: np.ndarray | float, potential: np.ndarray | float) ->
     """
     h = np.asarray(health, dtype=float)
     m = np.asarray(potential, dtype=float)
-    if np.any(~np.isfinite(h)) or np.any(~np.isfinite(m)):
+    if not (np.isfinite(h).all() and np.isfinite(m).all()):
         raise ValueError("fuzzy_priority: health and manoeuvring potential must be finite")
     h, m = np.broadcast_arrays(h, m)
     mu_h = memberships(h)  # (..., 5)
@@ -85,8 +90,8 @@ def manoeuvring_potential(
     """
     r = np.asarray(turn_rate, dtype=float)
     side = np.sign(np.asarray(avoid_side, dtype=float))
-    turn = np.clip(0.5 + 0.5 * r * side / max(turn_rate_max, 1e-9), 0.0, 1.0)
+    turn = _clip01(0.5 + 0.5 * r * side / max(turn_rate_max, 1e-9))
     mid = 0.5 * (v_min + v_max)
     half = max(0.5 * (v_max - v_min), 1e-9)
-    margin = np.clip(1.0 - np.abs(np.asarray(airspeed, dtype=float) - mid) / half, 0.0, 1.0)
+    margin = _clip01(1.0 - np.abs(np.asarray(airspeed, dtype=float) - mid) / half)
     return turn * (0.75 + 0.25 * margin)

@@ -263,8 +263,7 @@ def avoidance_side(vel: np.ndarray, miss_rel: np.ndarray) -> np.ndarray:
     """
     v = np.atleast_2d(vel)
     m = np.atleast_2d(miss_rel)
-    right = np.stack([-v[:, 1], v[:, 0]], axis=1)  # NED: right of the track
-    lateral = (right * m[:, :2]).sum(axis=1)
+    lateral = -v[:, 1] * m[:, 0] + v[:, 0] * m[:, 1]  # miss . (-v_y, v_x), right of the track
     return np.where(lateral > 1e-6, -1.0, 1.0)
 
 

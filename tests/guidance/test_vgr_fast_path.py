@@ -233,6 +233,12 @@ def test_scalar_risk_matches_the_vectorised_formula(risk_time, monkeypatch):
     one = pair_conflicts(repeat(p_i[3].tolist()), repeat(v_i[3].tolist()), p_j.tolist(),
                          v_j.tolist(), 0.02, 150.0, 300.0, 0.0)  # fmt: skip
     ct_one = conflict_times_from_pairs(one)
+    # risks only: receding pairs outside the protected zone are skipped, never valid ones
+    part = pair_conflicts(repeat(p_i[3].tolist()), repeat(v_i[3].tolist()), p_j.tolist(),
+                          v_j.tolist(), 0.02, 150.0, 300.0, 0.0, skip_receding=True)  # fmt: skip
+    assert 0 < sum(c is None for c in part) < len(part)
+    for c_full, c_part in zip(one, part, strict=True):
+        assert (c_part is None and not c_full[3]) or c_part == c_full
     ct_3 = conflict_times(np.repeat(p_i[3:4], 20, 0), np.repeat(v_i[3:4], 20, 0), p_j, v_j,
                           0.02, 150.0, 300.0, 0.0)  # fmt: skip
     monkeypatch.setattr(vgr_risk, "SCALAR_PAIRS", 0)
