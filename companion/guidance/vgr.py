@@ -883,34 +883,30 @@ class VirtualGuidanceRoute(GuidanceLaw):
         vel = np.asarray(state.vel, dtype=float)
         avoiding, d_upsi, d_gamma, d_speed = av.avoiding, av.d_upsi, av.d_gamma, av.d_speed
         pv, alt_target = av.prio_value, av.alt_target
+        # both directions of every pair in one call each (i's view, then j's)
+        ij, ji = np.concatenate([i, j]), np.concatenate([j, i])
+        miss = np.concatenate([ct.miss, -ct.miss])
         if p.avoid_side_rule in ("align", "slot"):
-            side_i = alignment_side(vel[i], vel[j], ct.miss)
-            side_j = alignment_side(vel[j], vel[i], -ct.miss)
+            side = alignment_side(vel[ij], vel[ji], miss)
             if p.avoid_side_rule == "slot" and slots is not None:
                 # keep each vehicle on its own side of the other's slot: never cross over
                 # (dot products with each track's right unit (-sin, cos), column by column)
-                dsx, dsy = slots[i, 0] - slots[j, 0], slots[i, 1] - slots[j, 1]
-                dpx, dpy = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
-                rix, riy = -np.sin(track[i]), np.cos(track[i])
-                rjx, rjy = -np.sin(track[j]), np.cos(track[j])
-                lat_i = dsx * rix + dsy * riy
-                lat_j = -dsx * rjx + -dsy * rjy
+                dsx, dsy = slots[ij, 0] - slots[ji, 0], slots[ij, 1] - slots[ji, 1]
+                dpx, dpy = pos[ij, 0] - pos[ji, 0], pos[ij, 1] - pos[ji, 1]
+                rx, ry = -np.sin(track[ij]), np.cos(track[ij])
+                lat = dsx * rx + dsy * ry
                 # only where no crossing is needed (current order = slot order)
-                keep_i = (np.abs(lat_i) > p.protect_radius) & ((dpx * rix + dpy * riy) * lat_i > 0)
-                keep_j = (np.abs(lat_j) > p.protect_radius) & (
-                    (-dpx * rjx + -dpy * rjy) * lat_j > 0
-                )
-                side_i = np.where(keep_i, np.sign(lat_i), side_i)
-                side_j = np.where(keep_j, np.sign(lat_j), side_j)
+                keep = (np.abs(lat) > p.protect_radius) & ((dpx * rx + dpy * ry) * lat > 0)
+                side = np.where(keep, np.sign(lat), side)
         else:
-            side_i = avoidance_side(vel[i], ct.miss)
-            side_j = avoidance_side(vel[j], -ct.miss)
+            side = avoidance_side(vel[ij], miss)
         health = np.ones(state.n) if state.health is None else np.asarray(state.health, dtype=float)
         mp_rate = math.radians(p.mp_turn_rate_deg)
-        mp_i = manoeuvring_potential(rates[i], side_i, speed[i], p.v_min, p.v_max, mp_rate)
-        mp_j = manoeuvring_potential(rates[j], side_j, speed[j], p.v_min, p.v_max, mp_rate)
-        val_i = fuzzy_priority(health[i], mp_i)
-        val_j = fuzzy_priority(health[j], mp_j)
+        mp = manoeuvring_potential(rates[ij], side, speed[ij], p.v_min, p.v_max, mp_rate)
+        val = fuzzy_priority(health[ij], mp)
+        n_pairs = len(i)
+        side_i, side_j = side[:n_pairs], side[n_pairs:]
+        val_i, val_j = val[:n_pairs], val[n_pairs:]
         hier = state.priorities()
         lower_hier = (hier[i] < hier[j]) | ((hier[i] == hier[j]) & (state.ids[i] > state.ids[j]))
         if p.priority_rule == "table":
@@ -958,14 +954,14 @@ class VirtualGuidanceRoute(GuidanceLaw):
             if np.any(held):
                 q = np.flatnonzero(held)
                 q = q[np.lexsort((u[q], oi[q]))]
-                last = np.r_[oi[q][1:] != oi[q][:-1], True]
+                last = np.concatenate([oi[q][1:] != oi[q][:-1], [True]])
                 q = q[last]
                 alt_target[oi[q]] = -pos[j[q], 2] + vs[q] * p.avoid_vsep
         # each row's own fuzzy value in its riskiest pair (diagnostics)
         have = np.flatnonzero(oi >= 0)
         if len(have):
             order = have[np.lexsort((u[have], oi[have]))]  # by row, then risk ascending
-            last = np.r_[oi[order][1:] != oi[order][:-1], True]
+            last = np.concatenate([oi[order][1:] != oi[order][:-1], [True]])
             pv[oi[order][last]] = val_i[order][last]
 
     def _latch(self, state, idx, i, j, u, i_avoids, side_i, side_j, vs_i, vs_j):
@@ -1002,6 +998,8 @@ class VirtualGuidanceRoute(GuidanceLaw):
         # keep: live decisions, plus old ones about vehicles we were not asked about
         asked = _isin(mem["code"] // _CODE, ids[idx]) | _isin(mem["code"] % _CODE, ids[idx])
         keep_old = ~asked | _isin(mem["code"], code[live])
+        if keep_old.all() and not new.any():
+            return i_av, side, vs  # a held conflict: the memory stays as it is
         codes = np.concatenate([mem["code"][keep_old], code[new]])
         uniq, first = np.unique(codes, return_index=True)
         self._conflicts = {
