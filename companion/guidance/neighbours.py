@@ -52,6 +52,15 @@ def pairs_within(
     if n < 2 or len(who_arr) == 0 or radius <= 0:
         e = np.zeros(0, dtype=int)
         return Pairs(e, e, np.zeros((0, pos.shape[1] if pos.ndim == 2 else 3)), np.zeros(0))
+    if len(who_arr) == 1 and tree is None:
+        # one agent's own row (the per-tick hot path): the dense row without the 3-D broadcast
+        w = int(who_arr[0])
+        diff = pos[w] - pos
+        dist = np.sqrt((diff * diff).sum(1))
+        mask = dist < radius
+        mask[w] = False
+        jj = np.flatnonzero(mask)
+        return Pairs(np.full(len(jj), w), jj, diff[jj], dist[jj])
     if n < KDTREE_MIN or len(who_arr) * 8 < n and tree is None and len(who_arr) <= 4:
         # dense over the requested rows only: O(len(who) * N)
         diff = pos[who_arr, None, :] - pos[None, :, :]

@@ -198,15 +198,24 @@ class VelocityVectorField(GuidanceLaw):
         v_lf = np.zeros((n_out, 3))
         nearest = np.full(n_out, np.inf)
         if p.avoidance and state.n > 1:
-            geo = pos.copy()
+            geo = pos
             if p.planar:
+                geo = pos.copy()
                 geo[:, 2] = 0.0
             pairs = pairs_within(geo, p.r_max * (1 + 1e-12), who=r)
-            out_row = np.full(state.n, -1, dtype=int)
-            out_row[r] = np.arange(n_out)
-            if len(pairs.i):
+            one = n_out == 1  # an agent's own row: no row bookkeeping, plain sums
+            if one:
+                out_row = None
+                o = np.zeros(len(pairs.i), dtype=int)
+            else:
+                out_row = np.full(state.n, -1, dtype=int)
+                out_row[r] = np.arange(n_out)
                 o = out_row[pairs.i]
-                np.minimum.at(nearest, o, pairs.dist)
+            if len(pairs.i):
+                if one:
+                    nearest[0] = pairs.dist.min()
+                else:
+                    np.minimum.at(nearest, o, pairs.dist)
                 prio = np.array(state.priorities(), dtype=float)
                 if lead >= 0:
                     prio[lead] = np.inf  # the leader always has right of way (the paper)
@@ -215,7 +224,8 @@ class VelocityVectorField(GuidanceLaw):
                 w = omega(pairs.dist, k3, p.r_max, p.b1)
                 v_p = pairs.diff * (w / dist)[:, None]
                 v_g = p.guidance_gain * guidance_velocity(v_p, v_t[o])
-                v_a = pairs.sum_into(v_p + v_g, n_out, out_row)
+                v_sum = v_p + v_g
+                v_a = v_sum.sum(0)[None, :] if one else pairs.sum_into(v_sum, n_out, out_row)
                 if lead >= 0:
                     m = (pairs.j == lead) & (pairs.i != lead)
                     if m.any():
