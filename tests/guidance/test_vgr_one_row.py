@@ -41,15 +41,15 @@ OPTIONS = {
 }
 
 
-def make_state(seed: int, n: int, t: float = 0.0, *, obstacles: bool = False) -> FormationState:
+def make_state(
+    seed: int, n: int, t: float = 0.0, *, obstacles: bool = False, spread: float = 1500.0
+) -> FormationState:
     """n vehicles ~170 m/s, heading ~north, within ~3 km (some beyond the 2.5 km risk range);
     a few pairs placed inside the protected zone or head-on so that conflicts happen. Every
     third seed is steady formation flight instead: nearly parallel tracks, small risks only."""
     rng = np.random.default_rng(seed)
     steady = seed % 3 == 1
-    pos = np.column_stack(
-        [rng.uniform(-1500, 1500, n), rng.uniform(-1500, 1500, n), rng.uniform(-3300, -2700, n)]
-    )
+    pos = np.column_stack([rng.uniform(-spread, spread, (2, n)).T, rng.uniform(-3300, -2700, n)])
     heading = rng.normal(0.0, 0.02 if steady else 0.6, n)
     speed = rng.uniform(165.0, 175.0, n) if steady else rng.uniform(130.0, 240.0, n)
     vel = np.column_stack([speed * np.cos(heading), speed * np.sin(heading), rng.normal(0, 4, n)])
@@ -137,9 +137,12 @@ def assert_same_memory(fast, ref, label: str) -> None:
             assert np.array_equal(a, b), label
 
 
-def fly(options: dict, seed: int, n: int, rows: list[int], obstacles: bool, seen: Counter):
+def fly(
+    options: dict, seed: int, n: int, rows: list[int], obstacles: bool, seen: Counter,
+    spread: float = 1500.0,
+) -> None:  # fmt: skip
     """Both paths, row by row, over TICKS ticks; counts which regimes occurred in ``seen``."""
-    state = make_state(seed, n, obstacles=obstacles)
+    state = make_state(seed, n, obstacles=obstacles, spread=spread)
     rng = np.random.default_rng(seed + 1000)
     laws = {r: (make_law("vgr", options), reference_law(options)) for r in rows}
     for tick in range(TICKS):
@@ -158,6 +161,9 @@ def fly(options: dict, seed: int, n: int, rows: list[int], obstacles: bool, seen
             seen["small_risk"] += int(0 < a.info["risk_max"][0] < fast._live_risk and not held)
             seen["morphed"] += int(a.info["morphed"][0])
             seen["leader"] += int(r == state.leader)
+            in_range = np.count_nonzero(np.linalg.norm(state.pos - state.pos[r], axis=1) < 2500)
+            seen["pairs"] = max(seen["pairs"], in_range - 1)
+            seen["few_pairs_many_rows"] += int(n > vgr.LIST_SEARCH and in_range - 1 <= 24)
         state = advance(state, rng)
 
 
@@ -192,7 +198,16 @@ def test_one_row_matches_with_100_neighbours(name, vectorised_risk):
     seen: Counter = Counter()
     for seed in range(2):
         fly(OPTIONS[name], seed, 101, [0, 1, 2, 57], False, seen)
-    assert seen["risk"] > 10 and seen["avoiding"] > 0
+    assert seen["risk"] > 10 and seen["avoiding"] > 0 and seen["pairs"] > 24
+
+
+@pytest.mark.parametrize("name", ["default", "own_miss", "printed_slot"])
+def test_one_row_matches_in_a_sparse_fleet_of_40(name, vectorised_risk):
+    # more rows than LIST_SEARCH (numpy neighbour search), few pairs (scalar risk loop)
+    seen: Counter = Counter()
+    for seed in range(3):
+        fly(OPTIONS[name], seed, 40, [0, 1, 2, 39], False, seen, spread=5000.0)
+    assert seen["few_pairs_many_rows"] > 20 and seen["risk"] > 5
 
 
 @pytest.mark.parametrize("name", ["default", "printed_slot"])
