@@ -103,6 +103,42 @@ class Obstacles:
             np.concatenate(vels, axis=0),
         )
 
+    def clear_of(self, pos: np.ndarray, clearance: float) -> np.ndarray:
+        """(N,) True where every obstacle surface is at least ``clearance`` away.
+
+        The same as ``nearest(pos)[0].min(axis=1) >= clearance`` (tested), but a prism's exact
+        polygon distance is only computed for points within ``clearance`` of its bounding box:
+        the distance to a polygon is never below the distance to its box, so the others are
+        clear of it. Lane checks (formation morphing) sample ~10^4 points against a few large
+        polygons, almost all of them far away.
+        """
+        pos = np.asarray(pos, dtype=float).reshape(-1, 3)
+        ok = np.ones(len(pos), dtype=bool)
+        if len(self.sphere_radii) or len(self.cyl_radii):
+            simple = Obstacles(
+                sphere_centers=self.sphere_centers,
+                sphere_radii=self.sphere_radii,
+                sphere_vel=self.sphere_vel,
+                cyl_centers=self.cyl_centers,
+                cyl_radii=self.cyl_radii,
+                cyl_top_down=self.cyl_top_down,
+            )
+            ok &= (simple.nearest(pos)[0] >= clearance).all(axis=1)
+        margin = clearance + 1e-6 * max(1.0, abs(clearance))  # rounding-safe side of the box test
+        for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
+            a = np.asarray(poly, dtype=float)
+            lo, hi = a.min(axis=0), a.max(axis=0)
+            gap = np.maximum(np.maximum(lo - pos[:, :2], pos[:, :2] - hi), 0.0)
+            near = np.flatnonzero(ok & (np.sqrt((gap * gap).sum(1)) < margin))
+            if len(near) == 0:
+                continue
+            p = pos[near]
+            d, _ = _distance_to_polygon(p[:, :2], a)
+            above = p[:, 2] < top
+            d = np.where(above, np.maximum(d, top - p[:, 2]), d)
+            ok[near] = d >= clearance
+        return ok
+
 
 def _distance_to_polygon(p: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance (negative inside) and outward unit direction from a 2-D polygon."""

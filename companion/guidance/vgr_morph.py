@@ -71,9 +71,7 @@ def lane_clear(
     body[..., 1] = lat[:, None]
     body[..., 2] = down
     world = body_to_world(np.asarray(ref_pos, dtype=float), ref_yaw, body.reshape(-1, 3))
-    dist, _, _ = obstacles.nearest(world)
-    dmin = dist.min(axis=1).reshape(len(lat), len(xs)).min(axis=1)
-    return dmin >= clearance
+    return obstacles.clear_of(world, clearance).reshape(len(lat), len(xs)).all(axis=1)
 
 
 def morph_formation(
