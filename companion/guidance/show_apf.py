@@ -138,8 +138,10 @@ class ConsensusShowAPF(GuidanceLaw):
         if pos.shape != (n, 3) or vel.shape != (n, 3):
             raise GuidanceError(f"show_apf: pos/vel must be ({n}, 3), got {pos.shape}/{vel.shape}")
         _check_finite("show_apf", state, pos, vel)
-        out_index = np.full(n, -1, dtype=int)
-        out_index[w] = np.arange(len(w))
+        one = len(w) == 1 and n > 1  # an agent's own row: no row bookkeeping, plain sums
+        if not one:
+            out_index = np.full(n, -1, dtype=int)
+            out_index[w] = np.arange(len(w))
         target = self._targets(state)
         healthy = np.ones(n, dtype=bool)
         if state.health is not None:
@@ -168,11 +170,16 @@ class ConsensusShowAPF(GuidanceLaw):
                 terms += (-p.k * a_att * dist)[:, None] * unit
             if p.avoidance:
                 terms += (a_rep * self._pair_speed(dist))[:, None] * unit
-            oi = out_index[i]
-            v_form = _sum_rows(oi, terms, len(w))
-            n_pairs = np.bincount(oi, minlength=len(w))
-            order = np.argsort(-dist, kind="stable")  # last write per row = its smallest
-            closest[oi[order]] = dist[order]
+            if one:
+                v_form = terms.sum(0)[None, :]
+                n_pairs[0] = len(i)
+                closest[0] = dist.min() if len(i) else np.inf
+            else:
+                oi = out_index[i]
+                v_form = _sum_rows(oi, terms, len(w))
+                n_pairs = np.bincount(oi, minlength=len(w))
+                order = np.argsort(-dist, kind="stable")  # last write per row = its smallest
+                closest[oi[order]] = dist[order]
 
         if p.avoidance and (
             state.obstacles.count or state.fence_walls is not None or not all_healthy

@@ -124,7 +124,8 @@ def test_pair_terms_are_symmetric_and_vanish_beyond_range(d, ux, uy, uz) -> None
     out = _law(attraction="printed", feed_forward=False).compute(_state(pos))
     vf = out.info["v_form"]
     np.testing.assert_allclose(vf[0], -vf[1], atol=1e-9)
-    if d >= DMAX:
+    d_actual = float(np.linalg.norm(pos[1] - pos[0]))  # d*u rounds: d = DMAX may land inside
+    if d_actual >= DMAX:
         assert np.allclose(vf, 0.0)
     else:
         # along the line joining them
