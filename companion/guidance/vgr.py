@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import repeat
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 from pydantic import field_validator, model_validator
@@ -27,6 +27,7 @@ from sitl_mock.dynamics import wrap_pi
 from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, rows
 from .formation import body_to_world
 from .neighbours import pairs_within
+from .vgr_conflict_row import LivePair, RowAvoidance, forget_row, resolve_row
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
 from .vgr_morph import MorphResult, MorphSettings, morph_formation
 from .vgr_risk import (
@@ -34,7 +35,6 @@ from .vgr_risk import (
     alignment_side,
     avoidance_side,
     collision_risk,
-    conflict_times_from_pairs,
     pair_conflicts,
     pair_risk,
     vertical_side,
@@ -244,18 +244,6 @@ def _rows_within(pl: list[list[float]], row: int, radius: float) -> list[int]:
         if math.sqrt(dx * dx + dy * dy + dz * dz) < radius and k != row:
             out.append(k)
     return out
-
-
-class RowAvoidance(NamedTuple):
-    """The avoidance layer's result for one row in scalars (the one-row path)."""
-
-    risk_max: float = 0.0
-    avoiding: bool = False
-    d_upsi: float = 0.0
-    d_gamma: float = 0.0
-    prio_value: float = math.nan
-    d_speed: float = 0.0
-    alt_target: float = math.nan
 
 
 @dataclass
@@ -663,29 +651,33 @@ class VirtualGuidanceRoute(GuidanceLaw):
             u_max = max(us)
             if not (u_max > self._live_risk or len(self._conflicts["code"])):
                 return RowAvoidance(risk_max=u_max)  # steady flight: nothing to decide
-            u = np.array(us)
-            ct = conflict_times_from_pairs(
-                pair_conflicts(repeat(own_p), repeat(own_v), pj, vj, *args)
-            )
+            # a live pair is valid, so pair_conflicts gave its times (not None)
+            live = [
+                LivePair(k, uk, c[0], c[1], c[4], c[5])
+                for k, uk, c in zip(j.tolist(), us, pcs, strict=True)
+                if uk > self._live_risk
+            ]
         else:  # the vectorised form, the own row broadcast against its neighbours
             u, ct = collision_risk(
                 pos[row : row + 1], vel[row : row + 1], pos[j], vel[j], p.k_t, p.k_tij, p.k_d,
                 p.risk_time, p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
             )  # fmt: skip
             u_max = float(u.max())
-        idx = np.array([row])
-        i = np.full(len(j), row)
-        if not u_max > self._live_risk:
+            q = np.flatnonzero(u > self._live_risk)
+            live = [
+                LivePair(*c)
+                for c in zip(
+                    j[q].tolist(), u[q].tolist(), ct.t_i[q].tolist(), ct.t_j[q].tolist(),
+                    ct.miss[q, 0].tolist(), ct.miss[q, 1].tolist(), strict=True,
+                )
+            ]  # fmt: skip
+        if not live:
             if len(self._conflicts["code"]):
-                self._latch(state, idx, i, j, u, u > 1, u, u, u, u)  # forget old conflicts
+                forget_row(self, int(state.ids[row]))  # the agent's conflicts are over
             return RowAvoidance(risk_max=u_max)
-        av = Avoidance.none(1)
-        av.risk_max[0] = u_max
-        slots = self._slots(state, morph) if slots is None else slots
-        speed = np.sqrt((vel * vel).sum(axis=1))
-        self._resolve(state, idx, i, j, np.zeros(len(j), dtype=int), u, ct, track, speed, rates,
-                      slots, av)  # fmt: skip
-        return av.row(0)
+        if p.avoid_side_rule == "slot" and slots is None:
+            slots = self._slots(state, morph)
+        return resolve_row(self, state, row, live, u_max, track, rates, slots)
 
     # --- nominal commands -----------------------------------------------------------------
 

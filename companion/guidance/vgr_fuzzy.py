@@ -10,6 +10,8 @@ in a conflict that vehicle is the one that avoids (the paper's rule).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 LEVELS = ("Very Low", "Low", "Medium", "High", "Very High")
@@ -94,4 +96,68 @@ def manoeuvring_potential(
     mid = 0.5 * (v_min + v_max)
     half = max(0.5 * (v_max - v_min), 1e-9)
     margin = _clip01(1.0 - np.abs(np.asarray(airspeed, dtype=float) - mid) / half)
+    return turn * (0.75 + 0.25 * margin)
+
+
+# the rule table's output centre per (health level, MP level), flat (row-major, 25 entries)
+_RULE_OUT = OUTPUT_CENTRES[RULE_TABLE].ravel().tolist()
+_CENTRES = INPUT_CENTRES.tolist()
+
+
+def _nonzero_memberships(x: float) -> list[tuple[int, float]]:
+    """(level, degree) of the (at most two) nonzero ``memberships`` of x, level ascending.
+
+    Only the level nearest below x's slot and its two neighbours can be nonzero (triangles
+    of half-width 0.25 on centres 0.25 apart); the degrees are the array form's formula."""
+    x = min(max(x, 0.0), 1.0)
+    k = int((1.0 - x) * 4.0)
+    out = []
+    for q in (k - 1, k, k + 1):
+        if 0 <= q <= 4:
+            mu = min(max(1.0 - abs(x - _CENTRES[q]) / 0.25, 0.0), 1.0)
+            if mu != 0.0:
+                out.append((q, mu))
+    return out
+
+
+def _pairwise_sum25(terms: list[tuple[int, float]]) -> float:
+    """numpy's pairwise sum of a 25-vector that is zero except at ``terms`` (index ascending).
+
+    ``fuzzy_priority`` sums the 5x5 rule strengths with ``ndarray.sum``, which for 25
+    contiguous items accumulates eight partial sums (item k into k % 8, items 0..23), adds
+    them as a fixed tree, then item 24. Zeros add exactly, so only the nonzero terms are
+    accumulated, in the same places and order: the same bits as the array form.
+    """
+    r = [0.0] * 8
+    last = 0.0
+    for k, v in terms:
+        if k < 24:
+            r[k & 7] += v
+        else:
+            last = v
+    return ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])) + last
+
+
+def fuzzy_priority_one(health: float, potential: float) -> float:
+    """``fuzzy_priority`` of one vehicle in ``math`` scalars (bit for bit the array form:
+    tests/guidance/test_vgr_fuzzy.py), for an agent's one or two live conflicts."""
+    if not (math.isfinite(health) and math.isfinite(potential)):
+        raise ValueError("fuzzy_priority: health and manoeuvring potential must be finite")
+    mh, mm = _nonzero_memberships(health), _nonzero_memberships(potential)
+    strength = [(5 * a + b, min(ha, mb)) for a, ha in mh for b, mb in mm]
+    num = _pairwise_sum25([(k, s * _RULE_OUT[k]) for k, s in strength])
+    den = _pairwise_sum25(strength)
+    return num / max(den, 1e-12)
+
+
+def manoeuvring_potential_one(
+    turn_rate: float, avoid_side: float, airspeed: float, v_min: float, v_max: float,
+    turn_rate_max: float,
+) -> float:  # fmt: skip
+    """``manoeuvring_potential`` of one vehicle in scalars (the same operations in order)."""
+    side = 1.0 if avoid_side > 0 else (-1.0 if avoid_side < 0 else avoid_side)  # np.sign
+    turn = min(max(0.5 + 0.5 * turn_rate * side / max(turn_rate_max, 1e-9), 0.0), 1.0)
+    mid = 0.5 * (v_min + v_max)
+    half = max(0.5 * (v_max - v_min), 1e-9)
+    margin = min(max(1.0 - abs(airspeed - mid) / half, 0.0), 1.0)
     return turn * (0.75 + 0.25 * margin)

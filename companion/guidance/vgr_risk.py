@@ -293,3 +293,24 @@ def alignment_side(
     ) - np.pi
     crossing = (np.abs(d) >= min_angle) & (np.abs(d) <= max_angle)
     return np.where(crossing, np.sign(d), avoidance_side(vs, miss_rel))
+
+
+_ALIGN_MIN = float(np.radians(10.0))  # alignment_side's default angles, as floats
+_ALIGN_MAX = float(np.radians(150.0))
+
+
+def avoidance_side_one(vx: float, vy: float, mx: float, my: float) -> float:
+    """``avoidance_side`` for one vehicle (velocity vx, vy; miss mx, my) in scalars."""
+    return -1.0 if -vy * mx + vx * my > 1e-6 else 1.0
+
+
+def alignment_side_one(
+    track_self: float, track_other: float, vx: float, vy: float, mx: float, my: float
+) -> float:
+    """``alignment_side`` for one vehicle in scalars. The tracks are passed in (the caller's
+    ``np.arctan2`` of every row, the same bits as the array form's): ``math.atan2`` can
+    differ from numpy's SIMD arctan2 in the last bit, enough to flip a knife-edge side."""
+    d = (track_other - track_self + math.pi) % (2 * math.pi) - math.pi
+    if _ALIGN_MIN <= abs(d) <= _ALIGN_MAX:
+        return 1.0 if d > 0 else -1.0
+    return avoidance_side_one(vx, vy, mx, my)
