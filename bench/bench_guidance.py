@@ -25,6 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 from companion.guidance import LAW_REGISTRY, FormationState, make_law
+from companion.guidance.hvk_plan import CooperativePlan, VehiclePlan
 from companion.guidance.neighbours import pairs_within
 
 SIZES = (10, 100, 1000, 10000)
@@ -39,7 +40,7 @@ LAW_PARAMS = {
     # the planner plans on its first call (excluded); one path each keeps that short
     "hvk": {"k_paths": 1, "max_combinations": 1},
 }
-MAX_N = {"hvk": 100}  # planning 1000 vehicles takes minutes; per-tick cost is what is timed
+PLAN_MAX_N = {"hvk": 100}  # beyond, straight-line plans are injected: planning takes minutes
 GOAL_AHEAD = {"hvk": 200.0}  # goals this many interaction radii north (a common window S)
 
 
@@ -57,6 +58,45 @@ def law_radius(name: str, law) -> float:
         if hasattr(p, key):
             return float(getattr(p, key))
     return RADIUS
+
+
+def fleet_radius(name: str, law) -> float:
+    """Interaction range for the fleet-wide tick: ~NEIGHBOURS others within it.
+
+    hvk's traffic rules look at every pair that could come within ``conflict_radius`` inside
+    ``conflict_horizon``: up to conflict_radius + 2 * horizon * v_max (14 km at the paper's
+    speeds), so its fleet is spread on that scale (10 fixed-wings within 1 km of each other at
+    200 m/s would put every pair of a 1000-vehicle fleet in range).
+    """
+    p = law.params
+    if name == "hvk":
+        return float(p.conflict_radius + 2.0 * p.conflict_horizon * p.v_max)
+    return law_radius(name, law)
+
+
+def straight_plan(state: FormationState, speed: float) -> CooperativePlan:
+    """Start-to-goal lines at one speed: an hvk plan for timing ticks without planning."""
+    vehicles = []
+    for i in range(state.n):
+        path = np.array([state.pos[i], state.goal[i]], dtype=float)
+        length = float(np.linalg.norm(path[1] - path[0]))
+        vehicles.append(
+            VehiclePlan(
+                id=int(state.ids[i]),
+                candidates=[],
+                chosen=0,
+                path=path,
+                length=length,
+                raw_length=length,
+                speed=speed,
+                turn_radius=math.inf,
+                radius_ok=True,
+                load_factor=1.0,
+                arrival_set=[],
+            )
+        )
+    t_a = max(v.length for v in vehicles) / speed
+    return CooperativePlan(arrival_time=t_a, window=[], vehicles=vehicles, total_cost=0.0)
 
 
 def make_state(pos: np.ndarray, scale: float, dt: float, seed: int = 1) -> FormationState:
@@ -107,9 +147,12 @@ def time_calls(fn: Callable[[int], object], repeats: int, budget: float) -> tupl
 def law_tick(name: str, n: int, base: np.ndarray) -> tuple[float | None, str]:
     """Median ms per tick for all N rows (after a first, warm-up call)."""
     law = make_law(name, LAW_PARAMS.get(name))
-    scale = law_radius(name, law)
+    scale = fleet_radius(name, law)
     dt = DT.get(name, 0.05)
     state = law_state(name, base * scale, scale, dt)
+    if n > PLAN_MAX_N.get(name, n):
+        p = law.params
+        law.use_plan(straight_plan(state, 0.5 * (p.v_min + p.v_max)))
     t0 = time.perf_counter()
     law.compute(state)
     first = time.perf_counter() - t0
@@ -238,7 +281,7 @@ def main() -> None:
         cells = []
         skip = False
         for n in sizes:
-            if skip or n > MAX_N.get(name, n):
+            if skip:
                 cells.append(f"{'-':>16}")
                 continue
             try:
@@ -263,8 +306,12 @@ def main() -> None:
         print(f"  not benchmarked: {b}")
     for s in notes:
         print(f"  note: {s}")
-    for name, cap in MAX_N.items():
-        print(f"  note: {name} timed up to N={cap} only (its first call plans: minutes beyond)")
+    for name, cap in PLAN_MAX_N.items():
+        print(
+            f"  note: {name} plans on its first call (excluded) up to N={cap}; beyond, it is "
+            "given straight start-goal plans (planning would take minutes); its fleet is "
+            "spread over its rules' reach (fleet_radius)"
+        )
 
     calib = np.random.default_rng(7).normal(size=(11, 3))
     floor = time_calls(lambda _k: pairs_within(calib, RADIUS, np.array([0])), 2000, 2.0)[0]

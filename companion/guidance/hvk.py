@@ -216,11 +216,16 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
             priority=state.priorities(),
             t0=state.t,
         )
+        self.use_plan(result, threats)
+        return result
+
+    def use_plan(self, result: CooperativePlan, threats: Threats | None = None) -> None:
+        """Follow a plan made elsewhere (one agent's or a ground station's, shared so every
+        agent flies the same one; a benchmark's), with ``threats`` for the right-side check."""
         self.plan_result = result
         self.tracker = PathTracker(result.vehicles)
         self._lookup_cache = {}
         self._threats = threats
-        return result
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         p: HVKParams = self.params  # type: ignore[assignment]

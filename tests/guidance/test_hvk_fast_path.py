@@ -287,3 +287,20 @@ def test_own_row_fast_path_equals_the_general_path(seed, monkeypatch):
         model.step(st_, fleet.velocity, 0.1)
     assert arrivals > 0  # the orbit branch ran
     assert rules_seen - {""}  # and the traffic rules acted
+
+
+def test_a_shared_plan_flies_like_the_planners_own():
+    """use_plan: an agent following a plan made elsewhere commands what the planner does."""
+    planner, starts, state = _fleet(0)
+    fs = state(0.0, starts, np.tile([0.0, 20.0, 0.0], (4, 1)))
+    plan = planner.make_plan(fs)
+    follower = make_law("hvk", planner.params)
+    follower.use_plan(copy.deepcopy(plan), Threats.from_obstacles(fs.obstacles))
+    for k in range(5):
+        fs.t = k * 0.1
+        for i in range(4):
+            a = planner.compute(fs, np.array([i]))
+            b = follower.compute(fs, np.array([i]))
+            assert np.array_equal(a.velocity, b.velocity)
+            assert a.info["rule"] == b.info["rule"]
+    assert follower.plan_result is not None and follower.plan_result.arrival_time > 0
