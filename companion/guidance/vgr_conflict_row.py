@@ -52,25 +52,33 @@ class LivePair(NamedTuple):
     my: float
 
 
-class _Views(NamedTuple):
-    """A pair's fresh decision from both sides (before the latch)."""
-
-    i_avoids: bool
-    side_i: float
-    side_j: float
-    vs_i: float
-    vs_j: float
-    val_i: float  # the agent's own fuzzy priority value in this pair
-    id_j: int
-
-
 class _Decision(NamedTuple):
-    """A pair's resolved decision from the agent's side: does it avoid, which way."""
+    """A pair's decision from the agent's side: does it avoid, which way (side and vs
+    matter only when it avoids)."""
 
     i_avoids: bool
     side: float
     vs: float
-    val_i: float  # the agent's own fuzzy priority value in this pair
+
+
+class _Vehicle(NamedTuple):
+    """What the side rule and the manoeuvring potential need of one vehicle."""
+
+    track: float
+    rate: float
+    speed: float
+    health: float
+    vx: float
+    vy: float
+
+
+def _vehicle(state: FormationState, k: int, track: np.ndarray, rates: np.ndarray) -> _Vehicle:
+    """Row ``k``'s track, track rate, speed (the array form's sqrt of the summed squares,
+    bit for bit), health (1 if unknown) and horizontal velocity."""
+    vx, vy, vz = np.asarray(state.vel[k], dtype=float).tolist()
+    health = 1.0 if state.health is None else float(state.health[k])
+    return _Vehicle(float(track[k]), float(rates[k]), math.sqrt(vx * vx + vy * vy + vz * vz),
+                    health, vx, vy)  # fmt: skip
 
 
 def resolve_row(
@@ -85,130 +93,96 @@ def resolve_row(
 ) -> RowAvoidance:
     """``_resolve`` (and ``_latch``) for one row whose live pairs are ``live`` (pair order).
 
+    A held conflict (latched) needs no fresh decision: its remembered one is used, and only
+    the riskiest pair's own fuzzy value is computed (the ``priority_value`` diagnostic).
     ``slots``: every row's slot (the "slot" side rule needs them; None otherwise)."""
     p = law.params
     pos = np.asarray(state.pos, dtype=float)
-    vel = np.asarray(state.vel, dtype=float)
     ids = state.ids
     own_id = int(ids[row])
-    hier = state.priorities()
-    health = state.health
+    own = _vehicle(state, row, track, rates)
     pxi, pyi, pzi = pos[row].tolist()
-    vxi, vyi, vzi = vel[row].tolist()
-    own = _Vehicle(
-        float(track[row]), float(rates[row]), math.sqrt(vxi * vxi + vyi * vyi + vzi * vzi),
-        1.0 if health is None else float(health[row]), vxi, vyi,
-    )  # fmt: skip
-    slot_rule = p.avoid_side_rule == "slot"
-    if slot_rule:
-        sxi, syi = slots[row, :2].tolist()
-    views = []
-    for pair in live:
-        j = pair.j
-        pxj, pyj, pzj = pos[j].tolist()
-        vxj, vyj, vzj = vel[j].tolist()
-        oth = _Vehicle(
-            float(track[j]), float(rates[j]),
-            math.sqrt(vxj * vxj + vyj * vyj + vzj * vzj),
-            1.0 if health is None else float(health[j]), vxj, vyj,
-        )  # fmt: skip
-        side_i = _side(p.avoid_side_rule, own, oth, pair.mx, pair.my)
-        side_j = _side(p.avoid_side_rule, oth, own, -pair.mx, -pair.my)
-        if slot_rule:
-            sxj, syj = slots[j, :2].tolist()
-            side_i = _keep_slot_side(side_i, own.track, sxi - sxj, syi - syj, pxi - pxj,
-                                     pyi - pyj, p.protect_radius)  # fmt: skip
-            side_j = _keep_slot_side(side_j, oth.track, sxj - sxi, syj - syi, pxj - pxi,
-                                     pyj - pyi, p.protect_radius)  # fmt: skip
-        val_i = _priority_value(own, side_i, p, law)
-        val_j = _priority_value(oth, side_j, p, law)
-        hi, hj = float(hier[row]), float(hier[j])
-        lower_hier = hi < hj or (hi == hj and own_id > int(ids[j]))
-        diff = val_i - val_j if p.priority_rule == "table" else val_j - val_i
-        i_avoids = diff > 0 if abs(diff) > p.tie_tolerance else lower_hier
-        z_i = pzi + vzi * pair.t_i
-        z_j = pzj + vzj * pair.t_j
-        vs_i = 1.0 if z_i <= z_j else -1.0
-        vs_j = 1.0 if z_j <= z_i else -1.0
-        views.append(_Views(i_avoids, side_i, side_j, vs_i, vs_j, val_i, int(ids[j])))
-    if p.latch_decisions:
-        decisions = _latch_row(law, own_id, live, views)
-    else:
-        decisions = [_Decision(v.i_avoids, v.side_i, v.vs_i, v.val_i) for v in views]
-    return _commands(p, law._live_risk, live, decisions, u_max, own.track, pxi, pyi, pos)
-
-
-class _Vehicle(NamedTuple):
-    """What the side rule and the manoeuvring potential need of one vehicle."""
-
-    track: float
-    rate: float
-    speed: float
-    health: float
-    vx: float
-    vy: float
-
-
-def _side(rule: str, me: _Vehicle, other: _Vehicle, mx: float, my: float) -> float:
-    """The turn direction rule (``alignment_side`` / ``avoidance_side``) for ``me``."""
-    if rule in ("align", "slot"):
-        return alignment_side_one(me.track, other.track, me.vx, me.vy, mx, my)
-    return avoidance_side_one(me.vx, me.vy, mx, my)
-
-
-def _keep_slot_side(
-    side: float, track: float, dsx: float, dsy: float, dpx: float, dpy: float, protect: float
-) -> float:
-    """The "slot" rule: stay on one's own side of the other's slot when no crossing is
-    needed (the current lateral order already is the slot order)."""
-    rx, ry = -math.sin(track), math.cos(track)
-    lat = dsx * rx + dsy * ry
-    if abs(lat) > protect and (dpx * rx + dpy * ry) * lat > 0:
-        return 1.0 if lat > 0 else -1.0
-    return side
-
-
-def _priority_value(me: _Vehicle, side: float, p, law: VirtualGuidanceRoute) -> float:
-    """Fuzzy priority value (higher = avoids) of ``me`` turning ``side``."""
-    mp = manoeuvring_potential_one(
-        me.rate, side, me.speed, p.v_min, p.v_max, math.radians(p.mp_turn_rate_deg)
-    )
-    return fuzzy_priority_one(me.health, mp)
-
-
-def _latch_row(
-    law: VirtualGuidanceRoute, own_id: int, live: list[LivePair], views: list[_Views]
-) -> list[_Decision]:
-    """``_latch`` for one row's live pairs: a held conflict keeps its decision, a new one
-    (U above the threshold) is remembered, the agent's released ones are forgotten."""
-    p = law.params
+    vzi = float(state.vel[row][2])
+    mp_rate = math.radians(p.mp_turn_rate_deg)
+    latch = p.latch_decisions
     mem = law._conflicts
-    codes = mem["code"].tolist()
-    where = {c: k for k, c in enumerate(codes)}
-    out = []
+    where = {c: k for k, c in enumerate(mem["code"].tolist())} if latch else {}
+    riskiest = max(range(len(live)), key=lambda n: (live[n].u, n))  # the last of equals
+    hier = None
+    decisions = []
     live_codes = set()
     added: list[tuple[int, int, float, float]] = []
-    for pair, (i_avoids, side_i, side_j, vs_i, vs_j, val_i, id_j) in zip(live, views, strict=True):
+    prio = math.nan
+    for n, pair in enumerate(live):
+        j = pair.j
+        id_j = int(ids[j])
         code = min(own_id, id_j) * _CODE + max(own_id, id_j)
         live_codes.add(code)
         k = where.get(code)
         if k is not None:  # held: the remembered decision
-            av_id = int(mem["avoider"][k])
-            i_av = av_id == own_id
-            side = float(mem["side"][k]) if i_av else side_i
-            vs = float(mem["vs"][k]) if i_av else vs_i
-        elif pair.u > p.risk_threshold:  # new: decided now, remembered
-            i_av = i_avoids
+            i_av = int(mem["avoider"][k]) == own_id
+            side, vs = (float(mem["side"][k]), float(mem["vs"][k])) if i_av else (0.0, 0.0)
+            decisions.append(_Decision(i_av, side, vs))
+            if n == riskiest:
+                side_i = _side(p, own, _vehicle(state, j, track, rates), pair, row, j, pos, slots)
+                prio = _priority_value(own, side_i, p, mp_rate)
+            continue
+        # a fresh decision: both vehicles' sides and fuzzy values (lower value keeps course)
+        oth = _vehicle(state, j, track, rates)
+        rev = LivePair(row, pair.u, pair.t_j, pair.t_i, -pair.mx, -pair.my)
+        side_i = _side(p, own, oth, pair, row, j, pos, slots)
+        side_j = _side(p, oth, own, rev, j, row, pos, slots)
+        val_i = _priority_value(own, side_i, p, mp_rate)
+        val_j = _priority_value(oth, side_j, p, mp_rate)
+        if n == riskiest:
+            prio = val_i
+        if hier is None:
+            hier = state.priorities()
+        hi, hj = float(hier[row]), float(hier[j])
+        lower_hier = hi < hj or (hi == hj and own_id > id_j)
+        diff = val_i - val_j if p.priority_rule == "table" else val_j - val_i
+        i_avoids = diff > 0 if abs(diff) > p.tie_tolerance else lower_hier
+        z_i = pzi + vzi * pair.t_i
+        z_j = float(pos[j, 2]) + float(state.vel[j][2]) * pair.t_j
+        vs_i = 1.0 if z_i <= z_j else -1.0
+        vs_j = 1.0 if z_j <= z_i else -1.0
+        decisions.append(_Decision(i_avoids, side_i, vs_i))
+        if latch and pair.u > p.risk_threshold:  # a new conflict: remember the decision
             added.append((code, own_id if i_avoids else id_j, side_i if i_avoids else side_j,
                           vs_i if i_avoids else vs_j))  # fmt: skip
-            side, vs = side_i, vs_i
-        else:  # live but below the threshold, not remembered: this tick's decision
-            i_av, side, vs = i_avoids, side_i, vs_i
-        out.append(_Decision(i_av, side, vs, val_i))
-    keep = [not _involves(c, own_id) or c in live_codes for c in codes]
-    if added or not all(keep):
-        _store(law, [k for k, ok in enumerate(keep) if ok], added)
-    return out
+    if latch:
+        # keep live decisions and those about other vehicles; forget the agent's released ones
+        keep = [k for c, k in where.items() if c in live_codes or not _involves(c, own_id)]
+        if added or len(keep) < len(where):
+            _store(law, keep, added)
+    return _commands(p, law._live_risk, live, decisions, u_max, prio, own.track, pxi, pyi, pos)
+
+
+def _side(
+    p, me: _Vehicle, other: _Vehicle, pair: LivePair, k: int, j: int, pos: np.ndarray,
+    slots: np.ndarray | None,
+) -> float:  # fmt: skip
+    """The turn direction (+1 right) of row ``k`` (``me``) in its conflict with row ``j``
+    (``pair``: seen from ``k``): ``alignment_side`` / ``avoidance_side``, and the "slot"
+    rule's own side of the other's slot when no crossing is needed (the current lateral
+    order already is the slot order)."""
+    if p.avoid_side_rule == "miss":
+        return avoidance_side_one(me.vx, me.vy, pair.mx, pair.my)
+    side = alignment_side_one(me.track, other.track, me.vx, me.vy, pair.mx, pair.my)
+    if p.avoid_side_rule == "slot" and slots is not None:
+        (skx, sky), (sjx, sjy) = slots[k, :2].tolist(), slots[j, :2].tolist()
+        (pkx, pky), (pjx, pjy) = pos[k, :2].tolist(), pos[j, :2].tolist()
+        rx, ry = -math.sin(me.track), math.cos(me.track)
+        lat = (skx - sjx) * rx + (sky - sjy) * ry
+        if abs(lat) > p.protect_radius and ((pkx - pjx) * rx + (pky - pjy) * ry) * lat > 0:
+            return 1.0 if lat > 0 else -1.0
+    return side
+
+
+def _priority_value(me: _Vehicle, side: float, p, mp_rate: float) -> float:
+    """Fuzzy priority value (higher = avoids) of ``me`` turning ``side``."""
+    mp = manoeuvring_potential_one(me.rate, side, me.speed, p.v_min, p.v_max, mp_rate)
+    return fuzzy_priority_one(me.health, mp)
 
 
 def _involves(code: int, vid: int) -> bool:
@@ -245,7 +219,7 @@ def _store(law: VirtualGuidanceRoute, keep: list[int], added: list[tuple]) -> No
 
 def _commands(
     p, live_risk: float, live: list[LivePair], dec: list[_Decision], u_max: float,
-    trk: float, pxi: float, pyi: float, pos: np.ndarray,
+    prio: float, trk: float, pxi: float, pyi: float, pos: np.ndarray,
 ) -> RowAvoidance:  # fmt: skip
     """The corrections of ``_resolve`` from the decided pairs (the same sums in pair order:
     the strongest conflict sets the magnitude, risk-weighted sides the direction)."""
@@ -255,11 +229,8 @@ def _commands(
     avoiding = False
     alt_target = math.nan
     held_u = -math.inf
-    prio, prio_u = math.nan, -math.inf
     for pair, d in zip(live, dec, strict=True):
         u = pair.u
-        if u >= prio_u:  # the riskiest pair (the last of equals, as the lexsort)
-            prio, prio_u = d.val_i, u
         if not d.i_avoids:
             continue
         if u > p.risk_threshold:

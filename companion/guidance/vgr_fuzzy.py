@@ -107,47 +107,46 @@ _CENTRES = INPUT_CENTRES.tolist()
 def _nonzero_memberships(x: float) -> list[tuple[int, float]]:
     """(level, degree) of the (at most two) nonzero ``memberships`` of x, level ascending.
 
-    Only the level nearest below x's slot and its two neighbours can be nonzero (triangles
-    of half-width 0.25 on centres 0.25 apart); the degrees are the array form's formula."""
+    Only the level of x's slot and its two neighbours can be nonzero (triangles of
+    half-width 0.25 on centres 0.25 apart); the degree is the array form's
+    clip(1 - |x - c| / 0.25, 0, 1), which is never above 1, so only its sign is tested."""
     x = min(max(x, 0.0), 1.0)
     k = int((1.0 - x) * 4.0)
     out = []
     for q in (k - 1, k, k + 1):
         if 0 <= q <= 4:
-            mu = min(max(1.0 - abs(x - _CENTRES[q]) / 0.25, 0.0), 1.0)
-            if mu != 0.0:
+            mu = 1.0 - abs(x - _CENTRES[q]) / 0.25
+            if mu > 0.0:
                 out.append((q, mu))
     return out
 
 
-def _pairwise_sum25(terms: list[tuple[int, float]]) -> float:
-    """numpy's pairwise sum of a 25-vector that is zero except at ``terms`` (index ascending).
-
-    ``fuzzy_priority`` sums the 5x5 rule strengths with ``ndarray.sum``, which for 25
-    contiguous items accumulates eight partial sums (item k into k % 8, items 0..23), adds
-    them as a fixed tree, then item 24. Zeros add exactly, so only the nonzero terms are
-    accumulated, in the same places and order: the same bits as the array form.
-    """
-    r = [0.0] * 8
-    last = 0.0
-    for k, v in terms:
-        if k < 24:
-            r[k & 7] += v
-        else:
-            last = v
-    return ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])) + last
-
-
 def fuzzy_priority_one(health: float, potential: float) -> float:
-    """``fuzzy_priority`` of one vehicle in ``math`` scalars (bit for bit the array form:
-    tests/guidance/test_vgr_fuzzy.py), for an agent's one or two live conflicts."""
+    """``fuzzy_priority`` of one vehicle in ``math`` scalars, bit for bit the array form
+    (tests/guidance/test_vgr_fuzzy.py), for an agent's one or two live conflicts.
+
+    The array form sums the 5x5 rule strengths with ``ndarray.sum``, numpy's pairwise sum:
+    for 25 contiguous items it accumulates eight partial sums (item k into k % 8, items
+    0..23), adds them as a fixed tree, then item 24. Zeros add exactly, so only the (at most
+    four) nonzero strengths are accumulated, in the same places and order."""
     if not (math.isfinite(health) and math.isfinite(potential)):
         raise ValueError("fuzzy_priority: health and manoeuvring potential must be finite")
-    mh, mm = _nonzero_memberships(health), _nonzero_memberships(potential)
-    strength = [(5 * a + b, min(ha, mb)) for a, ha in mh for b, mb in mm]
-    num = _pairwise_sum25([(k, s * _RULE_OUT[k]) for k, s in strength])
-    den = _pairwise_sum25(strength)
-    return num / max(den, 1e-12)
+    num = [0.0] * 9  # partial sums 0..7, then item 24
+    den = [0.0] * 9
+    mm = _nonzero_memberships(potential)
+    for a, ha in _nonzero_memberships(health):
+        for b, mb in mm:
+            k = 5 * a + b
+            s = ha if ha < mb else mb  # min: AND
+            q = k & 7 if k < 24 else 8
+            den[q] += s
+            num[q] += s * _RULE_OUT[k]
+    return _tree(num) / max(_tree(den), 1e-12)
+
+
+def _tree(r: list[float]) -> float:
+    """The pairwise sum's final combination of its eight partial sums, then item 24."""
+    return ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])) + r[8]
 
 
 def manoeuvring_potential_one(
