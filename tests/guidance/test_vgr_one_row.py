@@ -244,3 +244,180 @@ def test_every_spelling_of_one_row_takes_the_same_path():
     assert law._single_row(s, np.array([1, 2])) is None
     assert law._single_row(s, None) is None
     assert law._single_row(s, np.array([], dtype=int)) is None
+
+
+# --- live conflicts on the one-row path (vgr_conflict_row) --------------------------------
+
+
+def conflict_state(
+    seed: int, n_conflicts: int, n_neigh: int = 10, *, twin: bool = False
+) -> FormationState:
+    """Row 0 with ``n_neigh`` neighbours in risk range, ``n_conflicts`` of them on collision
+    courses (head-on, crossing from either side, converging or overtaking; 5-14 s to go,
+    passing up to ~110 m above or below; all starting within the risk range), the rest in loose formation (low risk).
+
+    ``twin``: one head-on conflict with the same speed, no health and no priorities, so on a
+    first tick (no track rates yet) both fuzzy values tie and the hierarchy decides."""
+    rng = np.random.default_rng(seed)
+    n = n_neigh + 1
+    h0 = rng.uniform(-math.pi, math.pi)
+    s0 = rng.uniform(150.0, 200.0)
+    pos = np.zeros((n, 3))
+    pos[0, 2] = -3000.0
+    vel = np.zeros((n, 3))
+    vel[0] = [s0 * math.cos(h0), s0 * math.sin(h0), 0.0 if twin else rng.normal(0, 2)]
+    k = n_neigh - n_conflicts  # formation neighbours: rows 1..k
+    ang, rad = rng.uniform(-math.pi, math.pi, k), rng.uniform(500.0, 2300.0, k)
+    pos[1 : k + 1] = pos[0] + np.column_stack([rad * np.cos(ang), rad * np.sin(ang),
+                                               rng.normal(0, 50, k)])  # fmt: skip
+    vel[1 : k + 1] = vel[0] + rng.normal(0.0, 2.0, (k, 3))
+    for c in range(k + 1, n):
+        t_go = rng.uniform(5.0, 14.0)
+        if twin:
+            turn, speed = math.pi, s0
+        else:
+            turn = rng.choice([math.pi, math.pi / 2, -math.pi / 2, 2.4, -2.4, 0.9, -0.9, 0.3])
+            speed = rng.uniform(140.0, 210.0)
+        h = h0 + turn
+        vel[c] = [speed * math.cos(h), speed * math.sin(h), 0.0 if twin else rng.normal(0, 3)]
+        t_go = min(t_go, 2300.0 / np.linalg.norm(vel[c] - vel[0]))  # start within risk range
+        meet = pos[0] + vel[0] * t_go + [*rng.normal(0.0, 40.0, 2), 0.0]
+        pos[c] = meet - vel[c] * t_go
+        pos[c, 2] = pos[0, 2] + (0.0 if twin else rng.uniform(-110.0, 110.0))
+    slot = pos + rng.normal(0.0, 400.0, (n, 3)) * [1.0, 1.0, 0.1]
+    leader = -1 if twin else int(rng.choice([-1, 1, n - 1]))
+    ref = pos[max(leader, 0)].copy()
+    return FormationState(
+        t=0.0,
+        dt=DT,
+        ids=np.arange(1, n + 1) * 3 + 1,
+        pos=pos,
+        vel=vel,
+        slot_pos=slot,
+        slot_offset=slot - ref,
+        leader=leader,
+        ref_pos=ref,
+        ref_vel=vel[max(leader, 0)].copy(),
+        ref_yaw=h0,
+        waypoint=ref + 4000.0 * np.array([math.cos(h0), math.sin(h0), 0.0]),
+        priority=None if twin or seed % 2 else rng.integers(0, 2, n).astype(float),
+        health=None if twin or seed % 3 == 2 else rng.uniform(0.2, 1.0, n),
+        airframe="fixed_wing",
+        max_speed=250.0,
+    )
+
+
+CONFLICT_OPTIONS = {
+    "default": {},  # slot side rule, table priority, latched, vertical offset held
+    "inverted": {"priority_rule": "inverted"},
+    "align": {"avoid_side_rule": "align"},
+    "miss_own": {"avoid_side_rule": "miss", "risk_time": "own"},
+    "no_vsep": {"avoid_vsep": 0.0, "tie_tolerance": 0.0},
+    "unlatched": {"latch_decisions": False},
+    "wide_tie": {"tie_tolerance": 0.3, "risk_full": 5.0},
+}
+CONFLICT_TICKS = 14  # 7 s: most conflicts are decided, held and released within a run
+
+
+def live_pairs(law, state: FormationState, row: int) -> int:
+    """How many of the row's pairs are live (U above the latch's release level)."""
+    p = law.params
+    others = np.flatnonzero(np.linalg.norm(state.pos - state.pos[row], axis=1) < p.risk_range)
+    others = others[others != row]
+    u, _ = vgr_risk.collision_risk(
+        state.pos[[row] * len(others)], state.vel[[row] * len(others)], state.pos[others],
+        state.vel[others], p.k_t, p.k_tij, p.k_d, p.risk_time, p.sin_parallel,
+        p.parallel_miss, p.protect_radius, p.miss_radius,
+    )  # fmt: skip
+    return int(np.count_nonzero(u > law._live_risk))
+
+
+def fly_conflicts(options: dict, state: FormationState, seed: int, seen: Counter) -> None:
+    """Both paths for row 0 and each conflicting row (each an agent with its own law) over
+    CONFLICT_TICKS ticks; outputs and memory compared every tick, regimes counted."""
+    rng = np.random.default_rng(seed + 7)
+    rows = [0, *range(state.n - 2, state.n)]
+    laws = {r: (make_law("vgr", options), reference_law(options)) for r in rows}
+    for tick in range(CONFLICT_TICKS):
+        for r, (fast, ref) in laws.items():
+            label = f"{options} seed={seed} row={r} tick={tick}"
+            before = set(fast._conflicts["code"].tolist())
+            calls = seen["resolve_row"]
+            a = fast.compute(state, who=np.array([r]))
+            b = ref.compute(state, who=np.array([r]))
+            assert_same(a, b, label)
+            assert_same_memory(fast, ref, label)
+            after = set(fast._conflicts["code"].tolist())
+            live = a.info["risk_max"][0] > fast._live_risk
+            # every live tick of the agent went through the scalar conflict path
+            assert seen["resolve_row"] - calls == int(live), label
+            seen["ticks"] += 1
+            seen["live"] += int(live)
+            seen["decided"] += int(bool(after - before))
+            seen["held"] += int(live and bool(before) and before <= after and after == before)
+            seen["released"] += int(bool(before - after))
+            seen["avoiding"] += int(a.info["avoiding"][0])
+            seen["gives_way_to_us"] += int(live and not a.info["avoiding"][0])
+            n_live = live_pairs(fast, state, r) if live else 0
+            seen["several"] += int(n_live >= 2)
+            own_id = int(state.ids[r])
+            mem = fast._conflicts
+            mine = mem["avoider"] == own_id
+            for key in ("side", "vs"):
+                for sign in (-1.0, 1.0):
+                    seen[f"{key}{sign:+.0f}"] += int(np.any(mem[key][mine] == sign))
+            if live and state.health is not None and len(after - before):
+                seen["health_differs"] += 1
+        state = advance(state, rng)
+
+
+@pytest.fixture
+def count_resolve_row(monkeypatch):
+    """Counts the one-row path's calls of vgr_conflict_row.resolve_row (the fast path)."""
+    seen: Counter = Counter()
+    real = vgr.resolve_row
+
+    def counted(*args, **kwargs):
+        seen["resolve_row"] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(vgr, "resolve_row", counted)
+    return seen
+
+
+@pytest.mark.parametrize("name", sorted(CONFLICT_OPTIONS))
+def test_live_conflicts_on_the_one_row_path_match_the_vectorised_path(
+    name, vectorised_risk, count_resolve_row
+):
+    seen = count_resolve_row
+    options = CONFLICT_OPTIONS[name]
+    for seed in range(8):
+        for n_conflicts in (1, 2, 3):
+            fly_conflicts(options, conflict_state(seed, n_conflicts), seed, seen)
+    assert seen["live"] > 100 and seen["avoiding"] > 20 and seen["gives_way_to_us"] > 20
+    assert seen["several"] > 20  # two or three live conflicts at once
+    assert seen["resolve_row"] == seen["live"]
+    if options.get("latch_decisions", True):
+        assert seen["decided"] > 20 and seen["held"] > 50 and seen["released"] > 5
+        assert seen["health_differs"] > 5
+        # both turn directions and both vertical sides were decided (and held)
+        assert min(seen["side-1"], seen["side+1"], seen["vs-1"], seen["vs+1"]) > 5, seen
+    else:
+        assert seen["decided"] == seen["held"] == 0  # nothing remembered
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_fuzzy_tie_on_the_one_row_path_goes_by_the_hierarchy(seed, vectorised_risk):
+    # identical twins head-on on a first tick (no track rates): equal fuzzy values, so the
+    # lower in the hierarchy (default: the higher id, no leader here) avoids; both agents
+    # must agree, and the one-row path must match the vectorised one
+    state = conflict_state(seed, 1, n_neigh=1, twin=True)
+    other = state.n - 1
+    for r in (0, other):
+        fast, ref = make_law("vgr"), reference_law({})
+        a, b = fast.compute(state, who=np.array([r])), ref.compute(state, who=np.array([r]))
+        assert_same(a, b, f"seed={seed} row={r}")
+        assert_same_memory(fast, ref, f"seed={seed} row={r}")
+        assert a.info["risk_max"][0] > fast.params.risk_threshold
+        assert fast._conflicts["avoider"].tolist() == [int(state.ids[other])]
+        assert bool(a.info["avoiding"][0]) == (r == other)
