@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from itertools import repeat
 from typing import Literal
 
 import numpy as np
@@ -27,18 +26,10 @@ from sitl_mock.dynamics import wrap_pi
 from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, rows
 from .formation import body_to_world
 from .neighbours import pairs_within
-from .vgr_conflict_row import LivePair, RowAvoidance, forget_row, resolve_row
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
 from .vgr_morph import MorphResult, MorphSettings, morph_formation
-from .vgr_risk import (
-    SCALAR_PAIRS,
-    alignment_side,
-    avoidance_side,
-    collision_risk,
-    pair_conflicts,
-    pair_risk,
-    vertical_side,
-)
+from .vgr_one_row import compute_row, wingman_one
+from .vgr_risk import alignment_side, avoidance_side, collision_risk, vertical_side
 from .vgr_route import (
     blend_dk,
     desired_position,
@@ -230,22 +221,6 @@ class VGRParams(LawParams):
         return self
 
 
-LIST_SEARCH = 32  # up to this many vehicles an agent's neighbour search runs in Python floats
-
-
-def _rows_within(pl: list[list[float]], row: int, radius: float) -> list[int]:
-    """Rows closer than ``radius`` to row ``row`` (itself excluded), ascending: the dense
-    one-row branch of ``pairs_within`` in Python floats (the same sums and sqrt, bit for bit),
-    cheaper than ~8 numpy calls on a dozen rows."""
-    px, py, pz = pl[row]
-    out = []
-    for k, (x, y, z) in enumerate(pl):
-        dx, dy, dz = px - x, py - y, pz - z
-        if math.sqrt(dx * dx + dy * dy + dz * dz) < radius and k != row:
-            out.append(k)
-    return out
-
-
 @dataclass
 class Avoidance:
     """The avoidance layer's corrections and diagnostics per output row (arrays of length m)."""
@@ -263,14 +238,6 @@ class Avoidance:
         """No conflict: zero corrections, NaN where a value only exists in a conflict."""
         return cls(np.zeros(m), np.zeros(m, dtype=bool), np.zeros(m), np.zeros(m),
                    np.full(m, np.nan), np.zeros(m), np.full(m, np.nan))  # fmt: skip
-
-    def row(self, k: int) -> RowAvoidance:
-        """Row ``k`` in scalars."""
-        return RowAvoidance(
-            float(self.risk_max[k]), bool(self.avoiding[k]), float(self.d_upsi[k]),
-            float(self.d_gamma[k]), float(self.prio_value[k]), float(self.d_speed[k]),
-            float(self.alt_target[k]),
-        )  # fmt: skip
 
 
 class VirtualGuidanceRoute(GuidanceLaw):
@@ -424,7 +391,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         row = self._single_row(state, who)
         if row is not None:
-            return self._compute_row(state, row)
+            return compute_row(self, state, row)
         p = self.params
         idx = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
@@ -535,158 +502,14 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     # --- one row --------------------------------------------------------------------------
 
-    def _compute_row(self, state: FormationState, row: int) -> GuidanceOutput:
-        """``compute`` for one row (an agent's own) in ``math`` scalars.
-
-        The same formulas as the vectorised path, which tests/guidance/test_vgr_one_row.py
-        compares it with: numpy costs ~1 us per call on 1-element arrays, more than the
-        arithmetic, so only the per-fleet parts (track memory, neighbour search) use arrays.
-        """
-        p = self.params
-        pos = np.asarray(state.pos, dtype=float)
-        vel = np.asarray(state.vel, dtype=float)
-        track = np.arctan2(vel[:, 1], vel[:, 0])
-        rates = self._update_rates(state, track)
-        omega = self._ref_turn_rate(state)
-        morph = self._morphed_offsets(state)
-        slots = None  # every row's slot, built only when needed
-        if morph is None and p.slot_form == "rotation":
-            slot = (pos if row == state.leader else np.asarray(state.slot_pos, float))[row]
-        else:
-            slots = self._slots(state, morph)
-            slot = slots[row]
-        vx, vy, vz = vel[row].tolist()
-        spd = math.sqrt(vx * vx + vy * vy + vz * vz)  # the vectorised speed, bit for bit
-        trk = float(track[row])
-
-        dk = math.nan
-        if row == state.leader:
-            v, u, g = self._leader(state, spd, trk)
-        elif p.blend == "linear":
-            v, u, g, dk = self._wingman_one(state, row, slot.tolist(), spd, trk, omega)
-        else:  # the hysteresis blend keeps d_k per vehicle: the vectorised form on one row
-            slots = self._slots(state, morph) if slots is None else slots
-            out = np.zeros((4, 1))
-            out[3] = np.nan
-            speed = np.sqrt((vel * vel).sum(axis=1))
-            self._wingmen(state, np.array([row]), np.array([0]), slots, track, speed, omega, *out)
-            v, u, g, dk = out[:, 0].tolist()
-
-        av = RowAvoidance()
-        if p.avoidance and p.collision_avoidance and state.n > 1:
-            av = self._avoid_row(state, row, track, rates, slots, morph)
-            if math.isfinite(av.alt_target):
-                g = self._climb_one(av.alt_target + float(pos[row, 2]))
-            lo, hi = self._speed_bounds(state)
-            v = min(max(v + av.d_speed, lo), hi)
-
-        # superposition with precedence (as in compute)
-        psi_max, gamma_max = self._psi_max, self._gamma_max
-        du, dg = av.d_upsi, av.d_gamma
-        room = max(psi_max - abs(du), 0.0)
-        ut = min(max(min(max(u, -room), room) + du, -psi_max), psi_max)
-        if p.climb_law == "angle":
-            room = max(gamma_max - abs(dg), 0.0)
-            gt = min(max(min(max(g, -room), room) + dg, -gamma_max), gamma_max)
-        else:
-            gamma_now = math.atan2(-vz, max(math.hypot(vx, vy), 1e-9))
-            gt = min(max(gamma_now + (g + dg) / p.k_gamma_ap, -gamma_max), gamma_max)
-        # velocity_from_commands
-        psi_c = trk + ut / p.k_ap
-        sc = v * math.cos(gt)
-        v_cmd = np.array([[sc * math.cos(psi_c), sc * math.sin(psi_c), -v * math.sin(gt)]])
-        info = {
-            "d_k": np.array([dk]),
-            "risk_max": np.array([av.risk_max]),
-            "avoiding": np.array([av.avoiding]),
-            "priority_value": np.array([av.prio_value]),
-            "u_psi": np.array([ut]),
-            "slot": slot[None, :].copy(),
-            **self._morph_info(morph, [row]),
-        }
-        return GuidanceOutput(velocity=v_cmd, info=info)
-
-    def _avoid_row(
-        self,
-        state: FormationState,
-        row: int,
-        track: np.ndarray,
-        rates: np.ndarray,
-        slots: np.ndarray | None,
-        morph: MorphResult | None,
-    ) -> RowAvoidance:
-        """``_avoid`` for one row: its pairs only, scalar risks for few neighbours, and arrays
-        only once some pair is (or was) in conflict."""
-        p = self.params
-        pos = np.asarray(state.pos, dtype=float)
-        vel = np.asarray(state.vel, dtype=float)
-        # pairs_within's dense branch for one row, inline (same j, same order)
-        if len(pos) <= LIST_SEARCH:
-            pl, vl = pos.tolist(), vel.tolist()
-            jj = _rows_within(pl, row, p.risk_range)
-            pj, vj = [pl[k] for k in jj], [vl[k] for k in jj]
-        else:
-            d = pos[row] - pos
-            near = np.sqrt((d * d).sum(axis=1)) < p.risk_range
-            near[row] = False
-            jj = np.flatnonzero(near)
-            pj = vj = None
-        if len(jj) == 0:
-            return RowAvoidance()
-        j = np.asarray(jj, dtype=int)
-        if len(jj) <= SCALAR_PAIRS:
-            # collision_risk's scalar form, one agent against its neighbours; the times of
-            # every pair only once some pair is live
-            if pj is None:
-                pj, vj = pos[j].tolist(), vel[j].tolist()
-            own_p, own_v = pos[row].tolist(), vel[row].tolist()
-            args = (p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius)
-            pcs = pair_conflicts(repeat(own_p), repeat(own_v), pj, vj, *args, skip_receding=True)
-            own = p.risk_time == "own"
-            k_t, k_tij, k_d = p.k_t, p.k_tij, p.k_d
-            us = [
-                0.0 if c is None else pair_risk(c[0], c[1], c[2], c[3], k_t, k_tij, k_d, own)
-                for c in pcs
-            ]
-            u_max = max(us)
-            if not (u_max > self._live_risk or len(self._conflicts["code"])):
-                return RowAvoidance(risk_max=u_max)  # steady flight: nothing to decide
-            # a live pair is valid, so pair_conflicts gave its times (not None)
-            live = [
-                LivePair(k, uk, c[0], c[1], c[4], c[5])
-                for k, uk, c in zip(j.tolist(), us, pcs, strict=True)
-                if uk > self._live_risk
-            ]
-        else:  # the vectorised form, the own row broadcast against its neighbours
-            u, ct = collision_risk(
-                pos[row : row + 1], vel[row : row + 1], pos[j], vel[j], p.k_t, p.k_tij, p.k_d,
-                p.risk_time, p.sin_parallel, p.parallel_miss, p.protect_radius, p.miss_radius,
-            )  # fmt: skip
-            u_max = float(u.max())
-            q = np.flatnonzero(u > self._live_risk)
-            live = [
-                LivePair(*c)
-                for c in zip(
-                    j[q].tolist(), u[q].tolist(), ct.t_i[q].tolist(), ct.t_j[q].tolist(),
-                    ct.miss[q, 0].tolist(), ct.miss[q, 1].tolist(), strict=True,
-                )
-            ]  # fmt: skip
-        if not live:
-            if len(self._conflicts["code"]):
-                forget_row(self, int(state.ids[row]))  # the agent's conflicts are over
-            return RowAvoidance(risk_max=u_max)
-        if p.avoid_side_rule == "slot" and slots is None:
-            slots = self._slots(state, morph)
-        return resolve_row(self, state, row, live, u_max, track, rates, slots)
-
     # --- nominal commands -----------------------------------------------------------------
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params
         if len(rw) == 1 and p.blend == "linear" and self.scalar_paths:
             row = int(rw[0])
-            v_d[w], u_psi[w], gamma_d[w], dk_out[w] = self._wingman_one(
-                state, row, slots[row].tolist(), float(speed[row]), float(track[row]), omega
+            v_d[w], u_psi[w], gamma_d[w], dk_out[w] = wingman_one(
+                self, state, row, slots[row].tolist(), float(speed[row]), float(track[row]), omega
             )
             return
         psi_l = float(state.ref_yaw)
@@ -723,63 +546,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
         u_psi[w] = u
         gamma_d[w] = self._climb(alt_err)
         dk_out[w] = dk
-
-    def _wingman_one(
-        self, state: FormationState, row: int, slot: list[float], spd: float, trk: float,
-        omega: float,
-    ) -> tuple[float, float, float, float]:  # fmt: skip
-        """``_wingmen`` for one row in ``math`` scalars, the same formulas as ``blend_dk`` /
-        ``guidance_route`` / ``route_errors`` / ``speed_command``: numpy calls on 1-element
-        arrays cost more than the arithmetic (~150 us of overhead per row).
-
-        Returns (v_d, u_psi, gamma_d, d_k)."""
-        p = self.params
-        psi_l = float(state.ref_yaw)
-        c, s = math.cos(psi_l), math.sin(psi_l)
-        px, py, pz = np.asarray(state.pos[row], dtype=float).tolist()
-        sx, sy, sz = slot
-        ex, ey = sx - px, sy - py
-        e_long = ex * c + ey * s
-        e_lat = ex * -s + ey * c
-        # blend_dk: 1 inside the inner ellipse, 0 outside the outer, linear along the ray
-        e = math.hypot(e_long, e_lat)
-        if e > 1e-12:
-            (ai, bi), (ao, bo) = p.inner_ellipse, p.outer_ellipse
-            r_in = e / math.sqrt((e_long / ai) ** 2 + (e_lat / bi) ** 2)
-            r_out = e / math.sqrt((e_long / ao) ** 2 + (e_lat / bo) ** 2)
-            dk = min(max((r_out - e) / max(r_out - r_in, 1e-12), 0.0), 1.0)
-        else:
-            dk = 1.0
-        # guidance_route
-        ux, uy = (c, s) if p.route_direction == "heading" else (-s, c)
-        bx, by = px + dk * (sx - px), py + dk * (sy - py)
-        if p.route_form == "printed":
-            g1x, g1y = bx + p.delta * ux, by + p.delta * uy
-            g2x, g2y = g1x + p.delta * ux, g1y + p.delta * uy
-        else:
-            lead = max((px - sx) * ux + (py - sy) * uy, 0.0)
-            g1x, g1y = bx, by
-            g2x, g2y = sx + (p.delta + lead) * ux, sy + (p.delta + lead) * uy
-        # route_errors
-        dx, dy = g2x - g1x, g2y - g1y
-        psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else psi_l
-        e_ct = (g1x - px) * -math.sin(psi_r) + (g1y - py) * math.cos(psi_r)
-        e_head = wrap_angle(psi_r - trk)
-        if p.cross_track_sat > 0:
-            e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
-        u = p.k_path * e_ct + p.k_head * e_head
-        if p.turn_feedforward:
-            u = u + dk * omega
-        rvx, rvy, rvz = np.asarray(state.ref_vel, dtype=float).tolist()
-        if p.speed_feedforward == "slot":
-            rpx, rpy = np.asarray(state.ref_pos, dtype=float).tolist()[:2]
-            ax, ay = sx - rpx, sy - rpy
-            v_ref = math.hypot(math.hypot(rvx + omega * -ay, rvy + omega * ax), rvz)
-        else:
-            v_ref = math.sqrt(rvx * rvx + rvy * rvy + rvz * rvz)
-        vd = v_ref + p.k1 * e_long + p.k2 * (v_ref - spd * math.cos(trk - psi_r))
-        lo, hi = self._speed_bounds(state)
-        return min(max(vd, lo), hi), u, self._climb_one(-(sz - pz)), dk
 
     def _speed_bounds(self, state: FormationState) -> tuple[float, float]:
         """The paper's v_min..v_max for fixed-wing; a multicopter may hover (0..max_speed)."""

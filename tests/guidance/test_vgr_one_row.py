@@ -16,7 +16,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from companion.guidance import FormationState, make_law, vgr, vgr_risk
+from companion.guidance import FormationState, make_law, vgr_one_row, vgr_risk
 from companion.guidance.base import Obstacles
 
 TICKS = 6
@@ -163,16 +163,16 @@ def fly(
             seen["leader"] += int(r == state.leader)
             in_range = np.count_nonzero(np.linalg.norm(state.pos - state.pos[r], axis=1) < 2500)
             seen["pairs"] = max(seen["pairs"], in_range - 1)
-            seen["few_pairs_many_rows"] += int(n > vgr.LIST_SEARCH and in_range - 1 <= 24)
+            seen["few_pairs_many_rows"] += int(n > vgr_one_row.LIST_SEARCH and in_range - 1 <= 24)
         state = advance(state, rng)
 
 
 @pytest.fixture
 def vectorised_risk(monkeypatch):
     """The reference's collision_risk takes the vectorised form for any number of pairs
-    (the one-row path keeps its own threshold, bound when vgr was imported above)."""
+    (the one-row path keeps its own threshold, bound when vgr_one_row was imported)."""
     monkeypatch.setattr(vgr_risk, "SCALAR_PAIRS", 0)
-    assert vgr.SCALAR_PAIRS == 24
+    assert vgr_one_row.SCALAR_PAIRS == 24
 
 
 @pytest.mark.parametrize("name", sorted(OPTIONS))
@@ -375,13 +375,13 @@ def fly_conflicts(options: dict, state: FormationState, seed: int, seen: Counter
 def count_resolve_row(monkeypatch):
     """Counts the one-row path's calls of vgr_conflict_row.resolve_row (the fast path)."""
     seen: Counter = Counter()
-    real = vgr.resolve_row
+    real = vgr_one_row.resolve_row
 
     def counted(*args, **kwargs):
         seen["resolve_row"] += 1
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(vgr, "resolve_row", counted)
+    monkeypatch.setattr(vgr_one_row, "resolve_row", counted)
     return seen
 
 
