@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from .vgr import VirtualGuidanceRoute
 
 _CODE = 1 << 31  # pair code = lower id * _CODE + higher id (as vgr._CODE)
+_MEMORY = {"code": np.int64, "avoider": np.int64, "side": np.float64, "vs": np.float64}
 
 
 class RowAvoidance(NamedTuple):
@@ -97,11 +98,12 @@ def resolve_row(
     the riskiest pair's own fuzzy value is computed (the ``priority_value`` diagnostic).
     ``slots``: every row's slot (the "slot" side rule needs them; None otherwise)."""
     p = law.params
-    pos = np.asarray(state.pos, dtype=float)
+    pos = np.asarray(state.pos, dtype=float).tolist()  # rows as lists: one call, not one a row
+    slots = slots.tolist() if slots is not None else None
     ids = state.ids
     own_id = int(ids[row])
     own = _vehicle(state, row, track, rates)
-    pxi, pyi, pzi = pos[row].tolist()
+    pxi, pyi, pzi = pos[row]
     vzi = float(state.vel[row][2])
     mp_rate = math.radians(p.mp_turn_rate_deg)
     latch = p.latch_decisions
@@ -143,7 +145,7 @@ def resolve_row(
         diff = val_i - val_j if p.priority_rule == "table" else val_j - val_i
         i_avoids = diff > 0 if abs(diff) > p.tie_tolerance else lower_hier
         z_i = pzi + vzi * pair.t_i
-        z_j = float(pos[j, 2]) + float(state.vel[j][2]) * pair.t_j
+        z_j = pos[j][2] + float(state.vel[j][2]) * pair.t_j
         vs_i = 1.0 if z_i <= z_j else -1.0
         vs_j = 1.0 if z_j <= z_i else -1.0
         decisions.append(_Decision(i_avoids, side_i, vs_i))
@@ -159,8 +161,8 @@ def resolve_row(
 
 
 def _side(
-    p, me: _Vehicle, other: _Vehicle, pair: LivePair, k: int, j: int, pos: np.ndarray,
-    slots: np.ndarray | None,
+    p, me: _Vehicle, other: _Vehicle, pair: LivePair, k: int, j: int, pos: list[list[float]],
+    slots: list[list[float]] | None,
 ) -> float:  # fmt: skip
     """The turn direction (+1 right) of row ``k`` (``me``) in its conflict with row ``j``
     (``pair``: seen from ``k``): ``alignment_side`` / ``avoidance_side``, and the "slot"
@@ -170,8 +172,8 @@ def _side(
         return avoidance_side_one(me.vx, me.vy, pair.mx, pair.my)
     side = alignment_side_one(me.track, other.track, me.vx, me.vy, pair.mx, pair.my)
     if p.avoid_side_rule == "slot" and slots is not None:
-        (skx, sky), (sjx, sjy) = slots[k, :2].tolist(), slots[j, :2].tolist()
-        (pkx, pky), (pjx, pjy) = pos[k, :2].tolist(), pos[j, :2].tolist()
+        (skx, sky, _), (sjx, sjy, _) = slots[k], slots[j]
+        (pkx, pky, _), (pjx, pjy, _) = pos[k], pos[j]
         rx, ry = -math.sin(me.track), math.cos(me.track)
         lat = (skx - sjx) * rx + (sky - sjy) * ry
         if abs(lat) > p.protect_radius and ((pkx - pjx) * rx + (pky - pjy) * ry) * lat > 0:
@@ -199,27 +201,20 @@ def forget_row(law: VirtualGuidanceRoute, own_id: int) -> None:
 
 
 def _store(law: VirtualGuidanceRoute, keep: list[int], added: list[tuple]) -> None:
-    """The latch memory: rows ``keep`` of the old one plus ``added``, sorted by code."""
+    """The latch memory: rows ``keep`` of the old one plus ``added``, sorted by code (the
+    vectorised ``_latch``'s np.unique order; codes are unique)."""
     mem = law._conflicts
-    rows = [
-        (c, a, s, v)
-        for c, a, s, v in zip(
-            mem["code"][keep].tolist(), mem["avoider"][keep].tolist(),
-            mem["side"][keep].tolist(), mem["vs"][keep].tolist(), strict=True,
-        )
-    ] + added  # fmt: skip
-    rows.sort()
+    old = list(zip(*(mem[key].tolist() for key in _MEMORY), strict=True))
+    rows = sorted([old[k] for k in keep] + added)
     law._conflicts = {
-        "code": np.array([r[0] for r in rows], dtype=np.int64),
-        "avoider": np.array([r[1] for r in rows], dtype=np.int64),
-        "side": np.array([r[2] for r in rows], dtype=float),
-        "vs": np.array([r[3] for r in rows], dtype=float),
+        key: np.array([r[n] for r in rows], dtype=dtype)
+        for n, (key, dtype) in enumerate(_MEMORY.items())
     }
 
 
 def _commands(
     p, live_risk: float, live: list[LivePair], dec: list[_Decision], u_max: float,
-    prio: float, trk: float, pxi: float, pyi: float, pos: np.ndarray,
+    prio: float, trk: float, pxi: float, pyi: float, pos: list[list[float]],
 ) -> RowAvoidance:  # fmt: skip
     """The corrections of ``_resolve`` from the decided pairs (the same sums in pair order:
     the strongest conflict sets the magnitude, risk-weighted sides the direction)."""
@@ -240,13 +235,13 @@ def _commands(
             side_sum += u * d.side
             vert_sum += u * d.vs
             s_max = max(s_max, strength)
-            pxj, pyj = pos[pair.j, :2].tolist()
+            pxj, pyj, _ = pos[pair.j]
             if (pxj - pxi) * cos_t + (pyj - pyi) * sin_t >= behind:  # the other is ahead
                 s_slow = max(s_slow, strength)
         if p.avoid_vsep > 0 and u > live_risk and u >= held_u:
             # hold a vertical offset from the riskiest held conflict's other vehicle
             held_u = u
-            alt_target = -float(pos[pair.j, 2]) + d.vs * p.avoid_vsep
+            alt_target = -pos[pair.j][2] + d.vs * p.avoid_vsep
     wsafe = max(weight, 1e-300)
     d_upsi = d_gamma = 0.0
     if weight > 0:

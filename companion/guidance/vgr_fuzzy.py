@@ -111,13 +111,12 @@ def _nonzero_memberships(x: float) -> list[tuple[int, float]]:
     half-width 0.25 on centres 0.25 apart); the degree is the array form's
     clip(1 - |x - c| / 0.25, 0, 1), which is never above 1, so only its sign is tested."""
     x = min(max(x, 0.0), 1.0)
-    k = int((1.0 - x) * 4.0)
+    k = int((1.0 - x) * 4.0)  # 0..4
     out = []
-    for q in (k - 1, k, k + 1):
-        if 0 <= q <= 4:
-            mu = 1.0 - abs(x - _CENTRES[q]) / 0.25
-            if mu > 0.0:
-                out.append((q, mu))
+    for q in range(max(k - 1, 0), min(k + 2, 5)):
+        mu = 1.0 - abs(x - _CENTRES[q]) / 0.25
+        if mu > 0.0:
+            out.append((q, mu))
     return out
 
 
