@@ -189,8 +189,8 @@ def avoid_row(
 
 
 def wingman_one(
-    law: VirtualGuidanceRoute, state: FormationState, row: int, slot: list[float], spd: float, trk: float,
-    omega: float,
+    law: VirtualGuidanceRoute, state: FormationState, row: int, slot: list[float],
+    spd: float, trk: float, omega: float,
 ) -> tuple[float, float, float, float]:  # fmt: skip
     """``_wingmen`` for one row in ``math`` scalars, the same formulas as ``blend_dk`` /
     ``guidance_route`` / ``route_errors`` / ``speed_command``: numpy calls on 1-element
