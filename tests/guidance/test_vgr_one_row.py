@@ -254,7 +254,8 @@ def conflict_state(
 ) -> FormationState:
     """Row 0 with ``n_neigh`` neighbours in risk range, ``n_conflicts`` of them on collision
     courses (head-on, crossing from either side, converging or overtaking; 5-14 s to go,
-    passing up to ~110 m above or below; all starting within the risk range), the rest in loose formation (low risk).
+    passing up to ~110 m above or below; all starting within the risk range), the rest in
+    loose formation (low risk).
 
     ``twin``: one head-on conflict with the same speed, no health and no priorities, so on a
     first tick (no track rates yet) both fuzzy values tie and the hierarchy decides."""
