@@ -132,6 +132,7 @@ class Agent:
         self.period = 1.0 / self.rate_hz
         self.runtime = MissionRuntime(mission, config.law, config.law_params)
         self._mission_order = [int(i) for i in self.runtime.ids]
+        self._law_prepared = False
         self._mission_id_set = set(self._mission_order)
         self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
@@ -418,6 +419,9 @@ class Agent:
         if v.stop:
             return v
         try:
+            if not self._law_prepared:  # planners plan from the mission's start: one plan
+                self.runtime.law.prepare(self.runtime.start_state(self.period))
+                self._law_prepared = True
             state = self.runtime.formation_state(t, self.period, P, V, ids=ids_arr, age=A)
             out = self.runtime.law.compute(state, np.array([me]))
             cmd = np.asarray(out.velocity, dtype=float).reshape(-1, 3)[0]

@@ -264,6 +264,14 @@ class GuidanceLaw(ABC):
         """Forget per-vehicle memory (start of a run)."""
         return None
 
+    def prepare(self, start: FormationState) -> None:
+        """Called once, before the first ``compute``, with the mission's declared start.
+
+        Laws that plan ahead (hvk) plan here, so agents whose live snapshots differ (each
+        hears its neighbours with its own delays) still compute one and the same plan.
+        """
+        return None
+
     @abstractmethod
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         """Velocity commands for rows ``who`` (default: every row)."""

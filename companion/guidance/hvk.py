@@ -197,6 +197,12 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
         self._threats: Threats | None = None
         self._lookup_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
+    def prepare(self, start: FormationState) -> None:
+        """Plan from the mission's declared start (the same inputs, so the same plan, on
+        every agent), unless a plan was made or given already."""
+        if self.plan_result is None:
+            self.make_plan(start)
+
     def make_plan(self, state: FormationState) -> CooperativePlan:
         """Plan from the state's positions and goals (every row must have a finite goal)."""
         p: HVKParams = self.params  # type: ignore[assignment]

@@ -8,6 +8,7 @@ Pure numpy and time passed in; it keeps only the route progress between calls.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -215,6 +216,20 @@ class MissionRuntime:
         self._pending = keep
 
     # --- the snapshot ---------------------------------------------------------------------
+
+    def start_state(self, dt: float) -> FormationState:
+        """The formation as the mission declares it at t = 0 (every vehicle at its ``start``
+        with ``start_speed`` along ``start_heading``), for ``GuidanceLaw.prepare``.
+
+        Built on a copy of this runtime, so the run's own progress is left untouched.
+        """
+        probe = copy.deepcopy(self)
+        heading = np.radians([v.start_heading for v in self.mission.vehicles])
+        speed = np.array([v.start_speed for v in self.mission.vehicles], dtype=float)
+        vel = np.column_stack(
+            [speed * np.cos(heading), speed * np.sin(heading), np.zeros(len(speed))]
+        )
+        return probe.formation_state(0.0, dt, self.mission.start_ned(), vel)
 
     def formation_state(
         self,
