@@ -62,6 +62,12 @@ def sal_gain_bounds(
     return float(g.min()), float(g.max())
 
 
+def _slope_at_zero(p: float, a: float, b: float, form: str) -> float:
+    """sal(e)/e as e -> 0: the gain small errors see (the linearisation's)."""
+    e = 1e-12
+    return float(sal(np.array([e]), p, a, b, form)[0] / e)
+
+
 def closed_loop_matrix(h: np.ndarray, b1: float, b2: float, gamma: float, c: np.ndarray):
     """M0 = [[0, I], [-b1 C - H, -b2 C - gamma H]]."""
     n = len(h)
@@ -133,11 +139,39 @@ def check_stability(
     printed = float(np.abs(m0).sum(axis=1).max() * (k1 + k2) * cv.max())
     b_in = np.vstack([np.zeros((n, n)), np.eye(n)])
     if margin <= 1e-12:
+        # M0 (the lowest sal gains) is not Hurwitz. That proves instability only where the
+        # closed loop really is that linear system: sal linear (no gain range), or the
+        # linearisation at the equilibrium (sal's slope at 0) has an eigenvalue with Re > 0
+        # (Lyapunov's indirect method). Otherwise higher gains near 0 may still converge.
+        g1, g2 = (
+            _slope_at_zero(alpha, a, b, sal_form),
+            _slope_at_zero(alpha * gamma, a, b, sal_form),
+        )
+        lin = np.linalg.eigvals(closed_loop_matrix(h, g1, g2, gamma, cv))
+        lin_worst = complex(lin[int(np.argmax(lin.real))])
+        linear_sal = b1[0] == b1[1] and b2[0] == b2[1]
+        if linear_sal or lin_worst.real > 1e-12:
+            verdict = "unstable"
+            reason = (
+                f"M0 is not Hurwitz: eigenvalue {worst:.4g} has real part {worst.real:.3g} >= 0 "
+                f"(with the lower sal gains b1={b1[0]:.3g}, b2={b2[0]:.3g})"
+            )
+            if not linear_sal:
+                reason += (
+                    f"; linearised at the equilibrium (sal slopes {g1:.3g}, {g2:.3g}) the "
+                    f"eigenvalue {lin_worst:.4g} has real part > 0: small errors grow"
+                )
+        else:
+            verdict = "inconclusive"
+            reason = (
+                f"M0 is not Hurwitz with the lower sal gains (eigenvalue {worst:.4g}), but the "
+                f"linearisation at the equilibrium is (sal slopes {g1:.3g}, {g2:.3g}; slowest "
+                f"eigenvalue {lin_worst:.4g}): sal's higher gains near 0 may still converge"
+            )
         return StabilityResult(
             False,
-            "unstable",
-            f"M0 is not Hurwitz: eigenvalue {worst:.4g} has real part {worst.real:.3g} >= 0 "
-            f"(with the lower sal gains b1={b1[0]:.3g}, b2={b2[0]:.3g})",
+            verdict,
+            reason,
             eig,
             worst,
             margin,

@@ -144,3 +144,27 @@ def test_verdict_agrees_with_simulation_for_linear_gains(n, weights, alpha, gamm
 def test_bad_inputs_are_named(kwargs: dict, culprit: str) -> None:
     with pytest.raises(GuidanceError, match=culprit):
         check_stability(**kwargs)
+
+
+def test_nonlinear_sal_with_unstable_low_gains_but_stable_linearisation_is_inconclusive() -> None:
+    """A repelling ring: M0 (sal's lowest gains) has Re(eig) > 0, yet sal's higher gains near
+    zero make the equilibrium attractive; the checker must not claim instability."""
+    lap = -3.0 * laplacian(topology("ring", 4))
+    r = check_stability(lap, leader_weights=0.0)
+    assert r.margin < 0  # M0 itself is not Hurwitz
+    assert r.verdict == "inconclusive" and not r.stable
+    assert "linearisation" in r.reason
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        trace = simulate_errors(
+            lap, rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4), leader_weights=0.0, duration=60.0
+        )
+        assert trace[-1] < 1e-2 * trace[0]
+
+
+def test_nonlinear_sal_unstable_at_the_equilibrium_is_unstable_and_diverges() -> None:
+    """Negative velocity gain with Table 2's nonlinear sal: unstable linearisation at 0."""
+    r = check_stability(RING4, gamma=-1.0)
+    assert r.verdict == "unstable" and "small errors grow" in r.reason
+    trace = simulate_errors(RING4, 1e-3 * EX0, 1e-3 * EV0, gamma=-1.0, duration=5.0)
+    assert not _converges(trace) and trace[-1] > 10 * trace[0]
