@@ -24,9 +24,12 @@ class GuidanceError(ValueError):
 
 
 class LawParams(BaseModel):
-    """Base of every law's parameters: unknown names are errors, defaults are the paper's."""
+    """Base of every law's parameters: unknown names are errors, defaults are the paper's,
+    and inf/NaN are refused (an infinite radius would turn the commands into inf/NaN)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False
+    )
 
     avoidance: bool = True
     """Collision avoidance on (the papers' "with avoidance" runs) or off (their baselines)."""
@@ -281,13 +284,32 @@ class GuidanceLaw(ABC):
 
 
 def rows(state: FormationState, who: np.ndarray | None) -> np.ndarray:
-    """Normalise ``who`` to an integer index array."""
+    """Normalise ``who`` to an integer index array (rows of the state, checked)."""
+    n = state.n
     if who is None:
-        return np.arange(state.n)
+        return np.arange(n)
     w = np.atleast_1d(np.asarray(who))
     if w.dtype == bool:
+        if len(w) != n:
+            raise GuidanceError(f"who: a boolean mask needs {n} entries, got {len(w)}")
         return np.flatnonzero(w)
-    return w.astype(int)
+    w = w.astype(int)
+    if len(w) == 1:
+        if not 0 <= int(w[0]) < n:
+            raise GuidanceError(f"who: row {int(w[0])} is outside the state's rows 0..{n - 1}")
+    elif len(w) and (w.min() < 0 or w.max() >= n):
+        bad = sorted({int(x) for x in w if not 0 <= x < n})
+        raise GuidanceError(f"who: rows {bad} are outside the state's rows 0..{n - 1}")
+    return w
+
+
+def check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndarray) -> None:
+    """NaN/inf positions would poison every neighbour sum: name the vehicles instead."""
+    if np.isfinite(pos).all() and np.isfinite(vel).all():
+        return
+    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
+    ids = [int(x) for x in np.asarray(state.ids)[bad]]
+    raise GuidanceError(f"{law}: non-finite position or velocity for vehicle ids {ids}")
 
 
 def saturate(v: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:

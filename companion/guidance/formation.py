@@ -130,8 +130,9 @@ def min_slot_separation(offsets: np.ndarray) -> tuple[float, int, int]:
 def topology(kind: str, n: int, leader: int = 0, weight: float = 1.0, edges=None) -> np.ndarray:
     """Adjacency matrix (n, n) with weights a_ij.
 
-    - ``bidirectional_leader_follower``: leader <-> every follower (VVF paper's topology; the
-      followers also exchange with each other so they can avoid one another).
+    - ``bidirectional_leader_follower``: leader <-> every follower, a star (the VVF paper's
+      Table: Leader <-> Follower1, Leader <-> Follower2). Avoidance does not need the graph:
+      the laws treat every vehicle within range as a threat whatever the links.
     - ``leader_follower``: followers listen to the leader only.
     - ``ring``: each vehicle with its two neighbours in id order.
     - ``all_to_all``: complete graph.
@@ -141,7 +142,8 @@ def topology(kind: str, n: int, leader: int = 0, weight: float = 1.0, edges=None
     if kind == "all_to_all":
         a[:] = weight
     elif kind == "bidirectional_leader_follower":
-        a[:] = weight
+        a[leader, :] = weight
+        a[:, leader] = weight
     elif kind == "leader_follower":
         a[:, leader] = weight
     elif kind == "ring":

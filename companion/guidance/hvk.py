@@ -20,7 +20,15 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import FormationState, GuidanceError, GuidanceLaw, GuidanceOutput, LawParams, rows
+from .base import (
+    FormationState,
+    GuidanceError,
+    GuidanceLaw,
+    GuidanceOutput,
+    LawParams,
+    check_finite,
+    rows,
+)
 from .hvk_graph import Threats
 from .hvk_plan import CooperativePlan, PlanSettings, VehiclePlan, plan
 from .hvk_rules import RuleSettings, resolve_conflicts
@@ -235,6 +243,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         p: HVKParams = self.params  # type: ignore[assignment]
+        check_finite("hvk", state, np.asarray(state.pos, dtype=float), np.asarray(state.vel))
         if self.plan_result is None:
             self.make_plan(state)
         assert self.plan_result is not None

@@ -26,9 +26,12 @@ from .base import (
     GuidanceOutput,
     LawParams,
     Obstacles,
+    check_finite,
     rows,
 )
 from .neighbours import pairs_within
+
+_check_finite = check_finite  # the name iapf imports
 
 # --- the paper's formulas, as plain functions (tests check them against hand values) ------
 
@@ -137,7 +140,7 @@ class ConsensusShowAPF(GuidanceLaw):
         vel = np.asarray(state.vel, dtype=float)
         if pos.shape != (n, 3) or vel.shape != (n, 3):
             raise GuidanceError(f"show_apf: pos/vel must be ({n}, 3), got {pos.shape}/{vel.shape}")
-        _check_finite("show_apf", state, pos, vel)
+        check_finite("show_apf", state, pos, vel)
         one = len(w) == 1 and n > 1  # an agent's own row: no row bookkeeping, plain sums
         if not one:
             out_index = np.full(n, -1, dtype=int)
@@ -334,15 +337,6 @@ class ConsensusShowAPF(GuidanceLaw):
         closing = -np.einsum("nmk,nmk->nm", rel, away)
         s = self._obstacle_speed(dist, closing)
         return np.einsum("nm,nmk->nk", s, away)
-
-
-def _check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndarray) -> None:
-    """NaN/inf positions would poison every neighbour sum: name the vehicles instead."""
-    if np.isfinite(pos).all() and np.isfinite(vel).all():
-        return
-    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
-    ids = [int(x) for x in np.asarray(state.ids)[bad]]
-    raise GuidanceError(f"{law}: non-finite position or velocity for vehicle ids {ids}")
 
 
 def _cap(v: np.ndarray, limit: float) -> np.ndarray:

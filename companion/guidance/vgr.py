@@ -23,7 +23,7 @@ from pydantic import field_validator, model_validator
 
 from sitl_mock.dynamics import wrap_pi
 
-from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, rows
+from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, check_finite, rows
 from .formation import body_to_world
 from .neighbours import pairs_within
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
@@ -389,6 +389,7 @@ class VirtualGuidanceRoute(GuidanceLaw):
     # --- the law --------------------------------------------------------------------------
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
+        check_finite("vgr", state, np.asarray(state.pos, dtype=float), np.asarray(state.vel))
         row = self._single_row(state, who)
         if row is not None:
             return compute_row(self, state, row)

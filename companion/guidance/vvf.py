@@ -18,7 +18,15 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, rows, saturate
+from .base import (
+    FormationState,
+    GuidanceLaw,
+    GuidanceOutput,
+    LawParams,
+    check_finite,
+    rows,
+    saturate,
+)
 from .neighbours import pairs_within
 
 
@@ -172,6 +180,7 @@ class VelocityVectorField(GuidanceLaw):
         p: VVFParams = self.params  # type: ignore[assignment]
         r = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
+        check_finite("vvf", state, pos, np.asarray(state.vel, dtype=float))
         lead = state.leader
         is_leader = r == lead if lead >= 0 else np.zeros(len(r), dtype=bool)
         # --- traction

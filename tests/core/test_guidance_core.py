@@ -91,6 +91,9 @@ def test_shape_errors_name_the_problem():
 def test_topologies_and_laplacian():
     a = topology("leader_follower", 4, leader=0)
     assert a[1, 0] == 1 and a[0, 1] == 0 and a.trace() == 0
+    star = topology("bidirectional_leader_follower", 4, leader=1)  # the VVF paper's Table
+    assert np.array_equal(star, star.T) and star[1].sum() == 3 and star[0, 2] == 0
+    assert not np.array_equal(star, topology("all_to_all", 4))
     L = laplacian(topology("ring", 5))
     assert np.allclose(L.sum(axis=1), 0.0)
     assert np.linalg.eigvalsh(L)[1] > 0  # a ring is connected
