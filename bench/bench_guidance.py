@@ -210,8 +210,12 @@ def orca_step(pos: np.ndarray, radius: float) -> tuple[float, float]:
     return a * 1e3, b * 1e3
 
 
+AGENT_PERIOD = 0.02  # s: the control period the per-agent cost is quoted against
+
+
 def per_agent_us(name: str, k_neigh: int) -> float | None:
-    """One agent computing its own row with ``k_neigh`` neighbours in range (median us)."""
+    """One agent computing its own row with ``k_neigh`` neighbours in range (median us), at
+    a 20 ms control period (the double-integrator laws then run two 10 ms sub-steps)."""
     law = make_law(name, LAW_PARAMS.get(name))
     scale = law_radius(name, law)
     rng = np.random.default_rng(5)
@@ -220,7 +224,7 @@ def per_agent_us(name: str, k_neigh: int) -> float | None:
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     r = scale * rng.uniform(0.35, 0.95, (k_neigh, 1))
     pos = np.vstack([np.zeros((1, 3)), u * r])
-    state = law_state(name, pos, scale, DT.get(name, 0.05))
+    state = law_state(name, pos, scale, AGENT_PERIOD)  # iapf/apf sub-step to max_dt inside
     who = np.array([0])
     law.compute(state, who)
 
@@ -316,7 +320,7 @@ def main() -> None:
     calib = np.random.default_rng(7).normal(size=(11, 3))
     floor = time_calls(lambda _k: pairs_within(calib, RADIUS, np.array([0])), 2000, 2.0)[0]
     print(
-        "\nper agent (own row only), us per tick; % of a 20 ms period "
+        "\nper agent (own row only, state.dt = 20 ms), us per tick; % of a 20 ms period "
         f"(calibration: one pairs_within call on 11 points takes {floor * 1e6:.0f} us here)"
     )
     print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}")
