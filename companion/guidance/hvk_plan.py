@@ -488,7 +488,10 @@ def _vehicle_plan(
         if len(threats) and len(sm.points) > 1
         else math.inf
     )
-    load = math.sqrt(1.0 + (speed**2 / (s.g * max(sm.radius_used, 1e-9))) ** 2)
+    # the speed flown is kept inside [v_min, v_max]; if that bites, the in-flight time keeping
+    # (HVKParams.time_keeping) absorbs the difference within the same bounds
+    flown = float(np.clip(speed, s.v_min, s.v_max))
+    load = math.sqrt(1.0 + (flown**2 / (s.g * max(sm.radius_used, 1e-9))) ** 2)
     if not math.isfinite(sm.radius_used):
         load = 1.0
     return VehiclePlan(
@@ -498,7 +501,7 @@ def _vehicle_plan(
         path=_timed_polyline(start, goal, sm.points),
         length=sm.length,
         raw_length=cand.length,
-        speed=float(np.clip(speed, s.v_min, s.v_max)),
+        speed=flown,
         turn_radius=radius,
         radius_ok=sm.radius_ok,
         load_factor=load,
