@@ -281,6 +281,7 @@ def main() -> None:
     print("\nlaws (ms per tick, all N rows; in brackets: ratio to the ORCA step)\n" + hdr)
     broken: list[str] = []
     notes: list[str] = []
+    timed: dict[tuple[str, int], float] = {}
     for name in sorted(LAW_REGISTRY):
         cells = []
         skip = False
@@ -300,12 +301,22 @@ def main() -> None:
                 continue
             ratio = ms / anchors[n]["orca"] if "orca" in anchors[n] else math.nan
             cells.append(f"{ms:9.2f} ({ratio:4.2f})".rjust(16))
+            timed[(name, n)] = ms
             if note:
                 notes.append(f"{name} N={n}: {note}")
             if ms > 2000:
                 skip = True
         dt = DT.get(name, 0.05)
         print(f"{name + f' @{1 / dt:.0f} Hz':22}" + "".join(cells))
+    print("\nlaws / naive O(N^2) pairwise sum on the same positions (< 1: cheaper)\n" + hdr)
+    for name in sorted(LAW_REGISTRY):
+        cells = [
+            f"{timed[(name, n)] / anchors[n]['naive']:16.3f}"
+            if (name, n) in timed and "naive" in anchors[n]
+            else f"{'-':>16}"
+            for n in sizes
+        ]
+        print(f"{name:22}" + "".join(cells))
     for b in broken:
         print(f"  not benchmarked: {b}")
     for s in notes:
