@@ -42,6 +42,7 @@ from .iapf_forces import (
     obstacle_magnitude,
     repulsion_magnitude,
     sal,
+    sal_values,
     target_force,
 )
 from .neighbours import pairs_within
@@ -349,6 +350,12 @@ class ImprovedAPF(_VirtualLeaderLaw):
         cap = _cap if self.one_row_path else saturate
         n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
         h = state.dt / n_sub
+        if isinstance(sel, slice) and adj is None and p.topology != "all":
+            r = sel.start  # an agent's own row: Python floats, shared work hoisted
+            v_start, v_end = self._own_row_tick(state, pos, vel, r, x_star, led, lead_w, ring)
+            self._remember(state, w, np.array([v_start]), np.array([v_end]))
+            x_b = led.x[None, :] + x_star[sel]
+            return GuidanceOutput(velocity=np.array([v_end]), info=self._info(led, x_b, pos[sel]))
         x = pos.copy() if n_sub > 1 else pos  # predicted within the tick (measured at its start)
         v_start = vel[sel].copy()
         v = vel  # a fresh copy from _velocities
@@ -368,6 +375,79 @@ class ImprovedAPF(_VirtualLeaderLaw):
         self._remember(state, w, v_start, v[sel])
         x_b = led.x[None, :] + x_star[sel]
         return GuidanceOutput(velocity=v[sel].copy(), info=self._info(led, x_b, pos[sel]))
+
+    def _own_row_tick(
+        self,
+        state: FormationState,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        r: int,
+        x_star: np.ndarray,
+        led: _Leader,
+        lead_w: float,
+        ring: np.ndarray | None,
+    ) -> tuple[Vec3, Vec3]:
+        """Row ``r``'s sub-steps (ring or no graph): (v at the start, v commanded).
+
+        The general loop's operations in its order on Python floats (numpy's per-call
+        overhead dominates 3-vectors). Only this row moves within the tick, so what the
+        others give is computed once: the ring neighbours' z_j + gamma v_j and the rows
+        that can come within d_safe (``_NearRows``). Same bits as the general path.
+        """
+        p = self.params
+        n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
+        h = state.dt / n_sub
+        g = p.gamma
+        x, v, xs = _vec3(pos[r]), _vec3(vel[r]), _vec3(x_star[r])
+        v_start = v
+        x_d, v_d, a_d = _vec3(led.x), _vec3(led.v), _vec3(led.a)
+        s_ring = None
+        if ring is not None:  # z_j + gamma v_j of the previous and the next row: fixed
+            j = ring[:, 0]
+            s_ring = [
+                _axpy(_sub(xj, sj), g, vj)
+                for xj, sj, vj in zip(
+                    pos[j].tolist(), x_star[j].tolist(), vel[j].tolist(), strict=True
+                )
+            ]
+        two = len(pos) == 2
+        gains = [p.alpha] * 3 + [p.alpha * g] * 3
+        k1, k2, k3, k4, damp = p.k1, p.k2, p.k3, p.k4, -p.alpha5
+        zero = (0.0, 0.0, 0.0)
+        f_rep = f_o = zero
+        if p.avoidance:
+            reach = p.d_safe + 2.0 * state.dt * p.max_speed + 1e-6  # how far row r can get
+            near = _NearRows.around(pos, r, reach)
+        for k in range(n_sub):
+            e_x = _sub(_sub(x, xs), x_d)  # z_i - x_d
+            e_v = _sub(v, v_d)
+            graph = zero  # no graph: zeros((1, 3)) plus the leader term
+            if s_ring is not None:
+                s_w = _axpy(_sub(x, xs), g, v)
+                s_prev, s_next = s_ring
+                graph = _sub(s_w, s_next) if two else _sub(_sub(_scale(2, s_w), s_prev), s_next)
+            coupling = _axpy(graph, lead_w, _axpy(e_x, g, e_v))
+            f_b = _balance3(_add(x_d, xs), x, p.alpha2, p.d_bmin)
+            if p.avoidance:
+                f_rep = near.repulsion(x, k == 0, p.alpha3, p.d_safe, p.repulsion_form)
+                f_o = _vec3(self.obstacle_forces(state, np.array([x]), p.alpha4, p.d_o)[0])
+            sx0, sx1, sx2, sv0, sv1, sv2 = sal_values([*e_x, *e_v], gains, p.a, p.b, p.sal_form)
+            # u = a_d - sal(E_x) - sal(E_v) - coupling + (k1 F_b + k2 F_rep + k3 F_o + k4 F_k)
+            u = _add(
+                _sub(_sub(_sub(a_d, (sx0, sx1, sx2)), (sv0, sv1, sv2)), coupling),
+                _add(
+                    _add(_add(_scale(k1, f_b), _scale(k2, f_rep)), _scale(k3, f_o)),
+                    _scale(k4, _scale(damp, v)),
+                ),
+            )
+            if p.max_accel is not None:
+                u = _cap3(u, p.max_accel)
+            v = _cap3(_axpy(v, h, u), p.max_speed)
+            if k < n_sub - 1:  # the predicted positions only feed the next sub-step
+                x = _axpy(x, h, v)
+                x_d = _axpy(x_d, h, v_d)
+                v_d = _axpy(v_d, h, a_d)
+        return v_start, v
 
     def _accel(
         self,
@@ -475,6 +555,91 @@ def _repulsion_vectors(
     """|F_rep| n_ij per pair (P, 3), n_ij = diff / dist (from the neighbour to the vehicle)."""
     mag = repulsion_magnitude(dist, alpha3, d_safe, form)
     return mag[:, None] * diff / np.maximum(dist, 1e-12)[:, None]
+
+
+Vec3 = tuple[float, float, float]
+"""One row's 3-vector as Python floats: each operation rounds as numpy's element-wise one."""
+
+
+def _vec3(a: np.ndarray) -> Vec3:
+    x, y, z = a.tolist()
+    return x, y, z
+
+
+def _add(a: Vec3, b: Vec3) -> Vec3:
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _sub(a: Vec3, b: Vec3) -> Vec3:
+    return a[0] - b[0], a[1] - b[1], a[2] - b[2]
+
+
+def _scale(s: float, a: Vec3) -> Vec3:
+    return s * a[0], s * a[1], s * a[2]
+
+
+def _axpy(a: Vec3, s: float, b: Vec3) -> Vec3:
+    """a + s * b (numpy: ``a + s * b``, the product rounded first)."""
+    return a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]
+
+
+def _norm3(a: Vec3) -> float:
+    """|a| as numpy sums three elements: (x*x + y*y) + z*z."""
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def _cap3(v: Vec3, limit: float) -> Vec3:
+    """``_cap`` (base.saturate) of one 3-vector."""
+    norm = _norm3(v)
+    if not norm > limit:  # NaN: left as is
+        return v
+    return _scale(limit / max(norm, 1e-12), v)
+
+
+def _balance3(x_b: Vec3, x: Vec3, alpha2: float, d_bmin: float) -> Vec3:
+    """balance_force of one 3-vector (its scalar path, without arrays)."""
+    diff = _sub(x_b, x)
+    d = _norm3(diff)
+    mag = alpha2 * d if d >= d_bmin else 0.0
+    m = max(d, 1e-12) if d == d else d  # np.maximum propagates NaN, max() would not
+    return mag * (diff[0] / m), mag * (diff[1] / m), mag * (diff[2] / m)
+
+
+@dataclass
+class _NearRows:
+    """The rows other than ``r`` within ``reach`` of it at the tick's start, in row order:
+    with reach = d_safe + the row's travel in the tick, the only ones that can come within
+    d_safe in its sub-steps. ``diff``/``dist`` are theirs from the row's start position."""
+
+    pos: np.ndarray  # (m, 3) their positions (fixed within the tick)
+    diff: np.ndarray
+    dist: np.ndarray
+
+    @classmethod
+    def around(cls, pos: np.ndarray, r: int, reach: float) -> _NearRows:
+        diff = pos[r] - pos
+        dist = np.sqrt((diff * diff).sum(axis=1))
+        dist[r] = np.inf  # not its own neighbour
+        rows = np.flatnonzero(dist < reach)
+        return cls(pos[rows], diff[rows], dist[rows])
+
+    def repulsion(self, x: Vec3, at_start: bool, alpha3: float, d_safe: float, form: str) -> Vec3:
+        """``_repulsion_one_row`` at the row's position ``x`` (its start one: ``at_start``):
+        the same pairs in the same order and the same arithmetic, hence the same sum."""
+        if len(self.dist) == 0:
+            return 0.0, 0.0, 0.0
+        if at_start:
+            diff, dist = self.diff, self.dist
+        else:
+            diff = np.array(x) - self.pos
+            dist = np.sqrt(np.add.reduce(diff * diff, axis=1))  # = .sum(axis=1), one call less
+        near = dist < d_safe
+        count = np.count_nonzero(near)
+        if count == 0:
+            return 0.0, 0.0, 0.0
+        if count < len(near):
+            diff, dist = diff[near], dist[near]
+        return _vec3(np.add.reduce(_repulsion_vectors(diff, dist, alpha3, d_safe, form), axis=0))
 
 
 def _repulsion_one_row(

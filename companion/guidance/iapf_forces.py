@@ -48,23 +48,32 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
 def _sal_small(x: np.ndarray, p: float, a: float, b: float, form: str) -> np.ndarray:
     """``sal`` on a few elements with Python floats (same operations, order and pow)."""
     xs = x.ravel().tolist()
-    powers = (np.abs(x) ** a).ravel().tolist()  # numpy's pow, whatever its rounding
+    return np.array(sal_values(xs, [p] * len(xs), a, b, form)).reshape(x.shape)
+
+
+def sal_values(xs: list[float], ps: list[float], a: float, b: float, form: str) -> list[float]:
+    """sal(x_k, p_k, a, b) on Python floats, with a gain per element (sal(E_x) and sal(E_v)
+    in one call): the array form's operations in its order. |x|^a goes through numpy's pow
+    (whatever its rounding), in one call for the elements on the outer piece only."""
+    far = [xi * xi > b for xi in xs]  # then xi != 0: np.sign(xi) is copysign(1, xi)
+    outer = [xi for xi, f in zip(xs, far, strict=True) if f]
+    powers = iter((np.abs(np.array(outer)) ** a).tolist() if outer else ())
     out = []
     if form == "fal":
         lin_gain = b ** ((a - 1.0) / 2.0)
-        for xi, pw in zip(xs, powers, strict=True):
-            far = xi * xi > b  # then xi != 0: np.sign(xi) is copysign(1, xi)
-            out.append(p * math.copysign(1.0, xi) * pw if far else p * xi * lin_gain)
-    else:
+        for xi, p, f in zip(xs, ps, far, strict=True):
+            out.append(p * math.copysign(1.0, xi) * next(powers) if f else p * xi * lin_gain)
+    elif form == "printed":
         inner_div = b ** (1.0 - a)
-        for xi, pw in zip(xs, powers, strict=True):
-            far = xi * xi > b
+        for xi, p, f in zip(xs, ps, far, strict=True):
             out.append(
-                math.copysign(1.0, xi) * pw / (2.0 * p * xi)
-                if far
+                math.copysign(1.0, xi) * next(powers) / (2.0 * p * xi)
+                if f
                 else xi * p * xi * xi / inner_div
             )
-    return np.array(out).reshape(x.shape)
+    else:
+        raise ValueError(f"sal: unknown form {form!r} (use 'fal' or 'printed')")
+    return out
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -249,7 +249,7 @@ def test_iapf_own_row_matches_the_general_path(options, k) -> None:
     n = k + 1
     compared = 0
     for seed, (obstacles, adjacency, dt) in enumerate(
-        itertools.product((False, True), (False, True), (0.005, 0.05))
+        itertools.product((False, True), (False, True), (0.005, 0.02, 0.05))
     ):
         kw = {"dt": dt, "obstacles": obstacles, "adjacency": adjacency, "spread": 0.3 + seed}
         c, e = _compare(ImprovedAPF, options, seed, n, **kw)
@@ -269,6 +269,60 @@ def test_apf_own_row_matches_the_general_path(options, k) -> None:
         assert c == 3 * len({0, 1 % n, n // 2, n - 1})
         if n < KDTREE_MIN:
             assert e == c
+
+
+@pytest.mark.parametrize("topology", ["ring", "none"])
+def test_own_row_tick_is_the_path_taken(monkeypatch, topology) -> None:
+    """The comparisons above do test the float tick: an own row without adjacency takes it."""
+    calls = []
+    tick = ImprovedAPF._own_row_tick
+    monkeypatch.setattr(
+        ImprovedAPF, "_own_row_tick", lambda self, *a: calls.append(1) or tick(self, *a)
+    )
+    law = ImprovedAPF({"topology": topology})
+    s = _state(1, 11, 0.0, 0.02, obstacles=True, adjacency=False, spread=0.3)
+    law.compute(s, who=np.array([3]))
+    assert calls == [1]
+    law.one_row_path = False
+    law.compute(s, who=np.array([3]))
+    ImprovedAPF({"topology": topology}).compute(s)  # all rows
+    assert calls == [1]
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.05])
+def test_a_neighbour_reached_within_the_tick_is_repelled(dt) -> None:
+    """The rows searched in the sub-steps are those within d_safe plus the row's travel:
+    a neighbour the row only reaches in a later sub-step counts, as in the general path."""
+    d_safe = 0.5
+    pos = np.array([[0.0, 0.0, -20.0], [d_safe + 0.4 * 12.0 * dt, 0.0, -20.0], [0, 3.0, -20]])
+    s = FormationState(
+        t=0.0,
+        dt=dt,
+        ids=np.array([1, 2, 3]),
+        pos=pos,
+        vel=np.array([[12.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        slot_pos=pos.copy(),
+        slot_offset=pos - pos[2],
+        ref_pos=pos[2],
+        ref_vel=np.zeros(3),
+        waypoint=None,
+        obstacles=Obstacles(),
+    )
+    params = {"d_safe": d_safe, "k2": 1e3, "alpha5": 0.01, "max_speed": 30.0}  # keeps moving
+    out = {}
+    for fast in (True, False):
+        law = ImprovedAPF(params)
+        law.one_row_path = fast
+        out[fast] = law.compute(s, who=np.array([0])).velocity
+    assert np.array_equal(out[True], out[False])
+    far = s.pos.copy()
+    far[1, 0] += 10.0  # out of reach for the whole tick
+    s_far = FormationState(
+        **{**vars(s), "pos": far, "slot_pos": s.slot_pos + [[0, 0, 0], [10, 0, 0], [0, 0, 0]]}
+    )
+    alone = ImprovedAPF(params).compute(s_far, who=np.array([0])).velocity
+    assert not np.array_equal(out[True], alone)  # the neighbour's repulsion did act
+    assert np.linalg.norm(pos[1] - pos[0]) > d_safe  # only reached within the tick
 
 
 def test_the_sweep_reaches_every_regime() -> None:
