@@ -210,21 +210,78 @@ class _VirtualLeaderLaw(GuidanceLaw):
             elapsed = t - led.t
         target = None if state.waypoint is None else np.asarray(state.waypoint, dtype=float)
         key = (id(state.obstacles), None if target is None else target.tobytes())
+        reuse = led is not None and key == self._leader_key  # same state, same forces
+        if self.one_row_path:
+            x, v, u, loop = self._leader_steps_floats(state, x, v, target, elapsed, reuse)
+        else:
+            loop = False
+            if elapsed > 0:
+                n_sub = max(1, math.ceil(elapsed / p.max_dt - 1e-9))
+                h = elapsed / n_sub
+                for k in range(n_sub):
+                    if k == 0 and reuse:
+                        u, loop = led.a, led.loop_active  # as last tick
+                    else:
+                        u, loop = self._leader_accel(state, x, v, target)
+                    v = v + u * h
+                    x = x + v * h
+            u, loop_now = self._leader_accel(state, x, v, target)
+            loop = loop or loop_now
+        self._leader = _Leader(t, x, v, u, loop)
+        self._leader_key = key
+        return self._leader
+
+    def _leader_steps_floats(
+        self,
+        state: FormationState,
+        x: np.ndarray,
+        v: np.ndarray,
+        target: np.ndarray | None,
+        elapsed: float,
+        reuse: bool,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """``leader_state``'s sub-steps on Python floats (numpy's per-call overhead dominates
+        one 3-vector): the same operations in the same order, (x, v, u, loop) as arrays."""
+        p = self.params
+        led = self._leader
+        xf, vf = _vec3(x), _vec3(v)
+        tf = None if target is None else _vec3(target)
         loop = False
         if elapsed > 0:
             n_sub = max(1, math.ceil(elapsed / p.max_dt - 1e-9))
             h = elapsed / n_sub
             for k in range(n_sub):
-                if k == 0 and led is not None and key == self._leader_key:
-                    u, loop = led.a, led.loop_active  # same state, same forces as last tick
+                if k == 0 and reuse:
+                    assert led is not None
+                    u, loop = _vec3(led.a), led.loop_active  # as last tick
                 else:
-                    u, loop = self._leader_accel(state, x, v, target)
-                v = v + u * h
-                x = x + v * h
-        u, loop_now = self._leader_accel(state, x, v, target)
-        self._leader = _Leader(t, x, v, u, loop or loop_now)
-        self._leader_key = key
-        return self._leader
+                    u, loop = self._leader_accel_floats(state, xf, vf, tf)
+                vf = _axpy(vf, h, u)
+                xf = _axpy(xf, h, vf)
+        u, loop_now = self._leader_accel_floats(state, xf, vf, tf)
+        return np.array(xf), np.array(vf), np.array(u), loop or loop_now
+
+    def _leader_accel_floats(
+        self, state: FormationState, x: Vec3, v: Vec3, target: Vec3 | None
+    ) -> tuple[Vec3, bool]:
+        """``_leader_accel`` on Python floats; the loop force (rare) through ``_loop``."""
+        p = self.params
+        zero = (0.0, 0.0, 0.0)
+        f_t = zero if target is None else _target3(x, target, p.alpha1, p.d_tmin, p.target_form)
+        f_o = zero
+        if p.avoidance:
+            f_o = self._obstacle3(state, x, p.alpha4, p.d_o)
+        f_k = _scale(-p.alpha5, v)
+        if self._loop_cannot_fire(f_o):
+            f_h, active = zero, False
+        else:
+            h_arr, active = self._loop(np.array(f_t), np.array(f_o), np.array(f_k))
+            f_h = _vec3(h_arr)
+        return _add(_add(_add(f_t, f_o), f_k), f_h), active
+
+    def _loop_cannot_fire(self, f_o: Vec3) -> bool:
+        """True when ``_loop`` is sure to give zero (then it need not be called)."""
+        return True
 
     def _leader_accel(
         self, state: FormationState, x: np.ndarray, v: np.ndarray, target: np.ndarray | None
@@ -257,6 +314,12 @@ class _VirtualLeaderLaw(GuidanceLaw):
         dist, away, _ = state.obstacles.nearest(x)
         mag = obstacle_magnitude(dist, alpha4, d_o, self.params.obstacle_form)
         return np.einsum("nm,nmk->nk", mag, away)
+
+    def _obstacle3(self, state: FormationState, x: Vec3, alpha4: float, d_o: float) -> Vec3:
+        """``obstacle_forces`` of one 3-vector (zeros without a call when there is none)."""
+        if state.obstacles is None or state.obstacles.count == 0:
+            return 0.0, 0.0, 0.0
+        return _vec3(self.obstacle_forces(state, np.array([x]), alpha4, d_o)[0])
 
     def repulsion_forces(
         self,
@@ -328,6 +391,12 @@ class ImprovedAPF(_VirtualLeaderLaw):
             return np.zeros(3), False
         self.loop_activations += 1
         return loop_force(f_t, f_o, p.alpha6, self._rng.random(3)), True
+
+    def _loop_cannot_fire(self, f_o: Vec3) -> bool:
+        p = self.params
+        if p.alpha6 == 0 or not p.avoidance:
+            return True
+        return p.loop_trigger == "static" and f_o == (0.0, 0.0, 0.0)  # f_o @ f_o > 0 fails
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         p = self.params
@@ -430,7 +499,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
             f_b = _balance3(_add(x_d, xs), x, p.alpha2, p.d_bmin)
             if p.avoidance:
                 f_rep = near.repulsion(x, k == 0, p.alpha3, p.d_safe, p.repulsion_form)
-                f_o = _vec3(self.obstacle_forces(state, np.array([x]), p.alpha4, p.d_o)[0])
+                f_o = self._obstacle3(state, x, p.alpha4, p.d_o)
             sx0, sx1, sx2, sv0, sv1, sv2 = sal_values([*e_x, *e_v], gains, p.a, p.b, p.sal_form)
             # u = a_d - sal(E_x) - sal(E_v) - coupling + (k1 F_b + k2 F_rep + k3 F_o + k4 F_k)
             u = _add(
@@ -594,6 +663,20 @@ def _cap3(v: Vec3, limit: float) -> Vec3:
     if not norm > limit:  # NaN: left as is
         return v
     return _scale(limit / max(norm, 1e-12), v)
+
+
+def _target3(x: Vec3, x_t: Vec3, alpha1: float, d_tmin: float, form: str) -> Vec3:
+    """target_force of one 3-vector (its scalar path, without arrays)."""
+    if form not in ("printed", "saturated"):
+        raise ValueError(f"target_force: unknown form {form!r}")
+    diff = _sub(x_t, x)
+    d = _norm3(diff)
+    if form == "printed":  # np.where: NaN >= d_tmin is False
+        mag = alpha1 * d if d >= d_tmin else d_tmin
+    else:  # np.minimum, which keeps a NaN
+        mag = alpha1 * (d if not d >= d_tmin else d_tmin)
+    m = max(d, 1e-12) if d == d else d  # np.maximum propagates NaN, max() would not
+    return mag * (diff[0] / m), mag * (diff[1] / m), mag * (diff[2] / m)
 
 
 def _balance3(x_b: Vec3, x: Vec3, alpha2: float, d_bmin: float) -> Vec3:

@@ -56,8 +56,8 @@ def sal_values(xs: list[float], ps: list[float], a: float, b: float, form: str) 
     in one call): the array form's operations in its order. |x|^a goes through numpy's pow
     (whatever its rounding), in one call for the elements on the outer piece only."""
     far = [xi * xi > b for xi in xs]  # then xi != 0: np.sign(xi) is copysign(1, xi)
-    outer = [xi for xi, f in zip(xs, far, strict=True) if f]
-    powers = iter((np.abs(np.array(outer)) ** a).tolist() if outer else ())
+    outer = [abs(xi) for xi in xs if xi * xi > b]
+    powers = iter((np.array(outer) ** a).tolist() if outer else ())  # ``**``: as the array form
     out = []
     if form == "fal":
         lin_gain = b ** ((a - 1.0) / 2.0)
