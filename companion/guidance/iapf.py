@@ -619,10 +619,18 @@ def _cap(v: np.ndarray, limit: float) -> np.ndarray:
 
 
 def _repulsion_vectors(
-    diff: np.ndarray, dist: np.ndarray, alpha3: float, d_safe: float, form: str
+    diff: np.ndarray,
+    dist: np.ndarray,
+    alpha3: float,
+    d_safe: float,
+    form: str,
+    all_inside: bool = False,
 ) -> np.ndarray:
-    """|F_rep| n_ij per pair (P, 3), n_ij = diff / dist (from the neighbour to the vehicle)."""
-    mag = repulsion_magnitude(dist, alpha3, d_safe, form)
+    """|F_rep| n_ij per pair (P, 3), n_ij = diff / dist (from the neighbour to the vehicle).
+
+    ``all_inside``: every ``dist`` is known to be < d_safe (repulsion_magnitude's mask skipped).
+    """
+    mag = repulsion_magnitude(dist, alpha3, d_safe, form, all_inside)
     return mag[:, None] * diff / np.maximum(dist, 1e-12)[:, None]
 
 
@@ -701,9 +709,9 @@ class _NearRows:
     @classmethod
     def around(cls, pos: np.ndarray, r: int, reach: float) -> _NearRows:
         diff = pos[r] - pos
-        dist = np.sqrt((diff * diff).sum(axis=1))
+        dist = np.sqrt(np.add.reduce(diff * diff, axis=1))  # = .sum(axis=1), one call less
         dist[r] = np.inf  # not its own neighbour
-        rows = np.flatnonzero(dist < reach)
+        rows = (dist < reach).nonzero()[0]
         return cls(pos[rows], diff[rows], dist[rows])
 
     def repulsion(self, x: Vec3, at_start: bool, alpha3: float, d_safe: float, form: str) -> Vec3:
@@ -722,7 +730,8 @@ class _NearRows:
             return 0.0, 0.0, 0.0
         if count < len(near):
             diff, dist = diff[near], dist[near]
-        return _vec3(np.add.reduce(_repulsion_vectors(diff, dist, alpha3, d_safe, form), axis=0))
+        vec = _repulsion_vectors(diff, dist, alpha3, d_safe, form, all_inside=True)
+        return _vec3(np.add.reduce(vec, axis=0))
 
 
 def _repulsion_one_row(

@@ -131,16 +131,19 @@ def balance_force(x: np.ndarray, x_b: np.ndarray, alpha2: float, d_bmin: float) 
 
 
 def repulsion_magnitude(
-    d: np.ndarray, alpha3: float, d_safe: float, form: str = "inverse"
+    d: np.ndarray, alpha3: float, d_safe: float, form: str = "inverse", all_inside: bool = False
 ) -> np.ndarray:
     """|F_rep| along n_ij (from j toward i) for pair distance d; zero at and beyond d_safe.
 
     ``inverse`` (working): alpha3*(1/d - 1/d_safe)/d^2, the gradient of
     alpha3/2*(1/d - 1/d_safe)^2: zero at d_safe, unbounded as d -> 0.
     ``printed``: alpha3*e^d/(e^d - e^d_safe), negative (attractive) for d < d_safe.
+    ``all_inside``: the caller guarantees d < d_safe everywhere (an array), so the mask that
+    zeroes the rest is skipped (two numpy calls fewer on an agent's per-tick path).
     """
-    d = np.asarray(d, dtype=float)
-    inside = d < d_safe
+    if not all_inside:
+        d = np.asarray(d, dtype=float)
+        inside = d < d_safe
     dd = np.maximum(d, 1e-3)
     if form == "inverse":
         mag = alpha3 * (1.0 / dd - 1.0 / d_safe) / dd**2
@@ -149,7 +152,7 @@ def repulsion_magnitude(
             mag = alpha3 * np.exp(dd) / (np.exp(dd) - np.exp(d_safe))
     else:
         raise ValueError(f"repulsion: unknown form {form!r}")
-    return np.where(inside, mag, 0.0)
+    return mag if all_inside else np.where(inside, mag, 0.0)
 
 
 def obstacle_magnitude(
