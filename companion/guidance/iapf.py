@@ -422,7 +422,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
         if isinstance(sel, slice) and adj is None and p.topology != "all":
             r = sel.start  # an agent's own row: Python floats, shared work hoisted
             v_start, v_end = self._own_row_tick(state, pos, vel, r, x_star, led, lead_w, ring)
-            self._remember(state, w, np.array([v_start]), np.array([v_end]))
+            self._mem[int(state.ids[r])] = (float(state.t), np.array(v_start), np.array(v_end))
             x_b = led.x[None, :] + x_star[sel]
             return GuidanceOutput(velocity=np.array([v_end]), info=self._info(led, x_b, pos[sel]))
         x = pos.copy() if n_sub > 1 else pos  # predicted within the tick (measured at its start)
@@ -500,14 +500,12 @@ class ImprovedAPF(_VirtualLeaderLaw):
             if p.avoidance:
                 f_rep = near.repulsion(x, k == 0, p.alpha3, p.d_safe, p.repulsion_form)
                 f_o = self._obstacle3(state, x, p.alpha4, p.d_o)
-            sx0, sx1, sx2, sv0, sv1, sv2 = sal_values([*e_x, *e_v], gains, p.a, p.b, p.sal_form)
+            s_xv = sal_values([*e_x, *e_v], gains, p.a, p.b, p.sal_form)
             # u = a_d - sal(E_x) - sal(E_v) - coupling + (k1 F_b + k2 F_rep + k3 F_o + k4 F_k)
-            u = _add(
-                _sub(_sub(_sub(a_d, (sx0, sx1, sx2)), (sv0, sv1, sv2)), coupling),
-                _add(
-                    _add(_add(_scale(k1, f_b), _scale(k2, f_rep)), _scale(k3, f_o)),
-                    _scale(k4, _scale(damp, v)),
-                ),
+            u = tuple(
+                (((a_d[i] - s_xv[i]) - s_xv[i + 3]) - coupling[i])
+                + (((k1 * f_b[i] + k2 * f_rep[i]) + k3 * f_o[i]) + k4 * (damp * v[i]))
+                for i in (0, 1, 2)
             )
             if p.max_accel is not None:
                 u = _cap3(u, p.max_accel)
