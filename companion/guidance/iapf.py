@@ -368,6 +368,17 @@ class _VirtualLeaderLaw(GuidanceLaw):
             "loop_force": led.loop_active,
         }
 
+    @staticmethod
+    def _info_one_row(led: _Leader, x_b: Vec3, x: Vec3) -> dict:
+        """``_info`` of one row from its 3-vectors (the same bits, fewer numpy calls)."""
+        return {
+            "slot_pos": np.array([x_b]),
+            "slot_error_m": np.array([_norm3(_sub(x, x_b))]),
+            "leader_pos": led.x.copy(),
+            "leader_vel": led.v.copy(),
+            "loop_force": led.loop_active,
+        }
+
 
 class ImprovedAPF(_VirtualLeaderLaw):
     """Consistency control + improved APF (loop, anti-collision and damping forces)."""
@@ -423,8 +434,10 @@ class ImprovedAPF(_VirtualLeaderLaw):
             r = sel.start  # an agent's own row: Python floats, shared work hoisted
             v_start, v_end = self._own_row_tick(state, pos, vel, r, x_star, led, lead_w, ring)
             self._mem[int(state.ids[r])] = (float(state.t), np.array(v_start), np.array(v_end))
-            x_b = led.x[None, :] + x_star[sel]
-            return GuidanceOutput(velocity=np.array([v_end]), info=self._info(led, x_b, pos[sel]))
+            x_b = _add(_vec3(led.x), _vec3(x_star[r]))
+            return GuidanceOutput(
+                velocity=np.array([v_end]), info=self._info_one_row(led, x_b, _vec3(pos[r]))
+            )
         x = pos.copy() if n_sub > 1 else pos  # predicted within the tick (measured at its start)
         v_start = vel[sel].copy()
         v = vel  # a fresh copy from _velocities
@@ -472,12 +485,9 @@ class ImprovedAPF(_VirtualLeaderLaw):
         x_d, v_d, a_d = _vec3(led.x), _vec3(led.v), _vec3(led.a)
         s_ring = None
         if ring is not None:  # z_j + gamma v_j of the previous and the next row: fixed
-            j = ring[:, 0]
             s_ring = [
-                _axpy(_sub(xj, sj), g, vj)
-                for xj, sj, vj in zip(
-                    pos[j].tolist(), x_star[j].tolist(), vel[j].tolist(), strict=True
-                )
+                _axpy(_sub(_vec3(pos[j]), _vec3(x_star[j])), g, _vec3(vel[j]))
+                for j in (int(ring[0, 0]), int(ring[1, 0]))
             ]
         two = len(pos) == 2
         gains = [p.alpha] * 3 + [p.alpha * g] * 3

@@ -56,14 +56,16 @@ def sal_values(xs: list[float], ps: list[float], a: float, b: float, form: str) 
     in one call): the array form's operations in its order. |x|^a goes through numpy's pow
     (whatever its rounding), in one call for the elements on the outer piece only."""
     far = [xi * xi > b for xi in xs]  # then xi != 0: np.sign(xi) is copysign(1, xi)
-    outer = [abs(xi) for xi in xs if xi * xi > b]
+    outer = [abs(xi) for xi, f in zip(xs, far, strict=True) if f]
     powers = iter((np.array(outer) ** a).tolist() if outer else ())  # ``**``: as the array form
-    out = []
     if form == "fal":
         lin_gain = b ** ((a - 1.0) / 2.0)
-        for xi, p, f in zip(xs, ps, far, strict=True):
-            out.append(p * math.copysign(1.0, xi) * next(powers) if f else p * xi * lin_gain)
-    elif form == "printed":
+        return [
+            p * math.copysign(1.0, xi) * next(powers) if f else p * xi * lin_gain
+            for xi, p, f in zip(xs, ps, far, strict=True)
+        ]
+    out = []
+    if form == "printed":
         inner_div = b ** (1.0 - a)
         for xi, p, f in zip(xs, ps, far, strict=True):
             out.append(
