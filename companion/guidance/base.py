@@ -11,6 +11,7 @@ Frame: local NED metres about the mission origin (z down). Headings: 0 = north, 
 
 from __future__ import annotations
 
+import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -89,12 +90,7 @@ class Obstacles:
             aways.append(away)
             vels.append(np.zeros((len(self.cyl_radii), 3)))
         for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
-            d, away = _distance_to_polygon(pos[:, :2], poly)
-            away3 = np.zeros((len(pos), 3))
-            away3[:, :2] = away
-            above = pos[:, 2] < top
-            d = np.where(above, np.maximum(d, top - pos[:, 2]), d)
-            away3[above] = np.array([0.0, 0.0, -1.0])
+            d, away3 = _distance_to_prism(pos, poly, top)
             dists.append(d[:, None])
             aways.append(away3[:, None, :])
             vels.append(np.zeros((1, 3)))
@@ -118,15 +114,8 @@ class Obstacles:
         pos = np.asarray(pos, dtype=float).reshape(-1, 3)
         ok = np.ones(len(pos), dtype=bool)
         if len(self.sphere_radii) or len(self.cyl_radii):
-            simple = Obstacles(
-                sphere_centers=self.sphere_centers,
-                sphere_radii=self.sphere_radii,
-                sphere_vel=self.sphere_vel,
-                cyl_centers=self.cyl_centers,
-                cyl_radii=self.cyl_radii,
-                cyl_top_down=self.cyl_top_down,
-            )
-            ok &= (simple.nearest(pos)[0] >= clearance).all(axis=1)
+            round_only = dataclasses.replace(self, prisms=[], prism_top_down=[])
+            ok &= (round_only.nearest(pos)[0] >= clearance).all(axis=1)
         margin = clearance + 1e-6 * max(1.0, abs(clearance))  # rounding-safe side of the box test
         for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
             a = np.asarray(poly, dtype=float)
@@ -135,12 +124,22 @@ class Obstacles:
             near = np.flatnonzero(ok & (np.sqrt((gap * gap).sum(1)) < margin))
             if len(near) == 0:
                 continue
-            p = pos[near]
-            d, _ = _distance_to_polygon(p[:, :2], a)
-            above = p[:, 2] < top
-            d = np.where(above, np.maximum(d, top - p[:, 2]), d)
-            ok[near] = d >= clearance
+            ok[near] = _distance_to_prism(pos[near], a, top)[0] >= clearance
         return ok
+
+
+def _distance_to_prism(
+    pos: np.ndarray, poly: np.ndarray, top: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (negative inside) and outward unit direction (N, 3) from a vertical prism
+    over polygon ``poly`` with NED top ``top`` (-inf: none): above it, the cap counts."""
+    d, away = _distance_to_polygon(pos[:, :2], poly)
+    away3 = np.zeros((len(pos), 3))
+    away3[:, :2] = away
+    above = pos[:, 2] < top
+    d = np.where(above, np.maximum(d, top - pos[:, 2]), d)
+    away3[above] = np.array([0.0, 0.0, -1.0])
+    return d, away3
 
 
 def _distance_to_polygon(p: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -82,8 +82,7 @@ def resolve_conflicts(
     c = _conflicts(pos, vel, ids, priority, settings, threats, who) if n > 1 else None
     if c is None:
         return Resolution(dv, cap, rule)
-    events = _events_one_by_one if len(c.a) <= SCALAR_MAX else _events_vectorised
-    ev_row, ev_val, ev_lab, yielding = events(c, settings)
+    ev_row, ev_val, ev_lab, yielding = _events(c, settings)
     np.add.at(dv, ev_row, ev_val)
     cap[yielding] = settings.v_min
     wanted = np.unique(ev_row) if who is None else np.intersect1d(ev_row, who)
@@ -327,57 +326,9 @@ def _conflicts(
 Events = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-def _events_one_by_one(c: _Conflicts, s: RuleSettings) -> Events:
-    """The rules pair by pair in Python: (row, dv, rule code) per effect, and who yields."""
-    rows: list[int] = []
-    vals: list[np.ndarray] = []
-    labs: list[int] = []
-    yielding: list[int] = []
-    climb = np.array([0.0, 0.0, -s.climb_speed])
-    level = np.zeros(3)
-    blocked = c.blocked.tolist()
-    for k, (a, b, head, over, a_way, a_behind, now) in enumerate(
-        zip(
-            c.a.tolist(),
-            c.b.tolist(),
-            c.head_on.tolist(),
-            c.overtaking.tolist(),
-            c.a_has_way.tolist(),
-            c.a_behind.tolist(),
-            c.overtake_now.tolist(),
-            strict=True,
-        )
-    ):
-        first, second = (a, b) if a_way else (b, a)
-        if head and not (blocked[a] or blocked[b]):
-            gain = s.right_fraction * (1.0 + 2.0 * float(c.urgency[k]))
-            rows += (a, b)
-            vals += (c.right_a[k] * gain, c.right_b[k] * gain)
-            labs += (RIGHT_SIDE, RIGHT_SIDE)
-        elif head:  # no room on the right: the right-of-way one climbs, the other holds
-            rows += (first, second)
-            vals += (climb, level)
-            labs += (ABOVE, HOLD_LEVEL)
-        elif over:
-            if now:
-                rows.append(a if a_behind else b)
-                vals.append(climb)
-                labs.append(ABOVE)
-        else:  # crossing / merging: right of way passes first and above, the other yields
-            rows += (first, second)
-            vals += (climb, level)
-            labs += (ABOVE, YIELD)
-            yielding.append(second)
-    return (
-        np.array(rows, dtype=int),
-        np.array(vals).reshape(-1, 3),
-        np.array(labs, dtype=int),
-        np.array(yielding, dtype=int),
-    )
-
-
-def _events_vectorised(c: _Conflicts, s: RuleSettings) -> Events:
-    """The same effects as ``_events_one_by_one`` built with masks (many conflicts)."""
+def _events(c: _Conflicts, s: RuleSettings) -> Events:
+    """Each pair's effects as (row, dv, rule code) events, slot 0 then slot 1, pair by pair,
+    and the rows that yield."""
     a, b = c.a, c.b
     first = np.where(c.a_has_way, a, b)
     second = np.where(c.a_has_way, b, a)

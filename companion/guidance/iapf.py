@@ -32,6 +32,7 @@ from .base import (
     GuidanceLaw,
     GuidanceOutput,
     LawParams,
+    check_finite,
     rows,
     saturate,
 )
@@ -46,7 +47,6 @@ from .iapf_forces import (
     target_force,
 )
 from .neighbours import pairs_within
-from .show_apf import _check_finite
 
 
 class LeaderParams(LawParams):
@@ -418,7 +418,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
             raise GuidanceError(f"iapf: pos must be ({n}, 3), got {pos.shape}")
         if state.dt <= 0:
             raise GuidanceError(f"iapf: dt must be > 0 s, got {state.dt}")
-        _check_finite("iapf", state, pos, np.asarray(state.vel, dtype=float))
+        check_finite("iapf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
         x_star = self.formation_offsets(state)
         vel = self._velocities(state)
@@ -814,7 +814,7 @@ class TraditionalAPF(_VirtualLeaderLaw):
         pos = np.asarray(state.pos, dtype=float)
         if pos.shape != (state.n, 3):
             raise GuidanceError(f"apf: pos must be ({state.n}, 3), got {pos.shape}")
-        _check_finite("apf", state, pos, np.asarray(state.vel, dtype=float))
+        check_finite("apf", state, pos, np.asarray(state.vel, dtype=float))
         led = self.leader_state(state)
         sel = _row_selector(w, state.n) if self.one_row_path else w
         cap = _cap if self.one_row_path else saturate

@@ -31,8 +31,6 @@ from .base import (
 )
 from .neighbours import pairs_within
 
-_check_finite = check_finite  # the name iapf imports
-
 # --- the paper's formulas, as plain functions (tests check them against hand values) ------
 
 
