@@ -121,7 +121,7 @@ async def tick_cost(neighbours: int, ticks: int = 1500) -> dict[str, float]:
 PEER = textwrap.dedent(
     """
     import socket, sys, time
-    from pymavlink.dialects.v20 import common as m
+    from companion.dialect import mavlink as m
     port, n, mode = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
     mav = m.MAVLink(None, srcSystem=1, srcComponent=1); mav.robust_parsing = True
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0))

@@ -20,8 +20,7 @@ import sys
 import textwrap
 import time
 
-from pymavlink.dialects.v20 import common as mavlink
-
+from companion.dialect import mavlink
 from companion.link.loop import uvloop_available
 from companion.link.mavlink_link import MavLink
 
@@ -29,7 +28,7 @@ PORT = 22970
 BLASTER = textwrap.dedent(
     """
     import socket, sys, time
-    from pymavlink.dialects.v20 import common as m
+    from companion.dialect import mavlink as m
     port, seconds = int(sys.argv[1]), float(sys.argv[2])
     mav = m.MAVLink(None, srcSystem=1, srcComponent=1)
     pkt = m.MAVLink_global_position_int_message(0, 473977420, 85455940, 498000, 10000, 1, 2, 3, 0).pack(mav)

@@ -13,8 +13,8 @@ import statistics
 import time
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink2
 
+from companion.dialect import mavlink as mavlink2
 from companion.geodesy import DEFAULT_HOME
 from companion.vehicle.mission_item import MissionItem
 from sitl_mock.dynamics import KinematicState, make_model

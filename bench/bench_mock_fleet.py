@@ -23,8 +23,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import common as M
-
+from companion.dialect import mavlink as M
 from sitl_mock.streams import DEFAULT_RATES
 from sitl_mock.testing import ports_free
 

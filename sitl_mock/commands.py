@@ -14,7 +14,7 @@ import math
 import struct
 from typing import TYPE_CHECKING
 
-from pymavlink.dialects.v20 import common as mavlink2
+from companion.dialect import mavlink as mavlink2
 
 from .encoder import MessageSpec
 from .modes import FlightMode

@@ -14,8 +14,9 @@ import struct
 from dataclasses import dataclass
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink2
 from pymavlink.generator import mavcrc
+
+from companion.dialect import mavlink as mavlink2
 
 if mavcrc.mcrf4xx is None:  # pragma: no cover - fastcrc is a hard dependency
     raise ImportError("pymavlink's fastcrc speed-up is not available; install 'fastcrc'")

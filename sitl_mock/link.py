@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import common as mavlink2
+from companion.dialect import mavlink as mavlink2
 
 from .encoder import Framer, MessageSpec
 from .streams import StreamScheduler

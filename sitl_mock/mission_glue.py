@@ -167,7 +167,7 @@ def _events(v: MockVehicle, now: float) -> None:
 
 
 def _send_reached(v: MockVehicle, seq: int) -> None:
-    from pymavlink.dialects.v20 import common as mavlink2
+    from companion.dialect import mavlink as mavlink2
 
     for lk in v.links.values():
         lk.send_message(mavlink2.MAVLink_mission_item_reached_message(seq))

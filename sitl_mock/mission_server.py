@@ -17,8 +17,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-from pymavlink.dialects.v20 import common as mavlink2
-
+from companion.dialect import mavlink as mavlink2
 from companion.vehicle.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,

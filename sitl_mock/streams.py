@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import common as mavlink2
+from companion.dialect import mavlink as mavlink2
 
 M = mavlink2
 

@@ -12,7 +12,7 @@ import math
 import struct
 from collections.abc import Callable
 
-from pymavlink.dialects.v20 import common as mavlink2
+from companion.dialect import mavlink as mavlink2
 
 from . import commands
 from .encoder import MessageSpec, spec_for

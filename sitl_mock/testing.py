@@ -200,7 +200,7 @@ class VehicleHarness:
     def __init__(
         self, dt: float = 0.02, client_sysid: int = 255, client_compid: int = 190, **cfg: Any
     ):
-        from pymavlink.dialects.v20 import common as mavlink2
+        from companion.dialect import mavlink as mavlink2
 
         from .vehicle import MockVehicle, VehicleConfig
 

@@ -26,8 +26,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink2
 
+from companion.dialect import mavlink as mavlink2
 from companion.geodesy import DEFAULT_HOME, GeoOrigin
 
 from . import commands, failsafe, mission_glue

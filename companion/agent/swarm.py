@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
 
 from companion.clock import Clock, MonotonicClock
+from companion.dialect import mavlink
 from companion.geodesy import GeoOrigin
 from companion.link.mavlink_link import MavLink
 from companion.link.transports import UdpTransport

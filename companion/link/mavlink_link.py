@@ -16,9 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
-
 from companion.clock import Clock, MonotonicClock
+from companion.dialect import mavlink
 from companion.link.transports import Transport, make_transport
 
 log = logging.getLogger(__name__)

@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pymavlink.dialects.v20 import common as mavlink
 
+from companion.dialect import mavlink
 from companion.geodesy import GeoOrigin
 from companion.guidance.formation import body_to_world, shape_offsets
 

@@ -14,8 +14,7 @@ import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from pymavlink.dialects.v20 import common as mavlink
-
+from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.link.url import ConnectionStringError, parse_url
 from companion.vehicle.mission_item import (

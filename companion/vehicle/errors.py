@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pymavlink.dialects.v20 import common as mavlink
+from companion.dialect import mavlink
 
 
 def result_name(result: int) -> str:

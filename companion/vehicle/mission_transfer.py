@@ -23,9 +23,8 @@ import asyncio
 from collections.abc import Callable
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
-
 from companion.clock import Clock
+from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.mission_item import MissionItem

@@ -11,8 +11,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
-
+from companion.dialect import mavlink
 from companion.vehicle.modes import FlightMode, decode_custom_mode
 
 NEVER = float("-inf")

@@ -17,9 +17,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
-
 from companion.clock import Clock
+from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import (
     CommandDenied,

@@ -6,10 +6,10 @@ import asyncio
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
 
 from companion.agent.swarm import ROLE_LEADER, LocalSwarm, SwarmBus, SwarmState
 from companion.clock import ManualClock
+from companion.dialect import mavlink
 from companion.geodesy import DEFAULT_HOME
 from tests.agent.ports import free_port
 

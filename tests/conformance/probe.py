@@ -14,7 +14,8 @@ from collections.abc import Callable
 from typing import Any
 
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as M
+
+from companion.dialect import mavlink as M
 
 NAN = float("nan")
 

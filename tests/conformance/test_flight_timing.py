@@ -12,8 +12,8 @@ import math
 import time
 
 import pytest
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, SetpointStreamer

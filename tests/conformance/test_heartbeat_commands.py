@@ -10,8 +10,8 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, float_bits, int_of

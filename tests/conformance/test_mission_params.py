@@ -8,8 +8,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe, float_bits, int_of

@@ -23,8 +23,8 @@ from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.offboard import OffboardError
 from mavsdk.plugins.telemetry import FlightMode, LandedState
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe

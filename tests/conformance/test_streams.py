@@ -9,8 +9,8 @@ import time
 from collections import Counter
 
 import pytest
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe

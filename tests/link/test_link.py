@@ -7,9 +7,9 @@ import os
 
 import pytest
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as mavlink
 
 from companion.clock import ManualClock
+from companion.dialect import mavlink
 from companion.link import MavLink, MemoryTransport, TlogWriter
 from companion.link.transports import SerialTransport, TcpTransport, UdpTransport
 from tests.agent.ports import free_port

@@ -8,8 +8,8 @@ import struct
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.encoder import Framer, spec_for
 from sitl_mock.geo import ScalarProjection
 from sitl_mock.modes import FlightMode

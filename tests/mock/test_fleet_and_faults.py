@@ -9,8 +9,8 @@ import statistics
 import time
 
 import pytest
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock import cli
 from sitl_mock.faults import FaultConfig, FaultConfigError, FaultState, resolve
 from sitl_mock.fleet import FleetConfig, FleetConfigError, MockFleet, layout_position

@@ -7,8 +7,8 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pymavlink.dialects.v20 import common as mavlink2
 
+from companion.dialect import mavlink as mavlink2
 from companion.vehicle.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import math
 
-from pymavlink.dialects.v20 import common as M
-
+from companion.dialect import mavlink as M
 from companion.vehicle.mission_item import MissionItem
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import VehicleHarness

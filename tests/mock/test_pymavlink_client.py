@@ -13,8 +13,8 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.params import HASH_CHECK_INDEX, HASH_CHECK_NAME
 from sitl_mock.testing import fleet_in_thread
 

@@ -3,8 +3,7 @@ is rejected (RADIO_STATUS excepted) and everything the vehicle sends is signed."
 
 from __future__ import annotations
 
-from pymavlink.dialects.v20 import common as M
-
+from companion.dialect import mavlink as M
 from sitl_mock.encoder import Framer, spec_for
 from sitl_mock.testing import VehicleHarness
 

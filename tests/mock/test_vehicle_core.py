@@ -6,8 +6,8 @@ import math
 
 import pytest
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import VehicleHarness
 

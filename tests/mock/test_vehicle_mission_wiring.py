@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
-from pymavlink.dialects.v20 import common as M
 
+from companion.dialect import mavlink as M
 from companion.vehicle.mission_item import MissionItem
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import VehicleHarness

@@ -14,7 +14,7 @@ import random
 import struct
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
+from companion.dialect import mavlink
 
 HOLD = 3 << 24 | 4 << 16
 OFFBOARD = 6 << 16

@@ -6,8 +6,8 @@ import asyncio
 import math
 
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
 
+from companion.dialect import mavlink
 from companion.link import MavLink
 from companion.vehicle import CommandDenied, CommandTimeout, FlightMode, ParamError, Vehicle
 from companion.vehicle.modes import decode_custom_mode, encode_custom_mode, parse_mode
