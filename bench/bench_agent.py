@@ -159,7 +159,7 @@ PEER = textwrap.dedent(
 )
 
 
-async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
+async def latency(port: int = 31950, samples: int = 1500) -> dict[str, float]:
     mission = bench_mission(3)
     clock = MonotonicClock()
     link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=1, clock=clock).start()
@@ -212,7 +212,7 @@ async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
 
 
 # --- 3/4. many agents in one process ------------------------------------------------------
-async def many_agents(n: int, seconds: float, sink_port: int = 22960) -> dict[str, float]:
+async def many_agents(n: int, seconds: float, sink_port: int = 31960) -> dict[str, float]:
     mission = bench_mission(n)
     clock = MonotonicClock()
     origin = mission.origin.geo()

@@ -24,7 +24,7 @@ from companion.dialect import mavlink
 from companion.link.loop import uvloop_available
 from companion.link.mavlink_link import MavLink
 
-PORT = 22970
+PORT = 31970  # bench ports: 31000-31999, outside the tests' 20000-29999
 BLASTER = textwrap.dedent(
     """
     import socket, sys, time

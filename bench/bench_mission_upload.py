@@ -21,7 +21,7 @@ from sitl_mock.faults import FaultConfig
 from sitl_mock.testing import running_fleet
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
-BASE_PORT = 23900  # the mission engineer's range (23000-23999)
+BASE_PORT = 31700  # bench ports: 31000-31999, outside the tests' 20000-29999
 
 
 def _median(fn, n: int = 5) -> float:

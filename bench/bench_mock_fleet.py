@@ -235,7 +235,7 @@ def core_cost(n: int, seconds: float = 3.0, physics_hz: float = 50.0) -> float:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", type=int, nargs="*", default=[50, 100, 150, 200])
-    ap.add_argument("--base-port", type=int, default=20100)
+    ap.add_argument("--base-port", type=int, default=31000)  # bench range
     ap.add_argument("--warmup", type=float, default=3.0)
     ap.add_argument("--window", type=float, default=5.0)
     ap.add_argument("--physics-hz", type=float, default=50.0)

@@ -47,18 +47,13 @@ class GeoOrigin:
         lat0, lon0 = math.radians(self.lat_deg), math.radians(self.lon_deg)
         sin_lat0, cos_lat0 = math.sin(lat0), math.cos(lat0)
         c = np.sqrt(x * x + y * y)
-        sin_c, cos_c = np.sin(c), np.cos(c)
-        safe_c = np.where(c > 1e-12, c, 1.0)
-        lat = np.where(
-            c > 1e-12,
-            np.arcsin(np.clip(cos_c * sin_lat0 + x * sin_c * cos_lat0 / safe_c, -1.0, 1.0)),
-            lat0,
-        )
-        lon = np.where(
-            c > 1e-12,
-            lon0 + np.arctan2(y * sin_c, c * cos_lat0 * cos_c - x * sin_lat0 * sin_c),
-            lon0,
-        )
+        # sin(c)/c without a snap near the origin: np.sinc is exact down to c = 0, so a point
+        # micrometres from the origin keeps its offset (a cut-off here once moved it onto it)
+        sinc = np.sinc(c / np.pi)
+        cos_c = np.cos(c)
+        lat = np.arcsin(np.clip(cos_c * sin_lat0 + x * sinc * cos_lat0, -1.0, 1.0))
+        # atan2's two arguments are both divided by c > 0 (sign kept), so c = 0 gives lon0
+        lon = lon0 + np.arctan2(y * sinc, cos_lat0 * cos_c - x * sin_lat0 * sinc)
         alt = self.alt_m - ned[..., 2]
         return np.degrees(lat), np.degrees(lon), alt
 

@@ -171,6 +171,7 @@ class MockFleet:
         self.started_at = 0.0
         self.ticks = 0
         self.overruns = 0
+        self.tick_errors = 0  # ticks that raised (logged and counted; tests require 0)
         self._file_params: dict[str, float | int] = {}
         self._mc_model = MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)
         self._fw_models: dict[tuple, FixedWingModel] = {}
@@ -401,7 +402,8 @@ class MockFleet:
             last = now
             try:
                 self.tick(now, dt)
-            except Exception:
+            except Exception:  # one bad tick must not stop the fleet
+                self.tick_errors += 1
                 log.exception("sitl-mock: tick failed")
             self.ticks += 1
             next_t += period

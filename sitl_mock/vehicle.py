@@ -198,6 +198,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self.gps_noise_std = 0.0
         self.silent = False  # freeze fault: the vehicle sends nothing
         self.reboot_until: float | None = None
+        self.handler_errors = 0  # messages whose handler raised (logged; tests require 0)
         self.reboot_flush: set[str] = set()  # links still to send what was queued before reboot
 
         self.links: dict[str, VehicleLink] = {
@@ -378,6 +379,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
                 self._dispatch(msg, link, now)
             except Exception:  # a handler bug must not take the vehicle down
                 link.stats.rx_bad += 1
+                self.handler_errors += 1
                 log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
 
     def _dispatch(self, msg, link: VehicleLink, now: float) -> None:

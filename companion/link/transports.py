@@ -41,6 +41,7 @@ class Transport:
         self.on_state: Callable[[bool], None] = lambda up: None
         self.bytes_in = 0
         self.bytes_out = 0
+        self.rx_errors = 0  # chunks whose receiver raised (logged and counted; tests require 0)
         self.closed = False
 
     async def open(self) -> None:
@@ -61,6 +62,7 @@ class Transport:
         try:
             self.on_receive(data, addr)
         except Exception:  # a bad consumer must not kill the transport
+            self.rx_errors += 1
             log.exception("receiver raised on %d bytes from %r", len(data), addr)
 
 

@@ -1,4 +1,4 @@
-"""End to end on the mock fleet over real UDP (ports 22300-22699, see ports.py).
+"""End to end on the mock fleet over real UDP (ports from tests/agent/ports.py).
 
 To keep the suite short the independent flights run concurrently in one event loop, each
 with its own fleet, agents and ports.

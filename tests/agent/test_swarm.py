@@ -1,4 +1,4 @@
-"""Swarm bus over real UDP on 127.0.0.1 (ports 22700-22799): standard messages, ages, staleness."""
+"""Swarm bus over real UDP on 127.0.0.1 (ports from tests/agent/ports.py): standard messages, ages, staleness."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ class Listener(asyncio.DatagramProtocol):
 async def test_two_agents_exchange_state_and_ground_station_sees_it() -> None:
     loop = asyncio.get_running_loop()
     gcs = Listener()
-    pa, pb, pg = (free_port(22700, 22799) for _ in range(3))
+    pa, pb, pg = (free_port() for _ in range(3))
     gtr, _ = await loop.create_datagram_endpoint(lambda: gcs, local_addr=("127.0.0.1", pg))
     a = await SwarmBus(1, DEFAULT_HOME, port=pa, host="127.0.0.1",
                        peers=[("127.0.0.1", pb), ("127.0.0.1", pg)], rate_hz=20).start()  # fmt: skip
@@ -70,7 +70,7 @@ async def test_publish_is_rate_limited() -> None:
     bus = SwarmBus(
         3,
         DEFAULT_HOME,
-        port=free_port(22700, 22799),
+        port=free_port(),
         host="127.0.0.1",
         peers=[],
         clock=clock,

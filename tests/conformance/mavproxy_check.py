@@ -1,7 +1,7 @@
 """Manual conformance check with MAVProxy (not part of `make test`: MAVProxy is not a
 project dependency). Install it into .venv first (`.venv/bin/pip install MAVProxy`), then
 
-    .venv/bin/python -m tests.conformance.mavproxy_check [--base 25980]
+    .venv/bin/python -m tests.conformance.mavproxy_check [--base 31980]
 
 Starts `sitl-mock` (one vehicle) on a loopback port block, drives MAVProxy through its
 stdin with a short script, and checks MAVProxy's own output line by line. Every process is
@@ -65,7 +65,12 @@ CHECKS = [
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", type=int, default=25980, help="first UDP port of a 4-port block")
+    ap.add_argument(
+        "--base",
+        type=int,
+        default=31980,
+        help="first UDP port of a 4-port block (outside the tests' 20000-29999)",
+    )
     args = ap.parse_args(argv)
     mavproxy = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
     if mavproxy is None:

@@ -31,6 +31,14 @@ class Probe:
             dialect="common",
         )
         self.log: list[tuple[float, Any]] = []
+        self.last_send = 0.0  # monotonic time taken just before the latest send
+        write = self.conn.write
+
+        def timed_write(buf: bytes) -> Any:  # every mav.*_send goes through conn.write
+            self.last_send = time.monotonic()
+            return write(buf)
+
+        self.conn.write = timed_write  # type: ignore[method-assign]
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"probe-{port}", daemon=True)
@@ -85,8 +93,12 @@ class Probe:
         timeout: float = 3.0,
         since: float | None = None,
     ) -> tuple[float, Any] | None:
-        """First message of ``mtype`` (received after ``since``) satisfying ``cond``."""
-        since = time.monotonic() if since is None else since
+        """First message of ``mtype`` (received after ``since``) satisfying ``cond``.
+
+        ``since=None`` means from this probe's latest send (its time is taken before the
+        bytes leave), so a reply that arrives before ``wait`` is called still counts.
+        """
+        since = self.last_send if since is None else since
         deadline = time.monotonic() + timeout
         while True:
             for t, m in self.messages(mtype, since):

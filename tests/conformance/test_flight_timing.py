@@ -73,8 +73,9 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
         assert ess.landed_state == M.MAV_LANDED_STATE_IN_AIR
         t_hold = hold[0] - t0
         # land (a faster descent than the 0.7 m/s default keeps the test short)
+        t_set = time.monotonic()  # before the send, so a quick echo is not missed
         p.conn.mav.param_set_send(1, 1, b"MPC_LAND_SPEED", 2.0, 9)
-        assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0)
+        assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0, t_set)
         t1 = time.monotonic()
         acks = p.command(M.MAV_CMD_NAV_LAND, *([NAN] * 7), count=2, wait=0.5)
         assert [a.result for a in acks] == [ACC], "LAND is ACKed once"

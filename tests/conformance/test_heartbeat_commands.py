@@ -309,8 +309,9 @@ def test_reboot_is_acked_before_the_vehicle_goes_silent(vehicle):
 def test_parameters_persist_across_a_reboot(vehicle):
     """A parameter set persists across the restart (section 9)."""
     _, p = vehicle
+    t_set = time.monotonic()  # before the send: the echo may arrive before wait() is called
     p.conn.mav.param_set_send(1, 1, b"NAV_DLL_ACT", float_bits(2), M.MAV_PARAM_TYPE_INT32)
-    assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0) is not None
+    assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0, t_set) is not None
     p.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, wait=0.3)
     t0 = time.monotonic()
     time.sleep(0.5)

@@ -70,9 +70,9 @@ def _rates(probe: Probe, t0: float, t1: float) -> Counter:
 @pytest.fixture(scope="module")
 def measured(request):
     """Both links of one idle vehicle recorded for WINDOW_S seconds."""
-    from sitl_mock.testing import PortAllocator
+    from tests.agent.ports import fleet_block
 
-    base = PortAllocator(25900, 26000).block(1)
+    base = fleet_block(1)
     with fleet_in_thread(1, base) as ft:
         with Probe(ft.config.offboard_peer_base) as ob, Probe(ft.config.gcs_peer_port) as gcs:
             ob.heartbeat(timeout=3.0)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import asyncio
 
 import numpy as np
-from hypothesis import given, settings
+import pytest
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from companion.clock import ManualClock
@@ -14,10 +15,19 @@ from companion.geodesy import DEFAULT_HOME, GeoOrigin
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(-500, 100))
+@example(0.0, 4.04e-6, 0.0)  # drawn once: a 1e-12 rad snap in to_geodetic moved it to 0
+@example(-3e-9, 2e-9, 0.0)
+@example(0.0, 0.0, 0.0)
 def test_ned_geodetic_round_trip(n, e, d):
+    """Within 5 km of home the round trip is exact to 1 µm, micrometres from home too."""
     p = np.array([n, e, d])
     back = DEFAULT_HOME.to_ned(*DEFAULT_HOME.to_geodetic(p))
-    assert np.allclose(back, p, atol=1e-6)
+    assert np.allclose(back, p, rtol=0.0, atol=1e-6)
+
+
+def test_points_micrometres_from_home_keep_their_offset():
+    lat, lon, _ = DEFAULT_HOME.to_geodetic(np.array([0.0, 4.04e-6, 0.0]))
+    assert lon > DEFAULT_HOME.lon_deg and lat == pytest.approx(DEFAULT_HOME.lat_deg, abs=1e-15)
 
 
 def test_one_degree_of_latitude_is_about_111_km():

@@ -20,13 +20,13 @@ from companion.mission import load_mission
 from companion.vehicle.vehicle import Vehicle
 from sitl_mock.params import load_params_file
 from sitl_mock.testing import fleet_ports, running_fleet
+from tests.agent.ports import fleet_block, span
 
 from .conftest import param_rows
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "deploy" / "fleet.example.yaml"
 BIN = Path(sys.executable).parent
-PORTS = 24000  # this folder's UDP range: 24000-24999
 
 
 def env_file(path: Path) -> dict[str, str]:
@@ -62,8 +62,9 @@ async def test_params_file_loads_into_mock_and_reads_back(tmp_path):
     assert set(load_params_file(b.directory / f"px4-vehicle-{b.vehicle_id}.params")) == {
         r.name for r in rows
     }
-    ports = fleet_ports(3, PORTS)
-    async with running_fleet(3, PORTS):
+    base = fleet_block(3)
+    ports = fleet_ports(3, base)
+    async with running_fleet(3, base):
         link = await MavLink(
             f"udpin://127.0.0.1:{ports['offboard_peer_base'] + 1}", sysid=2, compid=190
         ).start()
@@ -89,8 +90,8 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
     bundles = render_fleet(fleet, EXAMPLE, tmp_path / "out")
     mission = load_mission(bundles[0].directory / "mission.yaml")
     n = len(bundles)
-    ports = fleet_ports(n, PORTS + 100)
-    swarm_base = PORTS + 200
+    ports = fleet_ports(n, fleet_block(n))
+    swarm_base = span(n)
     home = mission.origin
     mock_cmd = [
         str(BIN / "sitl-mock"),

@@ -140,7 +140,13 @@ def test_repulsion_grows_toward_the_barrier(d1: float, d2: float) -> None:
     for d in (d1, d2):
         out = law.compute(_state([[0, 0, -10], [d, 0, -10]]))
         speeds.append(-out.info["v_form"][0, 0])
-    assert min(speeds) >= 0.0
+    # each is the barrier speed (distance floored just above D_MIN) less its value at D_MAX
+    # (the shifted cutoff): pointing away, never zero inside D_MAX
+    shift = float(barrier_speed(DMAX, B, C, DMIN))
+    for d, s in zip((d1, d2), speeds, strict=True):
+        floored = max(d, DMIN + law.FLOOR * C)
+        assert s == pytest.approx(float(barrier_speed(floored, B, C, DMIN)) - shift, rel=1e-9)
+        assert s > 0.0
     if d1 < d2 - 1e-6:
         assert speeds[0] > speeds[1]
     elif d2 < d1 - 1e-6:

@@ -1,4 +1,4 @@
-"""MavLink over real UDP on 127.0.0.1 (ports 22000-22099), TCP, a pty and memory pairs."""
+"""MavLink over real UDP on 127.0.0.1, TCP, a pty and memory pairs."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ async def until(cond, timeout: float = 3.0) -> None:
 
 
 async def test_udpin_routes_by_sysid_and_counts_garbage() -> None:
-    port = free_port(22000, 22099)
+    port = free_port()
     link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=200, heartbeat_hz=0).start()
     a, b = await peer(1), await peer(2)
     try:
@@ -86,7 +86,7 @@ async def test_udpin_routes_by_sysid_and_counts_garbage() -> None:
 
 
 async def test_udpin_uses_small_datagram_buffer() -> None:
-    t = UdpTransport("in", "127.0.0.1", free_port(22000, 22099))
+    t = UdpTransport("in", "127.0.0.1", free_port())
     await t.open()
     try:
         inner = t._transport
@@ -97,7 +97,7 @@ async def test_udpin_uses_small_datagram_buffer() -> None:
 
 
 async def test_heartbeat_out_and_link_loss_detection() -> None:
-    port = free_port(22000, 22099)
+    port = free_port()
     p = await peer(7, port)
     link = await MavLink(
         f"udpout://127.0.0.1:{port}", sysid=7, heartbeat_hz=5.0, link_timeout_s=0.6
@@ -124,7 +124,7 @@ async def test_heartbeat_out_and_link_loss_detection() -> None:
 
 
 async def test_wait_heartbeat_times_out_with_clear_message() -> None:
-    link = await MavLink(f"udpin://127.0.0.1:{free_port(22000, 22099)}", heartbeat_hz=0).start()
+    link = await MavLink(f"udpin://127.0.0.1:{free_port()}", heartbeat_hz=0).start()
     try:
         with pytest.raises(TimeoutError, match="sysid 9"):
             await link.wait_heartbeat(9, timeout=0.2)

@@ -1,4 +1,4 @@
-"""Shared helpers for the mission tests (UDP ports 23000-23999 only)."""
+"""Shared helpers for the mission tests (ports from the suite's helper, tests/agent/ports.py)."""
 
 from __future__ import annotations
 
@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 
-from sitl_mock.testing import PortAllocator
+from tests.agent.ports import FLEET
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSIONS = ROOT / "missions"
 BROKEN = Path(__file__).resolve().parent / "broken"
 
-PORTS = PortAllocator(23100, 23999)
+PORTS = FLEET
 
 
 @pytest.fixture

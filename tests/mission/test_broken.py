@@ -62,8 +62,8 @@ def test_all_errors_reported_at_once() -> None:
 def test_broken_missions_upload_nothing(capsys: pytest.CaptureFixture[str]) -> None:
     """`companion upload` validates first: no datagram leaves for an invalid mission."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    port = 23001  # our range; the listener must stay silent
-    sock.bind(("127.0.0.1", port))
+    sock.bind(("127.0.0.1", 0))  # a port from the OS; the listener must stay silent
+    port = sock.getsockname()[1]
     sock.setblocking(False)
     try:
         for path in FILES:

@@ -200,9 +200,9 @@ def test_amsl_frame_and_bad_files(tmp_path: Path) -> None:
     assert not (tmp_path / "o.yaml").exists()
     with pytest.raises(PlanError, match="plannedHomePosition"):
         import_plan({"fileType": "Plan", "version": 1, "mission": {"items": []}}, "p.plan")
+    p = qgc_plan()
+    p["mission"]["items"] = p["mission"]["items"][:1]
     with pytest.raises(PlanError, match="no waypoints"):
-        p = qgc_plan()
-        p["mission"]["items"] = p["mission"]["items"][:1]
         import_plan(p, "p.plan")
 
 

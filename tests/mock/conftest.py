@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from sitl_mock.testing import PortAllocator
-
-# tests/mock owns UDP ports 20000-20999 (see the team's port plan)
-_ALLOC = PortAllocator(20000, 21000)
+from tests.agent.ports import fleet_block
 
 
 @pytest.fixture
 def port_block():
     """Returns a function n -> base port of a free block for an n-vehicle fleet."""
-    return _ALLOC.block
+    return fleet_block
 
 
 FAST_FLIGHT = {

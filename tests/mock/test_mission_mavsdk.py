@@ -2,7 +2,7 @@
 
 MAVSDK 4.1's MissionRawAsync as the client (upload, download, clear, geofence, start with
 progress), pymavlink's mavutil for the bad-item ACK codes and the lossy-link upload.
-Ports: 21000-21999 (this suite's range).
+Ports: from the suite's helper (tests/agent/ports.py).
 """
 
 from __future__ import annotations
@@ -23,10 +23,11 @@ from pymavlink import mavutil
 from companion.geodesy import DEFAULT_HOME
 from sitl_mock.faults import FaultConfig
 from sitl_mock.modes import FlightMode
-from sitl_mock.testing import PortAllocator, fleet_in_thread, running_fleet, wait_until
+from sitl_mock.testing import fleet_in_thread, running_fleet, wait_until
+from tests.agent.ports import FLEET
 
 pytestmark = pytest.mark.timeout(90)
-PORTS = PortAllocator(21000, 22000)
+PORTS = FLEET
 NAN = float("nan")
 
 

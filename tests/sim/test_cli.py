@@ -37,7 +37,11 @@ def test_json_and_plot(swap_yaml, tmp_path, capsys) -> None:
     doc = json.loads(out_json.read_text())
     assert REQUIRED <= set(doc)
     assert doc["per_pair"]["1-2"].keys() == {"min_m", "time_s"}
-    assert doc["collisions"] >= 0 and doc["duration_s"] == pytest.approx(20.0)
+    # the head-on swap is a collision course the simple test law does not resolve: exactly
+    # the pair 1-2 comes within the 1 m collision radius, vehicle 3 stays clear of both
+    assert doc["collisions"] == 1 and doc["duration_s"] == pytest.approx(20.0)
+    assert doc["per_pair"]["1-2"]["min_m"] < 1.0
+    assert doc["per_pair"]["1-3"]["min_m"] > 3.0 and doc["per_pair"]["2-3"]["min_m"] > 3.0
     assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     printed = capsys.readouterr().out
     assert "min separation" in printed and "sim_slot" in printed
@@ -53,19 +57,31 @@ def test_no_avoidance_duration_seed(swap_yaml, tmp_path) -> None:
 
 
 def test_compare_runs_each_law(swap_yaml, tmp_path, monkeypatch, capsys) -> None:
+    """Two different laws: each compared run is what a run under that law alone gives."""
     from companion.guidance import LAW_REGISTRY
 
-    monkeypatch.setitem(LAW_REGISTRY, "sim_slot_b", "companion.sim.testing:SlotTracker")
+    monkeypatch.setitem(LAW_REGISTRY, "sim_null", "companion.sim.testing:NullLaw")
+    single = tmp_path / "s.json"
+    assert companion_main(["simulate", str(swap_yaml), "--json", str(single)]) == 0
+    alone = json.loads(single.read_text())
     out = tmp_path / "c.json"
     rc = companion_main(
-        ["simulate", str(swap_yaml), "--compare", "sim_slot,sim_slot_b", "--json", str(out)]
+        ["simulate", str(swap_yaml), "--compare", "sim_slot,sim_null", "--json", str(out)]
     )
     assert rc == 0
     doc = json.loads(out.read_text())
-    assert set(doc["runs"]) == {"sim_slot", "sim_slot_b"}
+    assert set(doc["runs"]) == {"sim_slot", "sim_null"}
     for run in doc["runs"].values():
         assert REQUIRED <= set(run)
-    assert "sim_slot_b" in capsys.readouterr().out
+    slot, null = doc["runs"]["sim_slot"], doc["runs"]["sim_null"]
+    for key in ("collisions", "min_separation_m", "total_path_length_m", "per_pair"):
+        assert slot[key] == alone[key], key
+    # zero commands: nobody moves, so the closest pair is 1-3 at their 10 m start spacing
+    assert null["collisions"] == 0 and null["total_path_length_m"] == pytest.approx(0.0, abs=1e-9)
+    assert null["min_separation_m"] == pytest.approx(10.0, abs=1e-6)
+    assert slot["collisions"] == 1 and slot["total_path_length_m"] > 35.0
+    printed = capsys.readouterr().out
+    assert "sim_null" in printed and "sim_slot" in printed
 
 
 @pytest.mark.parametrize(

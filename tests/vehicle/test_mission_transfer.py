@@ -1,4 +1,4 @@
-"""Mission transfer client against the fake PX4, clean and 20 % lossy (ports 22120-22199)."""
+"""Mission transfer client against the fake PX4, clean and 20 % lossy."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ async def setup(port: int, loss: float = 0.0):
 
 
 async def test_upload_download_roundtrip_with_progress() -> None:
-    fake, link, v = await setup(free_port(22120, 22199))
+    fake, link, v = await setup(free_port())
     try:
         items = mission(6)
         seen: list[tuple[int, int]] = []
@@ -55,7 +55,7 @@ async def test_upload_download_roundtrip_with_progress() -> None:
 
 
 async def test_rejected_item_names_ack_code() -> None:
-    fake, link, v = await setup(free_port(22120, 22199))
+    fake, link, v = await setup(free_port())
     try:
         items = mission(3)
         bad = [items[0], MissionItem(seq=1, frame=9, command=16), items[2]]
@@ -69,7 +69,7 @@ async def test_rejected_item_names_ack_code() -> None:
 
 
 async def test_bad_input_rejected_before_sending() -> None:
-    fake, link, v = await setup(free_port(22120, 22199))
+    fake, link, v = await setup(free_port())
     try:
         with pytest.raises(ValueError, match="seq 5"):
             await mt.upload(v, [MissionItem(seq=5, frame=6, command=16)], 0)
@@ -83,7 +83,7 @@ async def test_bad_input_rejected_before_sending() -> None:
 
 
 async def test_lossy_link_upload_and_readback() -> None:
-    fake, link, v = await setup(free_port(22120, 22199), loss=0.2)
+    fake, link, v = await setup(free_port(), loss=0.2)
     try:
         items = mission(8)
         await mt.upload(v, items, 0, timeout_s=0.25)

@@ -1,4 +1,4 @@
-"""Vehicle API against a tiny pymavlink PX4 peer over UDP (ports 22100-22199)."""
+"""Vehicle API against a tiny pymavlink PX4 peer over UDP."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from tests.vehicle.fake_px4 import FakePx4
 
 @pytest.fixture
 async def px4():
-    port = free_port(22100, 22119)
+    port = free_port()
     fake = await FakePx4(port).start()
     link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
     v = Vehicle(link, 1)
@@ -185,9 +185,7 @@ async def test_keep_alive_stream_until_stopped(px4) -> None:
 
 
 async def test_wait_ready_names_what_is_missing() -> None:
-    link = await MavLink(
-        f"udpout://127.0.0.1:{free_port(22100, 22119)}", sysid=1, heartbeat_hz=0
-    ).start()
+    link = await MavLink(f"udpout://127.0.0.1:{free_port()}", sysid=1, heartbeat_hz=0).start()
     v = Vehicle(link, 1)
     try:
         with pytest.raises(TimeoutError, match="HEARTBEAT"):

@@ -54,9 +54,11 @@ async def test_ready_params_rates_and_flight(mock) -> None:
     assert await v.get_param("COM_OBL_RC_ACT") == 5
     assert await v.get_param("COM_OF_LOSS_T") == pytest.approx(1.0)
     await v.set_message_rate("GLOBAL_POSITION_INT", 10.0)
+    await v.arm()
+    await v.wait_until(lambda t: t.armed, 3.0, "armed")
     with pytest.raises(CommandDenied, match="TEMPORARILY_REJECTED"):  # armed, no stream
-        await v.arm()
         await v.set_mode(FlightMode.OFFBOARD)
+    assert v.telemetry.flight_mode is not FlightMode.OFFBOARD
     await v.takeoff(3.0)
     await v.wait_until(lambda t: t.relative_alt_m > 2.7, 30.0, "takeoff altitude")
     await v.start_offboard()
