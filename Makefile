@@ -4,7 +4,13 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv demo test lint format bench reproduce clean
+# Tests run on 2 xdist workers (measured: this machine has 2 cores); XDIST= runs them serially.
+XDIST ?= -n 2
+PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider $(XDIST)
+# `make test-long`: random hypothesis draws, 10x the examples, and longer fuzz runs
+FUZZ_LONG ?= 2000
+
+.PHONY: venv demo test test-quick test-long lint format bench reproduce clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -14,8 +20,9 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# DEMO_ARGS go to the demo (e.g. --quick, or --connect-base PORT); see companion/demo.py
 demo: $(STAMP)
-	$(BIN)/python -m companion.demo
+	$(BIN)/python -m companion.demo $(DEMO_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -26,7 +33,13 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 
 test: lint
-	$(BIN)/python -m pytest -q -p no:cacheprovider
+	$(PYTEST) --durations=15
+
+test-quick: $(STAMP)
+	$(PYTEST) -m "not slow"
+
+test-long: $(STAMP)
+	HYPOTHESIS_PROFILE=long FUZZ_EXAMPLES=$(FUZZ_LONG) $(PYTEST) --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

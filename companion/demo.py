@@ -1,7 +1,9 @@
 """``make demo``: the mock fleet (3 vehicles) plus ``companion fly`` on missions/demo.yaml.
 
 Prints the flight summary with the minimum separation; the .tlog and per-tick CSV of every
-vehicle land in ``logs/demo/``.
+vehicle land in ``logs/demo/``. ``--quick`` gives the mock PX4's take-off and landing
+quicker parameters (same mission, same logic, shorter climb and descent); the test of
+``make demo`` uses it. Every other option goes to ``companion fly`` (ports, --json, ...).
 """
 
 from __future__ import annotations
@@ -10,12 +12,16 @@ import sys
 from pathlib import Path
 
 DEMO = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+QUICK = ("MPC_TKO_SPEED=3.0", "MPC_LAND_SPEED=2.5", "COM_DISARM_LAND=0.5")
 
 
 def main(argv: list[str] | None = None) -> int:
     from companion.agent.fly_cli import main as fly_main
 
     args = list(sys.argv[1:] if argv is None else argv)
+    if "--quick" in args:
+        args.remove("--quick")
+        args = [*(f"--param={p}" for p in QUICK), *args]
     mission = str(DEMO)
     print(f"demo: starting a 3-vehicle mock fleet and one agent per vehicle on {DEMO.name} ...")
     return fly_main([mission, "--log-dir", "logs/demo", *args])

@@ -11,6 +11,8 @@ import signal
 import sys
 from pathlib import Path
 
+import pytest
+
 from companion.agent.agent import Agent, AgentConfig, Phase
 from companion.agent.fly import FlyOptions, fly
 from companion.link import MavLink
@@ -39,6 +41,7 @@ def opts(**kw) -> FlyOptions:
     )
 
 
+@pytest.mark.slow
 async def test_three_agents_fly_line_formation_clean_and_lossy(tmp_path) -> None:
     clean, lossy = await asyncio.gather(
         fly(MISSION, opts(log_dir=tmp_path / "clean")),
@@ -194,6 +197,7 @@ async def _cli_sigterm(tmp_path: Path) -> dict:
     return out
 
 
+@pytest.mark.slow
 async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path) -> None:
     killed, operator, cli = await asyncio.gather(
         _solo(tmp_path, "kill"), _solo(tmp_path, "operator"), _cli_sigterm(tmp_path)

@@ -38,6 +38,7 @@ def _mode_time(p: Probe, custom: int, since: float, sysid: int = 1) -> float | N
     return None
 
 
+@pytest.mark.slow
 def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
     """Vehicle 1: NaN takeoff -> AUTO.TAKEOFF -> Hold at MIS_TAKEOFF_ALT -> land ->
     'Disarmed by landing' COM_DISARM_LAND after 'Landing detected'. Meanwhile vehicle 2

@@ -84,6 +84,7 @@ async def test_params_file_loads_into_mock_and_reads_back(tmp_path):
             await link.close()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
     fleet = load_fleet(EXAMPLE)
@@ -109,6 +110,7 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
         str(ports["gcs_peer_port"]),
         "--duration",
         "240",
+        *("--param=MPC_TKO_SPEED=3", "--param=MPC_LAND_SPEED=2.5", "--param=COM_DISARM_LAND=0.5"),
     ]
     for vid in sorted(mission.ids):
         nn, e, _ = mission.vehicle(vid).start
@@ -133,6 +135,9 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
             argv = exec_start_argv(
                 b.directory / "companion-agent.service", env, fleet.fleet.install_dir
             )
+            # four real-time processes on a shared 2-core machine (next to an xdist worker):
+            # a half-second scheduling stall is the machine, not the link the unit configures
+            argv += ["--telemetry-stale", "2.0"]
             procs.append(
                 subprocess.Popen(
                     argv,
