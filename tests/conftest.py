@@ -10,15 +10,18 @@ Fuzz tests read their count from ``FUZZ_EXAMPLES`` (``make test-long`` raises it
 
 Swallowed errors: the mock's message handler, its fleet tick and the link transports log an
 exception and go on (a bad datagram must not kill a vehicle). Each one is also counted on its
-object; here every ERROR record from ``companion``/``sitl_mock`` fails the test that was
-running, so a handler bug fails a test instead of showing up as a timeout. A test that
-provokes such an error on purpose says so with ``@pytest.mark.logged_errors``.
+object (``handler_errors``, ``tick_errors``, ``rx_errors``). Here every ERROR record from
+``companion``/``sitl_mock`` fails the test that was running, and so does a non-zero counter
+on any fleet or transport the test made, so a handler bug fails a test instead of showing up
+as a timeout. A test that provokes such an error on purpose says so with
+``@pytest.mark.logged_errors``.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import weakref
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -94,15 +97,55 @@ class _ErrorRecords(logging.Handler):
 _HANDLER = _ErrorRecords()
 logging.getLogger().addHandler(_HANDLER)
 
+# every fleet and transport made during a test, to read their error counters afterwards
+_MADE: list[weakref.ref] = []
+
+
+def _track(cls: type) -> None:
+    init = cls.__init__
+
+    def __init__(self, *args, **kwargs):  # noqa: N807
+        init(self, *args, **kwargs)
+        _MADE.append(weakref.ref(self))
+
+    cls.__init__ = __init__  # type: ignore[method-assign]
+
+
+def _install_trackers() -> None:
+    from companion.link.transports import Transport
+    from sitl_mock.fleet import MockFleet
+    from sitl_mock.vehicle import MockVehicle
+
+    _track(MockFleet)
+    _track(MockVehicle)
+    _track(Transport)  # subclasses call Transport.__init__
+
+
+_install_trackers()
+
+
+def error_counts() -> list[str]:
+    """The non-zero swallowed-error counters of the fleets/transports made since the last test."""
+    out = []
+    for ref in _MADE:
+        obj = ref()
+        for name in ("rx_errors", "tick_errors", "handler_errors"):
+            if getattr(obj, name, 0):
+                out.append(f"{type(obj).__name__} {id(obj):#x}: {name} = {getattr(obj, name)}")
+    return out
+
 
 @pytest.fixture(autouse=True)
 def no_logged_errors(request: pytest.FixtureRequest):
-    """Fails the test when companion/sitl_mock logged an error (a swallowed exception)."""
+    """Fails the test when companion/sitl_mock logged an error or counted a swallowed one."""
     _HANDLER.records.clear()
+    _MADE.clear()
     yield _HANDLER.records
     got, _HANDLER.records[:] = list(_HANDLER.records), []
-    if got and request.node.get_closest_marker("logged_errors") is None:
-        lines = []
+    counts = error_counts()
+    _MADE.clear()
+    if (got or counts) and request.node.get_closest_marker("logged_errors") is None:
+        lines = list(counts)
         for r in got[:5]:
             lines.append(f"{r.name}: {r.getMessage()}")
             if r.exc_info and r.exc_info[1] is not None:
