@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import signal
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -82,11 +83,13 @@ async def fly_over(tmp_path: Path, kind: str) -> dict:
             n_before = len(bridge.setpoint_times)
             north = float(mock.position_ned[0])
             await bridge.replug(0.3)
-            t_plug = asyncio.get_running_loop().time()
+            t_plug = time.monotonic()
+            await until(lambda: len(bridge.setpoint_times) > n_before, 15.0, "a setpoint again")
+            # the first setpoint through the new pty (the bridge stamps with time.monotonic)
+            out["resumed_after_s"] = bridge.setpoint_times[n_before] - t_plug
             await until(
                 lambda: len(bridge.setpoint_times) > n_before + 20, 15.0, "setpoints after replug"
             )
-            out["resumed_after_s"] = asyncio.get_running_loop().time() - t_plug
             await asyncio.sleep(1.0)
             out["mode_after_replug"] = mock.mode.name
             out["north_gain"] = float(mock.position_ned[0]) - north
