@@ -7,6 +7,10 @@ STAMP := $(VENV)/.installed-stamp
 # Tests run on 2 xdist workers (measured: this machine has 2 cores); XDIST= runs them serially.
 XDIST ?= -n 2
 PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider $(XDIST)
+# Byte-compile once before the suite: it starts many Python processes, and where bytecode is not
+# written (PYTHONDONTWRITEBYTECODE=1, as in many CI images) each would compile the 1.8 MB
+# generated dialect again. Up to date, this is a no-op.
+COMPILE := $(BIN)/python -m compileall -q companion sitl_mock tests
 # `make test-long`: random hypothesis draws, 10x the examples, and longer fuzz runs
 FUZZ_LONG ?= 2000
 
@@ -33,12 +37,15 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 
 test: lint
+	@$(COMPILE)
 	$(PYTEST) --durations=15
 
 test-quick: $(STAMP)
+	@$(COMPILE)
 	$(PYTEST) -m "not slow"
 
 test-long: $(STAMP)
+	@$(COMPILE)
 	HYPOTHESIS_PROFILE=long FUZZ_EXAMPLES=$(FUZZ_LONG) $(PYTEST) --durations=15
 
 bench: $(STAMP)

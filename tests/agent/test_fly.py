@@ -21,6 +21,7 @@ from companion.vehicle import Vehicle
 from sitl_mock.faults import FaultConfig
 from sitl_mock.fleet import FleetConfig, MockFleet
 from tests.agent.ports import block
+from tests.e2e.conftest import assert_clean_output
 
 MISSION = Path(__file__).with_name("quick_line.yaml")
 
@@ -203,6 +204,7 @@ async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path)
         _solo(tmp_path, "kill"), _solo(tmp_path, "operator"), _cli_sigterm(tmp_path)
     )
     assert cli["rc"] == 0, cli["text"]
+    assert_clean_output(cli["text"], "companion run")
     assert "vehicle 1: signal" in cli["text"]
     assert cli["mode"] == "HOLD" and cli["armed"]  # held in the air, as --on-signal hold says
     assert cli["tlog"] > 0

@@ -12,6 +12,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,6 +27,7 @@ from mavsdk.plugins.telemetry import FlightMode, LandedState
 
 from companion.dialect import mavlink as M
 from sitl_mock.testing import fleet_in_thread
+from tests.e2e.conftest import assert_clean_output
 
 from .probe import Probe
 
@@ -89,6 +91,21 @@ def test_each_link_replies_to_whoever_spoke_to_it(port_block):
                 g.heartbeat()
 
 
+def _output(log) -> str:
+    """What the process wrote so far (pread: the shared file offset stays where it writes)."""
+    return os.pread(log.fileno(), 1 << 20, 0).decode(errors="replace")
+
+
+def _wait_started(proc: subprocess.Popen, log, n: int, timeout: float = 60.0) -> None:
+    """Until sitl-mock printed its n port lines (it does once every socket is bound): the
+    start-up (imports on a loaded machine) is not part of any reply window measured after."""
+    end = time.monotonic() + timeout
+    while _output(log).count("sysid ") < n:
+        assert proc.poll() is None, f"sitl-mock exited ({proc.returncode}):\n{_output(log)}"
+        assert time.monotonic() < end, f"sitl-mock not started in {timeout} s:\n{_output(log)}"
+        time.sleep(0.05)
+
+
 @contextlib.contextmanager
 def sitl_mock_process(n: int, base: int, *extra: str) -> Iterator[subprocess.Popen]:
     """`sitl-mock` as a separate process on a test port block (like an outside checker)."""
@@ -100,18 +117,23 @@ def sitl_mock_process(n: int, base: int, *extra: str) -> Iterator[subprocess.Pop
         "--bind-host", "127.0.0.1", "--duration", "50", *extra,
     ]  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(root))
-    proc = subprocess.Popen(
-        cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
-    try:
-        yield proc
-    finally:
-        proc.terminate()
+    # output to a file, not a pipe nobody reads (a full pipe would block the mock)
+    with tempfile.TemporaryFile() as log:
+        proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
+        ok = False
         try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+            _wait_started(proc, log, n)
+            yield proc
+            ok = True
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
+            if ok:
+                assert_clean_output(_output(log), "sitl-mock")
 
 
 async def _first(gen, pred, timeout: float):
@@ -137,8 +159,9 @@ async def test_mavsdk_sees_the_cli_fleet_like_px4_sitl(port_block):
             await m.add_any_connection(f"udpin://127.0.0.1:{base + 1}")
             t0 = time.monotonic()
             s = await m.first_autopilot(timeout_s=5)
-            assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
-            # allow for the process start-up; PX4's figure is 'within 2 s of listening'
+            assert proc.poll() is None, "the sitl-mock process exited"
+            # both sides are listening (the mock's ports are bound): PX4's figure is 'within
+            # 2 s of listening'; 1 Hz heartbeats plus a loaded machine's scheduling
             assert time.monotonic() - t0 < 4.0
             assert await s.get_system_id() == 2
             tel, act, off = TelemetryAsync(s), ActionAsync(s), OffboardAsync(s)

@@ -21,6 +21,7 @@ from companion.vehicle.vehicle import Vehicle
 from sitl_mock.params import load_params_file
 from sitl_mock.testing import fleet_ports, running_fleet
 from tests.agent.ports import fleet_block, span
+from tests.e2e.conftest import assert_clean_output
 
 from .conftest import param_rows
 
@@ -152,8 +153,12 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
             outputs.append((p.returncode, out.decode(errors="replace")))
         for (rc, out), b in zip(outputs, sorted(bundles, key=lambda b: b.vehicle_id), strict=True):
             assert rc == 0, out[-2000:]
+            assert_clean_output(out, f"agent of vehicle {b.vehicle_id}")
             assert f"vehicle {b.vehicle_id}: completed" in out, out[-2000:]
             assert list((tmp_path / f"logs{b.vehicle_id}").glob("*.tlog")), "no telemetry log"
+        procs[0].terminate()
+        mock_out, _ = await asyncio.to_thread(procs[0].communicate, timeout=20)
+        assert_clean_output(mock_out.decode(errors="replace"), "sitl-mock")
     finally:
         for p in procs:
             if p.poll() is None:
