@@ -36,6 +36,16 @@ class MockProcess:
     proc: subprocess.Popen
     ports: dict[str, int]
     n: int
+    head: str = ""  # what it printed while starting
+
+    def wait_started(self) -> None:
+        """Until it printed its n port lines (once every socket is bound), so a test's reply
+        windows never include the start-up (imports on a loaded machine)."""
+        assert self.proc.stdout is not None
+        while self.head.count(" sysid ") < self.n:
+            line = self.proc.stdout.readline()  # pytest-timeout bounds a mock that hangs
+            assert line, f"sitl-mock exited while starting:\n{self.head}{self.output()}"
+            self.head += line
 
     def output(self) -> str:
         """Stop the process (if still running) and return everything it printed."""
@@ -46,7 +56,7 @@ class MockProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             out, _ = self.proc.communicate()
-        return out
+        return self.head + out
 
 
 @contextlib.contextmanager
@@ -67,6 +77,7 @@ def sitl_mock(n: int, *flags: str, duration: float = 30.0) -> Iterator[MockProce
     mp = MockProcess(proc, ports, n)
     ok = False
     try:
+        mp.wait_started()
         yield mp
         ok = True
     finally:

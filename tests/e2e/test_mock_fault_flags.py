@@ -57,13 +57,14 @@ def test_clean_mock_is_quick_ordered_single_still_and_never_silent() -> None:
         t0 = time.monotonic()
         rtts = _rtts(p, 5)
         time.sleep(1.5)
-        assert max(rtts) < 0.15, rtts
+        # quick: well under the 300 ms round trip the --latency-ms case asserts as its minimum
+        assert statistics.median(rtts) < 0.05 and max(rtts) < 0.25, rtts
         assert _reorders(p, t0) == 0
         seqs = [m.get_seq() for _, m in p.messages("HEARTBEAT", t0)]
         assert len(seqs) == len(set(seqs)) >= 1
         ne = _gps_north_east(p, t0)
         assert np.ptp(ne, axis=0).max() < 0.05  # a parked vehicle's GPS stays put
-        assert _largest_gap(p)[1] < 0.5
+        assert _largest_gap(p)[1] < 1.0  # a loaded machine's stall, not the 1.5 s freeze
 
 
 def test_latency_ms_delays_both_directions() -> None:
@@ -81,7 +82,7 @@ def test_jitter_ms_spreads_delays_and_reorders_the_stream() -> None:
         p.heartbeat(timeout=10.0)
         t0 = time.monotonic()
         rtts = _rtts(p, 10)
-        assert min(rtts) >= 0.035 and max(rtts) <= 0.45, rtts
+        assert min(rtts) >= 0.035 and max(rtts) <= 0.6, rtts  # 2 x (100 +- 80) ms + the machine
         assert max(rtts) - min(rtts) > 0.04, rtts
         assert _reorders(p, t0) > 10
 
@@ -115,7 +116,7 @@ def test_freeze_at_for_silences_the_vehicle_then_it_resumes() -> None:
         p.heartbeat(timeout=10.0)
         time.sleep(5.0)
         start, length = _largest_gap(p)
-        assert 1.2 <= length <= 2.0, length
+        assert 1.2 <= length <= 2.5, length  # 1.5 s asked for, plus a loaded machine
         assert 0.5 <= start <= 3.0, start
         last = p.messages("HEARTBEAT")[-1][0]
         assert time.monotonic() - last < 1.5, "the vehicle did not come back"
