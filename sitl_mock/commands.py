@@ -227,12 +227,23 @@ def _pause_continue(v, msg, link, now, p, frame, is_int) -> int:
     return request_mode(v, FlightMode.MISSION, now)
 
 
+# telemetry carries altitude as int32 millimetres (GLOBAL_POSITION_INT): +-2147 km at most
+MAX_ABS_ALT_M = 1.0e6
+
+
 def _target_from_params(v: MockVehicle, p, frame: int, is_int: bool):
-    """(north, east, down) fleet frame from lat/lon/alt params; None components kept."""
+    """(north, east, down) fleet frame from lat/lon/alt params; NaN components keep the
+    current value. None for a place that is not on Earth (the command is then denied)."""
     lat, lon, alt = p[4], p[5], p[6]
     if is_int:
         lat = lat * 1e-7 if lat not in (0, None) else float("nan")
         lon = lon * 1e-7 if lon not in (0, None) else float("nan")
+    if (
+        (_finite(lat) and abs(lat) > 90.0)
+        or (_finite(lon) and abs(lon) > 180.0)
+        or (_finite(alt) and abs(alt) > MAX_ABS_ALT_M)
+    ):
+        return None
     if _finite(alt) and frame in (
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -254,6 +265,8 @@ def _reposition(v, msg, link, now, p, frame, is_int) -> int:
     if not v.armed:
         return TEMP_REJECTED
     target = _target_from_params(v, p, frame, is_int)
+    if target is None:
+        return DENIED
     if _finite(p[0]) and p[0] > 0:
         v.speed_override = float(p[0])
     v.failsafe = False
@@ -277,6 +290,8 @@ def _set_home(v, msg, link, now, p, frame, is_int) -> int:
         ned = (v.pos[0], v.pos[1], v.pos[2])
     else:
         ned = _target_from_params(v, p, frame, is_int)
+        if ned is None:
+            return DENIED
     v.home_ned = ned
     lat, lon, alt = v._proj.to_geodetic(*ned)
     v.home = GeoOrigin(lat, lon, alt)
@@ -371,7 +386,8 @@ def _set_message_interval(v, msg, link, now, p, frame, is_int) -> int:
 
 
 def _get_message_interval(v, msg, link, now, p, frame, is_int) -> int:
-    if not _finite(p[0]):
+    # MESSAGE_INTERVAL.message_id is a uint16: an id it cannot carry gets no answer but DENIED
+    if not _finite(p[0]) or not 0 <= p[0] <= 65535:
         return DENIED
     msgid = int(p[0])
     interval = link.streams.interval_us(msgid) if msgid in v._generators else 0
