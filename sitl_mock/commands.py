@@ -376,7 +376,8 @@ def _get_home(v, msg, link, now, p, frame, is_int) -> int:
 
 
 def _set_message_interval(v, msg, link, now, p, frame, is_int) -> int:
-    if not (_finite(p[0]) and _finite(p[1])):
+    # MESSAGE_INTERVAL reports the interval as an int32 of µs: a longer one cannot be read back
+    if not (_finite(p[0]) and _finite(p[1])) or p[1] > 2**31 - 1:
         return DENIED
     msgid = int(p[0])
     if msgid not in v._generators:
