@@ -30,7 +30,7 @@ async def test_transport_counts_a_receiver_that_raises(no_logged_errors) -> None
     b.on_receive = _boom
     a.send(b"x")
     a.send(b"y")
-    await asyncio.sleep(0.05)
+    await asyncio.sleep(0)  # MemoryTransport delivers on the next loop turn (call_soon)
     assert b.rx_errors == 2 and b.bytes_in == 2  # both delivered, both counted
     assert [r.name for r in no_logged_errors] == ["companion.link.transports"] * 2
     assert any("rx_errors = 2" in line for line in error_counts())
@@ -57,7 +57,11 @@ async def test_mock_vehicle_and_fleet_count_handler_and_tick_errors(
 
         monkeypatch.setattr(fleet, "tick", bad_tick)
         ticks = fleet.ticks
-        await asyncio.sleep(0.2)
+        # a count of ticks, not a sleep: a loaded machine may give the loop few in 0.2 s
+        loop = asyncio.get_running_loop()
+        end = loop.time() + 20.0
+        while fleet.ticks <= ticks + 3 and loop.time() < end:
+            await asyncio.sleep(0.02)
         assert fleet.tick_errors == 1 and fleet.ticks > ticks + 3  # the fleet kept ticking
     names = {r.name.split(".")[0] for r in no_logged_errors}
     assert names == {"sitl_mock"} and len(no_logged_errors) == 2
