@@ -180,10 +180,12 @@ async def test_offboard_failsafe_fires_on_silent_agent_over_lossy_link(port_bloc
                         mav.seq = (mav.seq + 1) % 256
                 await asyncio.sleep(0.05)
             assert v.mode == FlightMode.OFFBOARD  # 20 % loss at 20 Hz keeps the signal alive
-            t_silent = fleet.now()
             await wait_until(lambda: v.mode == FlightMode.RTL, 3.0, "offboard-loss failsafe")
-            assert 0.4 < fleet.now() - t_silent < 1.3
-            assert "Failsafe activated" in [t for _, _, t in v.statustexts]
+            # the mock's own times: from the last setpoint it received to the failsafe text
+            # (a late poll of wait_until on a loaded machine is not part of it)
+            fired = [t for t, _, text in v.statustexts if "Failsafe activated" in text]
+            assert fired, list(v.statustexts)
+            assert 0.45 <= fired[0] - v.last_setpoint_time < 1.3  # COM_OF_LOSS_T = 0.5 s
         finally:
             transport.close()
         assert fleet.faults[0].dropped > 0

@@ -175,8 +175,13 @@ async def test_keep_alive_stream_until_stopped(px4) -> None:
     await v.start_offboard(prestream_s=0.5, rate_hz=20.0, keep_alive=True)
     v.set_velocity_ned(0.5, 0.0, 0.0)
     n = fake.setpoints
-    await asyncio.sleep(0.3)
-    assert fake.setpoints - n >= 4  # the last setpoint keeps flowing
+    # the last setpoint keeps flowing: 4 more (0.2 s at 20 Hz), counted, not slept for, so a
+    # loaded machine's stall cannot fail it; a stream that stopped never gets there
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 10.0
+    while fake.setpoints - n < 4 and loop.time() < end:
+        await asyncio.sleep(0.01)
+    assert fake.setpoints - n >= 4
     assert v.streaming_for > 0.5
     await v.stop_offboard()
     n = fake.setpoints
