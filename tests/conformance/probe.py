@@ -124,18 +124,29 @@ class Probe:
         target: tuple[int, int] = (1, 1),
         wait: float = 0.6,
         count: int = 1,
+        first_within: float = 5.0,
     ) -> list[Any]:
-        """COMMAND_LONG; returns the COMMAND_ACKs for it that arrive within ``wait`` s
-        (stops early once ``count`` ACKs arrived)."""
+        """COMMAND_LONG; returns the COMMAND_ACKs for it: up to ``first_within`` s for the
+        first one, then until ``count`` arrived or ``wait`` s passed after the first (the
+        window a duplicate ACK would show in).
+
+        Two windows, so a loaded machine's slow reply is not read as "no ACK"; a test that
+        expects none says how long it waits with ``first_within``.
+        """
         p = list(params) + [0.0] * (7 - len(params))
         t0 = time.monotonic()
         self.conn.mav.command_long_send(target[0], target[1], command, 0, *p)
-        deadline = t0 + wait
         while True:
-            acks = [m for _, m in self.messages("COMMAND_ACK", t0) if m.command == command]
-            if len(acks) >= count or time.monotonic() > deadline:
-                return acks
+            got = [(t, m) for t, m in self.messages("COMMAND_ACK", t0) if m.command == command]
+            now = time.monotonic()
+            if len(got) >= count:
+                break
+            if not got and now > t0 + first_within:
+                break
+            if got and now > max(got[0][0] + wait, t0 + wait):
+                break
             time.sleep(0.005)
+        return [m for _, m in got]
 
     def set_mode(self, main: int, sub: int = 0, sysid: int = 1) -> list[Any]:
         return self.command(

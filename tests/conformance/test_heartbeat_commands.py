@@ -141,7 +141,7 @@ def test_disarmed_offboard_accepted_then_arming_refused_until_mode_change(vehicl
 )
 def test_misaddressed_commands_get_no_ack_and_no_effect(vehicle, target):
     ft, p = vehicle
-    acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, NAN, target=target, wait=0.6)
+    acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, NAN, target=target, first_within=0.6)
     assert acks == []
     assert not ft.call(lambda: ft.fleet.vehicles[0].armed)
 
