@@ -1,16 +1,15 @@
 """Companion agent costs: per-tick cost, telemetry-to-setpoint latency, setpoint jitter, capacity.
 
-1. Per-tick cost of the agent loop (own state + neighbours -> MissionRuntime -> VVF law ->
-   SetpointLimits -> packed SET_POSITION_TARGET_LOCAL_NED) with 10 and 100 neighbours, as a
-   share of the 50 ms period at 20 Hz (target: <= 1 % with 10 neighbours).
+1. Per-tick cost of a wingman's agent loop (own state + neighbours -> MissionRuntime -> law ->
+   SetpointLimits -> packed SET_POSITION_TARGET_LOCAL_NED) for every law on its own paper
+   mission, with 10 and 100 neighbours all inside the law's interaction radius and flying at
+   the wingman (vgr/hvk: closed in until the law reports a live conflict), as a share of the
+   law's control period (target: <= 1 %).
 2. Telemetry-to-setpoint latency on loopback UDP: a separate process plays the autopilot and
    sends GLOBAL_POSITION_INT; (a) event-driven: the agent ticks on each one and the peer
    measures the round trip to the setpoint; (b) clocked at 20 Hz against a 50 Hz stream: the
    age of the telemetry each setpoint was computed from.
-3. Setpoint-interval jitter with 10 and 100 agents in one process (real UDP out, in-process
-   neighbour table), p50 / p99.9 / max gap (target: max gap < 250 ms at 100 agents).
-4. How many agents one process sustains at 20 Hz (every agent >= 95 % of its ticks, max gap
-   < 2 periods).
+(100 agents in one process fed by a real mock fleet: bench_agents_on_mock.py.)
 
 The machine is shared and noisy (2 cores): read ratios and orders of magnitude.
 """
@@ -21,20 +20,25 @@ import asyncio
 import math
 import os
 import platform
-import socket
 import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 
+from bench import results
+from bench.bench_guidance import LAW_PARAMS as PARAMS
+from bench.bench_guidance import law_radius
 from companion.agent.agent import Agent, AgentConfig, Phase
 from companion.agent.swarm import LocalSwarm, SwarmState
 from companion.clock import ManualClock, MonotonicClock
+from companion.guidance import LAW_REGISTRY, make_law
 from companion.link.loop import uvloop_available
 from companion.link.mavlink_link import MavLink
 from companion.link.transports import MemoryTransport
+from companion.mission.loader import load_mission
 from companion.mission.schema import Mission, Vehicle
 from companion.safety.failsafe import FailsafeConfig
 from companion.vehicle.modes import FlightMode
@@ -70,12 +74,12 @@ def bench_mission(n: int) -> Mission:
     )
 
 
-def _set_telemetry(v: MavVehicle, origin, ned, now: float) -> None:
+def _set_telemetry(v: MavVehicle, origin, ned, now: float, vel=(0.0, 0.0, 0.0)) -> None:
     t = v.telemetry
     lat, lon, alt = origin.to_geodetic(np.asarray(ned, dtype=float))
     t.lat_deg, t.lon_deg, t.alt_amsl_m = float(lat), float(lon), float(alt)
     t.t_global = t.t_local = now
-    t.velocity_ned = (0.0, 0.0, 0.0)
+    t.velocity_ned = tuple(float(x) for x in vel)
     t.flight_mode, t.armed = FlightMode.OFFBOARD, True
 
 
@@ -89,32 +93,158 @@ def _agent(mission: Mission, vid: int, link: MavLink, swarm, clock, offset: floa
 
 
 # --- 1. per-tick cost ------------------------------------------------------------------------
-async def tick_cost(neighbours: int, ticks: int = 1500) -> dict[str, float]:
-    mission = bench_mission(neighbours + 1)
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+BASE_OF = {"apf": "iapf"}  # the traditional APF flies the IAPF paper's mission as its baseline
+SHELLS = ((0.35, 0.8), (0.15, 0.4), (0.05, 0.2))  # tried in turn until the law avoids
+# laws that decide conflicts among the pairs in range (info["avoiding"] on the row); for the
+# others every neighbour inside the interaction radius already acts on the wingman
+CONFLICT_LAWS = ("vgr", "hvk")
+
+
+def law_base_mission(law: str) -> Mission:
+    """The first of the project's missions that flies ``law`` (its airframe, speeds, params)."""
+    for path in sorted(MISSIONS.glob("*.yaml")):
+        m = load_mission(path)
+        if m.guidance.law == law:
+            return m
+    raise LookupError(f"no mission in {MISSIONS} flies {law!r}")
+
+
+def crowded_mission(
+    law: str, neighbours: int, seed: int = 3, shell: tuple[float, float] = (0.35, 0.8)
+) -> tuple[Mission, float]:
+    """``law``'s mission with a wingman (id 2) and ``neighbours`` others all inside the law's
+    interaction radius, flying toward the wingman: avoidance runs on every tick.
+
+    Returns the mission and the radius used. Neighbours sit on shells between 0.35 and 0.8 of
+    the radius (never closer than 1.5 collision radii), so every pair the wingman sees is live.
+    """
+    base = law_base_mission(BASE_OF.get(law, law))
+    if law != base.guidance.law:
+        base = base.model_copy(update={"guidance": base.guidance.model_copy(update={"law": law})})
+    own = law == BASE_OF.get(law, law)  # flies its own paper mission: keep its parameters
+    params = {**(base.guidance.params if own else {}), **PARAMS.get(law, {})}
+    base = base.model_copy(update={"guidance": base.guidance.model_copy(update={"params": params})})
+    law_obj = make_law(law, params)
+    radius = law_radius(law, law_obj)
+    rng = np.random.default_rng(seed)
+    proto = base.vehicles[1] if len(base.vehicles) > 1 else base.vehicles[0]
+    wing = np.array(proto.start, dtype=float)
+    lo = max(shell[0] * radius, 1.5 * base.safety.collision_radius)
+    hi = max(shell[1] * radius, lo * 1.01)
+    vehicles = [base.vehicles[0].model_copy(update={"id": 1, "role": "leader"})]
+    # the wingman has the lowest priority: under every priority rule it is the one that avoids
+    vehicles.append(proto.model_copy(update={"id": 2, "role": "follower", "priority": 0.5}))
+    ahead = math.radians(proto.start_heading)
+    for k in range(neighbours - 1):
+        # in a 120-degree fan ahead of the wingman, nearly level, flying at it: the pushes add
+        # up instead of cancelling, and every pair is on a collision course
+        bearing = ahead + rng.uniform(-math.pi / 3, math.pi / 3)
+        d = np.array([math.cos(bearing), math.sin(bearing), rng.uniform(-0.1, 0.1)])
+        d /= np.linalg.norm(d)
+        r = rng.uniform(lo, hi)
+        start = tuple(float(x) for x in wing + d * r)
+        heading = math.degrees(math.atan2(-d[1], -d[0]))  # toward the wingman
+        vehicles.append(
+            proto.model_copy(
+                update={
+                    "id": k + 3,
+                    "role": "follower",
+                    "priority": 1.0,
+                    "start": start,
+                    "start_heading": heading,
+                }
+            )
+        )
+    formation = base.formation.model_copy(update={"offsets": None, "changes": []})
+    if formation.shape == "custom":  # per-id offsets do not fit a made-up fleet: a plain grid
+        formation = formation.model_copy(update={"shape": "grid"})
+    if isinstance(formation.leader, int):
+        formation = formation.model_copy(update={"leader": 1})
+    return base.model_copy(
+        update={"vehicles": vehicles, "formation": formation, "duration": 1e6}
+    ), radius
+
+
+async def tick_cost(law: str, neighbours: int, ticks: int = 600) -> dict[str, float]:
+    """Median/p99 cost of the wingman's whole tick (runtime, law, limits, packed setpoint).
+
+    The neighbours are moved closer (SHELLS) until the law itself reports avoiding on the
+    wingman's row, for laws that report it; the figure is for that live geometry.
+    """
+    shell = SHELLS[0]
+    if law in CONFLICT_LAWS:  # pairs in range are not yet conflicts: close in until they are
+        for shell in SHELLS:
+            if (await _tick_cost(law, neighbours, 20, shell))["avoiding"] > 0:
+                break
+    r = await _tick_cost(law, neighbours, ticks, shell)
+    r["shell"] = shell[1]
+    return r
+
+
+async def _tick_cost(
+    law: str, neighbours: int, ticks: int, shell: tuple[float, float]
+) -> dict[str, float]:
+    mission, radius = crowded_mission(law, neighbours, shell=shell)
     clock = ManualClock(10.0)
     ids = mission.ids
     swarms = LocalSwarm.group(ids, clock)
     ta, _tb = MemoryTransport.pair()  # the far end never reads: only the packing cost counts
     link = await MavLink(ta, sysid=2, clock=clock, heartbeat_hz=0).start()
     agent = _agent(mission, 2, link, swarms[2], clock)
+    period = agent.period
     origin = mission.origin.geo()
     starts = mission.start_ned()
-    starts[:, 2] = -10.0
+    vel = np.array(
+        [
+            [
+                v.start_speed * math.cos(math.radians(v.start_heading)),
+                v.start_speed * math.sin(math.radians(v.start_heading)),
+                0.0,
+            ]
+            for v in mission.vehicles
+        ]
+    )
+    live: list[int] = []
+    law_obj = agent.runtime.law
+    compute = law_obj.compute
+
+    def counted(state, who=None):  # the law's own word on how many pairs it avoided
+        out = compute(state, who)
+        avoiding = out.info.get("avoiding") if out.info else None
+        if avoiding is not None:
+            live.append(int(np.count_nonzero(avoiding)))
+        return out
+
+    law_obj.compute = counted  # type: ignore[method-assign]
+    me = ids.index(2)
+    in_range = int(
+        np.count_nonzero(
+            np.linalg.norm(np.delete(starts, me, axis=0) - starts[me], axis=1) < radius
+        )
+    )
     costs = []
     for k in range(ticks):
-        clock._now += 0.05
-        _set_telemetry(agent.vehicle, origin, starts[1], clock.now())
+        clock._now += period
+        _set_telemetry(agent.vehicle, origin, starts[me], clock.now(), vel[me])
         for i, vid in enumerate(ids):
             if vid != 2:
-                swarms[vid].publish(SwarmState(vid, starts[i], np.zeros(3)))
+                swarms[vid].publish(SwarmState(vid, starts[i], vel[i]))
         t0 = time.perf_counter()
-        verdict = agent._tick(k * 0.05)
+        verdict = agent._tick(k * period)
         costs.append(time.perf_counter() - t0)
         if verdict is not None:
-            raise RuntimeError(f"bench agent stopped: {verdict}")
+            raise RuntimeError(f"bench agent ({law}) stopped: {verdict}")
     await link.close()
-    c = np.array(costs[100:]) * 1e6
-    return {"p50_us": float(np.median(c)), "p99_us": float(np.percentile(c, 99))}
+    c = np.array(costs[min(100, ticks // 5) :]) * 1e6
+    return {
+        "p50_us": float(np.median(c)),
+        "p99_us": float(np.percentile(c, 99)),
+        "period_ms": period * 1e3,
+        "in_range": in_range,
+        "radius_m": radius,
+        "avoiding": max(live) if live else -1,
+    }
 
 
 # --- 2. telemetry-to-setpoint latency -----------------------------------------------------
@@ -211,76 +341,45 @@ async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
     }
 
 
-# --- 3/4. many agents in one process ------------------------------------------------------
-async def many_agents(n: int, seconds: float, sink_port: int = 22960) -> dict[str, float]:
-    mission = bench_mission(n)
-    clock = MonotonicClock()
-    origin = mission.origin.geo()
-    swarms = LocalSwarm.group(mission.ids, clock)
-    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sink.bind(("127.0.0.1", sink_port))
-    links, agents = [], []
-    starts = mission.start_ned()
-    starts[:, 2] = -10.0
-    for i, vid in enumerate(mission.ids):
-        link = await MavLink(f"udpout://127.0.0.1:{sink_port}", sysid=vid, clock=clock).start()
-        links.append(link)
-        a = _agent(mission, vid, link, swarms[vid], clock, offset=0.05 * i / n)  # spread ticks
-        _set_telemetry(a.vehicle, origin, starts[i], clock.now())
-        swarms[vid].publish(SwarmState(vid, starts[i], np.zeros(3)))
-        agents.append(a)
-
-    async def feeder() -> None:  # telemetry arrives (positions as last commanded, roughly)
-        while True:
-            now = clock.now()
-            for i, a in enumerate(agents):
-                a.vehicle.telemetry.t_global = a.vehicle.telemetry.t_local = now
-                starts[i] += a.last_cmd * 0.05
-            await asyncio.sleep(0.05)
-
-    feed = asyncio.ensure_future(feeder())
-    cpu0, wall0 = time.process_time(), time.perf_counter()
-    loops = [asyncio.ensure_future(a._formation_loop()) for a in agents]
-    await asyncio.sleep(seconds)
-    for a in agents:
-        a.request_stop("bench")
-    await asyncio.gather(*loops)
-    cpu = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
-    feed.cancel()
-    for a in agents:
-        a.vehicle.close()
-    for link in links:
-        await link.close()
-    sink.close()
-    gaps = np.concatenate([np.diff(a.setpoint_times) for a in agents if len(a.setpoint_times) > 1])
-    rate = min(len(a.setpoint_times) for a in agents) / seconds
-    return {
-        "p50_ms": float(np.median(gaps) * 1e3),
-        "p999_ms": float(np.percentile(gaps, 99.9) * 1e3),
-        "max_ms": float(gaps.max() * 1e3),
-        "min_rate_hz": rate,
-        "overruns": int(sum(a.overruns for a in agents)),
-        "cpu": cpu,
-    }
-
-
 def _loop_name() -> str:
     return "uvloop" if uvloop_available() else "asyncio"
 
 
 async def _main() -> None:
+    rec = results.recorder(__name__)
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, loop {_loop_name()}"
     )
     print(
-        "\n1. per-tick cost (state -> VVF law -> limits -> packed setpoint), 20 Hz period = 50 ms"
+        "\n1. wingman tick (state -> runtime -> law -> limits -> packed setpoint), every neighbour"
+        " inside the law's interaction radius, flying at the wingman"
     )
-    print(f"{'neighbours':>10} {'p50 us':>8} {'p99 us':>8} {'p50 % of period':>16}")
-    for nb in (10, 100):
-        r = await tick_cost(nb)
-        print(
-            f"{nb:>10} {r['p50_us']:>8.0f} {r['p99_us']:>8.0f} {r['p50_us'] / 50_000 * 100:>15.2f}%"
-        )
+    print(
+        f"{'law':>9} {'neighbours':>10} {'in range':>8} {'avoiding':>8} {'p50 us':>8} {'p99 us':>8} "
+        f"{'period ms':>9} {'p50 % of period':>16}"
+    )
+    for law in sorted(LAW_REGISTRY):
+        for nb in (10, 100):
+            r = await tick_cost(law, nb)
+            share = r["p50_us"] / (r["period_ms"] * 1e3) * 100
+            print(
+                f"{law:>9} {nb:>10} {r['in_range']:>8} {r['avoiding']:>8} {r['p50_us']:>8.0f} "
+                f"{r['p99_us']:>8.0f} {r['period_ms']:>9.0f} {share:>15.2f}%"
+            )
+            setup = (
+                f"{law}, wingman row, {r['in_range']} of {nb} neighbours within "
+                f"{r['radius_m']:g} m, {r['period_ms']:g} ms period"
+                + (", live conflict" if law in CONFLICT_LAWS and r["avoiding"] > 0 else "")
+            )
+            rec.record(
+                f"tick_{law}_{nb}",
+                f"agent tick, {nb} neighbours, p50 share of the control period",
+                share,
+                "%",
+                setup,
+                target=("<=", 1.0),
+                readme=True,
+            )
     print("\n2. telemetry -> setpoint latency on loopback UDP (peer in another process)")
     r = await latency()
     print(
@@ -291,28 +390,14 @@ async def _main() -> None:
         f"  clocked 20 Hz vs 50 Hz stream, age of the data used: p50 {r['clocked_age_p50_ms']:.1f} ms, "
         f"p99 {r['clocked_age_p99_ms']:.1f} ms"
     )
-    print("\n3. setpoint intervals, N agents in one process at 20 Hz (all see all as neighbours)")
-    print(
-        f"{'agents':>7} {'p50 ms':>7} {'p99.9 ms':>9} {'max gap ms':>11} {'min rate Hz':>12} {'overruns':>9} {'CPU':>5}"
+    rec.record(
+        "latency_event_p99",
+        "telemetry -> setpoint round trip p99",
+        r["event_p99_us"] / 1e3,
+        "ms",
+        "loopback UDP, autopilot peer in another process, vvf",
+        target=("<", 5.0),
     )
-    for n in (10, 100):
-        r = await many_agents(n, 6.0)
-        print(
-            f"{n:>7} {r['p50_ms']:>7.1f} {r['p999_ms']:>9.1f} {r['max_ms']:>11.1f} {r['min_rate_hz']:>12.1f} "
-            f"{r['overruns']:>9} {r['cpu']:>5.0%}"
-        )
-    print("\n4. agents sustained at 20 Hz (each >= 19 Hz, max gap < 100 ms)")
-    best = 0
-    for n in (25, 50, 75, 100, 150, 200):
-        r = await many_agents(n, 4.0)
-        ok = r["min_rate_hz"] >= 19.0 and r["max_ms"] < 100.0
-        print(
-            f"  {n:>4} agents: min rate {r['min_rate_hz']:.1f} Hz, max gap {r['max_ms']:.0f} ms, CPU {r['cpu']:.0%} -> {'ok' if ok else 'NOT sustained'}"
-        )
-        if not ok:
-            break
-        best = n
-    print(f"  sustained: {best} agents in one process")  # fmt: skip
 
 
 def main() -> None:

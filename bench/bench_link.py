@@ -20,6 +20,7 @@ import sys
 import textwrap
 import time
 
+from bench import results
 from companion.dialect import mavlink
 from companion.link.loop import uvloop_available
 from companion.link.mavlink_link import MavLink
@@ -122,6 +123,7 @@ async def send_rate(n: int = 20000) -> float:
 
 
 def main() -> None:
+    rec = results.recorder(__name__)
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     )
@@ -144,6 +146,16 @@ def main() -> None:
             else:
                 res.append(asyncio.run(coro))
         print(f"{name:<36} {res[0][0]:>11.0f} {res[1][0]:>8.0f} {res[1][1]:>11.0f}")
+        if size is None:  # our settings: can one process decode 100 vehicles' onboard streams?
+            rec.record(
+                f"decode_{'uvloop' if uv else 'asyncio'}",
+                f"MavLink receive + decode + dispatch ({'uvloop' if uv else 'asyncio'})",
+                res[1][0],
+                "msgs/s",
+                "GLOBAL_POSITION_INT datagrams from another process over loopback UDP",
+                # PX4's onboard streams are ~395 msgs/s per vehicle (reference section 9)
+                target=(">=", 100 * 395.0),
+            )
     whole, bytewise = parse_rates()
     print("\n2. parsing (CPU only)")
     print(f"  parse_buffer per datagram: {whole:>8.0f} msgs/s")

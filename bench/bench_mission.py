@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from bench import results
 from companion.dialect import mavlink as mavlink2
 from companion.geodesy import DEFAULT_HOME
 from companion.vehicle.mission_item import MissionItem
@@ -126,6 +127,7 @@ def bench_fence() -> tuple[float, float, float]:
 
 
 def main() -> None:
+    rec = results.recorder(__name__)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()} (shared machine: compare ratios)")  # fmt: skip
     print(f"{'what':<48} {'per call':>12} {'ratio':>10}")
@@ -134,6 +136,14 @@ def main() -> None:
         print(f"{f'upload {n} items (server + codec)':<48} {up * 1e3:>9.2f} ms "
               f"{up / codec:>9.2f}x codec")  # fmt: skip
         print(f"{'  per item':<48} {up / n * 1e6:>9.1f} us {'':>10}")
+        rec.record(
+            f"upload_server_{n}",
+            f"mock mission server, {n}-item upload",
+            up * 1e3,
+            "ms",
+            "in-process, MAVLink 2 bytes both ways, no sockets",
+            target=("<", 100.0),
+        )
     for af in ("multicopter", "fixed_wing"):
         ex, dyn = bench_executor_step(af)
         print(f"{f'executor step ({af})':<48} {ex * 1e6:>9.1f} us {ex / dyn:>9.2f}x dyn")
@@ -141,6 +151,14 @@ def main() -> None:
     print(f"{'fence breached() one point (5-gon + circle)':<48} {single * 1e6:>9.2f} us {'':>10}")
     print(f"{'fence breached_many() per point (N=1000)':<48} {many * 1e6:>9.2f} us "
           f"{many / single:>9.2f}x one")  # fmt: skip
+    rec.record(
+        "fence_point",
+        "fence check, one point (5-gon + circle)",
+        single * 1e6,
+        "us",
+        "sitl_mock geofence, per physics step",
+        target=("<", 100.0),
+    )
     print(f"{'fence reason() one point':<48} {reason * 1e6:>9.2f} us {reason / single:>9.2f}x one")
 
 

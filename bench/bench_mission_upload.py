@@ -15,6 +15,7 @@ import statistics
 import time
 from pathlib import Path
 
+from bench import results
 from companion.mission import all_vehicle_items, check_file, load_mission
 from companion.mission.upload import upload_mission
 from sitl_mock.faults import FaultConfig
@@ -47,6 +48,7 @@ async def _upload(loss: float, seed: int, step: float = 0.6) -> tuple[float, boo
 
 
 def main() -> None:
+    rec = results.recorder(__name__)
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}"
@@ -66,6 +68,14 @@ def main() -> None:
     t_clean = statistics.median(c[0] for c in clean)
     n = clean[0][2]
     ok = all(c[1] for c in clean)
+    rec.record(
+        "upload_clean",
+        "verified upload of demo.yaml to 3 vehicles, no loss",
+        t_clean if ok else float("inf"),
+        "s",
+        "real UDP to the mock fleet",
+        target=("<", 2.0),
+    )
     print(
         f"{'upload+verify demo, 3 vehicles, no loss':44} {t_clean * 1e3:8.0f} ms "
         f"{f'{n} items, verified={ok}':>28}"
@@ -75,6 +85,14 @@ def main() -> None:
         label = f"upload+verify demo, 20 % loss, step {step:g} s"
         note = f"x{t_lossy / t_clean:.0f} of clean, verified={ok_lossy}"
         print(f"{label:44} {t_lossy * 1e3:8.0f} ms {note:>28}")
+        rec.record(
+            f"upload_lossy_step_{step:g}",
+            "verified upload of demo.yaml to 3 vehicles, 20 % loss",
+            t_lossy if ok_lossy else float("inf"),
+            "s",
+            f"real UDP to the mock fleet, 20 % loss each way, retry step {step:g} s",
+            target=("<", 30.0),
+        )
 
 
 if __name__ == "__main__":

@@ -4,10 +4,14 @@ The fleet runs as ``sitl-mock`` in its own process (uvloop). This process is the
 one UDP socket per vehicle on its onboard peer port sends 20 Hz offboard position
 setpoints (after arming and switching to OFFBOARD, so every vehicle flies), and counts
 the vehicle's messages per id from the frame headers. A size passes when every onboard
-stream of >= 5 Hz arrives at >= 90 % of its PX4 default rate for every vehicle; CPU is
-the fleet process's user+system time over the window (from /proc), per vehicle.
+stream of >= 5 Hz arrives at >= 90 % of its PX4 default rate for every vehicle AND the
+vehicle's physics ran at >= 95 % of its rate (distinct sample times of its 50 Hz position
+stream) AND the state a message carries is fresh (p99 age on arrival < 2 physics periods).
+A starved mock sends fewer messages, never old samples under new timestamps, so message
+counts alone cannot hide a slow physics loop. CPU is the fleet process's user+system time
+over the window (from /proc), per vehicle.
 
-    python -m bench.bench_mock_fleet            # sweep 50, 100, 150, 200 vehicles
+    python -m bench.bench_mock_fleet            # sweep 50 ... 250 vehicles
     python -m bench.bench_mock_fleet --vehicles 100 --window 8
 """
 
@@ -23,6 +27,7 @@ import sys
 import time
 from dataclasses import dataclass
 
+from bench import results
 from companion.dialect import mavlink as M
 from sitl_mock.streams import DEFAULT_RATES
 from sitl_mock.testing import ports_free
@@ -37,11 +42,15 @@ NAMES = {
     if k.startswith("MAVLINK_MSG_ID_")
 }
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+# above the tests' port ranges (20000-25999) so a bench never collides with a test run
+BASE_PORT = 31000
 
 
 @dataclass
 class Result:
     vehicles: int
+    physics_ratio: float  # slowest vehicle's achieved physics rate / its nominal rate
+    age_p99_ms: float  # p99 age of the state a position message carries on arrival
     worst_ratio: float
     worst_stream: str
     fleet_cpu: float  # fraction of one core
@@ -57,8 +66,14 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def _count_frames(data: bytes, counts: dict[int, int]) -> None:
-    """Count MAVLink 2 frames by message id without decoding payloads."""
+GPI = M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+
+
+def _count_frames(
+    data: bytes, counts: dict[int, int], stamps: list[tuple[float, int]] | None = None
+) -> None:
+    """Count MAVLink 2 frames by message id without decoding payloads; note the
+    (arrival, time_boot_ms) of each GLOBAL_POSITION_INT, the sample's own time."""
     i, n = 0, len(data)
     while i + 12 <= n:
         if data[i] != 0xFD:
@@ -68,6 +83,8 @@ def _count_frames(data: bytes, counts: dict[int, int]) -> None:
         msgid = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
         size = plen + 12 + (13 if data[i + 2] & 1 else 0)
         counts[msgid] = counts.get(msgid, 0) + 1
+        if msgid == GPI and stamps is not None and plen >= 4:
+            stamps.append((time.monotonic(), int.from_bytes(data[i + 10 : i + 14], "little")))
         if msgid == 0 and plen >= 7:
             counts[-1] = data[i + 16]  # last HEARTBEAT base_mode (bit 128: armed)
         i += size
@@ -98,7 +115,8 @@ def run_size(n: int, base: int, warmup: float, window: float, physics_hz: float)
     ]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     mavs = [M.MAVLink(None, srcSystem=255, srcComponent=190) for _ in range(n)]
-    counts = [dict() for _ in range(n)]
+    counts: list[dict[int, int]] = [dict() for _ in range(n)]
+    stamps: list[list[tuple[float, int]]] = [[] for _ in range(n)]
     sent = 0
     try:
         time.sleep(1.0 + n / 200.0)  # let it bind
@@ -138,6 +156,7 @@ def run_size(n: int, base: int, warmup: float, window: float, physics_hz: float)
             if not measuring and now >= window_start:
                 measuring = True
                 counts = [dict() for _ in range(n)]
+                stamps = [[] for _ in range(n)]
                 cpu0 = _cpu_seconds(proc.pid)
                 t0 = now
             timeout = max(0.0, min(next_sp, end) - time.monotonic())
@@ -149,7 +168,7 @@ def run_size(n: int, base: int, warmup: float, window: float, physics_hz: float)
                         data = s.recv(65536)  # type: ignore[union-attr]
                     except BlockingIOError:
                         break
-                    _count_frames(data, counts[idx])
+                    _count_frames(data, counts[idx], stamps[idx] if measuring else None)
         elapsed = time.monotonic() - t0
         cpu = (_cpu_seconds(proc.pid) - (cpu0 or 0.0)) / elapsed
     finally:
@@ -168,15 +187,32 @@ def run_size(n: int, base: int, warmup: float, window: float, physics_hz: float)
             ratio = counts[i].get(msgid, 0) / elapsed / hz
             if ratio < worst:
                 worst, worst_name = ratio, f"{NAMES.get(msgid, msgid)} (vehicle {i + 1})"
+    # physics rate each vehicle achieved: distinct sample times of its 50 Hz position stream
+    # (one per physics tick at 50 Hz physics); freshness: how much older than the freshest
+    # sample a message's state is when it arrives (arrival minus stamp, above its minimum)
+    rates, ages = [], []
+    for st in stamps:
+        if len(st) < 2:
+            rates.append(0.0)
+            continue
+        rates.append(len({ms for _, ms in st}) / elapsed)
+        lag = [arr - ms / 1000.0 for arr, ms in st]
+        floor = min(lag)
+        ages.extend(x - floor for x in lag)
+    expect = min(physics_hz, DEFAULT_RATES[GPI][0])
+    physics_ratio = min(rates) / expect if rates else 0.0
+    age_p99 = float(sorted(ages)[int(0.99 * (len(ages) - 1))] * 1e3) if ages else math.inf
     return Result(
         vehicles=n,
+        physics_ratio=physics_ratio,
+        age_p99_ms=age_p99,
         worst_ratio=worst,
         worst_stream=worst_name,
         fleet_cpu=cpu,
         cpu_per_vehicle_ms=cpu / n * 1000.0,
         setpoints_hz=sent / elapsed / n,
         armed=armed,
-        ok=worst >= 0.9 and armed == n,
+        ok=worst >= 0.9 and armed == n and physics_ratio >= 0.95 and age_p99 < 2000 / physics_hz,
     )
 
 
@@ -234,14 +270,15 @@ def core_cost(n: int, seconds: float = 3.0, physics_hz: float = 50.0) -> float:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--vehicles", type=int, nargs="*", default=[50, 100, 150, 200])
-    ap.add_argument("--base-port", type=int, default=20100)
+    ap.add_argument("--vehicles", type=int, nargs="*", default=[50, 100, 150, 200, 250])
+    ap.add_argument("--base-port", type=int, default=BASE_PORT)
     ap.add_argument("--warmup", type=float, default=3.0)
     ap.add_argument("--window", type=float, default=5.0)
     ap.add_argument("--physics-hz", type=float, default=50.0)
     if argv is None:  # run by `python -m bench`: its argv is not ours
         argv = sys.argv[1:] if __name__ == "__main__" else []
     args = ap.parse_args(argv)
+    rec = results.recorder(__name__)
     print(
         f"mock fleet real-time capacity ({os.cpu_count()} CPUs, shared machine; "
         f"{sys.implementation.name} {sys.version.split()[0]}; physics {args.physics_hz:g} Hz)"
@@ -251,21 +288,36 @@ def main(argv: list[str] | None = None) -> None:
         f"core cost without sockets (100 vehicles flying offboard, 20 Hz setpoints): "
         f"{cost:.2f} CPU ms per vehicle-second -> ~{1000.0 / cost:.0f} vehicles per core"
     )
-    print(f"{'vehicles':>8} {'worst stream ratio':>19} {'fleet CPU (cores)':>18} "
-          f"{'CPU/vehicle ms/s':>17} {'setpoints Hz':>13} {'flying':>7}  verdict  worst stream")  # fmt: skip
+    print(f"{'vehicles':>8} {'physics':>8} {'age p99 ms':>10} {'worst stream':>12} "
+          f"{'fleet CPU':>9} {'CPU/veh ms/s':>12} {'setpts Hz':>9} {'flying':>6}  verdict  worst")  # fmt: skip
+    best, cpu_at_best = 0, 0.0
     for n in args.vehicles:
         if not 1 <= n <= 254:
             print(f"{n:>8}  skipped: MAVLink system ids are 8-bit, one link holds <= 254 vehicles")
             continue
         r = run_size(n, args.base_port, args.warmup, args.window, args.physics_hz)
         print(
-            f"{r.vehicles:>8} {r.worst_ratio:>19.3f} {r.fleet_cpu:>18.2f} "
-            f"{r.cpu_per_vehicle_ms:>17.2f} {r.setpoints_hz:>13.1f} {r.armed:>7}  "
-            f"{'OK  ' if r.ok else 'FAIL'}     {r.worst_stream}",
+            f"{r.vehicles:>8} {r.physics_ratio:>8.3f} {r.age_p99_ms:>10.1f} {r.worst_ratio:>12.3f} "
+            f"{r.fleet_cpu:>9.2f} {r.cpu_per_vehicle_ms:>12.2f} {r.setpoints_hz:>9.1f} "
+            f"{r.armed:>6}  {'OK  ' if r.ok else 'FAIL'}     {r.worst_stream}",
             flush=True,
         )
         if not r.ok:
             break
+        best = n
+        cpu_at_best = r.fleet_cpu
+    rec.record(
+        "capacity",
+        "mock vehicles kept in real time by one process",
+        best,
+        "vehicles",
+        f"onboard default streams, 20 Hz setpoints each, every vehicle flying; real time = "
+        f"each vehicle's physics at >= 95 % of {args.physics_hz:g} Hz, p99 sample age < 2 "
+        f"physics periods, every stream >= 90 % of its rate"
+        + (f"; fleet process at {cpu_at_best:.2f} cores" if best else ""),
+        target=(">=", 250.0),
+        readme=True,
+    )
 
 
 if __name__ == "__main__":

@@ -2,8 +2,8 @@
 
 The drone-show APF (``show_apf``) at 20 Hz control flies a grid of show drones 2.5 m apart
 behind a slowly moving virtual leader; the same fleets under a zero-command law give the
-simulator's own overhead. Targets (issue 5): >= 100x real time for 10 vehicles, >= 1x for
-1000. The machine is shared (2 cores, other jobs running): read the ratios, not the decimals.
+simulator's own overhead. Targets: >= 100x real time for 10 vehicles, >= 1x for 1000, on the
+whole run a user waits for (mission set-up, loop and metrics); the loop alone is shown beside. The machine is shared (2 cores, other jobs running): read the ratios, not the decimals.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import os
 import platform
 import time
 
+from bench import results
 from companion.guidance import LAW_REGISTRY
 from companion.mission.schema import Mission, Vehicle
 from companion.sim import simulate
@@ -51,6 +52,7 @@ def _veh(vid: int, north: float, east: float) -> dict:
 
 
 def main() -> None:
+    rec = results.recorder(__name__)
     register()
     null = register_null()
     law = "show_apf"
@@ -88,6 +90,24 @@ def main() -> None:
             key=lambda r: r.realtime_factor,
         )
         target = {10: 100.0, 1000: 1.0}.get(n)
+        whole = sim_s / total  # mission set-up, loop and metrics: what a user waits for
+        rec.record(
+            f"sim_{n}",
+            f"simulator, {n} vehicles, simulated s per wall s of the whole run",
+            whole,
+            "x",
+            f"show_apf at 20 Hz, {sim_s:g} s simulated, set-up + loop + metrics included"
+            + (f", best of {repeats}" if repeats > 1 else ""),
+            target=None if target is None else (">=", target),
+            readme=n in (10, 1000),
+        )
+        rec.record(
+            f"sim_loop_{n}",
+            f"simulator loop only, {n} vehicles",
+            res.realtime_factor,
+            "x",
+            "the lockstep loop alone, without set-up and metrics",
+        )
         ok = ""
         if target is not None:
             wall_ok = "ok" if res.realtime_factor >= target else "MISS"

@@ -243,6 +243,8 @@ class MockFleet:
         vehicles = []
         for i in range(c.vehicles):
             vehicles.append(MockVehicle(self._vehicle_config(i, file_params), now))
+            for lk in vehicles[-1].links.values():  # sub-tick samples only within one tick
+                lk.streams.physics_period = 1.0 / c.physics_hz
         self.vehicles = vehicles
         base_seed = c.seed if c.seed is not None else random.randrange(1 << 30)
         self.faults = [

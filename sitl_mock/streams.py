@@ -8,6 +8,7 @@ is what was measured on real SITL). SET_MESSAGE_INTERVAL changes one link's rate
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from companion.dialect import mavlink as mavlink2
@@ -71,10 +72,17 @@ class Stream:
 
 
 class StreamScheduler:
-    """Which streams are due on one link; rates are ceilings kept without drift."""
+    """Which streams are due on one link; rates are ceilings kept without drift.
 
-    MAX_BURST = 4  # a late tick catches up at least this many messages of one stream
-    MAX_BACKLOG_S = 0.25  # ... or up to this much backlog of a fast stream
+    A stream faster than the physics tick (ATTITUDE at 100 Hz on 50 Hz physics) sends up to
+    ``ceil(physics_period / interval)`` messages per tick, each stamped at its slot in that
+    tick. A tick that comes later than that (the process was starved) never catches up with a
+    burst of copies of the current state under earlier timestamps: it sends one message, the
+    current sample at the current time, and counts the messages it could not send in
+    ``late``, as a loaded PX4 sends fewer messages rather than old ones.
+    """
+
+    physics_period = 0.02  # s; the fleet sets its own (FleetConfig.physics_hz)
 
     def __init__(self, kind: str, now: float, sitl_gcs: bool = True) -> None:
         self.kind = kind
@@ -85,6 +93,7 @@ class StreamScheduler:
             if hz > 0:
                 self.streams[msgid] = Stream(msgid, 1.0 / hz, now)
         self._active: list[Stream] = list(self.streams.values())
+        self.late = 0  # messages not sent because a tick came late
 
     def _refresh(self) -> None:
         self._active = [s for s in self.streams.values() if s.interval > 0]
@@ -118,13 +127,14 @@ class StreamScheduler:
         """(msgid, count) for each stream due at ``now``; advances its schedule."""
         out: list[tuple[int, int]] = []
         for s in self._active:
-            if now < s.next_due:
+            if now + 1e-9 < s.next_due:  # float round-off must not skip a slot
                 continue
             interval = s.interval
             # the epsilon keeps float round-off (0.06 - 0.05 < 0.01) from losing a message
             n = int((now - s.next_due) / interval + 1e-6) + 1
-            if n > max(self.MAX_BURST, int(self.MAX_BACKLOG_S / interval)):
-                n = 1  # far behind (the process was starved): resynchronise, do not flood
+            if n > max(1, math.ceil(self.physics_period / interval - 1e-6)):
+                self.late += n - 1  # late tick: one fresh sample, the rest are counted lost
+                n = 1
                 s.next_due = now + interval
             else:
                 s.next_due += n * interval
