@@ -91,6 +91,7 @@ class FlyReport:
     metrics: dict[str, Any]
     times: np.ndarray
     positions: np.ndarray
+    setpoint_times: dict[int, list[float]] = field(default_factory=dict)  # per vehicle, clock s
 
     def summary(self) -> dict[str, Any]:
         out = {k: v for k, v in self.metrics.items() if not isinstance(v, np.ndarray)}
@@ -262,7 +263,9 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             await link.close()
         if fleet is not None:
             await fleet.stop()
-    return _report(mission, list(results), rec, ids)
+    report = _report(mission, list(results), rec, ids)
+    report.setpoint_times = {a.vid: list(a.setpoint_times) for a in agents}
+    return report
 
 
 def _report(
