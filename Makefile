@@ -29,7 +29,7 @@ test: lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider
 
 bench: $(STAMP)
-	$(BIN)/python -m bench
+	$(BIN)/python -m bench; rc=$$?; $(BIN)/python -m bench.readme; exit $$rc
 
 reproduce: $(STAMP)
 	$(BIN)/python -m companion.sim.reproduce

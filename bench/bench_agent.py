@@ -378,7 +378,7 @@ async def _main() -> None:
                 "%",
                 setup,
                 target=("<=", 1.0),
-                readme=True,
+                readme=nb == 100,  # README: the harder case; docs/benchmarks.md has both
             )
     print("\n2. telemetry -> setpoint latency on loopback UDP (peer in another process)")
     r = await latency()

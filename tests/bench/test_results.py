@@ -10,10 +10,11 @@ from bench import __main__ as runner
 from bench import readme, results
 
 
-def test_readme_table_is_generated_from_the_committed_results():
-    text = readme.README.read_text()
-    assert readme.updated(text, readme.render(results.load())) == text, (
-        "README.md's bench table is stale: run python -m bench.readme"
+@pytest.mark.parametrize(("path", "everything"), [(readme.README, False), (readme.DOC, True)])
+def test_bench_tables_are_generated_from_the_committed_results(path, everything):
+    text = path.read_text()
+    assert readme.updated(text, readme.render(results.load(), everything)) == text, (
+        f"{path.name}'s bench table is stale: run python -m bench.readme"
     )
 
 
