@@ -45,6 +45,7 @@ from companion.safety.limits import SetpointLimits
 from companion.vehicle import mission_transfer
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.modes import FlightMode
+from companion.vehicle.streams import request_streams
 from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
@@ -87,6 +88,7 @@ class AgentConfig:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     phase_offset_s: float = 0.0  # shift of the tick grid (spreads agents sharing a process)
+    streams: str = "lean"  # companion.vehicle.streams profile: lean | px4
 
 
 @dataclass
@@ -139,6 +141,7 @@ class Agent:
         self.fs = config.failsafe
         self.start_gate = start_gate
         self.phase = Phase.CONNECT
+        self.stream_refusals: list[str] = []  # streams PX4 kept at its default rate
         self.leader_id = mission.leader_id()
         self.role = ROLE_LEADER if self.leader_id == self.vid else ROLE_FOLLOWER
         self.priority = float(self.mv.priority)
@@ -232,6 +235,7 @@ class Agent:
         await self._interruptible(v.wait_ready(self.config.ready_timeout_s))
         if self._stop_reason:
             return await self._stopped_early()
+        self.stream_refusals = await request_streams(v, self.config.streams, self.vid)
         if self.config.upload:
             self._enter(Phase.UPLOAD)
             await self._interruptible(self._upload())

@@ -82,6 +82,7 @@ class FlyOptions:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
+    streams: str = "lean"  # telemetry streams asked of PX4 (companion.vehicle.streams)
 
 
 @dataclass
@@ -228,6 +229,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 duration_s=o.duration_s,
                 law=o.law,
                 law_params=o.law_params,
+                streams=o.streams,
                 phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
             )
             agents.append(

@@ -56,6 +56,16 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
                    help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
 
 
+def add_stream_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--streams",
+        choices=("lean", "px4"),
+        default="lean",
+        help="telemetry asked of PX4: lean (default) stops the onboard streams the agent never "
+        "reads; px4 keeps PX4's defaults (another program shares the link)",
+    )
+
+
 def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
     stale = a.neighbour_stale if a.neighbour_stale is not None else mission.safety.neighbour_timeout
     keep = max(a.neighbour_keep, stale)

@@ -1,0 +1,69 @@
+"""The telemetry an agent reads, and asking PX4 to send just that.
+
+PX4's onboard MAVLink instance streams about 395 messages/s per vehicle by default
+(px4-mavlink-behaviour.md; sitl_mock/streams.py has the table): ATTITUDE at 100 Hz,
+HIGHRES_IMU, ATTITUDE_QUATERNION, ODOMETRY and more that no part of the agent reads. pymavlink
+decodes every one in Python before it can be dropped, which made an agent cost more CPU than a
+bare MAVSDK offboard loop (bench/bench_vs_mavsdk.py). The ``lean`` profile stops the streams
+the agent never reads and keeps the ones it does at PX4's rates; ``px4`` leaves PX4's defaults
+(another program shares the onboard link and needs them).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Protocol
+
+from companion.dialect import mavlink
+from companion.vehicle.errors import VehicleError
+
+log = logging.getLogger(__name__)
+
+M = mavlink
+PROFILES = ("lean", "px4")
+
+# message id -> Hz the agent asks for (0 stops the stream). The agent's position comes from
+# GLOBAL_POSITION_INT and its velocity from LOCAL_POSITION_NED, both left at PX4's onboard
+# rates (50 / 30 Hz, well above a 20 Hz control loop); ATTITUDE is only logged.
+LEAN_RATES: dict[int, float] = {
+    M.MAVLINK_MSG_ID_ATTITUDE: 5.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.0,
+    M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
+    M.MAVLINK_MSG_ID_HIGHRES_IMU: 0.0,
+    M.MAVLINK_MSG_ID_ALTITUDE: 0.0,
+    M.MAVLINK_MSG_ID_VFR_HUD: 0.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.0,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 0.0,
+    M.MAVLINK_MSG_ID_TIMESYNC: 0.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 0.0,
+    M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 0.0,
+    M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: 0.0,
+}
+
+
+class RateSetter(Protocol):
+    async def set_message_rate(self, msg_id: int | str, rate_hz: float) -> None: ...
+
+
+async def request_streams(vehicle: RateSetter, profile: str, sysid: int) -> list[str]:
+    """Apply ``profile``; returns the streams PX4 refused (the flight goes on with its
+    defaults for those: more CPU, nothing unsafe). Unknown profiles are a ValueError."""
+    if profile not in PROFILES:
+        raise ValueError(f"telemetry streams: unknown profile {profile!r}; known: {PROFILES}")
+    if profile == "px4":
+        return []
+    refused: list[str] = []
+    for msg_id, hz in LEAN_RATES.items():
+        name = M.mavlink_map[msg_id].msgname
+        try:
+            await vehicle.set_message_rate(msg_id, hz)
+        except VehicleError as exc:  # denied or unanswered: named and logged
+            refused.append(f"{name}: {exc}")
+    if refused:
+        log.warning(
+            "vehicle %d: PX4 kept its default rate for %d stream(s): %s",
+            sysid,
+            len(refused),
+            "; ".join(refused),
+        )
+    return refused

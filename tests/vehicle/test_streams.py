@@ -1,0 +1,71 @@
+"""The ``lean`` telemetry profile against the PX4-like mock (lockstep): the streams the agent
+never reads stop, the ones it reads keep PX4's onboard rates; refusals are named."""
+
+from __future__ import annotations
+
+import asyncio
+from collections import Counter
+
+import pytest
+
+from companion.dialect import mavlink as M
+from companion.vehicle import CommandDenied
+from companion.vehicle.streams import LEAN_RATES, request_streams
+
+from .test_vehicle_on_mock import mock  # noqa: F401  (the lockstep mock fixture)
+
+USED = (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED)
+
+
+async def _count(v, clock, seconds: float) -> Counter[int]:
+    seen: Counter[int] = Counter()
+    remove = v.on_message(lambda m: seen.update([m.get_msgId()]))
+    t_end = clock.now() + seconds
+    while clock.now() < t_end:
+        await asyncio.sleep(0)
+    remove()
+    return seen
+
+
+async def test_lean_stops_what_the_agent_never_reads(mock) -> None:  # noqa: F811
+    sim, v, clock = mock
+    await v.wait_ready(timeout=10.0)
+    before = await _count(v, clock, 2.0)
+    stopped = [k for k, hz in LEAN_RATES.items() if hz == 0.0]
+    present = [k for k in stopped if before[k] > 0]  # PX4 sends some only with a target
+    assert len(present) >= len(stopped) - 2, {
+        M.mavlink_map[k].msgname: c for k, c in before.items()
+    }
+    assert await request_streams(v, "lean", 1) == []
+    after = await _count(v, clock, 2.0)
+    assert all(after[k] == 0 for k in stopped)
+    for k in USED:  # position and velocity keep their rates
+        assert after[k] >= 0.9 * before[k] > 0
+    assert sum(after.values()) < 0.5 * sum(before.values())
+
+
+async def test_px4_profile_changes_nothing(mock) -> None:  # noqa: F811
+    sim, v, clock = mock
+    await v.wait_ready(timeout=10.0)
+    before = await _count(v, clock, 1.0)
+    assert await request_streams(v, "px4", 1) == []
+    after = await _count(v, clock, 1.0)
+    steady = [k for k, c in before.items() if c >= 5]  # >= 5 Hz: counts are stable in 1 s
+    assert len(steady) >= 8
+    assert all(after[k] >= 0.8 * before[k] for k in steady)
+
+
+class _Refusing:
+    async def set_message_rate(self, msg_id: int | str, rate_hz: float) -> None:
+        if msg_id == M.MAVLINK_MSG_ID_HIGHRES_IMU:
+            raise CommandDenied(M.MAV_CMD_SET_MESSAGE_INTERVAL, 3, M.MAV_RESULT_DENIED)
+
+
+async def test_refusals_are_named_and_the_rest_applied() -> None:
+    refused = await request_streams(_Refusing(), "lean", 3)
+    assert len(refused) == 1 and refused[0].startswith("HIGHRES_IMU")
+
+
+async def test_unknown_profile_is_refused() -> None:
+    with pytest.raises(ValueError, match="unknown profile 'fast'"):
+        await request_streams(_Refusing(), "fast", 1)
