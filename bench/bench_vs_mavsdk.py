@@ -134,7 +134,7 @@ def run_mavsdk(n: int = 3) -> float:
         _stop(client, mock)
 
 
-def run_companion(n: int = 3) -> float:
+def run_companion(n: int = 3, streams: str = "lean") -> float:
     ports = _ports(n)
     mock = _start_mock(n, ports, 180.0)
     client = subprocess.Popen(
@@ -149,6 +149,8 @@ def run_companion(n: int = 3) -> float:
             str(ports["peer"]),
             "--swarm-base",
             str(ports["swarm"]),
+            "--streams",
+            streams,
         ],  # fmt: skip
         cwd=ROOT,
         stdout=subprocess.DEVNULL,
@@ -219,6 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  MAVSDK bare offboard loop: {mav * 100:.2f} % of a core per vehicle")
     comp = run_companion(n)
     print(f"  companion fly (law, swarm bus, recorder): {comp * 100:.2f} % of a core per vehicle")
+    full = run_companion(n, streams="px4")
+    print(f"  companion fly --streams px4 (PX4's onboard defaults): {full * 100:.2f} %")
     rec.record(
         "mavsdk_cpu_per_vehicle",
         "MAVSDK 4.1 bare offboard loop, CPU per vehicle",
@@ -231,7 +235,14 @@ def main(argv: list[str] | None = None) -> None:
         "companion fly, CPU per vehicle",
         comp * 100,
         "% of a core",
-        "demo.yaml on 3 mock vehicles, law + swarm bus + recorder",
+        "demo.yaml on 3 mock vehicles, law + swarm bus + recorder, --streams lean (default)",
+    )
+    rec.record(
+        "companion_cpu_px4_streams",
+        "companion fly --streams px4, CPU per vehicle",
+        full * 100,
+        "% of a core",
+        "as above with PX4's default onboard streams (~395 messages/s per vehicle) decoded",
     )
     rec.record(
         "companion_vs_mavsdk",
