@@ -6,8 +6,10 @@ neighbours within one unit of radius, scaled for each law by its own interaction
 here instead of Table 2's 0.05 m, so their repulsion sums see ~10 neighbours too). Anchors on
 the same points at 3 m: a naive O(N^2) pairwise repulsion (row blocks, numpy), the shared
 cKDTree neighbour field, and one ORCA step of RVO2-3D (PyPI jt-pyrvo23d, ``rvo23d``).
-Then the per-agent cost of one agent's own row with 10 and 100 neighbours (the agent's
-case: ``compute(state, who=[row])``) against the 20 ms period of 50 Hz.
+Then the per-agent cost of one wingman's own row (the agent's case: ``compute(state,
+who=[1])``; row 0 is the leader) with 10 and 100 neighbours inside its conflict radius, all
+converging on it (a live conflict: the law's avoidance acts), against the 20 ms period of
+50 Hz; best of several medians, since the machine is shared.
 
 The machine is shared (2 cores, other jobs): compare ratios, not the absolute milliseconds.
 ``python -m bench guidance``; ``BENCH_QUICK=1`` stops at N = 1000.
@@ -211,29 +213,68 @@ def orca_step(pos: np.ndarray, radius: float) -> tuple[float, float]:
 
 
 AGENT_PERIOD = 0.02  # s: the control period the per-agent cost is quoted against
+AGENT_ROW = 1  # a wingman (row 0 is the leader): the row an agent of the formation computes
 
 
-def per_agent_us(name: str, k_neigh: int) -> float | None:
-    """One agent computing its own row with ``k_neigh`` neighbours in range (median us), at
-    a 20 ms control period (the double-integrator laws then run two 10 ms sub-steps)."""
-    law = make_law(name, LAW_PARAMS.get(name))
-    scale = law_radius(name, law)
-    rng = np.random.default_rng(5)
-    # k_neigh others inside the radius around the agent, spread so none is closer than 0.35 r
+def conflict_radius(name: str, law) -> float:
+    """Distance inside which a neighbour is a live conflict for the law (bench-side guess,
+    replaced by the law's typed ``conflict_radius`` property)."""
+    p = law.params
+    if name == "vgr":
+        return float(p.protect_radius)
+    for key in ("d_max", "r_max", "conflict_radius", "d_safe"):
+        if hasattr(p, key):
+            return float(getattr(p, key))
+    return RADIUS
+
+
+def agent_state(name: str, law, k_neigh: int, seed: int = 5) -> FormationState:
+    """The agent's case: a wingman (``AGENT_ROW``) with ``k_neigh`` others inside the law's
+    conflict radius around it (none closer than 0.35 r), all converging on it, so its
+    avoidance is live; the leader (row 0) is one of them."""
+    r_c = conflict_radius(name, law)
+    rng = np.random.default_rng(seed)
     u = rng.normal(size=(k_neigh, 3))
+    u[:, 2] *= 0.2  # mostly level: fixed-wing and multicopter laws alike
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    r = scale * rng.uniform(0.35, 0.95, (k_neigh, 1))
-    pos = np.vstack([np.zeros((1, 3)), u * r])
-    state = law_state(name, pos, scale, AGENT_PERIOD)  # iapf/apf sub-step to max_dt inside
-    who = np.array([0])
-    law.compute(state, who)
+    r = r_c * rng.uniform(0.35, 0.95, (k_neigh, 1))
+    others = u * r
+    pos = np.vstack([others[:1], np.zeros((1, 3)), others[1:]])  # row 1: the agent at 0
+    state = law_state(name, pos, r_c, AGENT_PERIOD)  # iapf/apf sub-step to max_dt inside
+    speed = float(getattr(law.params, "v_min", 1.0))
+    # everyone flies toward the agent's point ahead, the agent north: closing, in conflict
+    ahead = state.pos[AGENT_ROW] + np.array([0.5 * r_c, 0.0, 0.0])
+    d = ahead - state.pos
+    state.vel = speed * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    state.vel[AGENT_ROW] = [speed, 0.0, 0.0]
+    state.ref_vel = state.vel[0].copy()
+    state.airframe = "fixed_wing" if hasattr(law.params, "v_min") else "multicopter"
+    return state
 
-    def tick(k: int) -> None:
-        state.t = k * state.dt
-        law.compute(state, who)
 
-    med, _ = time_calls(tick, 300, 3.0)
-    return med * 1e6
+def per_agent_us(name: str, k_neigh: int, reps: int = 3) -> tuple[float, bool]:
+    """One wingman computing its own row in a live conflict with ``k_neigh`` neighbours:
+    (best of ``reps`` medians in us, whether avoidance changes its command: the conflict is
+    live), at a 20 ms
+    control period (the double-integrator laws then run two 10 ms sub-steps)."""
+    best = math.inf
+    avoiding = False
+    for _ in range(reps):
+        law = make_law(name, LAW_PARAMS.get(name))
+        state = agent_state(name, law, k_neigh)
+        who = np.array([AGENT_ROW])
+        out = law.compute(state, who)
+        calm = make_law(name, {**LAW_PARAMS.get(name, {}), "avoidance": False})
+        ref = calm.compute(agent_state(name, calm, k_neigh), who)
+        avoiding = not np.allclose(out.velocity, ref.velocity, rtol=1e-6, atol=1e-9)
+
+        def tick(k: int, law=law, state=state, who=who) -> None:
+            state.t = k * state.dt
+            law.compute(state, who)
+
+        med, _ = time_calls(tick, 300, 2.0)
+        best = min(best, med)
+    return best * 1e6, avoiding
 
 
 def main() -> None:
@@ -334,15 +375,16 @@ def main() -> None:
         "\nper agent (own row only, state.dt = 20 ms), us per tick; % of a 20 ms period "
         f"(calibration: one pairs_within call on 11 points takes {floor * 1e6:.0f} us here)"
     )
-    print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}")
+    print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}  avoiding")
     for name in sorted(LAW_REGISTRY):
         try:
-            a = per_agent_us(name, 10)
-            b = per_agent_us(name, 100)
+            a, av_a = per_agent_us(name, 10)
+            b, av_b = per_agent_us(name, 100)
         except Exception as exc:
             print(f"{name:22}  error: {type(exc).__name__}: {exc}"[:120])
             continue
-        print(f"{name:22}{a:9.0f} ({a / 200:5.2f}%){b:9.0f} ({b / 200:5.2f}%)")
+        flags = f"{'yes' if av_a else 'NO'}/{'yes' if av_b else 'NO'}"
+        print(f"{name:22}{a:9.0f} ({a / 200:5.2f}%){b:9.0f} ({b / 200:5.2f}%)  {flags}")
 
 
 if __name__ == "__main__":
