@@ -157,38 +157,6 @@ class PathTracker:
         t = np.minimum(np.maximum((s - self.cum[k, seg]) / self.seglen[k, seg], 0.0), 1.0)
         return self.pts[k, seg] + t[:, None] * self.ab[k, seg]
 
-    def project_one(self, k: int, pos: np.ndarray) -> tuple[float, float]:
-        """``project`` for one track: its window is a contiguous slice (views, no gathers).
-
-        The clipped window of ``project`` only repeats the last segment, and argmin takes the
-        first of equal values, so both pick the same segment and give the same numbers.
-        """
-        lo = int(self.seg[k])
-        hi = min(lo + WINDOW, int(self.nseg[k]))
-        a = self.pts[k, lo:hi]
-        ab = self.ab[k, lo:hi]
-        ap = pos - a
-        t = np.minimum(np.maximum((ap * ab).sum(-1) / self.len2[k, lo:hi], 0.0), 1.0)
-        off = ap - t[:, None] * ab
-        d2 = (off * off).sum(-1)
-        j = int(np.argmin(d2))
-        seg = lo + j
-        s = float(self.cum[k, seg] + t[j] * self.seglen[k, seg])
-        self.seg[k] = seg
-        self.s[k] = progress = max(float(self.s[k]), s)
-        return progress, math.sqrt(float(d2[j]))
-
-    def point_at_one(self, k: int, s: float) -> np.ndarray:
-        """``point_at`` for one track."""
-        lo = int(self.seg[k])
-        hi = min(lo + WINDOW, int(self.nseg[k]))
-        s = min(s, float(self.total[k]))
-        # cum is non-decreasing: the count of knots passed picks the segment (as in point_at)
-        j = max(int(np.count_nonzero(self.cum[k, lo:hi] <= s)) - 1, 0)
-        seg = lo + j
-        t = min(max((s - float(self.cum[k, seg])) / float(self.seglen[k, seg]), 0.0), 1.0)
-        return self.pts[k, seg] + t * self.ab[k, seg]
-
 
 class HierarchicalVoronoiPlanner(GuidanceLaw):
     """Plans the cooperative routes once, then follows them at the assigned speeds."""
@@ -197,7 +165,6 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
     title: ClassVar[str] = "Hierarchical Voronoi + K-shortest cooperative planner"
     paper: ClassVar[str] = "hierarchical-voronoi-kshortest.txt"
     Params: ClassVar[type[LawParams]] = HVKParams
-    one_row_path: bool = True  # float fast path for a single row (tests compare it: False)
 
     def reset(self) -> None:
         self.plan_result: CooperativePlan | None = None
@@ -250,14 +217,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
         r = rows(state, who)
         tr = self.tracker
         assert tr is not None
-        k_one = tr.index.get(int(state.ids[r[0]])) if len(r) == 1 and self.one_row_path else None
-        if k_one is not None:  # an agent's own row: scalar arithmetic, same numbers
-            cmd, done, cross_m = self._follow_one(state, int(r[0]), k_one, p)
-            out = cmd[None, :]
-            arrived = np.array([done])
-            cross = np.array([cross_m])
-        else:
-            out, arrived, cross = self._follow(state, r, p)
+        out, arrived, cross = self._follow(state, r, p)
         rule = [""] * len(r)
         if p.avoidance and p.traffic_rules and state.n > 1:
             res = resolve_conflicts(
@@ -321,27 +281,6 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
             out[sel] = cmd
             arrived[sel] = done
         return out, arrived, cross
-
-    def _follow_one(
-        self, state: FormationState, row: int, k: int, p: HVKParams
-    ) -> tuple[np.ndarray, bool, float]:
-        """``_follow`` for one planned row (track ``k``) in floats: the per-agent hot path."""
-        tr = self.tracker
-        plan_ = self.plan_result
-        assert tr is not None and plan_ is not None
-        pos = np.asarray(state.pos[row], dtype=float)
-        s_now, cross = tr.project_one(k, pos)
-        remaining = float(tr.total[k]) - s_now
-        speed = float(tr.speed[k])
-        if p.time_keeping:
-            t_left = plan_.arrival_time - (state.t - plan_.t0)
-            speed = remaining / t_left if t_left > 1e-3 else p.v_max
-        speed = min(max(speed, p.v_min), p.v_max)
-        if remaining <= speed * state.dt or remaining < 1.0:
-            return self._orbit(pos, tr.pts[k, -1], p), True, cross
-        d = tr.point_at_one(k, s_now + max(speed * p.lookahead_time, 1.0)) - pos
-        nrm = math.sqrt(float((d * d).sum()))
-        return (d * (speed / max(nrm, 1e-9)) if nrm > 1e-9 else np.zeros(3)), False, cross
 
     def _lookup(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Output rows the plan knows and their track indices (cached per id list)."""

@@ -16,7 +16,6 @@ Output is a velocity correction per vehicle plus a label saying which rule acted
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,16 +68,6 @@ def resolve_conflicts(
     dv = np.zeros((n, 3))
     cap = np.full(n, np.inf)
     rule = [""] * n
-    if n > 1 and who is not None and len(who) == 1:
-        w = int(who[0])
-        d = pos - pos[w]
-        reach = _reach(vel, settings)
-        near = (d * d).sum(1) < reach * reach
-        near[w] = False
-        js = np.flatnonzero(near)
-        one_row = _resolve_one_row if len(js) <= SCALAR_MAX else _resolve_one_row_arrays
-        dv[w], cap[w], rule[w] = one_row(pos, vel, ids, priority, settings, threats, w, js)
-        return Resolution(dv, cap, rule)
     c = _conflicts(pos, vel, ids, priority, settings, threats, who) if n > 1 else None
     if c is None:
         return Resolution(dv, cap, rule)
@@ -95,170 +84,6 @@ def resolve_conflicts(
 def _reach(vel: np.ndarray, s: RuleSettings) -> float:
     """Pairs farther apart than this cannot come within ``radius`` inside the horizon."""
     return s.radius + s.horizon * 2.0 * float(np.sqrt((vel * vel).sum(1).max()))
-
-
-def _resolve_one_row(
-    pos: np.ndarray,
-    vel: np.ndarray,
-    ids: np.ndarray,
-    priority: np.ndarray,
-    s: RuleSettings,
-    threats: Threats | None,
-    w: int,
-    js: np.ndarray,
-) -> tuple[tuple[float, float, float], float, str]:
-    """Row ``w``'s correction, cap and label from its pairs with rows ``js``, in Python floats.
-
-    An agent needs only its own row, and with ~10 neighbours a loop over floats costs a
-    fraction of the array set-up; the same arithmetic in the same order as ``_conflicts`` and
-    the event builders (tests/guidance/test_hvk_fast_path.py holds them to the first loop).
-    """
-    dx = dy = dz = 0.0
-    cap = math.inf
-    labels: list[int] = []
-    if len(js) == 0:
-        return (dx, dy, dz), cap, ""
-    prio = np.asarray(priority, dtype=float)
-    pw, vw = pos[w].tolist(), vel[w].tolist()
-    pr_w, id_w = float(prio[w]), int(ids[w])
-    radius, horizon = s.radius, s.horizon
-    blocked: dict[int, bool] = {}
-
-    def is_blocked(x: int) -> bool:
-        if x not in blocked:
-            blocked[x] = bool(_right_blocked(pos, vel, threats, s, np.array([x]))[x])
-        return blocked[x]
-
-    wx, wy, wz = pw
-    ux, uy, uz = vw
-    speed_w = math.sqrt(ux * ux + uy * uy + uz * uz)
-    for j, (px, py, pz), (qx, qy, qz), pr_j, id_j in zip(
-        js.tolist(),
-        pos[js].tolist(),
-        vel[js].tolist(),
-        prio[js].tolist(),
-        np.asarray(ids)[js].tolist(),
-        strict=True,
-    ):
-        # relative position/velocity of j seen from w; the pair (a < b) has them negated when
-        # j is a, exactly (IEEE negation), and every quantity below is even in that sign
-        rx, ry, rz = px - wx, py - wy, pz - wz
-        vx, vy, vz = qx - ux, qy - uy, qz - uz
-        vv = vx * vx + vy * vy + vz * vz
-        if vv < 1e-12:
-            vv = 1e-12
-        t = -(rx * vx + ry * vy + rz * vz) / vv
-        t = 0.0 if t < 0.0 else (horizon if t > horizon else t)
-        mx, my, mz = rx + vx * t, ry + vy * t, rz + vz * t
-        miss = math.sqrt(mx * mx + my * my + mz * mz)
-        now = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if not (miss < radius or now < radius):
-            continue
-        w_is_a = w < j
-        speed_j = math.sqrt(qx * qx + qy * qy + qz * qz)
-        speeds = speed_w * speed_j  # products commute exactly: the pair's order is moot here
-        dot = ux * qx + uy * qy + uz * qz
-        cos = dot / (speeds if speeds > 1e-12 else 1e-12)
-        w_first = pr_w > pr_j or (pr_w == pr_j and id_w < id_j)  # right of way (ids unique)
-        if cos <= HEAD_ON_COS:
-            if not (is_blocked(w) or is_blocked(j)):
-                urgency = min(max(1.0 - min(miss, now) / radius, 0.0), 1.0)
-                gain = s.right_fraction * (1.0 + 2.0 * urgency)
-                dx += -uy * gain
-                dy += ux * gain
-                labels.append(RIGHT_SIDE)
-            elif w_first:
-                dz -= s.climb_speed
-                labels.append(ABOVE)
-            else:
-                labels.append(HOLD_LEVEL)
-        elif cos >= OVERTAKE_COS:
-            if vx * rx + vy * ry + vz * rz < 0 or now < radius:
-                # the one behind has the other ahead along its own velocity
-                w_behind = (
-                    rx * ux + ry * uy + rz * uz > 0
-                    if w_is_a
-                    else not -(rx * qx + ry * qy + rz * qz) > 0
-                )
-                if w_behind:
-                    dz -= s.climb_speed
-                    labels.append(ABOVE)
-        elif w_first:  # crossing / merging: right of way passes first and above
-            dz -= s.climb_speed
-            labels.append(ABOVE)
-        else:  # ... the other yields
-            cap = s.v_min
-            labels.append(YIELD)
-    return (dx, dy, dz), cap, "+".join(LABELS[k] for k in dict.fromkeys(labels))
-
-
-def _resolve_one_row_arrays(
-    pos: np.ndarray,
-    vel: np.ndarray,
-    ids: np.ndarray,
-    priority: np.ndarray,
-    s: RuleSettings,
-    threats: Threats | None,
-    w: int,
-    js: np.ndarray,
-) -> tuple[tuple[float, float, float], float, str]:
-    """``_resolve_one_row`` over arrays of its pairs (many neighbours)."""
-    rel = pos[js] - pos[w]
-    rv = vel[js] - vel[w]
-    vv = np.maximum((rv * rv).sum(1), 1e-12)
-    t = np.minimum(np.maximum(-(rel * rv).sum(1) / vv, 0.0), s.horizon)
-    miss = _norm(rel + rv * t[:, None])
-    now = _norm(rel)
-    conflict = (miss < s.radius) | (now < s.radius)
-    if not conflict.any():
-        return (0.0, 0.0, 0.0), math.inf, ""
-    js, rel, rv, miss, now = (
-        js[conflict],
-        rel[conflict],
-        rv[conflict],
-        miss[conflict],
-        now[conflict],
-    )
-    vw, vj = vel[w], vel[js]
-    speed_w = math.sqrt(float((vw * vw).sum()))
-    cos = (vj * vw).sum(1) / np.maximum(speed_w * _norm(vj), 1e-12)
-    prio = np.asarray(priority, dtype=float)
-    pr_w, pr_j = prio[w], prio[js]
-    id_j = np.asarray(ids)[js]
-    w_first = (pr_w > pr_j) | ((pr_w == pr_j) & (ids[w] < id_j))
-    head = cos <= HEAD_ON_COS
-    over = ~head & (cos >= OVERTAKE_COS)
-    cross = ~head & ~over
-    right = head
-    if head.any() and threats is not None and len(threats):
-        blocked = _right_blocked(pos, vel, threats, s, np.array([w]), js[head])
-        right = head & ~(blocked[w] | blocked[js])
-    w_behind = np.where(js > w, (rel * vw).sum(1) > 0, (rel * vj).sum(1) >= 0)
-    overtake = over & (((rv * rel).sum(1) < 0) | (now < s.radius)) & w_behind
-    up = head & ~right
-    climbs = (up & w_first) | overtake | (cross & w_first)
-    yields = cross & ~w_first
-    urgency = 1.0 - np.minimum(miss[right], now[right]) / s.radius
-    gain = s.right_fraction * (1.0 + 2.0 * np.minimum(np.maximum(urgency, 0.0), 1.0))
-    # one label per pair, in this precedence (np.select's order, a quarter of its cost)
-    code = np.where(
-        right,
-        RIGHT_SIDE,
-        np.where(climbs, ABOVE, np.where(up, HOLD_LEVEL, np.where(yields, YIELD, -1))),
-    )
-    labels = dict.fromkeys(code[code >= 0].tolist())
-    return (
-        (
-            float((-vw[1] * gain).sum()),
-            float((vw[0] * gain).sum()),
-            -s.climb_speed * int(np.count_nonzero(climbs)),
-        ),
-        s.v_min if yields.any() else math.inf,
-        "+".join(LABELS[k] for k in labels),
-    )
-
-
-SCALAR_MAX = 64  # pairs up to which a Python float loop beats the array set-up (measured ~70)
 
 
 @dataclass

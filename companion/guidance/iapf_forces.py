@@ -1,23 +1,13 @@
 """The force terms of improved-apf-consistency.txt as plain vectorised functions.
 
 Each has the working form (default) and, where it can run at all, the printed form; the
-choices are argued in docs/guidance/iapf.md and paper-errata.md. Vectors are rows (N, 3).
-
-An agent evaluates one row per tick, where numpy's per-call overhead (~0.5 us a ufunc) is most
-of the cost: ``sal``, ``target_force`` and ``balance_force`` then take a scalar path for a
-single 3-vector (``SMALL``). It performs the same float operations in the same order (numpy
-sums three elements as (a + b) + c; powers still go through numpy), so it gives the same
-bits; tests/guidance/test_iapf_fast_path.py checks both paths against each other.
+choices are argued in docs/guidance/iapf.md and paper-errata.md. Vectors are rows (N, 3);
+one row (an agent's own) and the whole fleet go through the same code.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-
-SMALL = 3
-"""Element count up to which the force functions use the scalar path (one 3-vector)."""
 
 
 def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.ndarray:
@@ -29,8 +19,6 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
     powers so it evaluates; it is not restoring and the pieces do not meet.
     """
     x = np.asarray(x, dtype=float)
-    if x.size <= SMALL and form in ("fal", "printed"):
-        return _sal_small(x, p, a, b, form)
     outer = x * x > b
     ax = np.abs(x)
     if form == "fal":
@@ -45,54 +33,9 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
     raise ValueError(f"sal: unknown form {form!r} (use 'fal' or 'printed')")
 
 
-def _sal_small(x: np.ndarray, p: float, a: float, b: float, form: str) -> np.ndarray:
-    """``sal`` on a few elements with Python floats (same operations, order and pow)."""
-    xs = x.ravel().tolist()
-    return np.array(sal_values(xs, [p] * len(xs), a, b, form)).reshape(x.shape)
-
-
-def sal_values(xs: list[float], ps: list[float], a: float, b: float, form: str) -> list[float]:
-    """sal(x_k, p_k, a, b) on Python floats, with a gain per element (sal(E_x) and sal(E_v)
-    in one call): the array form's operations in its order. |x|^a goes through numpy's pow
-    (whatever its rounding), in one call for the elements on the outer piece only."""
-    far = [xi * xi > b for xi in xs]  # then xi != 0: np.sign(xi) is copysign(1, xi)
-    outer = [abs(xi) for xi, f in zip(xs, far, strict=True) if f]
-    powers = iter((np.array(outer) ** a).tolist() if outer else ())  # ``**``: as the array form
-    if form == "fal":
-        lin_gain = b ** ((a - 1.0) / 2.0)
-        return [
-            p * math.copysign(1.0, xi) * next(powers) if f else p * xi * lin_gain
-            for xi, p, f in zip(xs, ps, far, strict=True)
-        ]
-    out = []
-    if form == "printed":
-        inner_div = b ** (1.0 - a)
-        for xi, p, f in zip(xs, ps, far, strict=True):
-            out.append(
-                math.copysign(1.0, xi) * next(powers) / (2.0 * p * xi)
-                if f
-                else xi * p * xi * xi / inner_div
-            )
-    else:
-        raise ValueError(f"sal: unknown form {form!r} (use 'fal' or 'printed')")
-    return out
-
-
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = np.sqrt((v * v).sum(axis=-1))
     return v / np.maximum(d, 1e-12)[..., None], d
-
-
-def _radial_small(v: np.ndarray, magnitude: float, d: float) -> np.ndarray:
-    """``magnitude`` * v/|v| for one 3-vector ``v`` with norm ``d`` (as ``_unit`` scales)."""
-    m = max(d, 1e-12) if d == d else d  # np.maximum propagates NaN, max() would not
-    return np.array([magnitude * (c / m) for c in v.ravel().tolist()]).reshape(v.shape)
-
-
-def _norm_small(v: np.ndarray) -> float:
-    """|v| of one 3-vector, summed as numpy sums three elements: (a*a + b*b) + c*c."""
-    a, b, c = v.ravel().tolist()
-    return math.sqrt(a * a + b * b + c * c)
 
 
 def target_force(
@@ -107,13 +50,6 @@ def target_force(
     if form not in ("printed", "saturated"):
         raise ValueError(f"target_force: unknown form {form!r}")
     diff = np.asarray(x_t, dtype=float) - np.asarray(x, dtype=float)
-    if diff.size == 3:
-        d = _norm_small(diff)
-        if form == "printed":  # np.where: NaN >= d_tmin is False
-            mag = alpha1 * d if d >= d_tmin else d_tmin
-        else:  # np.minimum, which keeps a NaN
-            mag = alpha1 * (d if not d >= d_tmin else d_tmin)
-        return _radial_small(diff, mag, d)
     n, d = _unit(diff)
     if form == "printed":
         mag = np.where(d >= d_tmin, alpha1 * d, d_tmin)
@@ -125,27 +61,21 @@ def target_force(
 def balance_force(x: np.ndarray, x_b: np.ndarray, alpha2: float, d_bmin: float) -> np.ndarray:
     """F_b = alpha2*d*n_bi for d >= d_bmin, else 0 (as printed)."""
     diff = np.asarray(x_b, dtype=float) - np.asarray(x, dtype=float)
-    if diff.size == 3:
-        d = _norm_small(diff)
-        return _radial_small(diff, alpha2 * d if d >= d_bmin else 0.0, d)
     n, d = _unit(diff)
     return np.where(d >= d_bmin, alpha2 * d, 0.0)[..., None] * n
 
 
 def repulsion_magnitude(
-    d: np.ndarray, alpha3: float, d_safe: float, form: str = "inverse", all_inside: bool = False
+    d: np.ndarray, alpha3: float, d_safe: float, form: str = "inverse"
 ) -> np.ndarray:
     """|F_rep| along n_ij (from j toward i) for pair distance d; zero at and beyond d_safe.
 
     ``inverse`` (working): alpha3*(1/d - 1/d_safe)/d^2, the gradient of
     alpha3/2*(1/d - 1/d_safe)^2: zero at d_safe, unbounded as d -> 0.
     ``printed``: alpha3*e^d/(e^d - e^d_safe), negative (attractive) for d < d_safe.
-    ``all_inside``: the caller guarantees d < d_safe everywhere (an array), so the mask that
-    zeroes the rest is skipped (two numpy calls fewer on an agent's per-tick path).
     """
-    if not all_inside:
-        d = np.asarray(d, dtype=float)
-        inside = d < d_safe
+    d = np.asarray(d, dtype=float)
+    inside = d < d_safe
     dd = np.maximum(d, 1e-3)
     if form == "inverse":
         mag = alpha3 * (1.0 / dd - 1.0 / d_safe) / dd**2
@@ -154,7 +84,7 @@ def repulsion_magnitude(
             mag = alpha3 * np.exp(dd) / (np.exp(dd) - np.exp(d_safe))
     else:
         raise ValueError(f"repulsion: unknown form {form!r}")
-    return mag if all_inside else np.where(inside, mag, 0.0)
+    return np.where(inside, mag, 0.0)
 
 
 def obstacle_magnitude(

@@ -28,7 +28,6 @@ from .formation import body_to_world
 from .neighbours import pairs_within
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
 from .vgr_morph import MorphResult, MorphSettings, morph_formation
-from .vgr_one_row import compute_row, wingman_one
 from .vgr_risk import alignment_side, avoidance_side, collision_risk, vertical_side
 from .vgr_route import (
     blend_dk,
@@ -248,10 +247,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
     paper = "virtual-guidance-route.txt"
     Params = VGRParams
 
-    scalar_paths = True
-    """One row (an agent's own) in ``math`` scalars; tests turn it off to compare with the
-    vectorised code on the same row."""
-
     def __init__(self, params: VGRParams | dict | None = None) -> None:
         super().__init__(params)
         # per-parameter constants, once (params are frozen)
@@ -390,9 +385,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         check_finite("vgr", state, np.asarray(state.pos, dtype=float), np.asarray(state.vel))
-        row = self._single_row(state, who)
-        if row is not None:
-            return compute_row(self, state, row)
         p = self.params
         idx = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
@@ -453,19 +445,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
         }
         return GuidanceOutput(velocity=v_cmd, info=info)
 
-    def _single_row(self, state: FormationState, who: np.ndarray | None) -> int | None:
-        """The row when ``who`` asks for exactly one (the agent's case), else None."""
-        if not self.scalar_paths or who is None:
-            return None
-        if type(who) is np.ndarray and who.shape == (1,) and who.dtype.kind in "iu":
-            row = int(who[0])  # the usual np.array([row]): no rows() normalisation
-        else:
-            idx = rows(state, who)
-            if len(idx) != 1:
-                return None
-            row = int(idx[0])
-        return row if 0 <= row < state.n else None
-
     def _slots(self, state: FormationState, morph: MorphResult | None) -> np.ndarray:
         """Every row's desired position now (morphed if an obstacle is ahead); a real
         leader's slot is where it is."""
@@ -501,18 +480,10 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_avoid, d_long = morph.d_avoid[idx], morph.d_long[idx]
         return {"morphed": (d_avoid != 0) | (d_long != 0), "d_avoid": d_avoid, "d_long": d_long}
 
-    # --- one row --------------------------------------------------------------------------
-
     # --- nominal commands -----------------------------------------------------------------
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params
-        if len(rw) == 1 and p.blend == "linear" and self.scalar_paths:
-            row = int(rw[0])
-            v_d[w], u_psi[w], gamma_d[w], dk_out[w] = wingman_one(
-                self, state, row, slots[row].tolist(), float(speed[row]), float(track[row]), omega
-            )
-            return
         psi_l = float(state.ref_yaw)
         pos = np.asarray(state.pos, dtype=float)
         pxy = pos[rw, :2]

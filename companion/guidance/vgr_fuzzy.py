@@ -10,8 +10,6 @@ in a conflict that vehicle is the one that avoids (the paper's rule).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 LEVELS = ("Very Low", "Low", "Medium", "High", "Very High")
@@ -96,66 +94,4 @@ def manoeuvring_potential(
     mid = 0.5 * (v_min + v_max)
     half = max(0.5 * (v_max - v_min), 1e-9)
     margin = _clip01(1.0 - np.abs(np.asarray(airspeed, dtype=float) - mid) / half)
-    return turn * (0.75 + 0.25 * margin)
-
-
-# the rule table's output centre per (health level, MP level), flat (row-major, 25 entries)
-_RULE_OUT = OUTPUT_CENTRES[RULE_TABLE].ravel().tolist()
-_CENTRES = INPUT_CENTRES.tolist()
-
-
-def _nonzero_memberships(x: float) -> list[tuple[int, float]]:
-    """(level, degree) of the (at most two) nonzero ``memberships`` of x, level ascending.
-
-    Only the level of x's slot and its two neighbours can be nonzero (triangles of
-    half-width 0.25 on centres 0.25 apart); the degree is the array form's
-    clip(1 - |x - c| / 0.25, 0, 1), which is never above 1, so only its sign is tested."""
-    x = min(max(x, 0.0), 1.0)
-    k = int((1.0 - x) * 4.0)  # 0..4
-    out = []
-    for q in range(max(k - 1, 0), min(k + 2, 5)):
-        mu = 1.0 - abs(x - _CENTRES[q]) / 0.25
-        if mu > 0.0:
-            out.append((q, mu))
-    return out
-
-
-def fuzzy_priority_one(health: float, potential: float) -> float:
-    """``fuzzy_priority`` of one vehicle in ``math`` scalars, bit for bit the array form
-    (tests/guidance/test_vgr_fuzzy.py), for an agent's one or two live conflicts.
-
-    The array form sums the 5x5 rule strengths with ``ndarray.sum``, numpy's pairwise sum:
-    for 25 contiguous items it accumulates eight partial sums (item k into k % 8, items
-    0..23), adds them as a fixed tree, then item 24. Zeros add exactly, so only the (at most
-    four) nonzero strengths are accumulated, in the same places and order."""
-    if not (math.isfinite(health) and math.isfinite(potential)):
-        raise ValueError("fuzzy_priority: health and manoeuvring potential must be finite")
-    num = [0.0] * 9  # partial sums 0..7, then item 24
-    den = [0.0] * 9
-    mm = _nonzero_memberships(potential)
-    for a, ha in _nonzero_memberships(health):
-        for b, mb in mm:
-            k = 5 * a + b
-            s = ha if ha < mb else mb  # min: AND
-            q = k & 7 if k < 24 else 8
-            den[q] += s
-            num[q] += s * _RULE_OUT[k]
-    return _tree(num) / max(_tree(den), 1e-12)
-
-
-def _tree(r: list[float]) -> float:
-    """The pairwise sum's final combination of its eight partial sums, then item 24."""
-    return ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])) + r[8]
-
-
-def manoeuvring_potential_one(
-    turn_rate: float, avoid_side: float, airspeed: float, v_min: float, v_max: float,
-    turn_rate_max: float,
-) -> float:  # fmt: skip
-    """``manoeuvring_potential`` of one vehicle in scalars (the same operations in order)."""
-    side = 1.0 if avoid_side > 0 else (-1.0 if avoid_side < 0 else avoid_side)  # np.sign
-    turn = min(max(0.5 + 0.5 * turn_rate * side / max(turn_rate_max, 1e-9), 0.0), 1.0)
-    mid = 0.5 * (v_min + v_max)
-    half = max(0.5 * (v_max - v_min), 1e-9)
-    margin = min(max(1.0 - abs(airspeed - mid) / half, 0.0), 1.0)
     return turn * (0.75 + 0.25 * margin)

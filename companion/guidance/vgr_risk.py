@@ -18,13 +18,10 @@ default) it uses min(t_i, t_j) so both vehicles see the same number and agree wh
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-SCALAR_PAIRS = 24  # up to this many pairs conflict_times runs the scalar loop
 U_CAP = 1e9  # risk of an imminent co-located conflict (denominator ~ 0)
 T_MAX = 1e6  # s, times beyond this are "never"
 
@@ -68,12 +65,6 @@ def conflict_times(
     # core ufuncs only (hypot/sqrt instead of linalg.norm, minimum/maximum instead of clip and
     # nan_to_num): with one agent's ~10 pairs numpy's per-call overhead is the whole cost
     p_i, v_i, p_j, v_j = (_rows(a) for a in (p_i, v_i, p_j, v_j))
-    if len(p_i) <= SCALAR_PAIRS and p_i.shape == v_i.shape == p_j.shape == v_j.shape:
-        rows = pair_conflicts(
-            p_i.tolist(), v_i.tolist(), p_j.tolist(), v_j.tolist(),
-            sin_parallel, parallel_miss, protect_radius, miss_radius,
-        )  # fmt: skip
-        return conflict_times_from_pairs(rows)
     r = p_j - p_i
     w = v_j - v_i
     rw = _sum_rows(r * w)
@@ -110,91 +101,6 @@ def conflict_times(
     z_j = p_j[:, 2] + v_j[:, 2] * t_j
     d_z = np.abs(z_i - z_j)
     return ConflictTimes(t_i=t_i, t_j=t_j, d_z=d_z, valid=valid, miss=miss)
-
-
-PairConflict = tuple[float, float, float, bool, float, float, float]
-"""One pair's (t_i, t_j, d_z, valid, miss_x, miss_y, miss_z) from ``pair_conflicts``."""
-
-
-def pair_conflicts(
-    p_i: Iterable[Sequence[float]],
-    v_i: Iterable[Sequence[float]],
-    p_j: Iterable[Sequence[float]],
-    v_j: Iterable[Sequence[float]],
-    sin_parallel: float,
-    parallel_miss: float,
-    protect_radius: float,
-    miss_radius: float,
-    skip_receding: bool = False,
-) -> list[PairConflict | None]:
-    """``conflict_times`` pair by pair in ``math`` scalars, for one agent's few pairs.
-
-    Rows are (x, y, z) triples (``ndarray.tolist()``; ``itertools.repeat`` for one agent
-    against all its neighbours). The same formulas in the same operation order: a Python
-    loop over ~10 pairs is cheaper than the ~60 numpy calls of the vectorised form (each
-    ~1 us of overhead on tiny arrays). ``skip_receding``: a pair that is not closing and not
-    inside the protected zone is never valid (zero risk); it gets None instead of its times,
-    for a caller that needs the risks only (half the work in steady flight).
-    """
-    out = []
-    # not strict: p_i / v_i may be endless repeats of the agent's own row
-    for (pix, piy, piz), (vix, viy, viz), (pjx, pjy, pjz), (vjx, vjy, vjz) in zip(
-        p_i, v_i, p_j, v_j, strict=False
-    ):
-        rx, ry, rz = pjx - pix, pjy - piy, pjz - piz
-        wx, wy, wz = vjx - vix, vjy - viy, vjz - viz
-        rw = rx * wx + ry * wy + rz * wz
-        if skip_receding and not rw < 0.0:
-            if not (protect_radius > 0 and math.sqrt(rx * rx + ry * ry + rz * rz) < protect_radius):
-                out.append(None)
-                continue
-        w2 = wx * wx + wy * wy + wz * wz
-        tau = -rw / w2 if w2 > 1e-12 else 0.0
-        if tau < 0.0:  # np.maximum(tau, 0): NaN stays NaN
-            tau = 0.0
-        mx, my, mz = rx + wx * tau, ry + wy * tau, rz + wz * tau
-        cr = vix * vjy - viy * vjx
-        crossing = abs(cr) > sin_parallel * math.hypot(vix, viy) * math.hypot(vjx, vjy)
-        if crossing:
-            t_i = (rx * vjy - ry * vjx) / cr
-            t_j = (rx * viy - ry * vix) / cr
-        else:
-            t_i = t_j = tau
-        if not -T_MAX <= t_i <= T_MAX:  # NaN and beyond +-T_MAX (as the vectorised form)
-            t_i = -T_MAX if t_i < 0.0 else T_MAX
-        if not -T_MAX <= t_j <= T_MAX:
-            t_j = -T_MAX if t_j < 0.0 else T_MAX
-        valid = (
-            rw < 0.0
-            and t_i >= 0.0
-            and t_j >= 0.0
-            and (crossing or math.hypot(mx, my) <= parallel_miss)
-        )
-        if miss_radius > 0:
-            valid = valid and math.sqrt(mx * mx + my * my + mz * mz) < miss_radius
-        if protect_radius > 0 and not valid:
-            if math.sqrt(rx * rx + ry * ry + rz * rz) < protect_radius:
-                t_i = t_j = 0.0
-                valid = True
-        out.append((t_i, t_j, abs((piz + viz * t_i) - (pjz + vjz * t_j)), valid, mx, my, mz))
-    return out
-
-
-def conflict_times_from_pairs(pairs: list[PairConflict]) -> ConflictTimes:
-    """The ``ConflictTimes`` arrays of ``pair_conflicts`` rows (one array call, then views)."""
-    a = np.array(pairs, dtype=float).reshape(-1, 7)
-    return ConflictTimes(t_i=a[:, 0], t_j=a[:, 1], d_z=a[:, 2], valid=a[:, 3] != 0.0, miss=a[:, 4:])
-
-
-def pair_risk(
-    t_i: float, t_j: float, d_z: float, valid: bool, k_t: float, k_tij: float, k_d: float, own: bool
-) -> float:
-    """``risk_from_times`` for one pair in scalars (0 if not ``valid``); ``own``: printed t_i."""
-    if not valid:
-        return 0.0
-    tf = t_i if own else min(t_i, t_j)
-    den = k_t * (tf * tf) + k_tij * ((t_i - t_j) * (t_i - t_j)) + k_d * (d_z * d_z)
-    return 1.0 / den if den > 1.0 / U_CAP else U_CAP
 
 
 def risk_from_times(
@@ -235,16 +141,6 @@ def collision_risk(
     )
     if risk_time not in ("min", "own"):
         raise ValueError(f"risk_time must be 'min' or 'own', got {risk_time!r}")
-    if len(ct.t_i) <= SCALAR_PAIRS:
-        # few pairs: risk_from_times in scalars (pair_risk, the same formula)
-        own = risk_time == "own"
-        u = [
-            pair_risk(ti, tj, dz, ok, k_t, k_tij, k_d, own)
-            for ti, tj, dz, ok in zip(
-                ct.t_i.tolist(), ct.t_j.tolist(), ct.d_z.tolist(), ct.valid.tolist(), strict=True
-            )
-        ]
-        return np.array(u, dtype=float), ct
     if risk_time == "min":
         t_first = np.minimum(ct.t_i, ct.t_j)
     elif risk_time == "own":
@@ -293,24 +189,3 @@ def alignment_side(
     ) - np.pi
     crossing = (np.abs(d) >= min_angle) & (np.abs(d) <= max_angle)
     return np.where(crossing, np.sign(d), avoidance_side(vs, miss_rel))
-
-
-_ALIGN_MIN = float(np.radians(10.0))  # alignment_side's default angles, as floats
-_ALIGN_MAX = float(np.radians(150.0))
-
-
-def avoidance_side_one(vx: float, vy: float, mx: float, my: float) -> float:
-    """``avoidance_side`` for one vehicle (velocity vx, vy; miss mx, my) in scalars."""
-    return -1.0 if -vy * mx + vx * my > 1e-6 else 1.0
-
-
-def alignment_side_one(
-    track_self: float, track_other: float, vx: float, vy: float, mx: float, my: float
-) -> float:
-    """``alignment_side`` for one vehicle in scalars. The tracks are passed in (the caller's
-    ``np.arctan2`` of every row, the same bits as the array form's): ``math.atan2`` can
-    differ from numpy's SIMD arctan2 in the last bit, enough to flip a knife-edge side."""
-    d = (track_other - track_self + math.pi) % (2 * math.pi) - math.pi
-    if _ALIGN_MIN <= abs(d) <= _ALIGN_MAX:
-        return 1.0 if d > 0 else -1.0
-    return avoidance_side_one(vx, vy, mx, my)
