@@ -1,9 +1,10 @@
 """Cost per control tick of every registered guidance law, against naive and ORCA anchors.
 
 All laws see the same random fleet: N points uniform in a cube whose density gives ~10
-neighbours within one unit of radius, scaled for each law by its own interaction radius
-(show_apf d_max, vvf R_max, vgr risk_range, hvk conflict_radius; iapf/apf get d_safe = 3 m
-here instead of Table 2's 0.05 m, so their repulsion sums see ~10 neighbours too). Anchors on
+neighbours within one unit of radius, scaled for each law by its own interaction range
+(``Params.neighbour_range``: show_apf d_max, vvf R_max, vgr risk_range, hvk the reach of its
+traffic rules; iapf/apf get d_safe = 3 m here instead of Table 2's 0.05 m, so their
+repulsion sums see ~10 neighbours too). Anchors on
 the same points at 3 m: a naive O(N^2) pairwise repulsion (row blocks, numpy), the shared
 cKDTree neighbour field, and one ORCA step of RVO2-3D (PyPI jt-pyrvo23d, ``rvo23d``).
 Then the per-agent cost of one wingman's own row (the agent's case: ``compute(state,
@@ -26,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from companion.guidance import LAW_REGISTRY, FormationState, make_law
+from companion.guidance import LAW_REGISTRY, FormationState, GuidanceLaw, make_law
 from companion.guidance.hvk_plan import CooperativePlan, VehiclePlan
 from companion.guidance.neighbours import pairs_within
 
@@ -54,26 +55,15 @@ def unit_fleet(n: int, seed: int = 0) -> np.ndarray:
     return rng.uniform(-side / 2, side / 2, (n, 3))
 
 
-def law_radius(name: str, law) -> float:
-    p = law.params
-    for key in ("d_max", "r_max", "risk_range", "conflict_radius", "d_safe"):
-        if hasattr(p, key):
-            return float(getattr(p, key))
-    return RADIUS
+def law_radius(law: GuidanceLaw) -> float:
+    """The law's own interaction range (``Params.neighbour_range``); RADIUS for a law that
+    does not look at its neighbours."""
+    return law.params.neighbour_range or RADIUS
 
 
-def fleet_radius(name: str, law) -> float:
-    """Interaction range for the fleet-wide tick: ~NEIGHBOURS others within it.
-
-    hvk's traffic rules look at every pair that could come within ``conflict_radius`` inside
-    ``conflict_horizon``: up to conflict_radius + 2 * horizon * v_max (14 km at the paper's
-    speeds), so its fleet is spread on that scale (10 fixed-wings within 1 km of each other at
-    200 m/s would put every pair of a 1000-vehicle fleet in range).
-    """
-    p = law.params
-    if name == "hvk":
-        return float(p.conflict_radius + 2.0 * p.conflict_horizon * p.v_max)
-    return law_radius(name, law)
+def conflict_radius(law: GuidanceLaw) -> float:
+    """Closer than this a neighbour is a live conflict (``Params.conflict_range``)."""
+    return law.params.conflict_range or RADIUS
 
 
 def straight_plan(state: FormationState, speed: float) -> CooperativePlan:
@@ -149,7 +139,7 @@ def time_calls(fn: Callable[[int], object], repeats: int, budget: float) -> tupl
 def law_tick(name: str, n: int, base: np.ndarray) -> tuple[float | None, str]:
     """Median ms per tick for all N rows (after a first, warm-up call)."""
     law = make_law(name, LAW_PARAMS.get(name))
-    scale = fleet_radius(name, law)
+    scale = law_radius(law)
     dt = DT.get(name, 0.05)
     state = law_state(name, base * scale, scale, dt)
     if n > PLAN_MAX_N.get(name, n):
@@ -213,26 +203,15 @@ def orca_step(pos: np.ndarray, radius: float) -> tuple[float, float]:
 
 
 AGENT_PERIOD = 0.02  # s: the control period the per-agent cost is quoted against
+CLOSING_S = 5.0  # s: the agent's neighbours are this far (in time) from its point ahead
 AGENT_ROW = 1  # a wingman (row 0 is the leader): the row an agent of the formation computes
 
 
-def conflict_radius(name: str, law) -> float:
-    """Distance inside which a neighbour is a live conflict for the law (bench-side guess,
-    replaced by the law's typed ``conflict_radius`` property)."""
-    p = law.params
-    if name == "vgr":
-        return float(p.protect_radius)
-    for key in ("d_max", "r_max", "conflict_radius", "d_safe"):
-        if hasattr(p, key):
-            return float(getattr(p, key))
-    return RADIUS
-
-
-def agent_state(name: str, law, k_neigh: int, seed: int = 5) -> FormationState:
+def agent_state(name: str, law: GuidanceLaw, k_neigh: int, seed: int = 5) -> FormationState:
     """The agent's case: a wingman (``AGENT_ROW``) with ``k_neigh`` others inside the law's
     conflict radius around it (none closer than 0.35 r), all converging on it, so its
     avoidance is live; the leader (row 0) is one of them."""
-    r_c = conflict_radius(name, law)
+    r_c = conflict_radius(law)
     rng = np.random.default_rng(seed)
     u = rng.normal(size=(k_neigh, 3))
     u[:, 2] *= 0.2  # mostly level: fixed-wing and multicopter laws alike
@@ -241,22 +220,21 @@ def agent_state(name: str, law, k_neigh: int, seed: int = 5) -> FormationState:
     others = u * r
     pos = np.vstack([others[:1], np.zeros((1, 3)), others[1:]])  # row 1: the agent at 0
     state = law_state(name, pos, r_c, AGENT_PERIOD)  # iapf/apf sub-step to max_dt inside
-    speed = float(getattr(law.params, "v_min", 1.0))
+    speed = r_c / CLOSING_S
     # everyone flies toward the agent's point ahead, the agent north: closing, in conflict
     ahead = state.pos[AGENT_ROW] + np.array([0.5 * r_c, 0.0, 0.0])
     d = ahead - state.pos
     state.vel = speed * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     state.vel[AGENT_ROW] = [speed, 0.0, 0.0]
     state.ref_vel = state.vel[0].copy()
-    state.airframe = "fixed_wing" if hasattr(law.params, "v_min") else "multicopter"
     return state
 
 
 def per_agent_us(name: str, k_neigh: int, reps: int = 3) -> tuple[float, bool]:
     """One wingman computing its own row in a live conflict with ``k_neigh`` neighbours:
     (best of ``reps`` medians in us, whether avoidance changes its command: the conflict is
-    live), at a 20 ms
-    control period (the double-integrator laws then run two 10 ms sub-steps)."""
+    live), at a 20 ms control period (the double-integrator laws then run two 10 ms
+    sub-steps)."""
     best = math.inf
     avoiding = False
     for _ in range(reps):
@@ -366,7 +344,7 @@ def main() -> None:
         print(
             f"  note: {name} plans on its first call (excluded) up to N={cap}; beyond, it is "
             "given straight start-goal plans (planning would take minutes); its fleet is "
-            "spread over its rules' reach (fleet_radius)"
+            "spread over its rules' reach (neighbour_range)"
         )
 
     calib = np.random.default_rng(7).normal(size=(11, 3))

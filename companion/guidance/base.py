@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Generic, TypeVar, cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
@@ -34,6 +34,20 @@ class LawParams(BaseModel):
 
     avoidance: bool = True
     """Collision avoidance on (the papers' "with avoidance" runs) or off (their baselines)."""
+
+    @property
+    def neighbour_range(self) -> float:
+        """m: how far a vehicle's command depends on other vehicles (0: not at all).
+
+        Benchmarks size their fleets by it (~10 others within it) and the generic tests draw
+        neighbours inside it; each law returns its own parameter, nobody guesses a name."""
+        return 0.0
+
+    @property
+    def conflict_range(self) -> float:
+        """m: a neighbour closer than this is a live conflict (the avoidance acts on it).
+        Defaults to ``neighbour_range``; laws that look farther than they avoid narrow it."""
+        return self.neighbour_range
 
 
 @dataclass
@@ -222,31 +236,48 @@ class FormationState:
 
 @dataclass
 class GuidanceOutput:
-    """Velocity commands (NED m/s) for the requested rows, plus diagnostics.
+    """Velocity commands (NED m/s) for the requested rows, plus what the simulator acts on.
 
-    ``info`` carries per-row diagnostics by name (e.g. "avoiding": bool array) that the
-    simulator logs and plots; ``yaw`` optional heading commands (rad, NaN = free).
+    ``slots`` and ``leader_pos`` change what the simulator does, so they are typed fields:
+    a law that flies its own reference (a virtual leader, morphed slots) reports the desired
+    positions it steers the rows to (``slots``, recorded instead of the mission's) and its
+    leader's position (``leader_pos``, which must reach the last waypoint for the route to be
+    done). ``info`` only carries per-row diagnostics by name (e.g. "avoiding": bool array)
+    that the simulator logs and plots; ``yaw`` optional heading commands (rad, NaN = free).
     """
 
     velocity: np.ndarray  # (len(who), 3)
     yaw: np.ndarray | None = None
+    slots: np.ndarray | None = None  # (len(who), 3) the law's own desired positions
+    leader_pos: np.ndarray | None = None  # (3,) the law's own (virtual) leader
     info: dict[str, Any] = field(default_factory=dict)
 
 
-class GuidanceLaw(ABC):
-    """Base class: subclasses set ``name``, ``Params`` and implement ``compute``."""
+P = TypeVar("P", bound=LawParams)
+
+
+class GuidanceLaw(ABC, Generic[P]):
+    """Base class: subclasses set ``name``, ``Params`` and implement ``compute``.
+
+    Generic over its parameters: ``class MyLaw(GuidanceLaw[MyParams])`` with
+    ``Params = MyParams`` makes ``self.params`` a ``MyParams`` for the type checker."""
 
     name: ClassVar[str]
     title: ClassVar[str] = ""
     paper: ClassVar[str] = ""  # file name in shared/papers
     Params: ClassVar[type[LawParams]] = LawParams
+    params: P
 
     def __init__(self, params: LawParams | dict[str, Any] | None = None) -> None:
         self.params = self.parse_params(params)
         self.reset()
 
     @classmethod
-    def parse_params(cls, params: LawParams | dict[str, Any] | None) -> LawParams:
+    def parse_params(cls, params: LawParams | dict[str, Any] | None) -> P:
+        return cast(P, cls._parse(params))
+
+    @classmethod
+    def _parse(cls, params: LawParams | dict[str, Any] | None) -> LawParams:
         if params is None:
             return cls.Params()
         if isinstance(params, cls.Params):

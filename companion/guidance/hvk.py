@@ -72,6 +72,16 @@ class HVKParams(LawParams):
             raise ValueError(f"v_min ({self.v_min} m/s) must be < v_max ({self.v_max} m/s)")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """The traffic rules examine every pair that could come within ``conflict_radius``
+        inside ``conflict_horizon``: up to that radius plus the horizon at twice v_max."""
+        return self.conflict_radius + 2.0 * self.conflict_horizon * self.v_max
+
+    @property
+    def conflict_range(self) -> float:
+        return self.conflict_radius
+
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(
             k_paths=self.k_paths,
@@ -158,7 +168,7 @@ class PathTracker:
         return self.pts[k, seg] + t[:, None] * self.ab[k, seg]
 
 
-class HierarchicalVoronoiPlanner(GuidanceLaw):
+class HierarchicalVoronoiPlanner(GuidanceLaw[HVKParams]):
     """Plans the cooperative routes once, then follows them at the assigned speeds."""
 
     name: ClassVar[str] = "hvk"
@@ -180,7 +190,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
 
     def make_plan(self, state: FormationState) -> CooperativePlan:
         """Plan from the state's positions and goals (every row must have a finite goal)."""
-        p: HVKParams = self.params  # type: ignore[assignment]
+        p = self.params
         if state.goal is None:
             raise GuidanceError("hvk: the formation state has no goals (set vehicles[].goal)")
         goals = np.asarray(state.goal, dtype=float)
@@ -209,7 +219,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw):
         self._threats = threats
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
-        p: HVKParams = self.params  # type: ignore[assignment]
+        p = self.params
         check_finite("hvk", state, np.asarray(state.pos, dtype=float), np.asarray(state.vel))
         if self.plan_result is None:
             self.make_plan(state)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -106,6 +106,11 @@ class IAPFParams(LeaderParams):
             raise ValueError(f"d_bmin ({self.d_bmin}) must be < d_tmin ({self.d_tmin})")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """Repulsion acts within d_safe (the graph coupling has no range: ``adjacency``)."""
+        return self.d_safe
+
 
 class APFParams(LeaderParams):
     """The traditional APF baseline: first-order, gains in 1/s."""
@@ -115,6 +120,14 @@ class APFParams(LeaderParams):
     d_safe: float = Field(0.05, gt=0, description="inter-drone safety threshold, m")
     k_obs: float = Field(1.0, ge=0, description="weight of the obstacle term")
     k_rep: float = Field(1.0, ge=0, description="weight of the inter-drone term")
+
+    @property
+    def neighbour_range(self) -> float:
+        """Repulsion acts within d_safe."""
+        return self.d_safe
+
+
+LP = TypeVar("LP", bound=LeaderParams)
 
 
 @dataclass
@@ -166,10 +179,8 @@ class _IdIndex:
         return hit
 
 
-class _VirtualLeaderLaw(GuidanceLaw):
+class _VirtualLeaderLaw(GuidanceLaw[LP]):
     """Shared: the virtual leader, obstacle and repulsion sums, per-id memory."""
-
-    params: LeaderParams
 
     def reset(self) -> None:
         self._leader: _Leader | None = None
@@ -291,25 +302,26 @@ class _VirtualLeaderLaw(GuidanceLaw):
         slots = np.asarray(state.slot_pos, dtype=float)[sel]
         return slots - np.asarray(state.ref_pos, dtype=float)
 
-    def _info(self, led: _Leader, x_b: np.ndarray, pos: np.ndarray) -> dict:
+    @staticmethod
+    def _output(v: np.ndarray, led: _Leader, x_b: np.ndarray, pos: np.ndarray) -> GuidanceOutput:
+        """Commands ``v`` with the balance points ``x_b`` this law steers to (its own leader's
+        slots) and its virtual leader, which the simulator acts on."""
         err = pos - x_b
-        return {
-            "slot_pos": x_b,  # the balance points this law steers to (its own leader)
+        info = {
             "slot_error_m": np.sqrt((err * err).sum(axis=1)),  # |x_i - x_b| per row (= norm)
-            "leader_pos": led.x.copy(),
             "leader_vel": led.v.copy(),
             "loop_force": led.loop_active,
         }
+        return GuidanceOutput(velocity=v, slots=x_b, leader_pos=led.x.copy(), info=info)
 
 
-class ImprovedAPF(_VirtualLeaderLaw):
+class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
     """Consistency control + improved APF (loop, anti-collision and damping forces)."""
 
     name = "iapf"
     title = "Improved APF with consistency control"
     paper = "improved-apf-consistency.txt"
     Params = IAPFParams
-    params: IAPFParams
 
     def _loop(self, f_t: np.ndarray, f_o: np.ndarray, f_k: np.ndarray) -> tuple[np.ndarray, bool]:
         p = self.params
@@ -363,7 +375,7 @@ class ImprovedAPF(_VirtualLeaderLaw):
                 v_d = v_d + a_d * h
         self._remember(state, w, v_start, v[sel])
         x_b = led.x[None, :] + x_star[sel]
-        return GuidanceOutput(velocity=v[sel].copy(), info=self._info(led, x_b, pos[sel]))
+        return self._output(v[sel].copy(), led, x_b, pos[sel])
 
     def _accel(
         self,
@@ -501,7 +513,7 @@ def _graph_sum(
     return 2 * s_w - s_prev - s_next
 
 
-class TraditionalAPF(_VirtualLeaderLaw):
+class TraditionalAPF(_VirtualLeaderLaw[APFParams]):
     """Baseline: v_i = k_att (x_b - x_i) + k_rep F_rep + k_obs F_o (first order, no consistency).
 
     The virtual leader is the IAPF one without the loop force; the follower has no velocity
@@ -512,7 +524,6 @@ class TraditionalAPF(_VirtualLeaderLaw):
     title = "Traditional APF (baseline of improved-apf-consistency.txt)"
     paper = "improved-apf-consistency.txt"
     Params = APFParams
-    params: APFParams
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         p = self.params
@@ -529,4 +540,4 @@ class TraditionalAPF(_VirtualLeaderLaw):
         if p.avoidance:
             v = v + p.k_rep * self.repulsion_forces(pos, w, p.alpha3, p.d_safe)
             v = v + p.k_obs * self.obstacle_forces(state, pos_w, p.alpha4, p.d_o)
-        return GuidanceOutput(velocity=saturate(v, p.max_speed), info=self._info(led, x_b, pos_w))
+        return self._output(saturate(v, p.max_speed), led, x_b, pos_w)

@@ -109,15 +109,19 @@ class ShowAPFParams(LawParams):
             raise ValueError(f"d_min_o ({self.d_min_o}) must be < d_max_o ({self.d_max_o})")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """Inter-drone influence ends at d_max."""
+        return self.d_max
 
-class ConsensusShowAPF(GuidanceLaw):
+
+class ConsensusShowAPF(GuidanceLaw[ShowAPFParams]):
     """V_des = V_form + V_obs + V_nominal over neighbour sets with consensus weights."""
 
     name = "show_apf"
     title = "Consensus-aware APF for drone light shows"
     paper = "drone-show-consensus-apf.txt"
     Params = ShowAPFParams
-    params: ShowAPFParams
 
     # the barrier is evaluated no closer than d_min + FLOOR*c (finite, still huge)
     FLOOR = 0.05

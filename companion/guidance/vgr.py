@@ -219,6 +219,16 @@ class VGRParams(LawParams):
             raise ValueError(f"sin_parallel must be < 1, got {self.sin_parallel}")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """TTCA risk is evaluated for neighbours within ``risk_range``."""
+        return self.risk_range
+
+    @property
+    def conflict_range(self) -> float:
+        """Inside the protected zone a pair is in conflict now, whatever its tracks."""
+        return self.protect_radius
+
 
 @dataclass
 class Avoidance:
@@ -239,7 +249,7 @@ class Avoidance:
                    np.full(m, np.nan), np.zeros(m), np.full(m, np.nan))  # fmt: skip
 
 
-class VirtualGuidanceRoute(GuidanceLaw):
+class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
     """VGR formation keeping + TTCA/fuzzy-priority collision avoidance + morphing."""
 
     name = "vgr"
@@ -440,10 +450,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "avoiding": av.avoiding,
             "priority_value": av.prio_value,
             "u_psi": u_total,
-            "slot": slots[idx],
             **self._morph_info(morph, idx),
         }
-        return GuidanceOutput(velocity=v_cmd, info=info)
+        return GuidanceOutput(velocity=v_cmd, slots=slots[idx], info=info)
 
     def _slots(self, state: FormationState, morph: MorphResult | None) -> np.ndarray:
         """Every row's desired position now (morphed if an obstacle is ahead); a real

@@ -68,6 +68,11 @@ class VVFParams(LawParams):
             raise ValueError(f"b2 ({self.b2} m) must be < r_max ({self.r_max} m)")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """Threat fields act within R_max."""
+        return self.r_max
+
 
 def leader_traction(
     target: np.ndarray, pos: np.ndarray, k1: float, s1: float, sm: float, printed: bool
@@ -151,7 +156,7 @@ def guidance_velocity(v_p: np.ndarray, v_traction: np.ndarray) -> np.ndarray:
     return rotate_quarter(v_p, sign)
 
 
-class VelocityVectorField(GuidanceLaw):
+class VelocityVectorField(GuidanceLaw[VVFParams]):
     """Leader-follower velocity vector field with priority-scaled threat fields."""
 
     name: ClassVar[str] = "vvf"
@@ -166,7 +171,7 @@ class VelocityVectorField(GuidanceLaw):
         less (/ factor), so the leader yields least. printed: the reverse ("higher priority means
         larger k3"). none: 1.
         """
-        p: VVFParams = self.params  # type: ignore[assignment]
+        p = self.params
         f = p.priority_factor
         if p.priority_scaling == "none" or f == 1.0:
             return np.ones(np.shape(prio_affected))
@@ -177,7 +182,7 @@ class VelocityVectorField(GuidanceLaw):
         return np.where(lower, f, np.where(higher, 1.0 / f, 1.0))
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
-        p: VVFParams = self.params  # type: ignore[assignment]
+        p = self.params
         r = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
         check_finite("vvf", state, pos, np.asarray(state.vel, dtype=float))

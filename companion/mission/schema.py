@@ -15,6 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from companion.geodesy import GeoOrigin
+from companion.guidance import law_names
 
 Vec3 = tuple[float, float, float]
 Vec2 = tuple[float, float]
@@ -185,8 +186,19 @@ class Geofence(Strict):
     )
 
 
+def _law_list(schema: dict[str, Any]) -> None:
+    """The registered laws (companion.guidance.LAW_REGISTRY), read when the JSON Schema is
+    made: a new law's registry entry is the only list to extend."""
+    schema["enum"] = law_names()
+    schema["description"] = f"the guidance law: {', '.join(law_names())} (companion.guidance)"
+
+
 class Guidance(Strict):
-    law: str = Field("vvf", description="vvf, vgr, show_apf, iapf, apf, hvk (companion.guidance)")
+    law: str = Field(
+        "vvf",
+        description="the guidance law: a name in companion.guidance.LAW_REGISTRY",
+        json_schema_extra=_law_list,
+    )
     params: dict[str, Any] = Field(
         default_factory=dict, description="the law's parameters (docs/guidance/<law>.md)"
     )

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.guidance import GuidanceError
+from companion.guidance import GuidanceError, GuidanceOutput
 from companion.mission.loader import MissionError, load_mission
 from companion.mission.runtime import MissionRuntime
 from companion.mission.schema import Mission
@@ -280,11 +280,11 @@ def simulate(
             cmd, clipped = limiter.apply(pos, cmd)
             rec_cmd[k] = cmd
             rec_clip[k] = clipped
-            rec_slot[k] = _law_slots(out.info, n, state.slot_pos)
+            rec_slot[k] = _law_slots(out, n, state.slot_pos)
             if record_info and out.info:
                 _record_info(info, out.info, k, T, n)
             if route_done_time is None and len(runtime.waypoints):
-                if _route_done(out.info, runtime, mission):
+                if _route_done(out, runtime, mission):
                     route_done_time = t
             if k == T - 1:
                 break
@@ -359,25 +359,23 @@ def _seed_law(
     return {**(params or {}), "seed": seed}
 
 
-def _route_done(info: dict[str, Any], runtime: MissionRuntime, mission: Mission) -> bool:
+def _route_done(out: GuidanceOutput, runtime: MissionRuntime, mission: Mission) -> bool:
     """Has the route been flown? A law that flies its own (virtual) leader reports it as
     ``leader_pos``: then its leader must reach the last waypoint, not the runtime's reference."""
-    lp = info.get("leader_pos") if info else None
+    lp = out.leader_pos
     if lp is not None and np.shape(lp) == (3,):
         wp = mission.route.waypoints[-1]
         return float(np.linalg.norm(np.asarray(lp) - runtime.waypoints[-1])) <= wp.acceptance_radius
     return runtime.route_done
 
 
-def _law_slots(info: dict[str, Any], n: int, default: np.ndarray) -> np.ndarray:
-    """The law's own desired positions when it flies its own reference (IAPF's balance
-    points ``slot_pos``, VGR's ``slot``), else the mission runtime's slots."""
-    for key in ("slot_pos", "slot"):
-        v = info.get(key) if info else None
-        if v is not None:
-            arr = np.asarray(v, dtype=float)
-            if arr.shape == (n, 3):
-                return arr
+def _law_slots(out: GuidanceOutput, n: int, default: np.ndarray) -> np.ndarray:
+    """The law's own desired positions when it flies its own reference (``out.slots``:
+    IAPF's balance points, VGR's morphed slots), else the mission runtime's slots."""
+    if out.slots is not None:
+        arr = np.asarray(out.slots, dtype=float)
+        if arr.shape == (n, 3):
+            return arr
     return default
 
 

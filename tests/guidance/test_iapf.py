@@ -180,7 +180,7 @@ def test_one_tick_matches_the_protocol_by_hand() -> None:
     out = law.compute(_state(pos, vel=vel, offsets=off, waypoint=wp))
     # leader at t=0: at ref_pos, at rest; v_d' = F_t (20 m > d_tmin: alpha1 d_tmin toward +x)
     a_d = np.array([10.0, 0.0, 0.0])
-    np.testing.assert_allclose(out.info["leader_pos"], ref)
+    np.testing.assert_allclose(out.leader_pos, ref)
     z = pos - off
     s = z + 3.0 * vel
     u = np.zeros((2, 3))

@@ -203,8 +203,8 @@ class OwnLeaderLaw(SlotTracker):
     def compute(self, state, who=None):
         out = super().compute(state, who)
         leader = np.array([min(state.t * 1.0, 10.0), 0.0, -10.0])
-        out.info["leader_pos"] = leader
-        out.info["slot_pos"] = leader[None, :] + state.slot_offset * np.array([1, 1, -1])
+        out.leader_pos = leader
+        out.slots = leader[None, :] + state.slot_offset * np.array([1, 1, -1])
         return out
 
 
