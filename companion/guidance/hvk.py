@@ -227,12 +227,21 @@ class HierarchicalVoronoiPlanner(GuidanceLaw[HVKParams]):
         r = rows(state, who)
         tr = self.tracker
         assert tr is not None
-        out, arrived, cross = self._follow(state, r, p)
+        rules = p.avoidance and p.traffic_rules and state.n > 1
+        # The rules judge every pair on the vehicles' intended velocities. Every agent flies
+        # the same shared plan, so a neighbour's intended velocity is its path-following
+        # command from its own position: computing it for all rows makes an agent's own row
+        # exactly its row of the fleet's computation (the simulator's). Vehicles the plan
+        # does not know keep their measured velocity.
+        follow_rows = np.arange(state.n) if rules else r
+        cmd, arrived, cross = self._follow(state, follow_rows, p)
+        out, arrived, cross = (cmd[r], arrived[r], cross[r]) if rules else (cmd, arrived, cross)
         rule = [""] * len(r)
-        if p.avoidance and p.traffic_rules and state.n > 1:
+        if rules:
+            known = self._lookup(state.ids)[0]
             res = resolve_conflicts(
                 state.pos,
-                _merge_rows(state.vel, r, out),
+                _merge_rows(state.vel, known, cmd[known]),
                 state.ids,
                 state.priorities(),
                 RuleSettings(

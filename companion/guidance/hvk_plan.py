@@ -136,6 +136,13 @@ def smooth_corners(
         if theta > math.pi - 1e-6:  # straight through
             continue
         half = math.tan(theta / 2.0)
+        if half < 1e-9:  # the path doubles back on itself: no arc fits, keep the sharp corner
+            length += float(np.linalg.norm(b - prev))
+            out.append(b)
+            prev = b
+            r_used = 0.0
+            ok = False
+            continue
         limit = 0.5 * min(np.linalg.norm(a - b), np.linalg.norm(c - b))
         r = radius
         if r / half > limit:

@@ -45,7 +45,7 @@ from .iapf_forces import (
     sal,
     target_force,
 )
-from .neighbours import pairs_within
+from .neighbours import pairs_from, pairs_within
 
 
 class LeaderParams(LawParams):
@@ -274,9 +274,16 @@ class _VirtualLeaderLaw(GuidanceLaw[LP]):
         alpha3: float,
         d_safe: float,
         form: str = "inverse",
+        own: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Sum over drones within d_safe of |F_rep| n_ij for rows ``w`` (spatial index)."""
-        pairs = pairs_within(pos, d_safe, who=None if len(w) == len(pos) else w)
+        """Sum over drones within d_safe of |F_rep| n_ij for rows ``w`` (spatial index).
+
+        ``own``: the rows' own positions when predicted inside a tick (neighbours at ``pos``).
+        """
+        if own is None:
+            pairs = pairs_within(pos, d_safe, who=None if len(w) == len(pos) else w)
+        else:
+            pairs = pairs_from(own, w, pos, d_safe)
         out = np.zeros((len(w), 3))
         if len(pairs.i) == 0:
             return out
@@ -357,31 +364,38 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
         sel = _row_selector(w, n)
         n_sub = max(1, math.ceil(state.dt / p.max_dt - 1e-9))
         h = state.dt / n_sub
-        x = pos.copy() if n_sub > 1 else pos  # predicted within the tick (measured at its start)
-        v_start = vel[sel].copy()
-        v = vel  # a fresh copy from _velocities
+        # Inside the tick each row predicts only itself; its neighbours stay as measured at the
+        # tick's start (an agent knows no more of them). The fleet's computation does the same
+        # for every row, so an agent's own row is exactly its row of the fleet's (simulator's).
+        s0 = (pos - x_star) + p.gamma * vel  # neighbours' consensus terms, fixed in the tick
+        x_w = pos[sel].copy()
+        v_w = vel[sel].copy()
+        v_start = v_w.copy()
         x_d = led.x[None, :]  # (1, 3): no broadcasting against the rows' (k, 3); not mutated
         v_d = led.v[None, :]
         a_d = led.a[None, :]
         for k in range(n_sub):
-            u = self._accel(state, x, v, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring)
+            u = self._accel(
+                state, pos, s0, x_w, v_w, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring
+            )
             if p.max_accel is not None:
                 u = saturate(u, p.max_accel)
-            v_new = saturate(v[sel] + u * h, p.max_speed)
-            v[sel] = v_new
+            v_w = saturate(v_w + u * h, p.max_speed)
             if k < n_sub - 1:  # the predicted positions only feed the next sub-step
-                x[sel] = x[sel] + v_new * h
+                x_w = x_w + v_w * h
                 x_d = x_d + v_d * h
                 v_d = v_d + a_d * h
-        self._remember(state, w, v_start, v[sel])
+        self._remember(state, w, v_start, v_w)
         x_b = led.x[None, :] + x_star[sel]
-        return self._output(v[sel].copy(), led, x_b, pos[sel])
+        return self._output(v_w, led, x_b, pos[sel])
 
     def _accel(
         self,
         state: FormationState,
-        x: np.ndarray,
-        v: np.ndarray,
+        pos: np.ndarray,
+        s0: np.ndarray,
+        x_w: np.ndarray,
+        v_w: np.ndarray,
         w: np.ndarray,
         sel: np.ndarray | slice,
         x_star: np.ndarray,
@@ -392,17 +406,18 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
         lead_w: float,
         ring: np.ndarray | None,
     ) -> np.ndarray:
-        """u_i for rows ``w`` (``sel`` selects the same rows, a slice for one row)."""
+        """u_i for rows ``w`` at their predicted (x_w, v_w); neighbours at ``pos`` / ``s0``."""
         p = self.params
-        x_w, v_w, xs_w = x[sel], v[sel], x_star[sel]
+        xs_w = x_star[sel]
         e_x = (x_w - xs_w) - x_d  # z_i - x_d, z_i = x_i - x*_i
         e_v = v_w - v_d
-        coupling = _graph_sum(adj, x, x_star, v, w, sel, p.gamma, p.topology, ring)
+        s_w = (x_w - xs_w) + p.gamma * v_w
+        coupling = _graph_sum(adj, s0, s_w, w, sel, p.topology, ring)
         coupling += lead_w * (e_x + p.gamma * e_v)
         f_b = balance_force(x_w, x_d + xs_w, p.alpha2, p.d_bmin)
         f_k = damping_force(v_w, p.alpha5)
         if p.avoidance:
-            f_rep = self.repulsion_forces(x, w, p.alpha3, p.d_safe, p.repulsion_form)
+            f_rep = self.repulsion_forces(pos, w, p.alpha3, p.d_safe, p.repulsion_form, x_w)
             f_o = self.obstacle_forces(state, x_w, p.alpha4, p.d_o)
         else:
             f_rep = f_o = np.zeros((len(w), 3))
@@ -480,34 +495,31 @@ def _repulsion_vectors(
 
 def _graph_sum(
     adj: np.ndarray | None,
-    x: np.ndarray,
-    x_star: np.ndarray,
-    v: np.ndarray,
+    s0: np.ndarray,
+    s_w: np.ndarray,
     w: np.ndarray,
     sel: np.ndarray | slice,
-    gamma: float,
     topology: str,
     ring: np.ndarray | None,
 ) -> np.ndarray:
-    """sum_j a_ij [(z_i - z_j) + gamma (v_i - v_j)], z = x - x*, for rows ``w`` (followers).
+    """sum_{j != i} a_ij (s_i - s_j), s = (x - x*) + gamma v, for rows ``w`` (followers).
 
-    ``ring``: the rows' previous and next rows in id order (``_IdIndex.ring``), for ``ring``.
+    ``s_w``: the rows' own (predicted) terms; ``s0``: every vehicle's term as measured at the
+    tick's start (what a row knows of its neighbours). ``ring``: the rows' previous and next
+    rows in id order (``_IdIndex.ring``), for ``ring``.
     """
+    n = len(s0)
     if adj is not None:
-        s = (x - x_star) + gamma * v
         a = adj[w]
-        return a.sum(axis=1)[:, None] * s[sel] - a @ s
-    n = len(x)
+        diag = a[np.arange(len(w)), w][:, None]
+        return (a.sum(axis=1)[:, None] - diag) * s_w - (a @ s0 - diag * s0[sel])
     if topology == "none" or n < 2:
         return np.zeros((len(w), 3))
     if topology == "all":
-        s = (x - x_star) + gamma * v
-        return n * s[sel] - s.sum(axis=0)[None, :]
+        return (n - 1) * s_w - (s0.sum(axis=0)[None, :] - s0[sel])
     # ring over the vehicles in id order: each hears the previous and the next
     assert ring is not None
-    s = (x - x_star) + gamma * v
-    s_w = s[sel]
-    s_prev, s_next = s[ring]
+    s_prev, s_next = s0[ring]
     if n == 2:
         return s_w - s_next
     return 2 * s_w - s_prev - s_next

@@ -89,6 +89,54 @@ def pairs_within(
     return Pairs(i[keep], j[keep], diff[keep], dist[keep])
 
 
+def pairs_from(
+    points: np.ndarray,
+    rows: np.ndarray,
+    pos: np.ndarray,
+    radius: float,
+    tree: cKDTree | None = None,
+) -> Pairs:
+    """Directed pairs (rows[k], j), j != rows[k], with |points[k] - pos[j]| < radius.
+
+    ``points`` are the rows' own positions when they differ from ``pos`` (a law's prediction of
+    its own rows inside a tick, while neighbours stay where they were measured). ``diff`` is
+    points[k] - pos[j]. ``tree``: a cKDTree of ``pos`` to reuse across calls.
+    """
+    points = np.asarray(points, dtype=float)
+    rows = np.asarray(rows, dtype=int)
+    n = len(pos)
+    if n < 2 or len(rows) == 0 or radius <= 0:
+        e = np.zeros(0, dtype=int)
+        return Pairs(e, e, np.zeros((0, 3)), np.zeros(0))
+    if len(rows) == 1:
+        w = int(rows[0])
+        diff = points[0] - pos
+        dist = np.sqrt((diff * diff).sum(1))
+        mask = dist < radius
+        mask[w] = False
+        jj = np.flatnonzero(mask)
+        return Pairs(np.full(len(jj), w), jj, diff[jj], dist[jj])
+    if tree is None and n < KDTREE_MIN:
+        diff = points[:, None, :] - pos[None, :, :]
+        dist = np.sqrt((diff * diff).sum(2))
+        mask = dist < radius
+        mask[np.arange(len(rows)), rows] = False
+        kk, jj = np.nonzero(mask)
+        return Pairs(rows[kk], jj, diff[kk, jj], dist[kk, jj])
+    if tree is None:
+        tree = cKDTree(pos)
+    lists = tree.query_ball_point(points, radius)
+    counts = np.fromiter((len(x) for x in lists), dtype=int, count=len(lists))
+    kk = np.repeat(np.arange(len(rows)), counts)
+    jj = np.fromiter((k for x in lists for k in x), dtype=int, count=int(counts.sum()))
+    keep = rows[kk] != jj
+    kk, jj = kk[keep], jj[keep]
+    diff = points[kk] - pos[jj]
+    dist = np.sqrt((diff * diff).sum(1))
+    keep = dist < radius
+    return Pairs(rows[kk[keep]], jj[keep], diff[keep], dist[keep])
+
+
 def pairs_naive(pos: np.ndarray, radius: float) -> Pairs:
     """Dense O(N^2) reference (tests and the benchmark's naive baseline)."""
     pos = np.asarray(pos, dtype=float)

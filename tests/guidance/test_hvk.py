@@ -424,3 +424,13 @@ def test_traffic_rules_resolve_planned_conflicts(starts, goals, rule) -> None:
     with_, rules = _encounter(True, starts, goals)
     assert rule in "+".join(rules)
     assert with_ > 100.0  # resolved to the order of the 150 m conflict radius
+
+
+def test_smoothing_a_path_that_doubles_back_keeps_the_corner() -> None:
+    # found by tests/guidance/test_one_row.py: a planned path reversing on itself divided by
+    # tan(0) = 0; no arc fits a 180 deg turn, so the sharp corner stays and it says so
+    pts = np.array([[0.0, 0.0], [1000.0, 0.0], [400.0, 0.0]])
+    sm = smooth_corners(pts, 200.0)
+    assert not sm.radius_ok and sm.radius_used == 0.0
+    assert np.allclose(sm.points, pts)
+    assert sm.length == pytest.approx(1600.0)
