@@ -12,6 +12,8 @@ transport-agnostic, and usable for quick what-ifs.
 from __future__ import annotations
 
 import asyncio
+import heapq
+import random
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,15 +29,83 @@ from companion.safety.failsafe import FailsafeConfig
 from companion.vehicle.vehicle import Vehicle
 
 
+@dataclass
+class LinkFaults:
+    """Seeded faults on one vehicle's link, on the lockstep clock (both directions).
+
+    Each datagram is lost with ``loss``, else delayed by ``latency_s`` plus a uniform
+    ``[0, jitter_s]`` (released at the first lockstep step at or after its time; order kept
+    per release time). ``freeze`` silences the vehicle's telemetry over ``[start, end)``;
+    ``kill_at`` ends the agent there as a crash would: its link goes dead first, so nothing
+    it sends afterwards (not even a polite hold) reaches the vehicle.
+    """
+
+    loss: float = 0.0
+    latency_s: float = 0.0
+    jitter_s: float = 0.0
+    seed: int = 0
+    freeze: tuple[float, float] | None = None
+    kill_at: float | None = None
+    dropped: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.loss < 1.0:
+            raise ValueError(f"loss must be in [0, 1), got {self.loss}")
+        if self.latency_s < 0 or self.jitter_s < 0:
+            raise ValueError("latency_s and jitter_s must be >= 0")
+        self._rng = random.Random(self.seed)
+        self._count = 0
+
+    def delay(self, now: float) -> float | None:
+        """When a datagram sent now arrives, or None when it is lost."""
+        if self.loss > 0 and self._rng.random() < self.loss:
+            self.dropped += 1
+            return None
+        extra = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
+        return now + self.latency_s + extra
+
+    def frozen(self, now: float) -> bool:
+        return self.freeze is not None and self.freeze[0] <= now < self.freeze[1]
+
+    def killed(self, now: float) -> bool:
+        return self.kill_at is not None and now >= self.kill_at
+
+    def push(self, queue: list, at: float, data: bytes) -> None:
+        self._count += 1
+        heapq.heappush(queue, (at, self._count, data))
+
+
 class LockstepVehicle:
     """A mock PX4 vehicle on the far end of an in-memory link, stepped explicitly."""
 
-    def __init__(self, mock: Any, transport: MemoryTransport, clock: ManualClock) -> None:
+    def __init__(
+        self,
+        mock: Any,
+        transport: MemoryTransport,
+        clock: ManualClock,
+        faults: LinkFaults | None = None,
+    ) -> None:
         from sitl_mock.vehicle import ONBOARD_LINK
 
         self.mock, self.transport, self.clock, self._link = mock, transport, clock, ONBOARD_LINK
-        transport.on_receive = self._receive
+        self.faults = faults
+        self._up: list[tuple[float, int, bytes]] = []  # agent -> vehicle, delayed
+        self._down: list[tuple[float, int, bytes]] = []  # vehicle -> agent, delayed
+        transport.on_receive = self._receive if faults is None else self._receive_faulty
         self.setpoints: list[tuple[float, float, float]] = []
+
+    def _receive_faulty(self, data: bytes, addr: Any) -> None:
+        f, now = self.faults, self.clock.now()
+        if f.killed(now):
+            return
+        at = f.delay(now)
+        if at is not None:
+            f.push(self._up, at, data)
+
+    def _release(self, queue: list, deliver) -> None:
+        now = self.clock.now()
+        while queue and queue[0][0] <= now:
+            deliver(heapq.heappop(queue)[2])
 
     def _receive(self, data: bytes, addr: Any) -> None:
         before = self.mock.offboard_sp
@@ -45,9 +115,21 @@ class LockstepVehicle:
             self.setpoints.append(tuple(sp.vel))
 
     def step(self) -> None:
-        self.mock.step(self.clock.now())
+        f = self.faults
+        if f is None:
+            self.mock.step(self.clock.now())
+            for d in self.mock.drain(self._link):
+                self.transport.send(d)
+            return
+        now = self.clock.now()
+        self._release(self._up, lambda d: self._receive(d, None))
+        self.mock.silent = f.frozen(now)
+        self.mock.step(now)
         for d in self.mock.drain(self._link):
-            self.transport.send(d)
+            at = f.delay(now)
+            if at is not None:
+                f.push(self._down, at, d)
+        self._release(self._down, self.transport.send)
 
 
 @dataclass
@@ -67,8 +149,14 @@ async def fly_lockstep(
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    link_faults: dict[int, LinkFaults] | None = None,
+    gps_noise_m: float = 0.0,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles.
+
+    ``link_faults`` (vehicle id -> LinkFaults) puts seeded loss, latency, a telemetry freeze
+    or an agent kill on that vehicle's link; ``gps_noise_m`` is every mock's GPS noise.
+    """
     from sitl_mock.vehicle import MockVehicle, VehicleConfig
 
     clock = ManualClock(0.0)
@@ -89,7 +177,10 @@ async def fly_lockstep(
             seed=seed * 1000 + vid,
         )
         ours, theirs = MemoryTransport.pair(f"lockstep{vid}")
-        sims.append(LockstepVehicle(MockVehicle(cfg, clock.now()), theirs, clock))
+        mock = MockVehicle(cfg, clock.now())
+        mock.gps_noise_std = gps_noise_m
+        faults = (link_faults or {}).get(vid)
+        sims.append(LockstepVehicle(mock, theirs, clock, faults))
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
         links.append(link)
@@ -119,10 +210,23 @@ async def fly_lockstep(
     for a in agents:
         a.start_gate = gate_for(a.vid)
     tasks = [asyncio.ensure_future(a.run()) for a in agents]
+    kills = (
+        {
+            k: f.kill_at
+            for k, f in enumerate(link_faults.get(a.vid) for a in agents)
+            if f and f.kill_at
+        }
+        if link_faults
+        else {}
+    )
     times: list[float] = []
     pos: list[np.ndarray] = []
     try:
         while not all(t.done() for t in tasks) and clock.now() < max_time_s:
+            for k, at in list(kills.items()):
+                if clock.now() >= at:
+                    tasks[k].cancel()
+                    del kills[k]
             for s in sims:
                 s.step()
             for _ in range(4):  # deliver (call_soon) and let the agents react

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -171,6 +172,7 @@ def simulate(
     pos_noise_std: float = 0.0,
     tolerance_m: float | None = None,
     record_info: bool = False,
+    wind: Callable[[float], np.ndarray] | None = None,
 ) -> SimResult:
     """Run a mission in lockstep and return the recorded run with its metrics.
 
@@ -180,6 +182,8 @@ def simulate(
     seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
+    ``wind(t)`` (NED m/s, shape (3,)) drifts every vehicle over the ground (the dynamics'
+    ``wind`` input), held over each control period.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
     """
     source = None
@@ -292,11 +296,12 @@ def simulate(
             if out.yaw is not None:
                 yaw_cmd_all[:] = np.asarray(out.yaw, dtype=float).reshape(n)
                 yaw = yaw_cmd_all
+            w = None if wind is None else np.asarray(wind(t), dtype=float).reshape(1, 3)
             for g, sub in zip(groups, substeps, strict=True):
                 gcmd = cmd if single is not None else cmd[g.rows]
                 gyaw = None if yaw is None else (yaw if single is not None else yaw[g.rows])
                 for _ in range(sub):
-                    g.model.step(g.state, gcmd, ctrl_dt / sub, yaw_cmd=gyaw)
+                    g.model.step(g.state, gcmd, ctrl_dt / sub, yaw_cmd=gyaw, wind=w)
             if bar is not None and k % every == 0:
                 bar.update(bar.task_ids[0], completed=k + 1)
     finally:
@@ -341,6 +346,7 @@ def simulate(
         include_series=True,
     )
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
+    result.metrics["route_done_time_s"] = route_done_time
     return result
 
 

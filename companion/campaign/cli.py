@@ -1,0 +1,169 @@
+"""``companion campaign``: randomized fault campaigns over the lockstep engines.
+
+    companion campaign run SPEC.yaml --out DIR [--executor dask|pool|serial] [--workers N]
+                           [--scheduler tcp://HOST:8786] [--filter on|off] [--scenarios N]
+    companion campaign report DIR [--docs docs/campaign.md]
+    companion campaign show SPEC.yaml ID        # the scenario's mission YAML and faults
+    companion campaign replay SPEC.yaml ID      # fly one scenario again, print its row
+
+Exit status: 0 ran (whatever the outcomes), 2 the SPEC or options were rejected before
+anything ran, 1 the run itself failed (e.g. no scheduler at that address).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from .spec import CampaignError, CampaignSpec, load_spec
+
+
+def _on_off(text: str) -> bool:
+    if text not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"use on or off, not {text!r}")
+    return text == "on"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="companion campaign", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="verb", required=True)
+    r = sub.add_parser("run", help="run a SPEC's scenarios")
+    r.add_argument("spec", help="campaign SPEC YAML (campaigns/default.yaml)")
+    r.add_argument("--out", required=True, help="directory for results.jsonl/csv and report")
+    r.add_argument("--executor", default="dask", choices=("dask", "pool", "serial"))
+    r.add_argument("--workers", type=int, help="worker processes (default: the CPU count)")
+    r.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:8786)")
+    r.add_argument("--filter", type=_on_off, help="override the SPEC's filter: on or off")
+    r.add_argument("--scenarios", type=int, help="override the SPEC's scenario count")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-report", action="store_true", help="results only, no summary/plots")
+    rep = sub.add_parser("report", help="summary and plots from a results directory")
+    rep.add_argument("dir", help="a campaign's --out directory")
+    rep.add_argument("--docs", help="Markdown page to put the summary into (between markers)")
+    for verb in ("show", "replay"):
+        s = sub.add_parser(verb, help=f"{verb} one scenario of a SPEC")
+        s.add_argument("spec")
+        s.add_argument("id", type=int)
+        s.add_argument("--filter", type=_on_off, help="override the SPEC's filter")
+    return p
+
+
+def _spec(args) -> CampaignSpec:
+    spec = load_spec(args.spec)
+    update = {}
+    if getattr(args, "filter", None) is not None:
+        update["filter"] = args.filter
+    if getattr(args, "scenarios", None) is not None:
+        if args.scenarios < 1:
+            raise CampaignError("--scenarios", [f"--scenarios: must be >= 1, got {args.scenarios}"])
+        update["scenarios"] = args.scenarios
+    spec = CampaignSpec.model_validate({**spec.model_dump(), **update})
+    from .scenarios import require_filter_setting
+
+    require_filter_setting(spec.filter)
+    return spec
+
+
+def _run(args) -> int:
+    from rich.console import Console
+
+    from .execute import run_campaign
+    from .scenarios import filter_supported, generate
+
+    if args.workers is not None and args.workers < 1:
+        raise CampaignError("--workers", [f"--workers: must be >= 1, got {args.workers}"])
+    if args.scheduler and args.executor != "dask":
+        raise CampaignError("--scheduler", ["--scheduler needs --executor dask"])
+    spec = _spec(args)
+    console = Console(stderr=True)
+    if not filter_supported():
+        console.print(
+            "note: this build's mission schema has no safety.filter; the missions fly "
+            "without one (filter off)",
+            highlight=False,
+        )
+    scenarios = generate(spec)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "spec.yaml").write_text(yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
+    rows = run_campaign(
+        scenarios,
+        out,
+        executor=args.executor,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    bad = [r for r in rows if r["outcome"] != "ok"]
+    console.print(f"{len(rows)} scenarios, {len(bad)} not ok; results: {out / 'results.jsonl'}")
+    if not args.no_report:
+        from .report import write_report
+
+        write_report(rows, out)
+        console.print(f"summary: {out / 'summary.md'}")
+    return 0
+
+
+def _report(args) -> int:
+    from .execute import read_rows
+    from .report import splice, write_report
+
+    rows = read_rows(args.dir)
+    text = write_report(rows, args.dir)
+    print(f"summary: {Path(args.dir) / 'summary.md'} ({len(rows)} scenarios)")
+    if args.docs:
+        import os
+
+        rel = os.path.relpath(Path(args.dir), Path(args.docs).parent)
+        splice(args.docs, text, rel)
+        print(f"docs: {args.docs}")
+    return 0
+
+
+def _show(args) -> int:
+    from .scenarios import build_mission, draw
+
+    spec = _spec(args)
+    if not 0 <= args.id < spec.scenarios:
+        raise CampaignError("id", [f"id: {args.id} is not in 0..{spec.scenarios - 1}"])
+    sc = draw(spec, args.id)
+    doc = build_mission(sc).model_dump(mode="json", exclude_defaults=True)
+    print(yaml.safe_dump({"faults": sc.faults, "mission": doc}, sort_keys=False))
+    return 0
+
+
+def _replay(args) -> int:
+    from .runner import run_scenario
+    from .scenarios import draw
+
+    spec = _spec(args)
+    if not 0 <= args.id < spec.scenarios:
+        raise CampaignError("id", [f"id: {args.id} is not in 0..{spec.scenarios - 1}"])
+    row = run_scenario(draw(spec, args.id))
+    print(json.dumps(row, indent=2, sort_keys=True))
+    return 0
+
+
+VERBS = {"run": _run, "report": _report, "show": _show, "replay": _replay}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return VERBS[args.verb](args)
+    except CampaignError as exc:
+        print(f"companion campaign: rejected: {exc.source}", file=sys.stderr)
+        for p in exc.problems:
+            print(f"  - {p}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"companion campaign: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""Fly one scenario in lockstep and reduce it to one result row.
+
+``run_scenario(scenario) -> dict`` is what a worker executes: a pure function of the
+scenario (no clock, no shared state), so the same scenario gives the same row serially, in
+a process pool or on a Dask worker. Engines are a handler table; each takes the scenario and
+its mission and returns the recorded ``(times, positions, commands, extras)``. A scenario that
+raises becomes an ``error`` row carrying the traceback: one bad scenario never stops a run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .scenarios import Scenario, build_mission
+
+# Outcome precedence: the first that applies names the row (a collision beats a breach).
+OUTCOMES = ("error", "nan", "collision", "fence_breach", "warning_intrusion", "incomplete", "ok")
+
+
+def wind_function(params: dict[str, Any]) -> Callable[[float], np.ndarray]:
+    """Steady horizontal wind plus a sinusoidal gust along the same direction (NED m/s)."""
+    d = math.radians(params["direction_deg"])
+    unit = np.array([math.cos(d), math.sin(d), 0.0])
+    speed, gust = float(params["speed"]), float(params["gust"])
+    w = 2 * math.pi / float(params["gust_period_s"])
+
+    def wind(t: float) -> np.ndarray:
+        return unit * (speed + gust * math.sin(w * t))
+
+    return wind
+
+
+def _run_sim(sc: Scenario, mission) -> dict[str, Any]:
+    """companion.sim.simulate: the law, the limiter and the mock's dynamics (no links)."""
+    from companion.sim import simulate
+
+    gps = sc.faults.get("gps_noise")
+    wind = sc.faults.get("wind")
+    res = simulate(
+        mission,
+        seed=sc.seed % (2**31),
+        pos_noise_std=float(gps["std_m"]) if gps else 0.0,
+        wind=wind_function(wind) if wind else None,
+    )
+    m = res.metrics
+    return {
+        "finite": bool(np.isfinite(res.positions).all() and np.isfinite(res.commands).all()),
+        "route_done": m.get("route_done_time_s") is not None,
+        "route_done_time_s": m.get("route_done_time_s"),
+        "metrics": m,
+        "sim_seconds": float(res.times[-1] - res.times[0]),
+    }
+
+
+ENGINES: dict[str, Callable[[Scenario, Any], dict[str, Any]]] = {"sim": _run_sim}
+
+
+def register_engine(name: str, fn: Callable[[Scenario, Any], dict[str, Any]]) -> None:
+    ENGINES[name] = fn
+
+
+def _outcome(row: dict[str, Any]) -> str:
+    checks = {
+        "nan": not row["finite"],
+        "collision": row["collisions"] > 0,
+        "fence_breach": row["geofence_violations"] > 0 or row["obstacle_violations"] > 0,
+        "warning_intrusion": row["warning_intrusions"] > 0,
+        "incomplete": not row["route_done"],
+    }
+    return next((k for k in OUTCOMES[1:-1] if checks[k]), "ok")
+
+
+def _num(x: Any) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def run_scenario(sc: Scenario) -> dict[str, Any]:
+    """One row: the drawn parameters, the safety figures, the outcome and the cost."""
+    row: dict[str, Any] = sc.as_row()
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        mission = build_mission(sc)
+        rec = ENGINES[sc.engine](sc, mission)
+        m = rec["metrics"]
+        pair = m.get("min_separation_pair")
+        row.update(
+            {
+                "min_separation_m": _num(m.get("min_separation_m")),
+                "min_separation_time_s": _num(m.get("min_separation_time_s")),
+                "min_separation_pair": "-".join(str(i) for i in pair) if pair else None,
+                "collisions": int(m.get("collisions") or 0),
+                "warning_intrusions": int(m.get("warning_intrusions") or 0),
+                "geofence_violations": int(m.get("geofence_violations") or 0),
+                "obstacle_violations": int(m.get("obstacle_violations") or 0),
+                "min_geofence_margin_m": _num(m.get("min_geofence_margin_m")),
+                "fence_clipped_samples": int(m.get("fence_clipped_samples") or 0),
+                "formation_error_rms_m": _num(m.get("formation_error_rms_m")),
+                "total_path_length_m": _num(m.get("total_path_length_m")),
+                "finite": rec["finite"],
+                "route_done": rec["route_done"],
+                "route_done_time_s": _num(rec.get("route_done_time_s")),
+                "sim_seconds": rec["sim_seconds"],
+                **{k: v for k, v in m.items() if k.startswith("filter_") and np.isscalar(v)},
+                **rec.get("extra", {}),
+                "error": None,
+            }
+        )
+        row["outcome"] = _outcome(row)
+    except Exception as exc:  # noqa: BLE001 - recorded as an error row, the campaign goes on
+        row.update(
+            {
+                "outcome": "error",
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=20),
+            }
+        )
+    row["wall_time_s"] = round(time.perf_counter() - t0, 4)
+    row["cpu_time_s"] = round(time.process_time() - c0, 4)
+    return row
+
+
+# The columns that must agree between two runs of the same scenario (cost columns excluded).
+def deterministic_part(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in row.items() if k not in ("wall_time_s", "cpu_time_s")}
