@@ -89,7 +89,7 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         "|---|---|",
         *(f"| {k} | {v} |" for k, v in sorted(c.items())),
         "",
-        f"Cost: {sum(cpu):.1f} CPU s in the scenarios ({np.mean(cpu):.2f} s mean, "
+        f"Cost: {sum(wall):.1f} wall s, {sum(cpu):.1f} CPU s in the scenarios ({np.mean(cpu):.2f} s mean, "
         f"{max(cpu):.2f} s worst); {sim:.0f} simulated s, "
         f"{sim / max(sum(cpu), 1e-9):.0f} scenario-seconds per CPU second.",
         "",
@@ -188,7 +188,8 @@ def plot_figures(rows: list[dict[str, Any]], out: Path, prefix: str = "") -> dic
         for law in laws
     ]
     fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.boxplot([d if d else [math.nan] for d in data], labels=laws)
+    ax.boxplot([d if d else [math.nan] for d in data])
+    ax.set_xticks(np.arange(1, len(laws) + 1), laws)
     ax.axhline(radius, color="tab:red", ls="--")
     ax.set_ylabel("minimum separation (m)")
     ax.set_title("Minimum separation per law")

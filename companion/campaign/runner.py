@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -58,11 +59,74 @@ def _run_sim(sc: Scenario, mission) -> dict[str, Any]:
     }
 
 
-ENGINES: dict[str, Callable[[Scenario, Any], dict[str, Any]]] = {"sim": _run_sim}
+def _link_faults(sc: Scenario) -> dict:
+    """The scenario's link faults per vehicle id (loss and latency on every link)."""
+    from companion.agent.lockstep import LinkFaults
+
+    loss = sc.faults.get("packet_loss", {}).get("loss", 0.0)
+    lat = sc.faults.get("latency", {})
+    freeze = sc.faults.get("telemetry_freeze")
+    kill = sc.faults.get("agent_killed")
+    out = {}
+    for vid in range(1, sc.vehicles + 1):
+        out[vid] = LinkFaults(
+            loss=float(loss),
+            latency_s=float(lat.get("latency_ms", 0.0)) / 1000.0,
+            jitter_s=float(lat.get("jitter_ms", 0.0)) / 1000.0,
+            seed=(sc.seed + 7919 * vid) % (2**32),
+            freeze=(freeze["at_s"], freeze["at_s"] + freeze["for_s"])
+            if freeze and freeze["vehicle"] == vid
+            else None,
+            kill_at=kill["at_s"] if kill and kill["vehicle"] == vid else None,
+        )
+    return out
 
 
-def register_engine(name: str, fn: Callable[[Scenario, Any], dict[str, Any]]) -> None:
-    ENGINES[name] = fn
+AGENT_SETUP_S = 40.0  # s of lockstep time allowed for connect, upload, arm and take-off
+
+
+def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
+    """companion.agent.lockstep.fly_lockstep: agents, swarm bus, mock vehicles, faulty links."""
+    import asyncio
+
+    from companion.agent.lockstep import fly_lockstep
+    from companion.sim.metrics import compute_metrics
+
+    gps = sc.faults.get("gps_noise")
+    rep = asyncio.run(
+        fly_lockstep(
+            mission,
+            max_time_s=sc.duration_s + AGENT_SETUP_S,
+            seed=sc.seed % (2**31),
+            link_faults=_link_faults(sc),
+            gps_noise_m=float(gps["std_m"]) if gps else 0.0,
+        )
+    )
+    t, pos = rep.times, rep.positions
+    vel = np.gradient(pos, t, axis=0) if len(t) > 1 else np.zeros_like(pos)
+    m = compute_metrics(t, pos, vel, sorted(mission.ids), mission)
+    outcomes = Counter(r.outcome for r in rep.results)
+    return {
+        "finite": bool(np.isfinite(pos).all()),
+        "route_done": outcomes.get("completed", 0) == len(mission.ids),
+        "route_done_time_s": None,
+        "metrics": m,
+        "sim_seconds": float(t[-1] - t[0]) if len(t) else 0.0,
+        "extra": {
+            "agents_completed": outcomes.get("completed", 0),
+            "agents_failsafe": outcomes.get("failsafe", 0),
+            "agents_error": outcomes.get("error", 0),
+            "agent_reasons": "; ".join(
+                f"{r.vehicle_id}: {r.reason}" for r in rep.results if r.outcome != "completed"
+            ),
+        },
+    }
+
+
+ENGINES: dict[str, Callable[[Scenario, Any], dict[str, Any]]] = {
+    "sim": _run_sim,
+    "agent": _run_agent,
+}
 
 
 def _outcome(row: dict[str, Any]) -> str:

@@ -1,0 +1,183 @@
+"""The fault campaign: SPEC validation, seeded scenarios, runner rows, executors, report.
+
+Scenarios here are a few seconds of flight each, so the file runs in well under a minute;
+the 1000-scenario campaign is `make campaign`, never part of the suite.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from companion.campaign import CampaignError, draw, generate, load_spec, parse_spec, run_scenario
+from companion.campaign.cli import main
+from companion.campaign.execute import read_rows, run_campaign
+from companion.campaign.runner import OUTCOMES, deterministic_part, wind_function
+from companion.campaign.scenarios import (
+    build_mission,
+    filter_supported,
+    mission_dict,
+    require_filter_setting,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT = ROOT / "campaigns" / "short.yaml"
+
+TINY = {
+    "name": "tiny",
+    "seed": 11,
+    "scenarios": 3,
+    "engine": "sim",
+    "filter": False,
+    "laws": ["vvf", "show_apf", "hvk"],
+    "vehicles": [3, 3],
+    "duration_s": [6.0, 6.0],
+    "speed": [3.0, 3.0],
+    "faults": {
+        "gps_noise": {"probability": 0.5, "std_m": [0.2, 0.4]},
+        "wind": {"probability": 0.5},
+        "dead_neighbour": {"probability": 0.5, "at_s": [2.0, 4.0]},
+    },
+}
+
+
+def _tiny(**over):
+    return parse_spec({**TINY, **over})
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"scenarios": 0}, "scenarios"),
+        ({"bogus": 1}, "bogus"),
+        ({"vehicles": [5, 3]}, "vehicles"),
+        ({"duration_s": [90.0, 60.0]}, "duration_s"),
+        ({"laws": ["vvf", "warp"]}, "laws"),
+        ({"faults": {"gps_noise": {"probability": 1.5}}}, "faults.gps_noise.probability"),
+        ({"faults": {"packet_loss": {"probability": 0.2}}}, "packet_loss"),  # sim has no links
+    ],
+)
+def test_bad_spec_names_the_field(change, field):
+    with pytest.raises(CampaignError) as exc:
+        parse_spec({**TINY, **change})
+    assert field in str(exc.value)
+
+
+def test_shipped_specs_load():
+    for path in (ROOT / "campaigns").glob("*.yaml"):
+        spec = load_spec(path)
+        assert spec.scenarios >= 1
+
+
+def test_scenario_is_reproducible_by_id_alone():
+    few, many = _tiny(scenarios=3), _tiny(scenarios=50)
+    assert generate(few) == generate(many)[:3] == generate(few)
+    other_seed = generate(_tiny(seed=12))
+    assert [s.seed for s in other_seed] != [s.seed for s in generate(few)]
+    # over many draws every law, shape and the drawn fault kinds all appear
+    drawn = generate(many)
+    assert {s.law for s in drawn} == set(TINY["laws"])
+    assert {k for s in drawn for k in s.faults} == {"gps_noise", "wind", "dead_neighbour"}
+
+
+def test_missions_are_valid_and_faults_land_in_them():
+    for sc in generate(_tiny(scenarios=8)):
+        m = build_mission(sc)
+        assert len(m.vehicles) == sc.vehicles
+        stalled = [v.id for v in m.vehicles if v.stalled_at is not None]
+        dead = sc.faults.get("dead_neighbour")
+        assert stalled == ([dead["vehicle"]] if dead else [])
+        assert all(v.goal is not None for v in m.vehicles)
+
+
+def test_filter_key_is_handled_explicitly():
+    sc = draw(_tiny(filter=True), 0)
+    if filter_supported():
+        require_filter_setting(True)
+        assert mission_dict(sc)["safety"]["filter"] == "on"
+        assert mission_dict(dataclasses.replace(sc, filter=False))["safety"]["filter"] == "off"
+    else:
+        with pytest.raises(CampaignError, match="no safety.filter"):
+            require_filter_setting(True)
+        require_filter_setting(False)  # filter off is what such a build flies anyway
+        assert "filter" not in mission_dict(sc)["safety"]
+
+
+def test_rows_are_deterministic_and_real():
+    scs = generate(_tiny())
+    first = [run_scenario(s) for s in scs]
+    again = [run_scenario(s) for s in scs]
+    assert [deterministic_part(r) for r in first] == [deterministic_part(r) for r in again]
+    for r in first:
+        assert r["outcome"] in OUTCOMES and r["outcome"] != "error", r.get("traceback")
+        assert r["finite"] is True
+        assert 0.0 < r["min_separation_m"] < 100.0
+        assert r["sim_seconds"] == pytest.approx(6.0, abs=0.1)
+
+
+def test_wind_changes_the_flight():
+    sc = draw(_tiny(), 0)
+    calm = dataclasses.replace(sc, faults={})
+    windy = dataclasses.replace(
+        sc,
+        faults={"wind": {"speed": 3.0, "gust": 0.0, "gust_period_s": 5.0, "direction_deg": 90.0}},
+    )
+    a, b = run_scenario(calm), run_scenario(windy)
+    assert a["total_path_length_m"] != pytest.approx(b["total_path_length_m"], rel=1e-3)
+    w = wind_function({"speed": 2.0, "gust": 1.0, "gust_period_s": 4.0, "direction_deg": 90.0})
+    assert np.allclose(w(0.0), [0.0, 2.0, 0.0], atol=1e-9)
+    assert np.allclose(w(1.0), [0.0, 3.0, 0.0], atol=1e-9)
+
+
+def test_a_broken_scenario_is_an_error_row():
+    bad = dataclasses.replace(draw(_tiny(), 0), law="no_such_law")
+    row = run_scenario(bad)
+    assert row["outcome"] == "error"
+    assert "no_such_law" in row["error"] and "Traceback" in row["traceback"]
+
+
+def test_serial_and_dask_give_the_same_rows(tmp_path):
+    scs = generate(_tiny())
+    serial = run_campaign(scs, tmp_path / "serial", executor="serial")
+    dask = run_campaign(scs, tmp_path / "dask", executor="dask", workers=2)
+    assert [deterministic_part(r) for r in serial] == [deterministic_part(r) for r in dask]
+    assert [r["id"] for r in read_rows(tmp_path / "dask")] == [0, 1, 2]
+    assert (tmp_path / "dask" / "results.csv").read_text().count("\n") == 4
+
+
+def test_torn_results_file_keeps_whole_rows(tmp_path):
+    p = tmp_path / "results.jsonl"
+    p.write_text(json.dumps({"id": 0}) + "\n" + '{"id": 1, "outc')
+    assert read_rows(p) == [{"id": 0}]
+
+
+def test_cli_run_report_and_rejection(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(
+        ["run", str(SHORT), "--out", str(out), "--executor", "serial", "--filter", "off"]
+        + ["--scenarios", "2", "--no-progress"]
+    )
+    assert code == 0
+    rows = read_rows(out)
+    assert [r["id"] for r in rows] == [0, 1]
+    summary = (out / "summary.md").read_text()
+    assert "Per law" in summary and "2 scenarios" in summary
+    for png in ("min_separation.png", "failures_by_fault.png", "min_separation_per_law.png"):
+        assert (out / png).stat().st_size > 1000
+    doc = tmp_path / "campaign.md"
+    doc.write_text(
+        "intro\n<!-- campaign-report:begin -->\nold\n<!-- campaign-report:end -->\nend\n"
+    )
+    assert main(["report", str(out), "--docs", str(doc)]) == 0
+    text = doc.read_text()
+    assert "old" not in text and "run/min_separation.png" in text and text.endswith("end\n")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenarios: 0\nlaws: [vvf]\n")
+    capsys.readouterr()
+    assert main(["run", str(bad), "--out", str(tmp_path / "x"), "--executor", "serial"]) == 2
+    assert "scenarios" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()  # nothing ran, nothing written
