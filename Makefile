@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv demo test lint format bench reproduce clean
+.PHONY: venv demo test lint format bench reproduce campaign campaign-short campaign-report clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -33,6 +33,22 @@ bench: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/python -m companion.sim.reproduce
+
+# The 1000-scenario fault campaign, filter on and off (docs/campaign.md); long: ~hours on 2 cores.
+# CAMPAIGN_ARGS=--scheduler tcp://HOST:8786 runs it on a Dask cluster instead of a LocalCluster.
+CAMPAIGN_SPEC ?= campaigns/default.yaml
+CAMPAIGN_OUT ?= runs/campaign
+CAMPAIGN_ARGS ?=
+campaign: $(STAMP)
+	$(BIN)/companion campaign run $(CAMPAIGN_SPEC) --filter off --out $(CAMPAIGN_OUT)/filter-off $(CAMPAIGN_ARGS)
+	$(BIN)/companion campaign run $(CAMPAIGN_SPEC) --filter on --out $(CAMPAIGN_OUT)/filter-on $(CAMPAIGN_ARGS)
+
+# A few short scenarios on a LocalCluster (a minute or two), report into docs/campaign.md.
+# SHORT_FILTER=on once the safety filter is in the build (a build without it refuses 'on').
+SHORT_FILTER ?= off
+campaign-short: $(STAMP)
+	$(BIN)/companion campaign run campaigns/short.yaml --filter $(SHORT_FILTER) --out docs/campaign/short $(CAMPAIGN_ARGS)
+	$(BIN)/companion campaign report docs/campaign/short --docs docs/campaign.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -181,3 +181,48 @@ def test_cli_run_report_and_rejection(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(tmp_path / "x"), "--executor", "serial"]) == 2
     assert "scenarios" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()  # nothing ran, nothing written
+
+
+AGENT = {
+    "name": "agent",
+    "seed": 5,
+    "scenarios": 1,
+    "engine": "agent",
+    "filter": False,
+    "laws": ["vvf"],
+    "vehicles": [2, 2],
+    "duration_s": [8.0, 8.0],
+    "speed": [3.0, 3.0],
+    "faults": {
+        "packet_loss": {"probability": 1.0, "loss": [0.1, 0.1]},
+        "latency": {"probability": 1.0, "latency_ms": [100.0, 100.0], "jitter_ms": [50.0, 50.0]},
+    },
+}
+
+
+def test_link_faults_are_seeded_on_the_lockstep_clock():
+    from companion.agent.lockstep import LinkFaults
+
+    a, b = (
+        LinkFaults(loss=0.2, latency_s=0.1, jitter_s=0.05, seed=3),
+        LinkFaults(loss=0.2, latency_s=0.1, jitter_s=0.05, seed=3),
+    )
+    da = [a.delay(1.0) for _ in range(2000)]
+    assert da == [b.delay(1.0) for _ in range(2000)]
+    lost = sum(d is None for d in da)
+    assert 300 < lost < 500 and a.dropped == lost
+    assert all(1.1 <= d <= 1.15 for d in da if d is not None)
+    f = LinkFaults(freeze=(2.0, 3.0), kill_at=5.0)
+    assert [f.frozen(t) for t in (1.9, 2.0, 2.9, 3.0)] == [False, True, True, False]
+    assert not f.killed(4.99) and f.killed(5.0)
+    with pytest.raises(ValueError, match="loss"):
+        LinkFaults(loss=1.0)
+
+
+def test_agent_engine_flies_the_real_stack_through_lossy_late_links():
+    sc = draw(parse_spec(AGENT), 0)
+    first, again = run_scenario(sc), run_scenario(sc)
+    assert first["outcome"] != "error", first.get("traceback")
+    assert deterministic_part(first) == deterministic_part(again)
+    assert first["agents_completed"] == 2, first["agent_reasons"]
+    assert first["collisions"] == 0 and first["min_separation_m"] > 1.0
