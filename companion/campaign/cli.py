@@ -41,9 +41,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scenarios", type=int, help="override the SPEC's scenario count")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true", help="results only, no summary/plots")
+    r.add_argument(
+        "--export-failures",
+        action="store_true",
+        help="write each scenario that is not ok as DIR/failures/<id>.yaml (mission + faults)",
+    )
     rep = sub.add_parser("report", help="summary and plots from a results directory")
     rep.add_argument("dir", help="a campaign's --out directory")
     rep.add_argument("--docs", help="Markdown page to put the summary into (between markers)")
+    rep.add_argument(
+        "--section", default="report", help="marker name: <!-- campaign-SECTION:begin -->"
+    )
     for verb in ("show", "replay"):
         s = sub.add_parser(verb, help=f"{verb} one scenario of a SPEC")
         s.add_argument("spec")
@@ -100,6 +108,13 @@ def _run(args) -> int:
     )
     bad = [r for r in rows if r["outcome"] != "ok"]
     console.print(f"{len(rows)} scenarios, {len(bad)} not ok; results: {out / 'results.jsonl'}")
+    if args.export_failures and bad:
+        fail_dir = out / "failures"
+        fail_dir.mkdir(exist_ok=True)
+        by_id = {sc.id: sc for sc in scenarios}
+        for r in bad:
+            (fail_dir / f"{r['id']:05d}.yaml").write_text(_scenario_yaml(by_id[r["id"]], r))
+        console.print(f"failures: {fail_dir} ({len(bad)})")
     if not args.no_report:
         from .report import write_report
 
@@ -119,20 +134,33 @@ def _report(args) -> int:
         import os
 
         rel = os.path.relpath(Path(args.dir), Path(args.docs).parent)
-        splice(args.docs, text, rel)
+        try:
+            splice(args.docs, text, rel, args.section)
+        except ValueError as exc:
+            raise CampaignError(args.docs, [str(exc)]) from None
         print(f"docs: {args.docs}")
     return 0
 
 
+def _scenario_yaml(sc, row: dict | None = None) -> str:
+    """A scenario as YAML: its faults, its outcome (if flown) and its mission document."""
+    from .scenarios import build_mission
+
+    doc = build_mission(sc).model_dump(mode="json", exclude_defaults=True)
+    head = {"scenario": sc.id, "seed": sc.seed, "engine": sc.engine, "faults": sc.faults}
+    if row is not None:
+        head["outcome"] = row["outcome"]
+        head["min_separation_m"] = row.get("min_separation_m")
+    return yaml.safe_dump({**head, "mission": doc}, sort_keys=False)
+
+
 def _show(args) -> int:
-    from .scenarios import build_mission, draw
+    from .scenarios import draw
 
     spec = _spec(args)
     if not 0 <= args.id < spec.scenarios:
         raise CampaignError("id", [f"id: {args.id} is not in 0..{spec.scenarios - 1}"])
-    sc = draw(spec, args.id)
-    doc = build_mission(sc).model_dump(mode="json", exclude_defaults=True)
-    print(yaml.safe_dump({"faults": sc.faults, "mission": doc}, sort_keys=False))
+    print(_scenario_yaml(draw(spec, args.id)))
     return 0
 
 
@@ -152,6 +180,9 @@ VERBS = {"run": _run, "report": _report, "show": _show, "replay": _replay}
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] not in VERBS and not argv[0].startswith("-"):
+        argv = ["run", *argv]  # `companion campaign SPEC.yaml --out DIR` is `run`
     args = build_parser().parse_args(argv)
     try:
         return VERBS[args.verb](args)

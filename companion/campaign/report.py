@@ -15,8 +15,6 @@ from typing import Any
 
 import numpy as np
 
-BEGIN = "<!-- campaign-report:begin -->"
-END = "<!-- campaign-report:end -->"
 FAULT_KINDS = (
     "gps_noise",
     "wind",
@@ -91,7 +89,11 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         "",
         f"Cost: {sum(wall):.1f} wall s, {sum(cpu):.1f} CPU s in the scenarios ({np.mean(cpu):.2f} s mean, "
         f"{max(cpu):.2f} s worst); {sim:.0f} simulated s, "
-        f"{sim / max(sum(cpu), 1e-9):.0f} scenario-seconds per CPU second.",
+        f"{sim / max(sum(cpu), 1e-9):.0f} scenario-seconds per CPU second. At this mean, "
+        f"1000 such scenarios take {1000 * np.mean(cpu) / 60:.0f} CPU minutes: "
+        f"{1000 * np.mean(cpu) / 120:.0f} min on 2 idle cores, "
+        f"{1000 * np.mean(wall) / 120:.0f} min at this run's wall time per scenario "
+        "(a shared machine).",
         "",
         "### Per law",
         "",
@@ -210,10 +212,12 @@ def write_report(rows: list[dict[str, Any]], out_dir: str | Path, prefix: str = 
     return text
 
 
-def splice(doc: str | Path, summary: str, figure_dir: str) -> None:
-    """Replace the text between the report markers of ``doc`` (figure links made relative)."""
+def splice(doc: str | Path, summary: str, figure_dir: str, section: str = "report") -> None:
+    """Replace the text between ``<!-- campaign-SECTION:begin/end -->`` in ``doc`` (figure
+    links made relative to it)."""
     p = Path(doc)
     text = p.read_text()
+    BEGIN, END = f"<!-- campaign-{section}:begin -->", f"<!-- campaign-{section}:end -->"
     if BEGIN not in text or END not in text:
         raise ValueError(f"{p}: no {BEGIN} ... {END} markers to put the report between")
     body = summary.replace("](", f"]({figure_dir}/")

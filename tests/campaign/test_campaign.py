@@ -158,12 +158,21 @@ def test_torn_results_file_keeps_whole_rows(tmp_path):
 def test_cli_run_report_and_rejection(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(
-        ["run", str(SHORT), "--out", str(out), "--executor", "serial", "--filter", "off"]
-        + ["--scenarios", "2", "--no-progress"]
+        [str(SHORT), "--out", str(out), "--executor", "serial", "--filter", "off"]
+        + ["--scenarios", "2", "--no-progress", "--export-failures"]
     )
     assert code == 0
     rows = read_rows(out)
     assert [r["id"] for r in rows] == [0, 1]
+    exported = (
+        sorted(p.name for p in (out / "failures").glob("*.yaml"))
+        if any(r["outcome"] != "ok" for r in rows)
+        else []
+    )
+    assert exported == [f"{r['id']:05d}.yaml" for r in rows if r["outcome"] != "ok"]
+    assert main(["show", str(SHORT), "1", "--filter", "off"]) == 0
+    shown = capsys.readouterr().out
+    assert "mission:" in shown and "short_00001" in shown
     summary = (out / "summary.md").read_text()
     assert "Per law" in summary and "2 scenarios" in summary
     for png in ("min_separation.png", "failures_by_fault.png", "min_separation_per_law.png"):
