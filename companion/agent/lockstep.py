@@ -146,17 +146,13 @@ async def fly_lockstep(
     dt: float = 0.02,
     max_time_s: float = 300.0,
     failsafe: FailsafeConfig | None = None,
+    link_faults: dict[int, LinkFaults] | None = None,  # vehicle id -> faults on its link
+    gps_noise_m: float = 0.0,  # every mock's GPS noise, m
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
-    link_faults: dict[int, LinkFaults] | None = None,
-    gps_noise_m: float = 0.0,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles.
-
-    ``link_faults`` (vehicle id -> LinkFaults) puts seeded loss, latency, a telemetry freeze
-    or an agent kill on that vehicle's link; ``gps_noise_m`` is every mock's GPS noise.
-    """
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
     from sitl_mock.vehicle import MockVehicle, VehicleConfig
 
     clock = ManualClock(0.0)

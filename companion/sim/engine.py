@@ -170,9 +170,9 @@ def simulate(
     dt: float | None = None,
     *,
     pos_noise_std: float = 0.0,
+    wind: Callable[[float], np.ndarray] | None = None,
     tolerance_m: float | None = None,
     record_info: bool = False,
-    wind: Callable[[float], np.ndarray] | None = None,
 ) -> SimResult:
     """Run a mission in lockstep and return the recorded run with its metrics.
 
@@ -181,9 +181,10 @@ def simulate(
     ``dt`` is the control period (default 1 / guidance.rate_hz); an explicit ``seed`` also
     seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
-    ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     ``wind(t)`` (NED m/s, shape (3,)) drifts every vehicle over the ground (the dynamics'
-    ``wind`` input), held over each control period.
+    ``wind`` input), held over each control period. (Campaign faults, docs/campaign.md.)
+
+    ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
     """
     source = None
@@ -345,8 +346,9 @@ def simulate(
         tolerance_m=tolerance_m,
         include_series=True,
     )
+    result.metrics["route_done_time_s"] = route_done_time  # None: the route was not finished
+
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
-    result.metrics["route_done_time_s"] = route_done_time
     return result
 
 
