@@ -141,9 +141,17 @@ def test_a_broken_scenario_is_an_error_row():
 
 
 def test_serial_and_dask_give_the_same_rows(tmp_path):
+    from companion.campaign.execute import dask_client
+
     scs = generate(_tiny())
     serial = run_campaign(scs, tmp_path / "serial", executor="serial")
-    dask = run_campaign(scs, tmp_path / "dask", executor="dask", workers=2)
+    # the campaign's own LocalCluster (2 worker processes on 127.0.0.1), reached through the
+    # --scheduler path as a real cluster would be
+    with dask_client(2, None) as client:
+        address = client.scheduler.address
+        assert address.startswith("tcp://127.0.0.1:")
+        assert len(client.scheduler_info()["workers"]) == 2
+        dask = run_campaign(scs, tmp_path / "dask", executor="dask", scheduler=address)
     assert [deterministic_part(r) for r in serial] == [deterministic_part(r) for r in dask]
     assert [r["id"] for r in read_rows(tmp_path / "dask")] == [0, 1, 2]
     assert (tmp_path / "dask" / "results.csv").read_text().count("\n") == 4
