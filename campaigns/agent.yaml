@@ -18,5 +18,6 @@ faults:
   gps_noise: {probability: 0.3, std_m: [0.1, 0.5]}
   packet_loss: {probability: 0.4, loss: [0.0, 0.3]}
   latency: {probability: 0.4, latency_ms: [0.0, 300.0], jitter_ms: [0.0, 100.0]}
+  duplicates: {probability: 0.2, rate: [0.0, 0.1]}
   telemetry_freeze: {probability: 0.15, at_s: [10.0, 40.0], for_s: [1.0, 5.0]}
   agent_killed: {probability: 0.1, at_s: [10.0, 40.0]}

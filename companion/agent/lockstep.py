@@ -35,7 +35,7 @@ class LinkFaults:
 
     Each datagram is lost with ``loss``, else delayed by ``latency_s`` plus a uniform
     ``[0, jitter_s]`` (released at the first lockstep step at or after its time; order kept
-    per release time). ``freeze`` silences the vehicle's telemetry over ``[start, end)``;
+    per release time), and with ``duplicate`` delivered a second time (its own delay). ``freeze`` silences the vehicle's telemetry over ``[start, end)``;
     ``kill_at`` ends the agent there as a crash would: its link goes dead first, so nothing
     it sends afterwards (not even a polite hold) reaches the vehicle.
     """
@@ -43,6 +43,7 @@ class LinkFaults:
     loss: float = 0.0
     latency_s: float = 0.0
     jitter_s: float = 0.0
+    duplicate: float = 0.0
     seed: int = 0
     freeze: tuple[float, float] | None = None
     kill_at: float | None = None
@@ -51,6 +52,8 @@ class LinkFaults:
     def __post_init__(self) -> None:
         if not 0.0 <= self.loss < 1.0:
             raise ValueError(f"loss must be in [0, 1), got {self.loss}")
+        if not 0.0 <= self.duplicate <= 1.0:
+            raise ValueError(f"duplicate must be in [0, 1], got {self.duplicate}")
         if self.latency_s < 0 or self.jitter_s < 0:
             raise ValueError("latency_s and jitter_s must be >= 0")
         self._rng = random.Random(self.seed)
@@ -63,6 +66,16 @@ class LinkFaults:
             return None
         extra = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
         return now + self.latency_s + extra
+
+    def arrivals(self, now: float) -> list[float]:
+        """When the copies of a datagram sent now arrive: none (lost), one, or two."""
+        first = self.delay(now)
+        if first is None:
+            return []
+        if self.duplicate > 0 and self._rng.random() < self.duplicate:
+            extra = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
+            return [first, now + self.latency_s + extra]
+        return [first]
 
     def frozen(self, now: float) -> bool:
         return self.freeze is not None and self.freeze[0] <= now < self.freeze[1]
@@ -98,8 +111,7 @@ class LockstepVehicle:
         f, now = self.faults, self.clock.now()
         if f.killed(now):
             return
-        at = f.delay(now)
-        if at is not None:
+        for at in f.arrivals(now):
             f.push(self._up, at, data)
 
     def _release(self, queue: list, deliver) -> None:
@@ -126,8 +138,7 @@ class LockstepVehicle:
         self.mock.silent = f.frozen(now)
         self.mock.step(now)
         for d in self.mock.drain(self._link):
-            at = f.delay(now)
-            if at is not None:
+            for at in f.arrivals(now):
                 f.push(self._down, at, d)
         self._release(self._down, self.transport.send)
 

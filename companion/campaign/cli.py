@@ -2,6 +2,7 @@
 
     companion campaign run SPEC.yaml --out DIR [--executor dask|pool|serial] [--workers N]
                            [--scheduler tcp://HOST:8786] [--filter on|off] [--scenarios N]
+                           [--engine sim|agent] [--export-failures]
     companion campaign report DIR [--docs docs/campaign.md]
     companion campaign show SPEC.yaml ID        # the scenario's mission YAML and faults
     companion campaign replay SPEC.yaml ID      # fly one scenario again, print its row
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int, help="worker processes (default: the CPU count)")
     r.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:8786)")
     r.add_argument("--filter", type=_on_off, help="override the SPEC's filter: on or off")
+    r.add_argument("--engine", choices=("sim", "agent"), help="override the SPEC's engine")
     r.add_argument("--scenarios", type=int, help="override the SPEC's scenario count")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true", help="results only, no summary/plots")
@@ -65,11 +67,15 @@ def _spec(args) -> CampaignSpec:
     update = {}
     if getattr(args, "filter", None) is not None:
         update["filter"] = args.filter
+    if getattr(args, "engine", None) is not None:
+        update["engine"] = args.engine
     if getattr(args, "scenarios", None) is not None:
         if args.scenarios < 1:
             raise CampaignError("--scenarios", [f"--scenarios: must be >= 1, got {args.scenarios}"])
         update["scenarios"] = args.scenarios
-    spec = CampaignSpec.model_validate({**spec.model_dump(), **update})
+    from .spec import parse_spec
+
+    spec = parse_spec({**spec.model_dump(), **update}, args.spec)
     from .scenarios import require_filter_setting
 
     require_filter_setting(spec.filter)

@@ -21,6 +21,7 @@ FAULT_KINDS = (
     "dead_neighbour",
     "packet_loss",
     "latency",
+    "duplicates",
     "telemetry_freeze",
     "agent_killed",
 )
@@ -89,7 +90,8 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         "",
         f"Cost: {sum(wall):.1f} wall s, {sum(cpu):.1f} CPU s in the scenarios ({np.mean(cpu):.2f} s mean, "
         f"{max(cpu):.2f} s worst); {sim:.0f} simulated s, "
-        f"{sim / max(sum(cpu), 1e-9):.0f} scenario-seconds per CPU second. At this mean, "
+        f"{sim / max(sum(cpu), 1e-9):.0f} scenario-seconds per CPU second, "
+        f"{sim / max(sum(wall), 1e-9):.0f} per wall second of a worker. At this mean, "
         f"1000 such scenarios take {1000 * np.mean(cpu) / 60:.0f} CPU minutes: "
         f"{1000 * np.mean(cpu) / 120:.0f} min on 2 idle cores, "
         f"{1000 * np.mean(wall) / 120:.0f} min at this run's wall time per scenario "

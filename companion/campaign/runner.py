@@ -65,6 +65,7 @@ def _link_faults(sc: Scenario) -> dict:
 
     loss = sc.faults.get("packet_loss", {}).get("loss", 0.0)
     lat = sc.faults.get("latency", {})
+    dup = sc.faults.get("duplicates", {}).get("rate", 0.0)
     freeze = sc.faults.get("telemetry_freeze")
     kill = sc.faults.get("agent_killed")
     out = {}
@@ -73,6 +74,7 @@ def _link_faults(sc: Scenario) -> dict:
             loss=float(loss),
             latency_s=float(lat.get("latency_ms", 0.0)) / 1000.0,
             jitter_s=float(lat.get("jitter_ms", 0.0)) / 1000.0,
+            duplicate=float(dup),
             seed=(sc.seed + 7919 * vid) % (2**32),
             freeze=(freeze["at_s"], freeze["at_s"] + freeze["for_s"])
             if freeze and freeze["vehicle"] == vid

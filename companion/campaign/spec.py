@@ -67,6 +67,11 @@ class PacketLoss(_Fault):
     _r = field_validator("loss")(_ordered)
 
 
+class Duplicates(_Fault):
+    rate: Range = Field((0.0, 0.1), description="probability a datagram arrives twice")
+    _r = field_validator("rate")(_ordered)
+
+
 class Latency(_Fault):
     latency_ms: Range = Field((0.0, 300.0), description="ms added to every datagram")
     jitter_ms: Range = Field((0.0, 100.0), description="ms, uniform extra delay")
@@ -90,6 +95,7 @@ class Faults(_Strict):
     dead_neighbour: DeadNeighbour = Field(default_factory=DeadNeighbour)
     packet_loss: PacketLoss = Field(default_factory=PacketLoss)
     latency: Latency = Field(default_factory=Latency)
+    duplicates: Duplicates = Field(default_factory=Duplicates)
     telemetry_freeze: TelemetryFreeze = Field(default_factory=TelemetryFreeze)
     agent_killed: AgentKilled = Field(default_factory=AgentKilled)
 
@@ -102,7 +108,9 @@ class Faults(_Strict):
 # bus, mock vehicles, links).
 ENGINE_FAULTS: dict[str, frozenset[str]] = {
     "sim": frozenset({"gps_noise", "wind", "dead_neighbour"}),
-    "agent": frozenset({"gps_noise", "packet_loss", "latency", "telemetry_freeze", "agent_killed"}),
+    "agent": frozenset(
+        {"gps_noise", "packet_loss", "latency", "duplicates", "telemetry_freeze", "agent_killed"}
+    ),
 }
 
 

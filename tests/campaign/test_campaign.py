@@ -197,6 +197,11 @@ def test_cli_run_report_and_rejection(tmp_path, capsys):
     capsys.readouterr()
     assert main(["run", str(bad), "--out", str(tmp_path / "x"), "--executor", "serial"]) == 2
     assert "scenarios" in capsys.readouterr().err
+    # the sim engine cannot model link faults: overriding the agent SPEC's engine is refused
+    agent_spec = str(ROOT / "campaigns" / "agent.yaml")
+    args = ["run", agent_spec, "--out", str(tmp_path / "y"), "--engine", "sim", "--filter", "off"]
+    assert main(args) == 2
+    assert "cannot model fault(s)" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()  # nothing ran, nothing written
 
 
@@ -213,6 +218,7 @@ AGENT = {
     "faults": {
         "packet_loss": {"probability": 1.0, "loss": [0.1, 0.1]},
         "latency": {"probability": 1.0, "latency_ms": [100.0, 100.0], "jitter_ms": [50.0, 50.0]},
+        "duplicates": {"probability": 1.0, "rate": [0.05, 0.05]},
     },
 }
 
@@ -229,6 +235,9 @@ def test_link_faults_are_seeded_on_the_lockstep_clock():
     lost = sum(d is None for d in da)
     assert 300 < lost < 500 and a.dropped == lost
     assert all(1.1 <= d <= 1.15 for d in da if d is not None)
+    d = LinkFaults(duplicate=0.5, latency_s=0.2, seed=1)
+    copies = [len(d.arrivals(0.0)) for _ in range(1000)]
+    assert set(copies) == {1, 2} and 400 < copies.count(2) < 600
     f = LinkFaults(freeze=(2.0, 3.0), kill_at=5.0)
     assert [f.frozen(t) for t in (1.9, 2.0, 2.9, 3.0)] == [False, True, True, False]
     assert not f.killed(4.99) and f.killed(5.0)
