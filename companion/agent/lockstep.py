@@ -151,6 +151,25 @@ class LockstepReport:
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
 
 
+STOP_GRACE_S = 10.0  # lockstep s a cancelled agent gets to stop its vehicle (command + ACK)
+
+
+async def _wind_down(tasks: list, sims: list[LockstepVehicle], clock: ManualClock, dt: float):
+    """Keep the lockstep turning while cancelled agents stop politely: an agent's hold command
+    waits for its ACK on this clock, which would otherwise never move again (a deadlock when
+    ``max_time_s`` ends a flight with agents still running). Past the grace, cancel again."""
+    end = clock.now() + STOP_GRACE_S
+    while not all(t.done() for t in tasks) and clock.now() < end:
+        for s in sims:
+            s.step()
+        for _ in range(4):
+            await asyncio.sleep(0)
+        await clock.advance(dt)
+    for t in tasks:
+        if not t.done():
+            t.cancel()
+
+
 async def fly_lockstep(
     mission: Mission,
     *,
@@ -245,6 +264,7 @@ async def fly_lockstep(
         for t in tasks:
             if not t.done():
                 t.cancel()
+        await _wind_down(tasks, sims, clock, dt)
         results = await asyncio.gather(*tasks, return_exceptions=True)
         for a in agents:
             a.vehicle.close()

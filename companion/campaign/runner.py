@@ -108,6 +108,7 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     vel = np.gradient(pos, t, axis=0) if len(t) > 1 else np.zeros_like(pos)
     m = compute_metrics(t, pos, vel, sorted(mission.ids), mission)
     outcomes = Counter(r.outcome for r in rep.results)
+    by_vid = {r.vehicle_id: r for r in rep.results}
     return {
         "finite": bool(np.isfinite(pos).all()),
         "route_done": outcomes.get("completed", 0) == len(mission.ids),
@@ -118,6 +119,12 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
             "agents_completed": outcomes.get("completed", 0),
             "agents_failsafe": outcomes.get("failsafe", 0),
             "agents_error": outcomes.get("error", 0),
+            # per vehicle: its agent's outcome, 'cancelled' when it had none (killed by the
+            # fault, or still running when the lockstep time ran out)
+            "agent_outcomes": ",".join(
+                f"{vid}:{by_vid[vid].outcome if vid in by_vid else 'cancelled'}"
+                for vid in sorted(mission.ids)
+            ),
             "agent_reasons": "; ".join(
                 f"{r.vehicle_id}: {r.reason}" for r in rep.results if r.outcome != "completed"
             ),

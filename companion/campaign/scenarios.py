@@ -23,6 +23,7 @@ from .spec import CampaignError, CampaignSpec
 
 ALTITUDE_M = 15.0  # m above the origin, the formation's cruise height
 FENCE_USE = 0.55  # waypoints lie within this share of the fence radius
+ROUTE_SHARE = 0.6  # the route is at most this share of what the cruise speed covers in the run
 
 # Multicopter-scale parameters for laws whose defaults are sized for their paper's vehicles
 # (vvf: demo.yaml's values; vgr, hvk: fixed-wing jets scaled down to metres and m/s; apf,
@@ -129,6 +130,18 @@ def _faults(spec: CampaignSpec, rng: np.random.Generator, n: int, dur: float) ->
     return out
 
 
+def _fit_route(wps, template: str, budget: float):
+    """Shrink the route about the fence centre until its length (from its start) is at most
+    ``budget`` m, so it can be flown within the duration; a shorter route is kept as drawn."""
+    pts = np.array(wps, dtype=float)
+    start = pts[0] if template == "crossing" else np.zeros(2)
+    legs = np.diff(np.vstack([start, pts]), axis=0)
+    length = float(np.linalg.norm(legs, axis=1).sum())
+    if length > budget > 0:
+        pts *= budget / length
+    return tuple((float(x), float(y)) for x, y in pts)
+
+
 def draw(spec: CampaignSpec, k: int) -> Scenario:
     """Scenario k of the SPEC (0-based)."""
     seed = scenario_seed(spec.seed, k)
@@ -140,9 +153,7 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
     spacing = _u(rng, spec.spacing_m, 2)
     speed = _u(rng, spec.speed, 2)
     dur = _u(rng, spec.duration_s, 1)
-    # the route fits the run: at most ~70 % of what the cruise speed covers in the duration
-    budget = 0.7 * speed * dur
-    reach = min(FENCE_USE * spec.fence_radius_m, budget / 4.0)
+    reach = FENCE_USE * spec.fence_radius_m
     if template == "crossing":
         a = float(rng.uniform(0.0, 2 * math.pi))
         p = (reach * math.cos(a), reach * math.sin(a))
@@ -152,6 +163,7 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
         r = reach * np.sqrt(rng.uniform(0.2, 1.0, m))
         a = rng.uniform(0.0, 2 * math.pi, m)
         wps = tuple((float(x), float(y)) for x, y in zip(r * np.cos(a), r * np.sin(a), strict=True))
+    wps = _fit_route(wps, template, ROUTE_SHARE * speed * dur)
     wps = tuple((round(x, 2), round(y, 2)) for x, y in wps)
     faults = _faults(spec, rng, n, dur)
     return Scenario(
@@ -236,7 +248,6 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
         },
         "geofence": {
             "inclusion": [{"circle": {"center": [0.0, 0.0], "radius": sc.fence_radius_m}}],
-            "min_alt": 3.0,
             "max_alt": 40.0,
         },
         "guidance": {"law": sc.law, "params": dict(LAW_PARAMS.get(sc.law, {}))},
@@ -250,7 +261,8 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
 
 
 def build_mission(sc: Scenario):
-    """The scenario's ``Mission``, with vehicles starting in their slots at the route start."""
+    """The scenario's ``Mission``, vehicles starting in their slots at the route start: in the
+    air for the ``sim`` engine (no take-off phase), below them on the ground for ``agent``."""
     from companion.mission.runtime import MissionRuntime
     from companion.mission.schema import Mission
 
@@ -262,7 +274,8 @@ def build_mission(sc: Scenario):
     end = np.array([*doc["route"]["waypoints"][-1]["pos"][:2], -ALTITUDE_M])
     shift = end - np.array([doc["route"]["start"][0], doc["route"]["start"][1], -ALTITUDE_M])
     for v, p in zip(doc["vehicles"], slots, strict=True):
-        v["start"] = [round(float(p[0]), 3), round(float(p[1]), 3), round(float(-p[2]), 3)]
+        up = 0.0 if sc.engine == "agent" else round(float(-p[2]), 3)  # agents take off
+        v["start"] = [round(float(p[0]), 3), round(float(p[1]), 3), up]
         v["start_heading"] = doc["route"]["start_heading"]
         g = p + shift
         v["goal"] = [round(float(g[0]), 3), round(float(g[1]), 3), round(float(-g[2]), 3)]

@@ -213,7 +213,7 @@ AGENT = {
     "filter": False,
     "laws": ["vvf"],
     "vehicles": [2, 2],
-    "duration_s": [8.0, 8.0],
+    "duration_s": [12.0, 12.0],
     "speed": [3.0, 3.0],
     "faults": {
         "packet_loss": {"probability": 1.0, "loss": [0.1, 0.1]},
@@ -252,3 +252,20 @@ def test_agent_engine_flies_the_real_stack_through_lossy_late_links():
     assert deterministic_part(first) == deterministic_part(again)
     assert first["agents_completed"] == 2, first["agent_reasons"]
     assert first["collisions"] == 0 and first["min_separation_m"] > 1.0
+
+
+def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles():
+    sc = draw(parse_spec({**AGENT, "faults": {}}), 0)
+    faulty = dataclasses.replace(
+        sc,
+        faults={
+            "agent_killed": {"at_s": 6.0, "vehicle": 2},
+            "telemetry_freeze": {"at_s": 5.0, "for_s": 30.0, "vehicle": 1},
+        },
+    )
+    row = run_scenario(faulty)
+    assert row["outcome"] != "error", row.get("traceback")
+    outcomes = dict(x.split(":") for x in row["agent_outcomes"].split(","))
+    assert outcomes["2"] == "cancelled"  # vehicle 2's agent died mid-flight
+    assert outcomes["1"] != "completed"  # vehicle 1's agent lost its own telemetry
+    assert row["agents_completed"] == 0 and row["outcome"] == "incomplete"
