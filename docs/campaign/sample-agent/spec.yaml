@@ -68,6 +68,11 @@ faults:
     jitter_ms:
     - 0.0
     - 100.0
+  duplicates:
+    probability: 0.2
+    rate:
+    - 0.0
+    - 0.1
   telemetry_freeze:
     probability: 0.15
     at_s:
