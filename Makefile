@@ -34,7 +34,8 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/python -m companion.sim.reproduce
 
-# The 1000-scenario fault campaign, filter on and off (docs/campaign.md); long: ~hours on 2 cores.
+# The 1000-scenario fault campaign, filter off then on (docs/campaign.md; its Cost section has
+# measured per-scenario times: tens of minutes per campaign on 2 cores). Not part of `make test`.
 # CAMPAIGN_ARGS=--scheduler tcp://HOST:8786 runs it on a Dask cluster instead of a LocalCluster.
 CAMPAIGN_SPEC ?= campaigns/default.yaml
 CAMPAIGN_OUT ?= runs/campaign
