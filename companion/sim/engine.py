@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from companion.guidance import GuidanceError
+from companion.guidance import GuidanceError, GuidanceOutput
 from companion.mission.loader import MissionError, load_mission
 from companion.mission.runtime import MissionRuntime
 from companion.mission.schema import Mission
@@ -169,6 +170,7 @@ def simulate(
     dt: float | None = None,
     *,
     pos_noise_std: float = 0.0,
+    wind: Callable[[float], np.ndarray] | None = None,
     tolerance_m: float | None = None,
     record_info: bool = False,
 ) -> SimResult:
@@ -179,6 +181,9 @@ def simulate(
     ``dt`` is the control period (default 1 / guidance.rate_hz); an explicit ``seed`` also
     seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
+    ``wind(t)`` (NED m/s, shape (3,)) drifts every vehicle over the ground (the dynamics'
+    ``wind`` input), held over each control period. (Campaign faults, docs/campaign.md.)
+
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
     """
@@ -280,11 +285,11 @@ def simulate(
             cmd, clipped = limiter.apply(pos, cmd)
             rec_cmd[k] = cmd
             rec_clip[k] = clipped
-            rec_slot[k] = _law_slots(out.info, n, state.slot_pos)
+            rec_slot[k] = _law_slots(out, n, state.slot_pos)
             if record_info and out.info:
                 _record_info(info, out.info, k, T, n)
             if route_done_time is None and len(runtime.waypoints):
-                if _route_done(out.info, runtime, mission):
+                if _route_done(out, runtime, mission):
                     route_done_time = t
             if k == T - 1:
                 break
@@ -292,11 +297,12 @@ def simulate(
             if out.yaw is not None:
                 yaw_cmd_all[:] = np.asarray(out.yaw, dtype=float).reshape(n)
                 yaw = yaw_cmd_all
+            w = None if wind is None else np.asarray(wind(t), dtype=float).reshape(1, 3)
             for g, sub in zip(groups, substeps, strict=True):
                 gcmd = cmd if single is not None else cmd[g.rows]
                 gyaw = None if yaw is None else (yaw if single is not None else yaw[g.rows])
                 for _ in range(sub):
-                    g.model.step(g.state, gcmd, ctrl_dt / sub, yaw_cmd=gyaw)
+                    g.model.step(g.state, gcmd, ctrl_dt / sub, yaw_cmd=gyaw, wind=w)
             if bar is not None and k % every == 0:
                 bar.update(bar.task_ids[0], completed=k + 1)
     finally:
@@ -340,6 +346,8 @@ def simulate(
         tolerance_m=tolerance_m,
         include_series=True,
     )
+    result.metrics["route_done_time_s"] = route_done_time  # None: the route was not finished
+
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
     return result
 
@@ -359,25 +367,23 @@ def _seed_law(
     return {**(params or {}), "seed": seed}
 
 
-def _route_done(info: dict[str, Any], runtime: MissionRuntime, mission: Mission) -> bool:
+def _route_done(out: GuidanceOutput, runtime: MissionRuntime, mission: Mission) -> bool:
     """Has the route been flown? A law that flies its own (virtual) leader reports it as
     ``leader_pos``: then its leader must reach the last waypoint, not the runtime's reference."""
-    lp = info.get("leader_pos") if info else None
+    lp = out.leader_pos
     if lp is not None and np.shape(lp) == (3,):
         wp = mission.route.waypoints[-1]
         return float(np.linalg.norm(np.asarray(lp) - runtime.waypoints[-1])) <= wp.acceptance_radius
     return runtime.route_done
 
 
-def _law_slots(info: dict[str, Any], n: int, default: np.ndarray) -> np.ndarray:
-    """The law's own desired positions when it flies its own reference (IAPF's balance
-    points ``slot_pos``, VGR's ``slot``), else the mission runtime's slots."""
-    for key in ("slot_pos", "slot"):
-        v = info.get(key) if info else None
-        if v is not None:
-            arr = np.asarray(v, dtype=float)
-            if arr.shape == (n, 3):
-                return arr
+def _law_slots(out: GuidanceOutput, n: int, default: np.ndarray) -> np.ndarray:
+    """The law's own desired positions when it flies its own reference (``out.slots``:
+    IAPF's balance points, VGR's morphed slots), else the mission runtime's slots."""
+    if out.slots is not None:
+        arr = np.asarray(out.slots, dtype=float)
+        if arr.shape == (n, 3):
+            return arr
     return default
 
 
