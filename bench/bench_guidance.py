@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from bench import results
 from companion.guidance import LAW_REGISTRY, FormationState, GuidanceLaw, make_law
 from companion.guidance.hvk_plan import CooperativePlan, VehiclePlan
 from companion.guidance.neighbours import pairs_within
@@ -202,6 +203,7 @@ def orca_step(pos: np.ndarray, radius: float) -> tuple[float, float]:
     return a * 1e3, b * 1e3
 
 
+PER_AGENT_CEILING_US = {10: 1000.0, 100: 2000.0}  # issue 13's ceilings on this machine
 AGENT_PERIOD = 0.02  # s: the control period the per-agent cost is quoted against
 CLOSING_S = 5.0  # s: the agent's neighbours are this far (in time) from its point ahead
 AGENT_ROW = 1  # a wingman (row 0 is the leader): the row an agent of the formation computes
@@ -354,15 +356,36 @@ def main() -> None:
         f"(calibration: one pairs_within call on 11 points takes {floor * 1e6:.0f} us here)"
     )
     print(f"{'':22}{'10 neighbours':>18}{'100 neighbours':>18}  avoiding")
+    rec = results.recorder(__name__)
+    worst: dict[int, tuple[float, str]] = {}
     for name in sorted(LAW_REGISTRY):
-        try:
-            a, av_a = per_agent_us(name, 10)
-            b, av_b = per_agent_us(name, 100)
-        except Exception as exc:
-            print(f"{name:22}  error: {type(exc).__name__}: {exc}"[:120])
-            continue
+        a, av_a = per_agent_us(name, 10)  # a law that cannot be timed fails the bench
+        b, av_b = per_agent_us(name, 100)
         flags = f"{'yes' if av_a else 'NO'}/{'yes' if av_b else 'NO'}"
         print(f"{name:22}{a:9.0f} ({a / 200:5.2f}%){b:9.0f} ({b / 200:5.2f}%)  {flags}")
+        for k, us, live in ((10, a, av_a), (100, b, av_b)):
+            if not live:
+                raise RuntimeError(f"{name}: no live conflict with {k} neighbours")
+            rec.record(
+                f"per_agent_{name}_{k}",
+                f"{name}: one agent's own row, {k} neighbours in live conflict",
+                us,
+                "us per tick",
+                "wingman row, every neighbour inside the conflict radius and closing, 20 ms",
+                target=("<=", PER_AGENT_CEILING_US[k]),
+            )
+            if us > worst.get(k, (-1.0, ""))[0]:
+                worst[k] = (us, name)
+    for k, (us, name) in sorted(worst.items()):
+        rec.record(
+            f"per_agent_worst_{k}",
+            f"slowest law's own-row tick, {k} neighbours in live conflict ({name})",
+            us,
+            "us per tick",
+            "bench_guidance per-agent case, wingman row, state.dt 20 ms",
+            target=("<=", PER_AGENT_CEILING_US[k]),
+            readme=True,
+        )
 
 
 if __name__ == "__main__":
