@@ -193,6 +193,42 @@ class Guidance(Strict):
     rate_hz: float = Field(20.0, gt=0, le=200, description="Hz, control rate")
 
 
+class SafetyFilter(Strict):
+    """The separation filter under every law (companion/safety/filter.py, docs/safety-filter.md).
+
+    ``safety.filter: on`` / ``off`` (YAML booleans) is short for ``{enabled: true/false}``.
+    """
+
+    enabled: bool = Field(True, description="run the filter between the law and the limits")
+    keep_out: float | None = Field(
+        None,
+        gt=0,
+        description="m centre to centre kept from every neighbour (None: warning_radius)",
+    )
+    alpha: float = Field(1.0, gt=0, le=20, description="1/s: barrier decay rate")
+    accel_max: float = Field(3.0, gt=0, le=20, description="m/s^2 the vehicle brakes with")
+    lag_s: float = Field(
+        1.0, ge=0, le=5, description="s: velocity-loop lag plus link round trip (command to effect)"
+    )
+    neighbour_accel_max: float = Field(
+        5.0, gt=0, le=50, description="m/s^2 an unobserved neighbour may accelerate"
+    )
+    neighbour_speed_max: float = Field(
+        12.0, ge=0, le=100, description="m/s bound on an unobserved neighbour's speed"
+    )
+    position_noise: float = Field(0.25, ge=0, le=20, description="m position uncertainty per state")
+    fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _on_off(cls, value: Any) -> Any:
+        if isinstance(value, bool):
+            return {"enabled": value}
+        if isinstance(value, str) and value.strip().lower() in ("on", "off", "true", "false"):
+            return {"enabled": value.strip().lower() in ("on", "true")}
+        return value
+
+
 class Safety(Strict):
     collision_radius: float = Field(1.0, gt=0, description="m: closer than this is a collision")
     warning_radius: float = Field(3.0, gt=0, description="m: closer is a warning-zone intrusion")
@@ -203,6 +239,9 @@ class Safety(Strict):
     neighbour_timeout: float = Field(1.0, gt=0, description="s before a neighbour is stale")
     neighbour_lost_action: Literal["widen", "hold"] = Field(
         "widen", description="when a neighbour goes stale: widen the gap or hold"
+    )
+    filter: SafetyFilter = Field(
+        default_factory=SafetyFilter, description="separation filter: on, off or its parameters"
     )
 
 

@@ -1,0 +1,167 @@
+"""Barrier rows of the safety filter: one linear constraint ``a . u <= b`` on the velocity
+command ``u`` per neighbour, fence boundary, altitude limit and obstacle within reach.
+
+Every row bounds the speed ``a . u`` at which the command approaches one boundary, at
+(margin-reduced) distance ``h``, by ``beta(h)`` (``docs/safety-filter.md`` has the formulas):
+
+    beta(h) = min(alpha * h, sqrt(2 * accel_max * h))   for h > 0
+    beta(h) = alpha * h                                  for h <= 0 (inside: move out)
+
+The first term is the classic exponential control-barrier condition ``dh/dt >= -alpha h``;
+the second is the braking curve (the vehicle can still stop before ``h = 0``). ``h`` is reduced
+by what the agent does not know (data age, noise, the velocity loop's lag), so the barrier is
+kept on the worst case. Pure numpy: no I/O, no clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from companion.guidance.base import Obstacles, _distance_to_polygon
+from companion.sim.fence import FenceZones
+
+_BIG = 1e6
+
+
+@dataclass(frozen=True)
+class BarrierShape:
+    """The constants the rows need (a view of FilterConfig, kept here to avoid a cycle)."""
+
+    keep_out: float
+    alpha: float
+    accel_max: float
+    lag_s: float
+    neighbour_accel_max: float
+    neighbour_speed_max: float
+    position_noise: float
+    fence_margin: float
+    speed_bound: float  # |u| can never exceed this (the speed box): rows with b >= it are idle
+
+
+def approach_bound(h: np.ndarray, alpha: float, accel_max: float) -> np.ndarray:
+    """Largest allowed approach speed at barrier value ``h`` (negative inside: must recede)."""
+    h = np.asarray(h, dtype=float)
+    brake = np.sqrt(2.0 * accel_max * np.maximum(h, 0.0))
+    return np.where(h > 0, np.minimum(alpha * h, brake), alpha * h)
+
+
+def reach_uncertainty(t: np.ndarray, speed: np.ndarray, accel: float, vmax: float) -> np.ndarray:
+    """How far a vehicle last seen ``t`` s ago with speed ``speed`` can be from its dead-reckoned
+    position: ``0.5 a t^2`` (acceleration bound), never more than ``(|v| + v_max) t``."""
+    t = np.maximum(t, 0.0)
+    return np.minimum(0.5 * accel * t * t, (speed + vmax) * t)
+
+
+def neighbour_rows(
+    s: BarrierShape,
+    p: np.ndarray,
+    v: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    age: np.ndarray,
+    cooperative: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Keep-out rows for K neighbours (last trusted states ``pos``, ``vel`` of age ``age``).
+
+    Each neighbour is dead-reckoned to now (``pos + vel * age``) and surrounded by its reach
+    uncertainty; a non-cooperative one's uncertainty also covers this vehicle's lag (it will
+    not react meanwhile). The current closing speed flown for ``lag_s`` is taken off ``h``.
+    A cooperative neighbour takes half of the approach budget; otherwise this vehicle takes it
+    all and also absorbs the neighbour's own approach velocity.
+    """
+    coop = cooperative.astype(bool)
+    t_unc = np.where(coop, age, age + s.lag_s)
+    unc = reach_uncertainty(
+        t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
+    )
+    diff = p[None, :] - (pos + vel * age[:, None])
+    d = np.linalg.norm(diff, axis=1)
+    n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
+    n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)
+    nv_j = (n * vel).sum(axis=1)
+    closing = np.maximum(0.0, nv_j - n @ v)  # -n.(v_i - v_j)
+    h = d - s.keep_out - 2.0 * s.position_noise - unc - s.lag_s * closing
+    beta = approach_bound(h, s.alpha, s.accel_max)
+    b = np.where(coop, 0.5 * beta, beta - nv_j)
+    keep = b < s.speed_bound
+    return -n[keep], b[keep]
+
+
+def _row(normal: np.ndarray, dist: float, s: BarrierShape, v: np.ndarray, vb: float = 0.0):
+    """One boundary row: ``normal`` points toward the boundary, ``dist`` its distance, ``vb`` the
+    boundary's own speed along ``normal`` (moving obstacles)."""
+    closing = max(0.0, float(normal @ v) - vb)
+    h = dist - s.fence_margin - s.lag_s * closing
+    return normal, float(approach_bound(np.array(h), s.alpha, s.accel_max)) + vb
+
+
+def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: FenceZones) -> list:
+    """Rows for the geofence: every edge of the inclusion zone the vehicle is in (a barrier on
+    the distance to each edge segment, so corners and non-convex shapes hold), each exclusion
+    zone, and the altitude limits."""
+    rows: list[tuple[np.ndarray, float]] = []
+    xy = p[:2].reshape(1, 2)
+    inc: list[tuple[float, str, object]] = []
+    for poly in fence.inclusion_polys:
+        d, _ = _distance_to_polygon(xy, poly)
+        inc.append((-float(d[0]), "poly", poly))
+    for c, r in fence.inclusion_circles:
+        inc.append((r - float(np.linalg.norm(xy[0] - c)), "circle", (c, r)))
+    if inc:
+        margin, kind, zone = max(inc, key=lambda z: z[0])
+        if kind == "circle":
+            c, r = zone  # type: ignore[misc]
+            out = xy[0] - c
+            nrm = out / max(float(np.linalg.norm(out)), 1e-9)
+            rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), margin, s, v))
+        elif margin < 0:  # outside its nearest zone: straight back in
+            d, away = _distance_to_polygon(xy, zone)  # type: ignore[arg-type]
+            rows.append(_row(np.array([away[0, 0], away[0, 1], 0.0]), margin, s, v))
+        else:
+            a = np.asarray(zone, dtype=float)
+            ab = np.roll(a, -1, axis=0) - a
+            t = np.clip(((xy - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0, 1)
+            to_wall = a + t[:, None] * ab - xy  # (V, 2) from us to each edge's nearest point
+            dist = np.linalg.norm(to_wall, axis=1)
+            for k in np.flatnonzero(dist < _reach(s)):
+                nrm = to_wall[k] / max(dist[k], 1e-9)
+                rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), float(dist[k]), s, v))
+    for poly in fence.exclusion_polys:
+        d, away = _distance_to_polygon(xy, poly)
+        if d[0] < _reach(s):
+            rows.append(_row(np.array([-away[0, 0], -away[0, 1], 0.0]), float(d[0]), s, v))
+    for c, r in fence.exclusion_circles:
+        diff = xy[0] - c
+        dn = float(np.linalg.norm(diff))
+        if dn - r < _reach(s):
+            nrm = -diff / max(dn, 1e-9)
+            rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), dn - r, s, v))
+    alt = -float(p[2])
+    if fence.max_alt is not None:
+        rows.append(_row(np.array([0.0, 0.0, -1.0]), fence.max_alt - alt, s, v))
+    if fence.min_alt is not None:
+        rows.append(_row(np.array([0.0, 0.0, 1.0]), alt - fence.min_alt, s, v))
+    return rows
+
+
+def obstacle_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, obstacles: Obstacles) -> list:
+    """One row per obstacle within reach (distance to its surface, moving with it)."""
+    if obstacles.count == 0:
+        return []
+    dist, away, ovel = obstacles.nearest(p.reshape(1, 3))
+    rows = []
+    for k in np.flatnonzero(dist[0] < _reach(s)):
+        nrm = -away[0, k]
+        rows.append(_row(nrm, float(dist[0, k]), s, v, float(nrm @ ovel[k])))
+    return rows
+
+
+def _reach(s: BarrierShape) -> float:
+    """Beyond this distance a boundary row can never bind (beta >= the speed bound)."""
+    return (
+        s.fence_margin
+        + s.lag_s * s.speed_bound
+        + max(s.speed_bound / s.alpha, s.speed_bound**2 / (2.0 * s.accel_max))
+    )
