@@ -72,19 +72,21 @@ def main() -> None:
     )
     print(header)
     print("-" * len(header))
-    simulate(fleet(3, law), duration=1.0)  # warm-up: imports, first-call caches
+    simulate(
+        fleet(3, law), duration=1.0, safety_filter=False
+    )  # warm-up: imports, first-call caches
     for n, sim_s in SIZES:
         repeats = 3 if n <= 100 else 1  # best of: the machine is shared, noise only slows
         best, total = None, 0.0
         for _ in range(repeats):
             t0 = time.perf_counter()
-            res = simulate(fleet(n, law), duration=sim_s)
+            res = simulate(fleet(n, law), duration=sim_s, safety_filter=False)
             wall = time.perf_counter() - t0
             if best is None or res.wall_time_s < best.wall_time_s:
                 best, total = res, wall
         res = best
         base = max(
-            (simulate(fleet(n, null), duration=sim_s) for _ in range(repeats)),
+            (simulate(fleet(n, null), duration=sim_s, safety_filter=False) for _ in range(repeats)),
             key=lambda r: r.realtime_factor,
         )
         target = {10: 100.0, 1000: 1.0}.get(n)

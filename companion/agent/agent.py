@@ -7,7 +7,8 @@ points (the vehicle then has a fallback plan and PX4 enforces the fence) -> arm 
 The loop is deadline based (``next += period``; a late tick never shifts later ones; whole
 missed periods are skipped and counted) and each tick does exactly: latest own telemetry and
 neighbour table -> ``MissionRuntime.formation_state`` -> guidance law -> ``SetpointLimits`` ->
-one SET_POSITION_TARGET_LOCAL_NED. Any failsafe stops the stream first, then commands
+the separation filter (``companion.safety.filter``, unless ``safety.filter`` is off) -> one
+SET_POSITION_TARGET_LOCAL_NED. Any failsafe stops the stream first, then commands
 hold/land; an operator's mode change makes the agent stand down without commanding anything.
 """
 
@@ -41,6 +42,7 @@ from companion.safety.failsafe import (
     check_neighbours,
     check_own_telemetry,
 )
+from companion.safety.filter import Neighbours, SeparationFilter
 from companion.safety.limits import SetpointLimits
 from companion.vehicle import mission_transfer
 from companion.vehicle.errors import VehicleError
@@ -87,6 +89,7 @@ class AgentConfig:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     phase_offset_s: float = 0.0  # shift of the tick grid (spreads agents sharing a process)
+    safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
 
 
 @dataclass
@@ -101,6 +104,8 @@ class AgentResult:
     landed: bool = False  # disarmed when the agent finished
     max_altitude_m: float = 0.0
     changes: list[tuple[float, str]] = field(default_factory=list)  # formation changes seen
+    filter_interventions: int = 0  # ticks the separation filter changed the law's command
+    filter_infeasible: int = 0  # ticks it was boxed in (flew the most-clearance velocity)
 
 
 class Agent:
@@ -136,6 +141,16 @@ class Agent:
         self._mission_id_set = set(self._mission_order)
         self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
+        use_filter = (
+            mission.safety.filter.enabled if config.safety_filter is None else config.safety_filter
+        )
+        # the braking barriers assume a vehicle that can stop: multicopters only
+        self.filter = (
+            SeparationFilter.from_mission(mission)
+            if use_filter and self.mv.airframe == "multicopter"
+            else None
+        )
+        self._filters_too = {v.id for v in mission.vehicles if v.airframe == "multicopter"}
         self.fs = config.failsafe
         self.start_gate = start_gate
         self.phase = Phase.CONNECT
@@ -379,6 +394,7 @@ class Agent:
         guard_pos: list[np.ndarray] = []
         guard_r: list[float] = []
         ages: dict[int, float] = {}
+        nb_rows: list[tuple[np.ndarray, np.ndarray, float, bool]] = []
         if self.swarm is not None:
             widened = self.fs.widen_factor * self.mission.safety.min_separation
             normal = self.limits.guard_radius_m
@@ -402,6 +418,15 @@ class Agent:
                 rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
                 guard_pos.append(n.pos)
                 guard_r.append(widened if a > keep_s else normal)
+                # cooperative: flying its law with the same filter on fresh data; any other
+                # stays in the filter at its last state with a growing uncertainty
+                coop = (
+                    a <= stale_s
+                    and n.phase == Phase.FORMATION
+                    and n.health > 0
+                    and sid in self._filters_too
+                )
+                nb_rows.append((n.pos, n.vel, a, coop))
         if self.leader_id is not None and self.leader_id != self.vid and self.leader_id not in ages:
             return Verdict(Action.HOLD, f"leader {self.leader_id} not heard on the swarm bus")
         if len(rows) == len(self._mission_order):
@@ -429,6 +454,8 @@ class Agent:
             if out.yaw is not None:
                 y = float(np.asarray(out.yaw, dtype=float).reshape(-1)[0])
                 yaw = y if math.isfinite(y) else None
+            if self.filter is not None:
+                cmd = self.filter.filter(pos, vel, cmd, _neighbours(nb_rows), now).velocity
             cmd, rep = self.limits.apply(
                 now,
                 pos,
@@ -515,6 +542,8 @@ class Agent:
             landed=not self.vehicle.telemetry.armed,
             max_altitude_m=self.max_altitude,
             changes=list(self.runtime.change_log),
+            filter_interventions=self.filter.interventions if self.filter is not None else 0,
+            filter_infeasible=self.filter.infeasible_events if self.filter is not None else 0,
         )
 
     # --- logs ----------------------------------------------------------------------------------
@@ -535,3 +564,14 @@ class Agent:
             self._tlog.close()
         if self._csv is not None:
             self._csv.close()
+
+
+def _neighbours(rows: list[tuple[np.ndarray, np.ndarray, float, bool]]) -> Neighbours:
+    if not rows:
+        return Neighbours.none()
+    return Neighbours(
+        np.array([r[0] for r in rows], dtype=float),
+        np.array([r[1] for r in rows], dtype=float),
+        np.array([r[2] for r in rows], dtype=float),
+        np.array([r[3] for r in rows], dtype=bool),
+    )

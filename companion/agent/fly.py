@@ -82,6 +82,7 @@ class FlyOptions:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
+    safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
 
 
 @dataclass
@@ -105,6 +106,8 @@ class FlyReport:
                 "landed": r.landed,
                 "max_altitude_m": round(r.max_altitude_m, 2),
                 "formation_changes": [[round(t, 2), shape] for t, shape in r.changes],
+                "filter_interventions": r.filter_interventions,
+                "filter_infeasible": r.filter_infeasible,
             }
             for r in self.results
         }
@@ -228,6 +231,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 law=o.law,
                 law_params=o.law_params,
                 phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
+                safety_filter=o.safety_filter,
             )
             agents.append(
                 Agent(

@@ -67,8 +67,11 @@ async def fly_lockstep(
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    safety_filter: bool | None = None,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles.
+
+    ``safety_filter`` False turns the separation filter off (None: the mission's setting)."""
     from sitl_mock.vehicle import MockVehicle, VehicleConfig
 
     clock = ManualClock(0.0)
@@ -93,7 +96,12 @@ async def fly_lockstep(
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
         links.append(link)
-        acfg = AgentConfig(vehicle_id=vid, upload=upload, failsafe=failsafe or FailsafeConfig())
+        acfg = AgentConfig(
+            vehicle_id=vid,
+            upload=upload,
+            failsafe=failsafe or FailsafeConfig(),
+            safety_filter=safety_filter,
+        )
         agents.append(
             Agent(
                 mission,

@@ -56,6 +56,20 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
                    help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
 
 
+def add_filter_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-filter",
+        action="store_true",
+        help="separation filter off (default: the mission's safety.filter, on); "
+        "--no-avoidance-style law terms are unaffected",
+    )
+
+
+def filter_from_args(a: argparse.Namespace) -> bool | None:
+    """``--no-filter`` -> False; otherwise None (the mission decides)."""
+    return False if getattr(a, "no_filter", False) else None
+
+
 def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
     stale = a.neighbour_stale if a.neighbour_stale is not None else mission.safety.neighbour_timeout
     keep = max(a.neighbour_keep, stale)

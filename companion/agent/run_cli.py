@@ -13,7 +13,9 @@ from pathlib import Path
 
 from companion.agent.options import (
     add_failsafe_args,
+    add_filter_arg,
     failsafe_from_args,
+    filter_from_args,
     parse_peers,
     run_cli,
 )
@@ -57,6 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the result")
     p.add_argument("-v", "--verbose", action="store_true")
     add_failsafe_args(p)
+    add_filter_arg(p)
     return p  # fmt: skip
 
 
@@ -109,7 +112,12 @@ async def _run(a: argparse.Namespace) -> int:
 
     vehicle = Vehicle(link, a.vehicle)
     cfg = AgentConfig(
-        vehicle_id=a.vehicle, rate_hz=a.rate, failsafe=fs, upload=not a.no_upload, log_dir=a.log_dir
+        vehicle_id=a.vehicle,
+        rate_hz=a.rate,
+        failsafe=fs,
+        upload=not a.no_upload,
+        log_dir=a.log_dir,
+        safety_filter=filter_from_args(a),
     )
     agent = Agent(
         mission, vehicle, config=cfg, swarm=swarm, start_gate=gate if swarm and others else None

@@ -26,6 +26,8 @@ ROWS: list[tuple[str, str, str]] = [
     ("min obstacle clearance (m)", "min_obstacle_clearance_m", "{:.2f}"),
     ("obstacle violations", "obstacle_violations", "{}"),
     ("geofence violations", "geofence_violations", "{}"),
+    ("filter interventions (ticks)", "filter_interventions", "{}"),
+    ("filter boxed in (ticks)", "filter_infeasible", "{}"),
     ("formation error RMS (m)", "formation_error_rms_m", "{:.2f}"),
     ("formation error steady (m)", "formation_error_steady_m", "{:.2f}"),
     ("formation error max (m)", "formation_error_max_m", "{:.2f}"),
@@ -75,7 +77,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("mission", help="mission YAML file")
     p.add_argument("--law", help="guidance law (default: the mission's guidance.law)")
-    p.add_argument("--no-avoidance", action="store_true", help="collision avoidance off")
+    p.add_argument("--no-avoidance", action="store_true", help="the law's own avoidance terms off")
+    p.add_argument(
+        "--no-filter",
+        action="store_true",
+        help="separation filter off (default: the mission's safety.filter, on)",
+    )
     p.add_argument("--duration", type=float, help="simulated seconds (default: mission's)")
     p.add_argument("--seed", type=int, help="random seed (default: mission's)")
     p.add_argument("--dt", type=float, help="control period s (default: 1/guidance.rate_hz)")
@@ -84,6 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", metavar="LAW1,LAW2", help="run under several laws, one table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _label(r) -> str:
+    return (
+        r.law
+        + ("" if r.avoidance is not False else " (no avoid.)")
+        + ("" if r.safety_filter else " (no filter)")
+    )
 
 
 def _suffixed(path: str, law: str) -> Path:
@@ -142,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
                 dt=args.dt,
                 progress=not args.no_progress and console.is_terminal,
+                safety_filter=False if args.no_filter else None,
             )
             res.source = args.mission
             runs.append(res)
@@ -154,9 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         err.print(f"run failed: {exc}", highlight=False, markup=False, soft_wrap=True)
         return 1
     _flight_check_notes(mission, args.mission, err)
-    columns = [
-        (r.law + ("" if r.avoidance is not False else " (no avoid.)"), r.summary()) for r in runs
-    ]
+    columns = [(_label(r), r.summary()) for r in runs]
     console.print(metrics_table(columns, f"{mission.name}: {Path(args.mission).name}"))
     if args.plot:
         from .plot import plot_result

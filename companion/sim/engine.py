@@ -30,6 +30,7 @@ from companion.guidance import GuidanceError
 from companion.mission.loader import MissionError, load_mission
 from companion.mission.runtime import MissionRuntime
 from companion.mission.schema import Mission
+from companion.safety.filter import FleetFilter
 from sitl_mock.dynamics import KinematicState, make_model
 
 from .checks import check_mission
@@ -64,6 +65,8 @@ class SimResult:
     changes: list[tuple[float, str]]
     info: dict[str, np.ndarray] = field(default_factory=dict)  # law diagnostics (T, N)
     fence_clipped: np.ndarray | None = None  # (T, N) limiter changed the command
+    safety_filter: bool = True  # the separation filter ran between the law and the limiter
+    filter_changed: np.ndarray | None = None  # (T, N) the filter changed the law's command
     metrics: dict[str, Any] = field(default_factory=dict)
     wall_time_s: float = 0.0  # the loop only (metrics excluded)
     cpu_time_s: float = 0.0  # process CPU time of the loop: less sensitive to a busy machine
@@ -89,6 +92,7 @@ class SimResult:
             "source": self.source,
             "law": self.law,
             "avoidance": self.avoidance,
+            "safety_filter": self.safety_filter,
             "seed": self.seed,
             "control_dt_s": self.dt,
             "wall_time_s": round(self.wall_time_s, 4),
@@ -171,6 +175,7 @@ def simulate(
     pos_noise_std: float = 0.0,
     tolerance_m: float | None = None,
     record_info: bool = False,
+    safety_filter: bool | None = None,
 ) -> SimResult:
     """Run a mission in lockstep and return the recorded run with its metrics.
 
@@ -180,6 +185,8 @@ def simulate(
     seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
+    ``safety_filter`` turns the separation filter on/off (None: the mission's
+    ``safety.filter.enabled``); it runs after the law and before the limiter, as in the agent.
     Raises ``MissionError`` (file, field, reason) before anything runs if the mission cannot fly.
     """
     source = None
@@ -209,6 +216,8 @@ def simulate(
     pos, vel, heading = _initial_state(mission)
     groups = _groups(mission, pos, vel, heading)
     limiter = CommandLimiter.from_mission(mission)
+    use_filter = mission.safety.filter.enabled if safety_filter is None else bool(safety_filter)
+    fleet_filter = FleetFilter.from_mission(mission) if use_filter else None
     n = len(pos)
     ids = runtime.ids
     stall_t = np.array(
@@ -229,6 +238,8 @@ def simulate(
     rec_slot = np.empty((T, n, 3))
     rec_mask = np.ones((T, n), dtype=bool)
     rec_clip = np.zeros((T, n), dtype=bool)
+    rec_filt = np.zeros((T, n), dtype=bool)
+    boxed_in = 0
     if leader_row >= 0:
         rec_mask[:, leader_row] = False
     info: dict[str, np.ndarray] = {}
@@ -277,6 +288,9 @@ def simulate(
                 cmd = cmd.copy()
                 cmd[stalled & ~fw_rows] = 0.0
                 cmd[stalled & fw_rows] = vel[stalled & fw_rows]
+            if fleet_filter is not None:
+                cmd, rec_filt[k], boxed = fleet_filter.apply(t, seen, vel, cmd, ~stalled)
+                boxed_in += int(boxed.sum())
             cmd, clipped = limiter.apply(pos, cmd)
             rec_cmd[k] = cmd
             rec_clip[k] = clipped
@@ -321,6 +335,8 @@ def simulate(
         changes=list(runtime.change_log),
         info=info,
         fence_clipped=rec_clip,
+        safety_filter=use_filter,
+        filter_changed=rec_filt if use_filter else None,
         wall_time_s=wall,
         cpu_time_s=cpu,
         source=source,
@@ -341,6 +357,8 @@ def simulate(
         include_series=True,
     )
     result.metrics["fence_clipped_samples"] = int(rec_clip.sum())
+    result.metrics["filter_interventions"] = int(rec_filt.sum())  # vehicle-ticks changed
+    result.metrics["filter_infeasible"] = boxed_in  # vehicle-ticks boxed in
     return result
 
 

@@ -697,7 +697,13 @@ def run_experiment(
     for run in exp.runs:
         t0 = time.perf_counter()
         try:
-            res = simulate(mission, law=run.law, avoidance=run.avoidance, duration=duration)
+            res = simulate(
+                mission,
+                law=run.law,
+                avoidance=run.avoidance,
+                duration=duration,
+                safety_filter=False,
+            )
         except MissionError as exc:
             entry["errors"].append(f"{run.label}: rejected: " + "; ".join(exc.problems))
             continue

@@ -345,7 +345,7 @@ def test_compute_follows_the_plan_at_the_assigned_speed() -> None:
 def test_experiment_synchronised_arrival_without_collision(mission: str) -> None:
     from companion.sim import simulate
 
-    res = simulate(MISSIONS / mission, duration=7300.0)
+    res = simulate(MISSIONS / mission, duration=7300.0, safety_filter=False)
     m = res.metrics
     p = res.law_object.plan_result
     assert in_window(p.arrival_time, p.window)

@@ -343,7 +343,7 @@ def test_iapf_beats_traditional_apf_around_an_obstacle() -> None:
     )
     err, rec = {}, {}
     for law in ("iapf", "apf"):
-        r = simulate(m, law=law, duration=45.0)
+        r = simulate(m, law=law, duration=45.0, safety_filter=False)
         assert r.metrics["collisions"] == 0
         assert r.metrics["obstacle_violations"] == 0
         e = np.linalg.norm(r.positions - r.slot_positions, axis=2)

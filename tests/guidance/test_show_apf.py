@@ -335,8 +335,8 @@ def test_sphere_to_ring_with_a_stalled_drone() -> None:
     from companion.sim import simulate
 
     mission = load_mission(MISSIONS / "show_sphere_ring.yaml")
-    with_av = simulate(mission, duration=25.0)
-    without = simulate(mission, duration=25.0, avoidance=False)
+    with_av = simulate(mission, duration=25.0, safety_filter=False)
+    without = simulate(mission, duration=25.0, avoidance=False, safety_filter=False)
     m, m0 = with_av.metrics, without.metrics
     radius = mission.safety.collision_radius
     assert m["collisions"] == 0

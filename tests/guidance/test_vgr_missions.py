@@ -20,7 +20,7 @@ DT = 0.1
 
 
 def run(name: str, **kw) -> SimResult:
-    return simulate(MISSIONS / f"{name}.yaml", dt=DT, **kw)
+    return simulate(MISSIONS / f"{name}.yaml", dt=DT, **kw, safety_filter=False)
 
 
 def wingman_error(r: SimResult) -> np.ndarray:
@@ -105,6 +105,6 @@ def test_small_plane_line_abreast_with_rescaled_parameters():
     m.dynamics = {"fixed_wing": {"v_min": 11.0, "v_max": 26.0, "psi_dot_max": 0.17453}}
     m.safety.collision_radius, m.safety.warning_radius, m.safety.min_separation = 2.0, 15.0, 25.0
     m.takeoff_altitude = 100.0
-    r = simulate(m, dt=DT, duration=110.0)
+    r = simulate(m, dt=DT, duration=110.0, safety_filter=False)
     assert r.metrics["collisions"] == 0 and r.metrics["min_separation_m"] >= 15.0
     assert wingman_error(r)[-100:].max() < 1.0

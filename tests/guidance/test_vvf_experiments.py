@@ -23,11 +23,11 @@ MISSIONS = Path(__file__).resolve().parents[2] / "missions"
     ],
 )
 def test_vvf_experiment_claims(mission: str, pair: str, band: tuple[float, float]) -> None:
-    without = simulate(MISSIONS / mission, avoidance=False).metrics
+    without = simulate(MISSIONS / mission, avoidance=False, safety_filter=False).metrics
     assert without["collisions"] >= 1
     assert without["per_pair"][pair]["min_m"] < 5.0
 
-    with_ = simulate(MISSIONS / mission, avoidance=True).metrics
+    with_ = simulate(MISSIONS / mission, avoidance=True, safety_filter=False).metrics
     assert with_["collisions"] == 0
     assert with_["min_separation_m"] > 20.0  # outside the warning radius b1
     lo, hi = band

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.guidance.base import Obstacles
 from companion.safety.filter import FilterConfig, Neighbours, SeparationFilter
+from companion.sim.fence import FenceZones
 from sitl_mock.dynamics import KinematicState, MulticopterModel
 
 Law = Callable[[float, np.ndarray, np.ndarray], np.ndarray]  # (t, pos, vel) -> (N, 3)
@@ -50,12 +52,14 @@ def fly(
     filtered: list[bool] | None = None,
     rate_hz: float = 20.0,
     physics_dt: float = 0.01,
+    fence: FenceZones | None = None,
+    obstacles: Obstacles | None = None,
 ) -> Flight:
     n = len(start)
     filtered = filtered if filtered is not None else [True] * n
     model = MulticopterModel()
     state = KinematicState.create(np.asarray(start, dtype=float))
-    filters = [SeparationFilter(config) if f else None for f in filtered]
+    filters = [SeparationFilter(config, fence, obstacles) if f else None for f in filtered]
     coop = np.array(filtered)
     ctrl = 1.0 / rate_hz
     sub = max(1, round(ctrl / physics_dt))
@@ -84,7 +88,7 @@ def fly(
             model.step(state, cmd_flying, ctrl / sub)
             diff = state.pos[:, None, :] - state.pos[None, :, :]
             d = np.linalg.norm(diff, axis=2) + np.eye(n) * 1e9
-            if d.min() < best:
+            if n > 1 and d.min() < best:
                 best, best_t = float(d.min()), t
         track.append(state.pos.copy())
     return Flight(best, best_t, filters, np.array(track))

@@ -43,7 +43,7 @@ def test_result_shapes_and_api(swap_yaml) -> None:
 
 
 def test_head_on_swap_collides_without_avoidance(swap_yaml) -> None:
-    r = simulate(swap_yaml, avoidance=False)
+    r = simulate(swap_yaml, avoidance=False, safety_filter=False)
     assert r.avoidance is False
     assert r.metrics["collisions"] >= 1
     assert r.metrics["collision_pairs"] == ["1-2"]
@@ -98,7 +98,7 @@ duration: 40
 
 
 def test_speed_caps_and_fence_clip(tmp_path) -> None:
-    r = simulate(write(tmp_path, LIMITS))
+    r = simulate(write(tmp_path, LIMITS), safety_filter=False)
     h = np.hypot(r.commands[:, 0, 0], r.commands[:, 0, 1])
     assert h.max() <= 3.0 + 1e-9
     assert (-r.commands[:, 0, 2]).max() <= 1.0 + 1e-9
@@ -186,9 +186,9 @@ def test_unknown_dynamics_parameter_rejected(tmp_path) -> None:
 
 
 def test_law_diagnostics_recorded_on_request(swap_yaml) -> None:
-    plain = simulate(swap_yaml, duration=3.0)
+    plain = simulate(swap_yaml, duration=3.0, safety_filter=False)
     assert plain.info == {}
-    r = simulate(swap_yaml, duration=3.0, record_info=True)
+    r = simulate(swap_yaml, duration=3.0, record_info=True, safety_filter=False)
     avoiding = r.info["avoiding"]
     assert avoiding.shape == (len(r.times), 3)
     # 1 and 2 pass within the test law's 3 m radius; 3 is never near anyone

@@ -24,8 +24,8 @@ def present(*stems: str) -> list[str]:
 @pytest.mark.parametrize("stem", present("vvf_overlap", "vvf_line"))
 def test_collision_without_avoidance_none_with_it(stem: str) -> None:
     path = MISSIONS / f"{stem}.yaml"
-    without = simulate(path, avoidance=False).metrics
-    with_ = simulate(path, avoidance=True).metrics
+    without = simulate(path, avoidance=False, safety_filter=False).metrics
+    with_ = simulate(path, avoidance=True, safety_filter=False).metrics
     assert without["collisions"] >= 1, without["min_separation_m"]
     assert without["first_collision_time_s"] is not None
     assert with_["collisions"] == 0
