@@ -175,7 +175,7 @@ class SeparationFilter:
         nb_age = np.minimum(nb_age, _BIG)  # inf: unknown for ever; a huge finite bubble
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
         try:
-            a_rows, b_rows = self._rows(p, v, nb_pos, nb_vel, nb_age, coop)
+            a_rows, b_rows = self.rows(p, v, nb_pos, nb_vel, nb_age, coop)
             x, status = self._solve(want, a_rows, b_rows)
         except Exception:  # numerics must never reach the control loop: brake
             log.exception("safety filter failed; braking")
@@ -193,7 +193,7 @@ class SeparationFilter:
             self._log(now, f"safety filter: boxed in (barriers violated by {slack:.2f} m/s)")
         return FilterResult(out, intervened, infeasible, slack, len(b_rows))
 
-    def _rows(self, p, v, nb_pos, nb_vel, nb_age, coop) -> tuple[np.ndarray, np.ndarray]:
+    def rows(self, p, v, nb_pos, nb_vel, nb_age, coop) -> tuple[np.ndarray, np.ndarray]:
         s = self._shape
         a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop)
         extra = []
@@ -209,10 +209,11 @@ class SeparationFilter:
             np.concatenate([b_n, [b for _, b in extra]]),
         )
 
-    def _solve(
+    def qp(
         self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray
-    ) -> tuple[np.ndarray | None, str]:
-        """min |u - want|^2 + w s^2  s.t.  a_k . u - s <= b_k, s >= 0, u in the speed box."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The QP in DAQP's form (H, f, A, upper, lower) over x = (u, s):
+        min |u - want|^2 + w s^2  s.t.  a_k . u - s <= b_k, s >= 0, u in the speed box."""
         c = self.config
         k = len(b_rows)
         a = np.zeros((k + 11, 4))
@@ -229,7 +230,13 @@ class SeparationFilter:
         hi[k + 9], lo[k + 9] = _BIG, 0.0
         hi[k + 10] = _BIG  # spare row (all zero): keeps the shape fixed
         f = np.concatenate([-2.0 * np.clip(want, -_BIG, _BIG), [0.0]])
-        x, _, exitflag, _ = daqp.solve(_H, f, a, hi, lo, np.zeros(k + 11, dtype=np.intc))
+        return _H, f, a, hi, lo
+
+    def _solve(
+        self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray
+    ) -> tuple[np.ndarray | None, str]:
+        h, f, a, hi, lo = self.qp(want, a_rows, b_rows)
+        x, _, exitflag, _ = daqp.solve(h, f, a, hi, lo, np.zeros(len(hi), dtype=np.intc))
         if exitflag < 1:
             return None, _EXIT.get(exitflag, f"exit flag {exitflag}")
         return np.asarray(x, dtype=float), "solved"
