@@ -193,6 +193,12 @@ class Guidance(Strict):
     rate_hz: float = Field(20.0, gt=0, le=200, description="Hz, control rate")
 
 
+def _on_off_schema(schema: dict[str, Any]) -> None:
+    """JSON Schema of ``safety.filter``: the mapping, or the ``on``/``off`` shorthand."""
+    ref = {k: schema.pop(k) for k in ("$ref", "allOf") if k in schema}
+    schema["anyOf"] = [ref, {"type": "boolean"}, {"enum": ["on", "off", "true", "false"]}]
+
+
 class SafetyFilter(Strict):
     """The separation filter under every law (companion/safety/filter.py, docs/safety-filter.md).
 
@@ -241,7 +247,9 @@ class Safety(Strict):
         "widen", description="when a neighbour goes stale: widen the gap or hold"
     )
     filter: SafetyFilter = Field(
-        default_factory=SafetyFilter, description="separation filter: on, off or its parameters"
+        default_factory=SafetyFilter,
+        description="separation filter: on, off or its parameters",
+        json_schema_extra=_on_off_schema,
     )
 
 
