@@ -59,12 +59,17 @@ def place(v: StubVehicle, origin, ned, now: float, mode=FlightMode.OFFBOARD) -> 
     t.flight_mode, t.armed = mode, True
 
 
-def make(vid: int = 2, fs: FailsafeConfig | None = None, law_params=None):
+def make(vid: int = 2, fs: FailsafeConfig | None = None, law_params=None, safety_filter=None):
     mission = load_mission(MISSION)
     clock = ManualClock(100.0)
     swarms = LocalSwarm.group(mission.ids, clock)
     v = StubVehicle(clock, vid)
-    cfg = AgentConfig(vehicle_id=vid, failsafe=fs or FailsafeConfig(), law_params=law_params)
+    cfg = AgentConfig(
+        vehicle_id=vid,
+        failsafe=fs or FailsafeConfig(),
+        law_params=law_params,
+        safety_filter=safety_filter,
+    )
     agent = Agent(mission, v, config=cfg, swarm=swarms[vid], clock=clock)  # type: ignore[arg-type]
     agent.phase = Phase.FORMATION
     return mission, clock, swarms, v, agent
@@ -137,8 +142,9 @@ async def test_operator_mode_change_wins() -> None:
     assert v.commands == [] and len(v.setpoints) == 1  # stood down, commanded nothing
 
 
-def test_geofence_clips_setpoint_and_counts() -> None:
-    mission, clock, swarms, v, agent = make(vid=1)
+@pytest.mark.parametrize("safety_filter", [False, True])
+def test_geofence_clips_setpoint_and_counts(safety_filter: bool) -> None:
+    mission, clock, swarms, v, agent = make(vid=1, safety_filter=safety_filter)
     # leader next to the north fence (x = 70) flying toward its waypoint far north
     agent.runtime.waypoints = np.array([[200.0, 0.0, -4.0]])
     place(v, mission.origin.geo(), (69.0, 0.0, -4.0), clock.now())
@@ -146,7 +152,12 @@ def test_geofence_clips_setpoint_and_counts() -> None:
     publish(swarms, 3, (60.0, -6.0, -4.0))
     assert agent._tick(0.0) is None
     assert v.setpoints[-1][0] <= 1.0 / agent.limits.limiter.lookahead_s + 1e-6
-    assert agent.limits.fence_clips == 1
+    if safety_filter:  # the filter's fence barrier (1 m margin): at 1 m it stops
+        assert v.setpoints[-1][0] <= 1e-6
+        assert agent.filter is not None and agent.filter.interventions == 1
+    else:  # the limiter alone clips it
+        assert agent.filter is None
+        assert agent.limits.fence_clips == 1
 
 
 def test_altitude_ceiling_clips_climb() -> None:
