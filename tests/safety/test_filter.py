@@ -142,6 +142,24 @@ def test_exclusion_zone_is_flown_around_not_through():
     assert f.positions[-1, 0, 0] > 30.0  # got past it
 
 
+def test_obstacle_is_kept_clear():
+    from companion.guidance.base import Obstacles
+
+    obs = Obstacles(
+        sphere_centers=np.array([[20.0, 0.4, ALT]]),
+        sphere_radii=np.array([4.0]),
+        sphere_vel=np.zeros((1, 3)),
+    )
+    start = np.array([[0.0, 0.0, ALT]])
+    f = fly(start, toward(np.array([[45.0, 0.0, ALT]]), 10.0), CFG, duration_s=20.0, obstacles=obs)
+    surface = np.linalg.norm(f.positions[:, 0] - [20.0, 0.4, ALT], axis=1) - 4.0
+    assert surface.min() >= 0.0
+    raw = fly(
+        start, toward(np.array([[45.0, 0.0, ALT]]), 10.0), CFG, duration_s=20.0, filtered=[False]
+    )
+    assert (np.linalg.norm(raw.positions[:, 0] - [20.0, 0.4, ALT], axis=1) < 4.0).any()
+
+
 FINITE = st.floats(-1e4, 1e4, allow_nan=False)
 VEC = st.tuples(FINITE, FINITE, FINITE)
 
