@@ -15,11 +15,12 @@ kept on the worst case. Pure numpy: no I/O, no clock.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from companion.guidance.base import Obstacles, _distance_to_polygon
+from companion.guidance.base import Obstacles
 from companion.sim.fence import FenceZones
 
 _BIG = 1e6
@@ -89,55 +90,119 @@ def neighbour_rows(
     return -n[keep], b[keep]
 
 
+def _beta(h: float, s: BarrierShape) -> float:
+    """Scalar ``approach_bound`` (one boundary row: no array round trip)."""
+    return min(s.alpha * h, math.sqrt(2.0 * s.accel_max * h)) if h > 0 else s.alpha * h
+
+
 def _row(normal: np.ndarray, dist: float, s: BarrierShape, v: np.ndarray, vb: float = 0.0):
     """One boundary row: ``normal`` points toward the boundary, ``dist`` its distance, ``vb`` the
     boundary's own speed along ``normal`` (moving obstacles)."""
     closing = max(0.0, float(normal @ v) - vb)
-    h = dist - s.fence_margin - s.lag_s * closing
-    return normal, float(approach_bound(np.array(h), s.alpha, s.accel_max)) + vb
+    return normal, _beta(dist - s.fence_margin - s.lag_s * closing, s) + vb
 
 
-def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: FenceZones) -> list:
+@dataclass(frozen=True)
+class Polygon:
+    """A fence polygon's edges, prepared once (the filter runs every tick)."""
+
+    a: np.ndarray  # (V, 2) vertices
+    b: np.ndarray  # (V, 2) next vertices
+    ab: np.ndarray  # (V, 2) edge vectors
+    ab2: np.ndarray  # (V,) squared edge lengths (>= 1e-12)
+
+    @classmethod
+    def of(cls, poly: np.ndarray) -> Polygon:
+        a = np.asarray(poly, dtype=float)
+        b = np.roll(a, -1, axis=0)
+        ab = b - a
+        return cls(a, b, ab, np.maximum((ab * ab).sum(axis=1), 1e-12))
+
+    def edges(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Vectors from ``xy`` to each edge's nearest point (V, 2), their lengths (V,), and
+        whether ``xy`` is inside (even-odd rule, as ``_distance_to_polygon``)."""
+        t = np.clip(((xy - self.a) * self.ab).sum(axis=1) / self.ab2, 0.0, 1.0)
+        to_wall = self.a + t[:, None] * self.ab - xy
+        dist = np.hypot(to_wall[:, 0], to_wall[:, 1])
+        x, y = xy
+        cond = (self.a[:, 1] > y) != (self.b[:, 1] > y)
+        dy = np.where(self.ab[:, 1] == 0, 1e-12, self.ab[:, 1])
+        xint = self.a[:, 0] + (y - self.a[:, 1]) * self.ab[:, 0] / dy
+        return to_wall, dist, bool(np.count_nonzero(cond & (x < xint)) % 2)
+
+
+@dataclass(frozen=True)
+class PreparedFence:
+    """A mission fence with its polygons prepared for ``fence_rows``."""
+
+    inclusion: list[Polygon]
+    inclusion_circles: list[tuple[np.ndarray, float]]
+    exclusion: list[Polygon]
+    exclusion_circles: list[tuple[np.ndarray, float]]
+    min_alt: float | None
+    max_alt: float | None
+
+    @classmethod
+    def of(cls, f: FenceZones) -> PreparedFence:
+        return cls(
+            [Polygon.of(p) for p in f.inclusion_polys],
+            list(f.inclusion_circles),
+            [Polygon.of(p) for p in f.exclusion_polys],
+            list(f.exclusion_circles),
+            f.min_alt,
+            f.max_alt,
+        )
+
+
+def _h3(xy: np.ndarray) -> np.ndarray:
+    return np.array([xy[0], xy[1], 0.0])
+
+
+def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: PreparedFence) -> list:
     """Rows for the geofence: every edge of the inclusion zone the vehicle is in (a barrier on
     the distance to each edge segment, so corners and non-convex shapes hold), each exclusion
     zone, and the altitude limits."""
     rows: list[tuple[np.ndarray, float]] = []
-    xy = p[:2].reshape(1, 2)
-    inc: list[tuple[float, str, object]] = []
-    for poly in fence.inclusion_polys:
-        d, _ = _distance_to_polygon(xy, poly)
-        inc.append((-float(d[0]), "poly", poly))
+    xy = p[:2]
+    reach = _reach(s)
+    best: tuple[float, list] | None = None  # (margin, rows) of the best inclusion zone
+    for poly in fence.inclusion:
+        to_wall, dist, inside = poly.edges(xy)
+        k = int(np.argmin(dist))
+        d = float(dist[k])
+        if inside:
+            cand = [
+                _row(_h3(to_wall[e] / max(dist[e], 1e-9)), float(dist[e]), s, v)
+                for e in np.flatnonzero(dist < reach)
+            ]
+            margin = d
+        else:  # outside: straight back in
+            cand = [_row(_h3(-to_wall[k] / max(d, 1e-9)), -d, s, v)]
+            margin = -d
+        if best is None or margin > best[0]:
+            best = (margin, cand)
     for c, r in fence.inclusion_circles:
-        inc.append((r - float(np.linalg.norm(xy[0] - c)), "circle", (c, r)))
-    if inc:
-        margin, kind, zone = max(inc, key=lambda z: z[0])
-        if kind == "circle":
-            c, r = zone  # type: ignore[misc]
-            out = xy[0] - c
-            nrm = out / max(float(np.linalg.norm(out)), 1e-9)
-            rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), margin, s, v))
-        elif margin < 0:  # outside its nearest zone: straight back in
-            d, away = _distance_to_polygon(xy, zone)  # type: ignore[arg-type]
-            rows.append(_row(np.array([away[0, 0], away[0, 1], 0.0]), margin, s, v))
-        else:
-            a = np.asarray(zone, dtype=float)
-            ab = np.roll(a, -1, axis=0) - a
-            t = np.clip(((xy - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0, 1)
-            to_wall = a + t[:, None] * ab - xy  # (V, 2) from us to each edge's nearest point
-            dist = np.linalg.norm(to_wall, axis=1)
-            for k in np.flatnonzero(dist < _reach(s)):
-                nrm = to_wall[k] / max(dist[k], 1e-9)
-                rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), float(dist[k]), s, v))
-    for poly in fence.exclusion_polys:
-        d, away = _distance_to_polygon(xy, poly)
-        if d[0] < _reach(s):
-            rows.append(_row(np.array([-away[0, 0], -away[0, 1], 0.0]), float(d[0]), s, v))
+        out = xy - c
+        dn = float(np.hypot(out[0], out[1]))
+        margin = r - dn
+        if best is None or margin > best[0]:
+            best = (margin, [_row(_h3(out / max(dn, 1e-9)), margin, s, v)])
+    if best is not None:
+        rows += best[1]
+    for poly in fence.exclusion:
+        to_wall, dist, inside = poly.edges(xy)
+        k = int(np.argmin(dist))
+        d = float(dist[k])
+        toward = to_wall[k] / max(d, 1e-9)
+        if inside:  # in a no-fly zone: out by the nearest edge
+            rows.append(_row(_h3(-toward), -d, s, v))
+        elif d < reach:
+            rows.append(_row(_h3(toward), d, s, v))
     for c, r in fence.exclusion_circles:
-        diff = xy[0] - c
-        dn = float(np.linalg.norm(diff))
-        if dn - r < _reach(s):
-            nrm = -diff / max(dn, 1e-9)
-            rows.append(_row(np.array([nrm[0], nrm[1], 0.0]), dn - r, s, v))
+        diff = xy - c
+        dn = float(np.hypot(diff[0], diff[1]))
+        if dn - r < reach:
+            rows.append(_row(_h3(-diff / max(dn, 1e-9)), dn - r, s, v))
     alt = -float(p[2])
     if fence.max_alt is not None:
         rows.append(_row(np.array([0.0, 0.0, -1.0]), fence.max_alt - alt, s, v))
