@@ -114,3 +114,16 @@ async def test_agent_lockstep_head_on_keeps_out() -> None:
 def test_paper_missions_still_load_with_the_filter_default() -> None:
     m = load_mission(Path(__file__).parents[2] / "missions" / "demo.yaml")
     assert m.safety.filter.enabled and m.safety.filter.keep_out is None
+
+
+def test_fly_and_run_take_no_filter() -> None:
+    from companion.agent import fly_cli, run_cli
+    from companion.agent.options import filter_from_args
+
+    fly = fly_cli.build_parser()
+    assert filter_from_args(fly.parse_args(["m.yaml", "--no-filter"])) is False
+    assert filter_from_args(fly.parse_args(["m.yaml"])) is None
+    run = run_cli.build_parser()
+    base = ["--connect", "udpin://127.0.0.1:14540", "--mission", "m.yaml", "--vehicle", "1"]
+    assert filter_from_args(run.parse_args([*base, "--no-filter"])) is False
+    assert filter_from_args(run.parse_args(base)) is None
