@@ -222,6 +222,12 @@ class SafetyFilter(Strict):
     neighbour_speed_max: float = Field(
         12.0, ge=0, le=100, description="m/s bound on an unobserved neighbour's speed"
     )
+    dead_reckon_s: float = Field(
+        1.0, ge=0, le=10, description="s: a neighbour's last velocity is extrapolated this long"
+    )
+    uncertainty_max: float = Field(
+        5.0, ge=0, le=100, description="m: cap on a silent neighbour's growing uncertainty"
+    )
     position_noise: float = Field(0.25, ge=0, le=20, description="m position uncertainty per state")
     fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
 

@@ -36,6 +36,8 @@ class BarrierShape:
     lag_s: float
     neighbour_accel_max: float
     neighbour_speed_max: float
+    dead_reckon_s: float
+    uncertainty_max: float
     position_noise: float
     fence_margin: float
     speed_bound: float  # |u| can never exceed this (the speed box): rows with b >= it are idle
@@ -66,9 +68,11 @@ def neighbour_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Keep-out rows for K neighbours (last trusted states ``pos``, ``vel`` of age ``age``).
 
-    Each neighbour is dead-reckoned to now (``pos + vel * age``) and surrounded by its reach
-    uncertainty; a non-cooperative one's uncertainty also covers this vehicle's lag (it will
-    not react meanwhile). The current closing speed flown for ``lag_s`` is taken off ``h``.
+    Each neighbour is dead-reckoned to now (``pos + vel * age``, at most ``dead_reckon_s``)
+    and surrounded by its reach uncertainty (at most ``uncertainty_max``: a neighbour silent
+    for long is taken to hold near its last state, as PX4 does when offboard stops); a
+    non-cooperative one's uncertainty also covers this vehicle's lag (it will not react
+    meanwhile). The current closing speed flown for ``lag_s`` is taken off ``h``.
     A cooperative neighbour takes half of the approach budget; otherwise this vehicle takes it
     all and also absorbs the neighbour's own approach velocity.
     """
@@ -77,7 +81,8 @@ def neighbour_rows(
     unc = reach_uncertainty(
         t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
     )
-    diff = p[None, :] - (pos + vel * age[:, None])
+    unc = np.minimum(unc, s.uncertainty_max)
+    diff = p[None, :] - (pos + vel * np.minimum(age, s.dead_reckon_s)[:, None])
     d = np.linalg.norm(diff, axis=1)
     n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
     n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)

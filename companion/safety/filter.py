@@ -62,6 +62,8 @@ class FilterConfig:
     lag_s: float = 1.0  # s: velocity-loop lag plus link round trip (command to effect)
     neighbour_accel_max: float = 5.0  # m/s^2 a neighbour may accelerate while unobserved
     neighbour_speed_max: float = 12.0  # m/s bound on a neighbour's speed while its data ages
+    dead_reckon_s: float = 1.0  # s: a neighbour's last velocity is extrapolated this long at most
+    uncertainty_max: float = 5.0  # m: its reach uncertainty stops growing here
     position_noise: float = 0.25  # m, position uncertainty of each state (GNSS)
     fence_margin: float = 1.0  # m kept inside the fence and outside obstacles
     max_speed_xy: float = 12.0
@@ -74,7 +76,14 @@ class FilterConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"safety.filter.{name} must be a positive number, got {value!r}")
-        for name in ("lag_s", "neighbour_speed_max", "position_noise", "fence_margin"):
+        for name in (
+            "lag_s",
+            "neighbour_speed_max",
+            "dead_reckon_s",
+            "uncertainty_max",
+            "position_noise",
+            "fence_margin",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"safety.filter.{name} must be a number >= 0, got {value!r}")
@@ -87,6 +96,8 @@ class FilterConfig:
             self.lag_s,
             self.neighbour_accel_max,
             self.neighbour_speed_max,
+            self.dead_reckon_s,
+            self.uncertainty_max,
             self.position_noise,
             self.fence_margin,
             math.hypot(self.max_speed_xy, max(self.max_speed_up, self.max_speed_down)),
@@ -149,6 +160,8 @@ class SeparationFilter:
             lag_s=f.lag_s,
             neighbour_accel_max=f.neighbour_accel_max,
             neighbour_speed_max=f.neighbour_speed_max,
+            dead_reckon_s=f.dead_reckon_s,
+            uncertainty_max=f.uncertainty_max,
             position_noise=f.position_noise,
             fence_margin=f.fence_margin,
             max_speed_xy=s.max_speed_xy or 12.0,

@@ -104,14 +104,17 @@ def test_blocked_ahead_brakes_to_a_stop_on_the_dynamics():
 
 
 def test_stale_neighbour_grows_its_keep_out():
-    """The same neighbour 10 m away: fresh, it allows approach; 2 s old, its reach bubble
-    covers us and the filter moves away."""
+    """The same neighbour 7 m away: fresh, it allows approach; 2 s old, its reach bubble
+    covers us and the filter moves away; the bubble stops growing at uncertainty_max."""
     f = SeparationFilter(CFG)
     me, law = np.array([0.0, 0, ALT]), np.array([3.0, 0, 0])
-    fresh = Neighbours(np.array([[10.0, 0, ALT]]), np.zeros((1, 3)), np.zeros(1), np.ones(1, bool))
+    fresh = Neighbours(np.array([[7.0, 0, ALT]]), np.zeros((1, 3)), np.zeros(1), np.ones(1, bool))
     stale = Neighbours(fresh.pos, fresh.vel, np.array([2.0]), np.zeros(1, bool))
+    ancient = Neighbours(fresh.pos, fresh.vel, np.array([300.0]), np.zeros(1, bool))
     assert f.filter(me, np.zeros(3), law, fresh).velocity[0] > 1.0
-    assert f.filter(me, np.zeros(3), law, stale).velocity[0] < 0.0
+    away = f.filter(me, np.zeros(3), law, stale).velocity[0]
+    assert away < 0.0
+    assert f.filter(me, np.zeros(3), law, ancient).velocity[0] == pytest.approx(away)
 
 
 def _square_fence(half: float) -> FenceZones:
