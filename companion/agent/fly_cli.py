@@ -65,7 +65,7 @@ def print_summary(s: dict[str, Any]) -> None:
     print(f"  collisions          {s.get('collisions')}")
     print(f"  formation error RMS {f(s.get('formation_error_rms_m'), ' m')}")
     for vid, r in s["agents"].items():
-        print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped)")  # fmt: skip
+        print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped, {r['filter_interventions']} filtered, {r['filter_infeasible']} boxed in)")  # fmt: skip
 
 
 def _params(items: list[str]) -> dict[str, float]:
