@@ -141,6 +141,7 @@ class SeparationFilter:
     _last_log: float = field(default=-math.inf, repr=False)
 
     _fence: PreparedFence | None = field(init=False, repr=False)
+    _n_nb: int = field(default=0, init=False, repr=False)  # neighbour rows come first
 
     def __post_init__(self) -> None:
         self._shape = self.config.shape()
@@ -198,7 +199,8 @@ class SeparationFilter:
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
         try:
             a_rows, b_rows = self.rows(p, v, nb_pos, nb_vel, nb_age, coop)
-            x, status = self._solve(want, a_rows, b_rows)
+            target = _keep_right(want, a_rows[: self._n_nb], b_rows[: self._n_nb])
+            x, status = self._solve(target, a_rows, b_rows)
         except Exception:  # numerics must never reach the control loop: brake
             log.exception("safety filter failed; braking")
             x, status = None, "exception"
@@ -218,6 +220,7 @@ class SeparationFilter:
     def rows(self, p, v, nb_pos, nb_vel, nb_age, coop) -> tuple[np.ndarray, np.ndarray]:
         s = self._shape
         a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop)
+        self._n_nb = len(b_n)
         extra = []
         if self._fence is not None:
             extra += fence_rows(s, p, v, self._fence)
@@ -267,6 +270,25 @@ class SeparationFilter:
         if now - self._last_log >= 1.0:
             self._last_log = now
             log.warning(msg)
+
+
+def _keep_right(want: np.ndarray, a_nb: np.ndarray, b_nb: np.ndarray) -> np.ndarray:
+    """Break the symmetric head-on deadlock of barrier filters: when the law flies straight at
+    a neighbour whose barrier binds, aim the QP a little to the right of it (both sides do, so
+    they pass right to right). Only the QP's target moves: the barriers are unchanged."""
+    speed = float(np.linalg.norm(want[:2]))
+    if len(b_nb) == 0 or speed < 0.1:
+        return want
+    toward = a_nb @ want  # approach speed toward each neighbour
+    horizontal = np.hypot(a_nb[:, 0], a_nb[:, 1])
+    lateral = np.sqrt(np.maximum(0.0, want @ want - toward**2))
+    head_on = (toward > b_nb) & (toward > 0.5 * speed) & (lateral < 0.1 * speed)
+    head_on &= horizontal > 0.7
+    if not head_on.any():
+        return want
+    k = int(np.argmax(np.where(head_on, toward - b_nb, -np.inf)))
+    right = np.array([-a_nb[k, 1], a_nb[k, 0], 0.0]) / horizontal[k]  # NED: right of heading
+    return want + 0.3 * toward[k] * right
 
 
 def _finite(what: str, value, shape: tuple[int, ...]) -> np.ndarray:

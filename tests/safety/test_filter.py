@@ -35,6 +35,18 @@ def test_head_on_null_law_never_inside_keep_out(latency_s: float, speed: float, 
         assert raw.min_separation < 1.0
 
 
+def test_exact_head_on_swap_passes_right_to_right():
+    """Perfect symmetry deadlocks a plain barrier filter; the keep-right target lets both
+    vehicles past each other to their goals, still never inside keep_out."""
+    start = np.array([[0.0, 0.0, ALT], [40.0, 0.0, ALT]])
+    goals = start[::-1].copy()
+    f = fly(start, toward(goals, 5.0), CFG, duration_s=20.0)
+    assert f.min_separation >= CFG.keep_out
+    assert np.linalg.norm(f.positions[-1] - goals, axis=1).max() < 1.5
+    mid = f.positions[len(f.positions) // 3]
+    assert mid[0, 1] > 0.5 and mid[1, 1] < -0.5  # each swerved to its own right (east / west)
+
+
 def test_any_law_random_commands_keep_apart():
     """Five vehicles, each commanded a fresh random velocity every second (seeded), with
     300 ms latency: no pair ever closer than keep_out."""
