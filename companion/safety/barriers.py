@@ -23,8 +23,6 @@ import numpy as np
 from companion.guidance.base import Obstacles
 from companion.sim.fence import FenceZones
 
-_BIG = 1e6
-
 
 @dataclass(frozen=True)
 class BarrierShape:
