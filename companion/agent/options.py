@@ -61,7 +61,7 @@ def add_filter_arg(p: argparse.ArgumentParser) -> None:
         "--no-filter",
         action="store_true",
         help="separation filter off (default: the mission's safety.filter, on); "
-        "--no-avoidance-style law terms are unaffected",
+        "the law's own avoidance terms are unaffected",
     )
 
 
