@@ -407,6 +407,13 @@ class _Checker:
                     self.r.warn(field_loc, f"{msg}; accepted as {why}")
                 else:
                     self.r.add(field_loc, f"{msg} (set allow_overlap: true if intended)")
+            elif d < (kept := _filter_keep_out(m)):
+                self.r.warn(
+                    (*loc, "offsets" if over else "spacing"),
+                    f"the slots of vehicles {m.ids[a]} and {m.ids[b]} are {d:.1f} m apart in "
+                    f"this {shp} formation, inside the separation filter's keep-out "
+                    f"{kept:g} m (safety.filter): the filter will hold them farther apart",
+                )
         if not ok or (leader is not None and leader not in m.ids):
             return None
         return slot_plan(m)
@@ -608,6 +615,15 @@ def check(mission: Mission, path: str, lines: LineIndex) -> list[Problem]:
     guarded("speeds", c.speeds)
     guarded("guidance", c.guidance)
     return rep.items
+
+
+def _filter_keep_out(m: Mission) -> float:
+    """The distance the separation filter keeps between two multicopters (0 when it is off)."""
+    f = m.safety.filter
+    if not f.enabled or not any(v.airframe == "multicopter" for v in m.vehicles):
+        return 0.0
+    keep = f.keep_out if f.keep_out is not None else m.safety.warning_radius
+    return keep + 2.0 * f.position_noise
 
 
 def check_file(path: str | Path) -> tuple[Mission | None, list[Problem]]:

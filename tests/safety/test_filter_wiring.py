@@ -127,3 +127,15 @@ def test_fly_and_run_take_no_filter() -> None:
     base = ["--connect", "udpin://127.0.0.1:14540", "--mission", "m.yaml", "--vehicle", "1"]
     assert filter_from_args(run.parse_args([*base, "--no-filter"])) is False
     assert filter_from_args(run.parse_args(base)) is None
+
+
+def test_validate_warns_about_slots_inside_the_keep_out() -> None:
+    from companion.mission.validate import validate_mission
+
+    tight = swap().replace(
+        "offsets: {1: [20, 0, 0], 2: [0, 0, 0]}", "offsets: {1: [3, 0, 0], 2: [0, 0, 0]}"
+    )
+    probs = validate_mission(load_mission_text(tight), "tight.yaml")
+    assert [p.severity for p in probs if "keep-out" in p.message] == ["warning"]
+    off = validate_mission(load_mission_text(tight.replace("2.0}", "2.0, filter: off}")), "t.yaml")
+    assert not [p for p in off if "keep-out" in p.message]
