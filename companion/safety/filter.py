@@ -199,7 +199,7 @@ class SeparationFilter:
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
         try:
             a_rows, b_rows = self.rows(p, v, nb_pos, nb_vel, nb_age, coop)
-            target = _keep_right(want, a_rows[: self._n_nb], b_rows[: self._n_nb])
+            target = _keep_right(want, v, a_rows[: self._n_nb], b_rows[: self._n_nb])
             x, status = self._solve(target, a_rows, b_rows)
         except Exception:  # numerics must never reach the control loop: brake
             log.exception("safety filter failed; braking")
@@ -272,10 +272,11 @@ class SeparationFilter:
             log.warning(msg)
 
 
-def _keep_right(want: np.ndarray, a_nb: np.ndarray, b_nb: np.ndarray) -> np.ndarray:
+def _keep_right(want: np.ndarray, v: np.ndarray, a_nb: np.ndarray, b_nb: np.ndarray) -> np.ndarray:
     """Break the symmetric head-on deadlock of barrier filters: when the law flies straight at
-    a neighbour whose barrier binds, aim the QP a little to the right of it (both sides do, so
-    they pass right to right). Only the QP's target moves: the barriers are unchanged."""
+    a neighbour whose barrier binds and has already all but stopped the vehicle, aim the QP a
+    little to the right of it (both sides do, so they pass right to right). Only the QP's
+    target moves: the barriers are unchanged."""
     speed = float(np.linalg.norm(want[:2]))
     if len(b_nb) == 0 or speed < 0.1:
         return want
@@ -283,7 +284,7 @@ def _keep_right(want: np.ndarray, a_nb: np.ndarray, b_nb: np.ndarray) -> np.ndar
     horizontal = np.hypot(a_nb[:, 0], a_nb[:, 1])
     lateral = np.sqrt(np.maximum(0.0, want @ want - toward**2))
     head_on = (toward > b_nb) & (toward > 0.5 * speed) & (lateral < 0.1 * speed)
-    head_on &= horizontal > 0.7
+    head_on &= (horizontal > 0.7) & (a_nb @ v < 0.25 * toward)  # held back: a deadlock
     if not head_on.any():
         return want
     k = int(np.argmax(np.where(head_on, toward - b_nb, -np.inf)))
