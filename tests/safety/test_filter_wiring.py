@@ -111,6 +111,25 @@ async def test_agent_lockstep_head_on_keeps_out() -> None:
     assert all(r.filter_interventions == 0 for r in off.results)
 
 
+async def test_agent_lockstep_head_on_with_300ms_latency_keeps_out() -> None:
+    """The same swap with 300 ms (+ 50 ms jitter) on every vehicle link, both directions."""
+    from companion.agent.lockstep import LinkFaults
+
+    # take off to PX4's default MIS_TAKEOFF_ALT (2.5 m): at 300 ms the set-up's parameter set
+    # trips over a late echo (the set-up bug issue 18 lists; not the filter's business)
+    mission = load_mission_text(swap().replace("takeoff_altitude: 5.0", "takeoff_altitude: 2.5"))
+    faults = {vid: LinkFaults(latency_s=0.3, jitter_s=0.05, seed=vid) for vid in mission.ids}
+    on = await fly_lockstep(mission, max_time_s=60.0, upload=False, link_faults=faults)
+    assert [r.outcome for r in on.results] == ["completed"] * 2
+    assert all(r.formation_time_s > 5.0 for r in on.results)
+    assert min_sep(on.positions) >= mission.safety.warning_radius
+    faults = {vid: LinkFaults(latency_s=0.3, jitter_s=0.05, seed=vid) for vid in mission.ids}
+    off = await fly_lockstep(
+        mission, max_time_s=60.0, upload=False, link_faults=faults, safety_filter=False
+    )
+    assert min_sep(off.positions) < mission.safety.warning_radius
+
+
 def test_paper_missions_still_load_with_the_filter_default() -> None:
     m = load_mission(Path(__file__).parents[2] / "missions" / "demo.yaml")
     assert m.safety.filter.enabled and m.safety.filter.keep_out is None
