@@ -43,6 +43,7 @@ from companion.safety.failsafe import (
 )
 from companion.safety.limits import SetpointLimits
 from companion.vehicle import mission_transfer
+from companion.vehicle.arming import arm_when_ready
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.modes import FlightMode
 from companion.vehicle.vehicle import Vehicle
@@ -241,7 +242,8 @@ class Agent:
         try:
             if not airborne:
                 self._enter(Phase.ARM)
-                await self._interruptible(v.arm())
+                # from whatever state it was left in; TEMPORARILY_REJECTED is retried
+                await self._interruptible(arm_when_ready(v, self.config.ready_timeout_s))
                 if self._stop_reason:
                     return await self._stopped_early()
                 self._enter(Phase.TAKEOFF)

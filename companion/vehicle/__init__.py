@@ -1,5 +1,6 @@
 """Vehicle control over MAVLink: typed async commands, telemetry, parameters, missions."""
 
+from companion.vehicle.arming import ArmRefused, arm_when_ready
 from companion.vehicle.errors import (
     CommandDenied,
     CommandTimeout,
@@ -15,6 +16,7 @@ from companion.vehicle.telemetry import Health, Telemetry
 from companion.vehicle.vehicle import Subscription, Vehicle
 
 __all__ = [
+    "ArmRefused",
     "CommandDenied",
     "CommandTimeout",
     "FlightMode",
@@ -29,6 +31,7 @@ __all__ = [
     "Telemetry",
     "Vehicle",
     "VehicleError",
+    "arm_when_ready",
     "decode_custom_mode",
     "encode_custom_mode",
     "parse_mode",

@@ -20,6 +20,7 @@ from typing import Any
 from companion.clock import Clock
 from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
+from companion.vehicle.arming import mode_to_leave
 from companion.vehicle.errors import (
     CommandDenied,
     CommandTimeout,
@@ -28,6 +29,7 @@ from companion.vehicle.errors import (
     ParamError,
 )
 from companion.vehicle.modes import FlightMode, main_sub, parse_mode
+from companion.vehicle.reasons import Reasons
 from companion.vehicle.telemetry import UPDATERS, Telemetry
 from companion.vehicle.waiting import wait_future
 
@@ -114,6 +116,7 @@ class Vehicle:
         self.clock: Clock = clock or link.clock
         self.command_timeout_s, self.command_retries = command_timeout_s, command_retries
         self.telemetry = Telemetry(sysid)
+        self.reasons = Reasons(self.clock)  # STATUSTEXT/EVENT words, for refusals
         self._waiters: list[_Waiter] = []
         self._subs: list[Subscription] = []
         self._listeners: list[Callable[[Any], None]] = []
@@ -142,6 +145,7 @@ class Vehicle:
                 pass  # other components of this system (cameras, companions) are not the vehicle
             else:
                 upd(self.telemetry, msg, now)
+        self.reasons.feed(msg)
         if self._waiters:
             for w in list(self._waiters):
                 if w.msg_id == mid and not w.future.done() and w.predicate(msg):
@@ -269,12 +273,14 @@ class Vehicle:
         attempts = retries + 1
         match = self._ack_match(command)
         acks: list[Any] = []
+        t_ack = [0.0]
         waiter: list[asyncio.Future[None]] = []
         loop = asyncio.get_running_loop()
 
         def collect(m: Any) -> None:
             if m.get_msgId() == mavlink.MAVLINK_MSG_ID_COMMAND_ACK and match(m):
                 acks.append(m)
+                t_ack[0] = self.clock.now()
                 if waiter and not waiter[0].done():
                     waiter[0].set_result(None)
 
@@ -303,7 +309,8 @@ class Vehicle:
                     await self.clock.sleep(settle_s)
                 result = acks[-1].result
                 if result != mavlink.MAV_RESULT_ACCEPTED:
-                    raise CommandDenied(command, self.sysid, result, self._last_text())
+                    said = await self.reasons.around(t_ack[0])
+                    raise CommandDenied(command, self.sysid, result, said)
                 return result
             raise CommandTimeout(command, self.sysid, attempts, timeout_s)
         finally:
@@ -327,12 +334,6 @@ class Vehicle:
             )
 
         return await self.command(command, send=send, **kw)
-
-    def _last_text(self) -> str:
-        texts = self.telemetry.statustexts
-        if texts and self.clock.now() - texts[-1][0] < 2.0:
-            return texts[-1][2]
-        return ""
 
     def request_message(self, msg_id: int) -> None:
         """Fire-and-forget MAV_CMD_REQUEST_MESSAGE (the answer arrives as telemetry)."""
@@ -359,8 +360,12 @@ class Vehicle:
             log.info("sysid %d: %s seen although its ACK was lost", self.sysid, what)
 
     async def arm(self) -> None:
-        if self.telemetry.flight_mode in (FlightMode.MISSION, FlightMode.RTL):
-            await self.set_mode(FlightMode.HOLD)  # as MAVSDK: never arm into a running mission
+        """Arm from whatever state the vehicle was left in: a mode that cannot arm and take
+        off (OFFBOARD without our stream, MISSION/RTL/LAND...) is left for Hold first."""
+        leave = mode_to_leave(self.telemetry, self.streaming_for)
+        if leave is not None:
+            log.info("sysid %d: %s; switching to HOLD before arming", self.sysid, leave)
+            await self.set_mode(FlightMode.HOLD)
         await self._command_or_effect(
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + (NAN,) * 6, lambda t: t.armed, "armed"
         )
@@ -419,6 +424,7 @@ class Vehicle:
         """DO_SET_MODE with PX4's custom mode; last ACK wins; confirmed from HEARTBEAT."""
         mode = parse_mode(mode)
         main, sub = main_sub(mode)
+        t_sent = self.clock.now()
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if self.telemetry.armed:
             base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
@@ -439,7 +445,11 @@ class Vehicle:
             )
         except TimeoutError:
             raise ModeChangeFailed(
-                self.sysid, mode.value, self.telemetry.flight_mode.value, confirm_timeout_s
+                self.sysid,
+                mode.value,
+                self.telemetry.flight_mode.value,
+                confirm_timeout_s,
+                self.reasons.between(t_sent, self.clock.now()),
             ) from None
 
     async def goto(

@@ -3,7 +3,9 @@
 Deliberately independent of ``companion.link`` so the client is not tested against itself.
 It answers the few things the tests need, with PX4's quirks: DO_SET_MODE ACKed twice (the
 verdict last), OFFBOARD refused while armed without a setpoint stream, byte-wise INT32 params,
-the mission protocol with per-direction loss.
+the mission protocol with per-direction loss, and the second-sortie trap of reference 10/10.1:
+the mode after disarming is the last commanded armable mode (OFFBOARD included), and arming in
+OFFBOARD without a stream is refused with a chunked STATUSTEXT and EVENT messages.
 """
 
 from __future__ import annotations
@@ -20,6 +22,11 @@ HOLD = 3 << 24 | 4 << 16
 OFFBOARD = 6 << 16
 TAKEOFF = 2 << 24 | 4 << 16
 LAND = 6 << 24 | 4 << 16
+MISSION = 4 << 24 | 4 << 16
+RTL = 5 << 24 | 4 << 16
+EV_RESOLVE = 0x102089D  # commander_arm_denied_resolve_failures
+EV_NO_OFFBOARD = 0x12F1DC7  # check_modes_offboard_signal
+RESOLVE_TEXT = "Arming denied: Resolve system health failures first"
 
 
 class FakePx4(asyncio.DatagramProtocol):
@@ -44,6 +51,12 @@ class FakePx4(asyncio.DatagramProtocol):
         self.last_params: dict[int, tuple[float, ...]] = {}
         self.silent_commands: set[int] = set()
         self.deny_arm = False
+        # one entry per coming arm request: the words to say before refusing it
+        # (("text", severity, text) / ("event", id, argument bytes, log_levels)); [] = silent
+        self.arm_denials: list[list[tuple[Any, ...]]] = []
+        self.after_disarm = HOLD  # PX4's "mode after disarming"
+        self._text_id = 0
+        self._event_seq = 0
         self.heartbeats_to: set[Any] = set()
         self.gcs_heartbeats = 0
         self._task: asyncio.Task[None] | None = None
@@ -155,16 +168,65 @@ class FakePx4(asyncio.DatagramProtocol):
         else:
             self.on_mission(m, t)
 
+    # --- what PX4 says around a refusal -------------------------------------------------
+    def statustext(self, severity: int, text: str) -> None:
+        raw = (text + "\t").encode()
+        if len(raw) <= 50:
+            self.send(self.codec.statustext_encode(severity, raw.ljust(50, b"\0"), 0, 0))
+            return
+        self._text_id += 1
+        for k in range(0, len(raw), 50):
+            self.send(
+                self.codec.statustext_encode(severity, raw[k : k + 50], self._text_id, k // 50)
+            )
+
+    def event(self, event_id: int, args: bytes = b"", log_levels: int = 0x33) -> None:
+        self._event_seq += 1
+        self.send(
+            self.codec.event_encode(
+                0, 0, event_id, 0, self._event_seq, log_levels, list(args.ljust(40, b"\0"))
+            )
+        )
+
+    def say(self, words: list[tuple[Any, ...]]) -> None:
+        for w in words:
+            if w[0] == "text":
+                self.statustext(w[1], w[2])
+            else:
+                self.event(*w[1:])
+
+    def deny(self, m: Any, before: list[tuple[Any, ...]], after: list[tuple[Any, ...]]) -> None:
+        """PX4's order: the text first, the ACK, then the events a few ms later."""
+        self.say(before)
+        self.ack(m, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+        asyncio.get_running_loop().call_later(0.05, self.say, after)
+
+    def streaming(self) -> bool:
+        return asyncio.get_running_loop().time() - self.last_setpoint < 0.5
+
     def on_command(self, m: Any) -> None:
         c = m.command
         if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             if m.param1 == 1:
                 if self.deny_arm:
-                    self.send(self.codec.statustext_encode(4, b"Preflight Fail: test\t"))
+                    self.send(self.codec.statustext_encode(4, b"Preflight Fail: test\t", 0, 0))
                     self.ack(m, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+                    return
+                if self.arm_denials:
+                    self.deny(m, [], self.arm_denials.pop(0))
+                    return
+                if self.custom_mode == OFFBOARD and not self.streaming():
+                    mode_bits = struct.pack("<IB", 1 << 3, 6)
+                    self.deny(
+                        m,
+                        [("text", 2, RESOLVE_TEXT)],
+                        [("event", EV_RESOLVE, b"", 0x62), ("event", EV_NO_OFFBOARD, mode_bits)],
+                    )
                     return
                 self.armed = True
             else:
+                if self.armed:
+                    self.custom_mode = self.after_disarm
                 self.armed = False
             self.ack(m, 0)
         elif c == mavlink.MAV_CMD_DO_SET_MODE:
@@ -176,6 +238,8 @@ class FakePx4(asyncio.DatagramProtocol):
             else:
                 verdict = 0
                 self.custom_mode = main << 16 | sub << 24
+                if self.custom_mode not in (LAND, TAKEOFF):  # PX4 never keeps these
+                    self.after_disarm = self.custom_mode
             asyncio.get_running_loop().call_later(
                 0.01, self.ack, m, verdict
             )  # ... then the verdict
