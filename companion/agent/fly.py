@@ -78,6 +78,7 @@ class FlyOptions:
     faults: Any = None  # sitl_mock.faults.FaultConfig or {index: FaultConfig}
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     upload: bool = True
+    ready_timeout_s: float = 30.0  # health wait, then PX4 accepting the arm (each)
     duration_s: float | None = None
     law: str | None = None
     law_params: dict[str, Any] | None = None
@@ -223,6 +224,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 rate_hz=o.rate_hz,
                 failsafe=o.failsafe,
                 upload=o.upload,
+                ready_timeout_s=o.ready_timeout_s,
                 log_dir=o.log_dir,
                 duration_s=o.duration_s,
                 law=o.law,

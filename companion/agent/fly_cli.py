@@ -10,7 +10,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from companion.agent.options import add_failsafe_args, failsafe_from_args, run_cli
+from companion.agent.options import (
+    add_failsafe_args,
+    add_startup_args,
+    failsafe_from_args,
+    ready_timeout_from_args,
+    run_cli,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,7 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="mock fleet parameter override (repeatable)",
     )
+    p.add_argument(
+        "--no-upload",
+        action="store_true",
+        help="fly what is on the vehicles (e.g. after `companion upload`); do not upload again",
+    )
     p.add_argument("-v", "--verbose", action="store_true")
+    add_startup_args(p)
     add_failsafe_args(p)
     return p  # fmt: skip
 
@@ -83,6 +95,7 @@ async def _fly(a: argparse.Namespace) -> int:
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
         gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
+        ready_timeout_s=ready_timeout_from_args(a), upload=not a.no_upload,
     )  # fmt: skip
     task = asyncio.ensure_future(fly(mission, o))
     loop = asyncio.get_running_loop()

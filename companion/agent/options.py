@@ -56,6 +56,25 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
                    help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
 
 
+def add_startup_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("start-up")
+    g.add_argument(
+        "--ready-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="wait this long for the vehicle's health, and again for PX4 to accept the arm "
+        "(a TEMPORARILY_REJECTED arm is retried with backoff, PX4's reason logged; default 30)",
+    )
+
+
+def ready_timeout_from_args(a: argparse.Namespace) -> float:
+    t = float(a.ready_timeout)
+    if not (t > 0 and t < 1e6):
+        raise ValueError(f"--ready-timeout must be a positive number of seconds, got {t:g}")
+    return t
+
+
 def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
     stale = a.neighbour_stale if a.neighbour_stale is not None else mission.safety.neighbour_timeout
     keep = max(a.neighbour_keep, stale)

@@ -13,8 +13,10 @@ from pathlib import Path
 
 from companion.agent.options import (
     add_failsafe_args,
+    add_startup_args,
     failsafe_from_args,
     parse_peers,
+    ready_timeout_from_args,
     run_cli,
 )
 
@@ -56,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-dir", type=Path, default=Path("logs"), help=".tlog and per-tick CSV here")
     p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the result")
     p.add_argument("-v", "--verbose", action="store_true")
+    add_startup_args(p)
     add_failsafe_args(p)
     return p  # fmt: skip
 
@@ -75,6 +78,7 @@ async def _run(a: argparse.Namespace) -> int:
         )
         return 2
     fs = failsafe_from_args(a, mission)
+    ready_timeout = ready_timeout_from_args(a)
     peers = parse_peers(a.peers)
     link = await MavLink(a.connect, sysid=a.vehicle).start()
     swarm = None
@@ -109,8 +113,9 @@ async def _run(a: argparse.Namespace) -> int:
 
     vehicle = Vehicle(link, a.vehicle)
     cfg = AgentConfig(
-        vehicle_id=a.vehicle, rate_hz=a.rate, failsafe=fs, upload=not a.no_upload, log_dir=a.log_dir
-    )
+        vehicle_id=a.vehicle, rate_hz=a.rate, failsafe=fs, upload=not a.no_upload,
+        log_dir=a.log_dir, ready_timeout_s=ready_timeout,
+    )  # fmt: skip
     agent = Agent(
         mission, vehicle, config=cfg, swarm=swarm, start_gate=gate if swarm and others else None
     )

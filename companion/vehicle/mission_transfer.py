@@ -26,8 +26,9 @@ from typing import Any
 from companion.clock import Clock
 from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
-from companion.vehicle.errors import VehicleError
-from companion.vehicle.mission_item import MissionItem
+from companion.vehicle.errors import VehicleError, command_name
+from companion.vehicle.mission_item import MISSION_TYPE_MISSION, MissionItem, stored_fields
+from companion.vehicle.reasons import Said, attach, describe_said
 from companion.vehicle.waiting import wait_future
 
 Progress = Callable[[int, int], None]
@@ -45,15 +46,24 @@ _IDS = {
 class MissionTransferError(VehicleError):
     """A transfer that failed; ``code_name`` is e.g. MAV_MISSION_UNSUPPORTED_FRAME or TIMEOUT."""
 
-    def __init__(self, message: str, code: int | None = None, seq: int | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        code: int | None = None,
+        seq: int | None = None,
+        said: list[Said] | None = None,
+    ) -> None:
         self.code = code
         self.seq = seq
+        self.said = said or []
         if code is None:
             self.code_name = "TIMEOUT"
         else:
             e = mavlink.enums["MAV_MISSION_RESULT"].get(code)
             self.code_name = e.name if e is not None else f"MAV_MISSION_RESULT({code})"
-        super().__init__(message if code is None else f"{message}: {self.code_name}")
+        if code is not None:  # a refusal: with the autopilot's words, or that none came
+            message = f"{message}: {self.code_name}; {describe_said(self.said)}"
+        super().__init__(message)
 
 
 class MissionVerifyError(MissionTransferError):
@@ -86,6 +96,10 @@ class _Session:
         self.clock: Clock = link.clock
         self.queue: asyncio.Queue[Any] = asyncio.Queue()
         self._remove = link.add_handler(self._on_message, sysid)
+        if isinstance(target, MavLink):
+            self.reasons, self._remove_reasons = attach(link, sysid)
+        else:  # the vehicle already collects them
+            self.reasons, self._remove_reasons = target.reasons, lambda: None
 
     def _on_message(self, m: Any) -> None:
         if m.get_msgId() in _IDS:
@@ -112,6 +126,10 @@ class _Session:
 
     def close(self) -> None:
         self._remove()
+        self._remove_reasons()
+
+    async def said_around_now(self) -> list[Said]:
+        return await self.reasons.around(self.clock.now())
 
     def __enter__(self) -> _Session:
         return self
@@ -234,6 +252,7 @@ async def upload(
                     f"{what} upload to sysid {s.sysid} rejected at item {last_sent}",
                     code=m.type,
                     seq=last_sent,
+                    said=await s.said_around_now(),
                 )
 
 
@@ -275,7 +294,11 @@ async def download(
             m = await s.next(timeout_s, mission_type)
             while m is not None and m.get_msgId() != mavlink.MAVLINK_MSG_ID_MISSION_COUNT:
                 if m.get_msgId() == mavlink.MAVLINK_MSG_ID_MISSION_ACK and m.type != 0:
-                    raise MissionTransferError(f"{what} download from sysid {s.sysid}", code=m.type)
+                    raise MissionTransferError(
+                        f"{what} download from sysid {s.sysid}",
+                        code=m.type,
+                        said=await s.said_around_now(),
+                    )
                 m = await s.next(timeout_s, mission_type)
             if m is not None:
                 n = int(m.count)
@@ -297,6 +320,7 @@ async def download(
                             f"{what} download from sysid {s.sysid} at item {seq}",
                             code=m.type,
                             seq=seq,
+                            said=await s.said_around_now(),
                         )
                     m = await s.next(timeout_s, mission_type)
                 if m is not None:
@@ -337,18 +361,34 @@ async def clear(
                 continue
             if m.type == mavlink.MAV_MISSION_ACCEPTED:
                 return
-            raise MissionTransferError(f"{what} clear on sysid {s.sysid}", code=m.type)
+            raise MissionTransferError(
+                f"{what} clear on sysid {s.sysid}", code=m.type, said=await s.said_around_now()
+            )
         raise MissionTransferError(f"{what} clear on sysid {s.sysid}: no MISSION_ACK")
 
 
-def verify(expected: list[MissionItem], actual: list[MissionItem]) -> list[str]:
-    """Differences between what was uploaded and what was read back (empty = identical)."""
+def verify(
+    expected: list[MissionItem], actual: list[MissionItem], mission_type: int | None = None
+) -> list[str]:
+    """Differences between what was uploaded and what the autopilot keeps (empty = same).
+
+    Only the fields PX4 stores for the list's type are compared (``stored_fields``): a fence
+    read back with autocontinue 0 is the same fence. Each difference names the item, its
+    command and the field.
+    """
+    if mission_type is None:
+        lst = expected or actual
+        mission_type = lst[0].mission_type if lst else MISSION_TYPE_MISSION
+    fields = stored_fields(mission_type)
     out: list[str] = []
     if len(expected) != len(actual):
         out.append(f"count: uploaded {len(expected)}, read back {len(actual)}")
     for a, b in zip(expected, actual, strict=False):
-        if not a.same_as(b):
-            out.extend(f"item {a.seq}: {d}" for d in a.differences(b))
+        for name, mine, theirs in a.field_diffs(b, fields):
+            out.append(
+                f"item {a.seq} ({command_name(a.command)}): {name} uploaded {mine!r}, "
+                f"read back {theirs!r}"
+            )
     return out
 
 
@@ -363,6 +403,6 @@ async def upload_verified(
     """Upload, then download and compare field by field; MissionVerifyError lists differences."""
     await upload(target, items, mission_type, progress=progress, **kw)
     back = await download(target, mission_type, **kw)
-    diffs = verify(list(items), back)
+    diffs = verify(list(items), back, mission_type)
     if diffs:
         raise MissionVerifyError(f"{MISSION_TYPE_NAMES[mission_type]} read-back", diffs)

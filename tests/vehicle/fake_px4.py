@@ -54,6 +54,7 @@ class FakePx4(asyncio.DatagramProtocol):
         # one entry per coming arm request: the words to say before refusing it
         # (("text", severity, text) / ("event", id, argument bytes, log_levels)); [] = silent
         self.arm_denials: list[list[tuple[Any, ...]]] = []
+        self.reject_words: list[tuple[Any, ...]] = []  # said when an upload is rejected
         self.after_disarm = HOLD  # PX4's "mode after disarming"
         self._text_id = 0
         self._event_seq = 0
@@ -283,6 +284,7 @@ class FakePx4(asyncio.DatagramProtocol):
                 return
             if m.frame not in (0, 2, 3, 5, 6):
                 self._upload = None
+                self.say(self.reject_words)
                 self.send(
                     self.codec.mission_ack_encode(*src, mavlink.MAV_MISSION_UNSUPPORTED_FRAME, umt)
                 )

@@ -62,6 +62,12 @@ async def test_rejected_item_names_ack_code() -> None:
         with pytest.raises(MissionTransferError) as info:
             await mt.upload(v, bad, 0)
         assert info.value.code_name == "MAV_MISSION_UNSUPPORTED_FRAME"
+        # a refusal says what the autopilot said with it: here nothing, and that is said
+        assert "PX4 sent no STATUSTEXT or EVENT within 0.5 s" in str(info.value)
+        fake.reject_words = [("text", 3, "Mission rejected: unsupported frame")]
+        with pytest.raises(MissionTransferError) as info:  # the same refusal, with words
+            await mt.upload(link, bad, 0, sysid=1)
+        assert '"Mission rejected: unsupported frame" (STATUSTEXT error)' in str(info.value)
     finally:
         v.close()
         await link.close()
@@ -102,5 +108,36 @@ async def test_verify_reports_differences() -> None:
     a = mission(2)
     b = [a[0], MissionItem(**{**a[1].__dict__, "z": 99.0})]
     diffs = mt.verify(a, b)
-    assert diffs and "item 1: z" in diffs[0]
+    assert diffs == ["item 1 (MAV_CMD_NAV_WAYPOINT): z uploaded 11.0, read back 99.0"]
     assert "count" in mt.verify(a, a[:1])[0]
+
+
+def test_verify_compares_what_px4_keeps_per_mission_type() -> None:
+    import dataclasses
+
+    sent = [
+        MissionItem(
+            seq=i, frame=0, command=5001, autocontinue=1, param1=4.0, param3=7.0, param4=9.0,
+            x=473977420 + i, y=85455940, z=15.0, mission_type=1,
+        )
+        for i in range(4)
+    ]  # fmt: skip
+    # as PX4 stores them (reference 10.1): GLOBAL_INT, autocontinue 0, p3/p4 zero, current on 0
+    kept = [
+        dataclasses.replace(
+            it, frame=5, autocontinue=0, param3=0.0, param4=0.0, current=int(it.seq == 0)
+        )
+        for it in sent
+    ]
+    assert mt.verify(sent, kept) == []
+    moved = [*kept[:2], dataclasses.replace(kept[2], y=85455941), kept[3]]
+    assert mt.verify(sent, moved) == [
+        "item 2 (MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION): y uploaded 85455940, read back 85455941"
+    ]
+    # mission items and rally points are kept field for field: autocontinue counts there
+    wps = mission(2)
+    assert mt.verify(wps, [wps[0], dataclasses.replace(wps[1], autocontinue=0)]) == [
+        "item 1 (MAV_CMD_NAV_WAYPOINT): autocontinue uploaded 1, read back 0"
+    ]
+    rally = mission(1, 2)
+    assert mt.verify(rally, [dataclasses.replace(rally[0], frame=5)])
