@@ -133,12 +133,14 @@ def mission_items(mission: Mission, vehicle_id: int) -> list[MissionItem]:
             current_speed = w.speed
         if first_wp_seq is None:
             first_wp_seq = len(items)
-        if w.loiter_radius is not None and w.hold > 0:
+        if w.loiter_radius is not None:
             # p1 time s, p2 heading required (0), p3 radius m (positive: clockwise), p4 xtrack
             items.append(nav(CMD_NAV_LOITER_TIME, own[j], p1=w.hold, p3=w.loiter_radius, p4=0.0))
         else:
-            # p1 hold s, p2 acceptance radius m, p3 pass radius (0: through), p4 yaw (NaN)
-            items.append(nav(CMD_NAV_WAYPOINT, own[j], p1=w.hold, p2=w.acceptance_radius))
+            # p1 hold s, p2 acceptance radius m (0: PX4's NAV_ACC_RAD: only a radius the
+            # mission wrote is sent), p3 pass radius (0: through), p4 yaw (NaN)
+            acc = w.acceptance_radius if "acceptance_radius" in w.model_fields_set else 0.0
+            items.append(nav(CMD_NAV_WAYPOINT, own[j], p1=w.hold, p2=acc))
     if mission.route.loop and first_wp_seq is not None:
         items.append(
             MissionItem(

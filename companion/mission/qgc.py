@@ -200,6 +200,19 @@ class ImportResult:
     warnings: list[str] = field(default_factory=list)
 
 
+def _dropped(
+    warnings: list[str], where: str, cmd: int, params: dict[int, tuple[float, float]]
+) -> None:
+    """Warn for each plan param the mission cannot keep (export writes the default back)."""
+    for k, (value, default) in params.items():
+        same = (math.isnan(value) and math.isnan(default)) or value == default
+        if not same:
+            shown = "NaN" if math.isnan(default) else f"{default:g}"
+            warnings.append(
+                f"{where}: {_cmd_name(cmd)} param{k} = {value:g} is not kept (exported as {shown})"
+            )
+
+
 def _need(cond: bool, problems: list[str], where: str, what: str) -> bool:
     if not cond:
         problems.append(f"{where}: {what}")
@@ -336,12 +349,18 @@ def import_plan(
                 if math.isfinite(p1) and p1 > 0:
                     wp["hold"] = p1
                 if math.isfinite(p2) and p2 > 0:
-                    wp["acceptance_radius"] = p2
+                    wp["acceptance_radius"] = p2  # 0: PX4's NAV_ACC_RAD, exported as 0 again
+                _dropped(warnings, where, cmd, {3: (p3, 0.0), 4: (params[3], math.nan)})
             elif cmd == it.CMD_NAV_LOITER_TIME:
+                # stays a LOITER_TIME item, radius 0 (PX4's default) included
                 if math.isfinite(p1) and p1 > 0:
                     wp["hold"] = p1
-                if math.isfinite(p3) and abs(p3) > 0:
-                    wp["loiter_radius"] = abs(p3)
+                wp["loiter_radius"] = abs(p3) if math.isfinite(p3) else 0.0
+                if math.isfinite(p3) and p3 < 0:
+                    warnings.append(
+                        f"{where}: LOITER_TIME counter-clockwise (radius {p3:g}) becomes clockwise"
+                    )
+                _dropped(warnings, where, cmd, {2: (p2, 0.0), 4: (params[3], 0.0)})
             else:  # loiter unlimited: the route ends here, holding
                 end_action, ended_at = "hold", k
             waypoints.append(wp)

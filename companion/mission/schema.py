@@ -113,11 +113,14 @@ class Waypoint(Strict):
     pos: Vec3 = Field(description="[north, east, up] m")
     speed: float | None = Field(None, gt=0, description="m/s from here on")
     hold: float = Field(0.0, ge=0, description="s to hold at the waypoint")
-    acceptance_radius: float = Field(2.0, gt=0, description="m")
+    acceptance_radius: float = Field(
+        2.0, gt=0, description="m (when not given, PX4 uses its NAV_ACC_RAD, 2 m by default)"
+    )
     loiter_radius: float | None = Field(
         None,
-        gt=0,
-        description="m: with hold > 0, circle here (MAV_CMD_NAV_LOITER_TIME) instead of hovering",
+        ge=0,
+        description="m: loiter here for `hold` s (MAV_CMD_NAV_LOITER_TIME) instead of a plain "
+        "waypoint; 0 = PX4's default radius (a multicopter hovers)",
     )
 
 

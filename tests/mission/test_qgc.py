@@ -214,3 +214,66 @@ def test_fixed_wing_plan_uses_cruise_speed_and_vgr() -> None:
     assert all(v.airframe == "fixed_wing" for v in m.vehicles)
     assert m.guidance.law == "vgr" and m.route.speed == 15
     assert math.isclose(m.vehicles[0].start_heading, 0.0, abs_tol=0.1)
+
+
+def mavsdk_loiter_plan() -> dict:
+    """The issue's plan: LOITER_TIME (hold 5 s, radius 0), DO_CHANGE_SPEED and RTL, as QGC
+    writes them (waypoint acceptance radius 0 = PX4's NAV_ACC_RAD)."""
+    plan = qgc_plan("rtl")
+    a, b, c = ll(30, 0), ll(30, 30), ll(0, 30)
+    plan["mission"]["items"] = [
+        simple(22, 3, [0, 0, 0, None, *ll(0, 0), 10], 1),
+        simple(178, 2, [1, 4, -1, 0, 0, 0, 0], 2),
+        simple(16, 3, [0, 0, 0, None, *a, 10], 3),
+        simple(178, 2, [1, 6, -1, 0, 0, 0, 0], 4),
+        simple(16, 3, [2, 3, 0, None, *b, 12], 5),
+        simple(19, 3, [5, 0, 0, 0, *c, 12], 6),
+        simple(20, 2, [0, 0, 0, 0, 0, 0, 0], 7),
+    ]
+    return plan
+
+
+def _raw(items) -> list[tuple]:
+    """MAVSDK MissionRaw items as comparable tuples (NaN as None, float32 z rounded)."""
+    out = []
+    for i in items:
+        ps = tuple(
+            None if math.isnan(p) else round(p, 4) for p in (i.param1, i.param2, i.param3, i.param4)
+        )
+        out.append(
+            (i.seq, i.frame, i.command, i.current, i.autocontinue, *ps, i.x, i.y, round(i.z, 3))
+        )
+    return out
+
+
+async def test_loiter_speed_rtl_plan_round_trips_item_for_item_as_mavsdk_reads_it(tmp_path) -> None:
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    from sitl_mock.testing import running_fleet
+    from tests.mock.mavsdk_helpers import mavsdk_systems
+
+    from .conftest import PORTS
+
+    src = tmp_path / "loiter.plan"
+    src.write_text(json.dumps(mavsdk_loiter_plan(), indent=4))
+    yml = tmp_path / "loiter.yaml"
+    assert plan_main(["import", str(src), "--out", str(yml), "--vehicles", "1"]) == 0
+    m = load_mission(yml)
+    loiter = m.route.waypoints[2]
+    assert (loiter.hold, loiter.loiter_radius) == (5.0, 0.0)
+    assert plan_main(["export", str(yml), "--out", str(tmp_path / "out")]) == 0
+    out = tmp_path / "out" / "loiter-vehicle1.plan"
+    want = mavsdk_loiter_plan()["mission"]["items"]
+    got = json.loads(out.read_text())["mission"]["items"]
+    assert [(i["command"], i["frame"]) for i in got] == [(i["command"], i["frame"]) for i in want]
+    assert got[5]["params"][:4] == [5, 0, 0, 0]  # LOITER_TIME, radius 0: not a WAYPOINT
+    assert got[2]["params"][1] == 0  # no acceptance radius nobody wrote
+    base = PORTS.block(1)
+    async with running_fleet(1, base) as fleet:
+        async with mavsdk_systems(fleet.config.offboard_peer_base) as (_, systems):
+            mr = MissionRawAsync(systems[0])
+            theirs = await mr.import_qgroundcontrol_mission(str(src))
+            ours = await mr.import_qgroundcontrol_mission(str(out))
+    a, b = _raw(theirs.mission_items), _raw(ours.mission_items)
+    assert [t[2] for t in a] == [22, 178, 16, 178, 16, 19, 20]
+    assert a == b
