@@ -7,6 +7,10 @@ a minute of flight runs in seconds. Used by the tests to prove the agent is cloc
 transport-agnostic, and usable for quick what-ifs.
 
     report = await fly_lockstep(mission)      # -> LockstepReport (results, positions, setpoints)
+
+Sorties: a ``LockstepFleet`` keeps the mock vehicles and their clock, so the same vehicles fly
+again (``fly_lockstep(mission, fleet=fleet)``) with new agents on new links, as after a
+landing or an agent restart on a real vehicle.
 """
 
 from __future__ import annotations
@@ -33,9 +37,15 @@ class LockstepVehicle:
     def __init__(self, mock: Any, transport: MemoryTransport, clock: ManualClock) -> None:
         from sitl_mock.vehicle import ONBOARD_LINK
 
-        self.mock, self.transport, self.clock, self._link = mock, transport, clock, ONBOARD_LINK
-        transport.on_receive = self._receive
+        self.mock, self.clock, self._link = mock, clock, ONBOARD_LINK
         self.setpoints: list[tuple[float, float, float]] = []
+        self.attach(transport)
+
+    def attach(self, transport: MemoryTransport) -> None:
+        """Put a new link end on this vehicle (the next sortie's agent)."""
+        self.transport = transport
+        transport.on_receive = self._receive
+        self.setpoints = []
 
     def _receive(self, data: bytes, addr: Any) -> None:
         before = self.mock.offboard_sp
@@ -58,6 +68,43 @@ class LockstepReport:
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
 
 
+class LockstepFleet:
+    """The mission's mock vehicles and the ManualClock that steps them, kept across sorties."""
+
+    def __init__(
+        self, mission: Mission, *, params: dict[str, Any] | None = None, seed: int = 0
+    ) -> None:
+        from sitl_mock.vehicle import MockVehicle, VehicleConfig
+
+        self.clock = ManualClock(0.0)
+        self.ids = sorted(mission.ids)
+        origin = mission.origin.geo()
+        starts = mission.start_ned()
+        self.sims: dict[int, LockstepVehicle] = {}
+        for vid in self.ids:
+            n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
+            cfg = VehicleConfig(
+                sysid=vid,
+                frame_origin=origin,
+                start_ned=(n, e, min(d, 0.0)),
+                params=dict(params or {}),
+                seed=seed * 1000 + vid,
+            )
+            _, theirs = MemoryTransport.pair(f"lockstep{vid}")
+            self.sims[vid] = LockstepVehicle(MockVehicle(cfg, 0.0), theirs, self.clock)
+
+    def mock(self, vid: int) -> Any:
+        return self.sims[vid].mock
+
+    async def run_for(self, seconds: float, dt: float = 0.02) -> None:
+        """Step the vehicles with no agent connected (they land, disarm, sit)."""
+        end = self.clock.now() + seconds
+        while self.clock.now() < end:
+            for s in self.sims.values():
+                s.step()
+            await self.clock.advance(dt)
+
+
 async def fly_lockstep(
     mission: Mission,
     *,
@@ -67,33 +114,32 @@ async def fly_lockstep(
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    fleet: LockstepFleet | None = None,
+    ready_timeout_s: float = 30.0,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
-    from sitl_mock.vehicle import MockVehicle, VehicleConfig
-
-    clock = ManualClock(0.0)
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
+    ``fleet`` when given: a next sortie on the same vehicles, with new agents)."""
+    fleet = fleet or LockstepFleet(mission, params=params, seed=seed)
+    clock = fleet.clock
+    t_end = clock.now() + max_time_s
     ids = sorted(mission.ids)
-    origin = mission.origin.geo()
     swarms = LocalSwarm.group(ids, clock)
     sims: list[LockstepVehicle] = []
     links: list[MavLink] = []
     agents: list[Agent] = []
-    starts = mission.start_ned()
     for vid in ids:
-        n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
-        cfg = VehicleConfig(
-            sysid=vid,
-            frame_origin=origin,
-            start_ned=(n, e, min(d, 0.0)),
-            params=dict(params or {}),
-            seed=seed * 1000 + vid,
-        )
         ours, theirs = MemoryTransport.pair(f"lockstep{vid}")
-        sims.append(LockstepVehicle(MockVehicle(cfg, clock.now()), theirs, clock))
+        sims.append(fleet.sims[vid])
+        fleet.sims[vid].attach(theirs)
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
         links.append(link)
-        acfg = AgentConfig(vehicle_id=vid, upload=upload, failsafe=failsafe or FailsafeConfig())
+        acfg = AgentConfig(
+            vehicle_id=vid,
+            upload=upload,
+            failsafe=failsafe or FailsafeConfig(),
+            ready_timeout_s=ready_timeout_s,
+        )
         agents.append(
             Agent(
                 mission,
@@ -122,7 +168,7 @@ async def fly_lockstep(
     times: list[float] = []
     pos: list[np.ndarray] = []
     try:
-        while not all(t.done() for t in tasks) and clock.now() < max_time_s:
+        while not all(t.done() for t in tasks) and clock.now() < t_end:
             for s in sims:
                 s.step()
             for _ in range(4):  # deliver (call_soon) and let the agents react
