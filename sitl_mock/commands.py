@@ -97,9 +97,8 @@ def _arm_disarm(v, msg, link, now, p, frame, is_int) -> int:
         return DENIED
     if p1 >= 0.5:
         # PX4 ignores the force flag when arming over MAVLink: the checks always run.
-        ok, why = v.arm(now)
+        ok, _ = v.arm(now)  # a refusal sends PX4's texts and events itself
         if not ok:
-            v.statustext(why, 2, now)
             return TEMP_REJECTED
         if v.mode == FlightMode.TAKEOFF:
             v._start_takeoff(now)
@@ -133,6 +132,7 @@ def request_mode(v: MockVehicle, mode: FlightMode, now: float) -> int:
     v.failsafe = False
     v.failsafe_reason = ""
     v.set_mode(mode, now, reason="commanded")
+    v.mode_memory.user_selected(mode)
     return ACCEPTED
 
 
@@ -186,6 +186,8 @@ def _takeoff(v, msg, link, now, p, frame, is_int) -> int:
     v.failsafe = False
     v.set_mode(FlightMode.TAKEOFF, now, reason="takeoff command")
     v._start_takeoff(now, alt if _finite(alt) else None)
+    if not _finite(alt):
+        v.events.emit("navigator_takeoff_default_alt", v.p("MIS_TAKEOFF_ALT"), now=now)
     v.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
     return ACCEPTED
 
@@ -210,12 +212,12 @@ def _mission_start(v, msg, link, now, p, frame, is_int) -> int:
         return ACCEPTED
     prev = v.mode
     v.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
-    ok, why = v.arm(now)
+    ok, _ = v.arm(now, reason=5)
     v.mode = prev
     if not ok:
-        v.statustext(why, 2, now)
         return TEMP_REJECTED
     v.set_mode(FlightMode.MISSION, now, reason="mission start")
+    v.mode_memory.user_selected(FlightMode.MISSION)
     return ACCEPTED
 
 
@@ -258,6 +260,7 @@ def _reposition(v, msg, link, now, p, frame, is_int) -> int:
         v.speed_override = float(p[0])
     v.failsafe = False
     v.set_mode(FlightMode.HOLD, now, reason="reposition")
+    v.mode_memory.user_selected(FlightMode.HOLD)
     v.hold_target = (target[0], target[1], min(target[2], -0.5 if v.landed else target[2]))
     return ACCEPTED
 
@@ -395,6 +398,7 @@ def finish_reboot(v: MockVehicle, now: float) -> None:
     v.reboot_until = None
     v.boot_time = now
     v.mode = FlightMode.HOLD
+    v.mode_memory.reset()
     v.offboard_sp = None
     v.last_setpoint_time = -1e9
     for lk in v.links.values():

@@ -46,31 +46,28 @@ _GF = {2: "hold", 3: "rtl", 4: "terminate", 5: "land"}
 
 def check(v: MockVehicle, now: float) -> None:
     if not v.armed:
-        v._dl_lost = getattr(v, "_dl_lost", False)
         return
     # offboard loss
     if v.mode == FlightMode.OFFBOARD and not v.offboard_signal_ok(now):
         v.statustext("Failsafe activated", SEV_CRITICAL, now)
         action = _OBL.get(int(v.p("COM_OBL_RC_ACT")), "rtl")
         _act(v, action, now, "offboard loss")
-    # data-link loss
-    last = v.last_gcs_heartbeat
-    if last is not None and not getattr(v, "_dl_lost", False):
-        if now - last > v.p("COM_DL_LOSS_T"):
-            v._dl_lost = True
-            v.statustext("Connection to ground station lost", SEV_CRITICAL, now)
-            action = _DLL.get(int(v.p("NAV_DLL_ACT")))
-            if action is not None and not v.landed:
-                v.statustext("Failsafe activated", SEV_CRITICAL, now)
-                _act(v, action, now, "data link loss")
     _geofence(v, now)
     _battery(v, now)
 
 
+def datalink_lost(v: MockVehicle, now: float) -> None:
+    """The GCS link was just marked lost (gcs_link.py): NAV_DLL_ACT when flying."""
+    v.statustext("Connection to ground station lost", SEV_CRITICAL, now)
+    action = _DLL.get(int(v.p("NAV_DLL_ACT")))
+    if action is not None and v.armed and not v.landed:
+        v.statustext("Failsafe activated", SEV_CRITICAL, now)
+        _act(v, action, now, "data link loss")
+
+
 def datalink_regained(v: MockVehicle, now: float) -> None:
-    if getattr(v, "_dl_lost", False):
-        v._dl_lost = False
-        v.statustext("Data link regained", SEV_INFO, now)
+    v.statustext("Data link regained", SEV_INFO, now)
+    v.events.emit("commander_dl_regained", now=now)
 
 
 def _geofence(v: MockVehicle, now: float) -> None:

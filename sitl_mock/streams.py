@@ -39,6 +39,8 @@ DEFAULT_RATES: dict[int, tuple[float, float]] = {
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: (10.0, 1.5),
     M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: (10.0, 1.0),
     M.MAVLINK_MSG_ID_MISSION_CURRENT: (1.0, 1.0),
+    # events protocol: the newest sequence, so a client can REQUEST_EVENT what it missed
+    M.MAVLINK_MSG_ID_CURRENT_EVENT_SEQUENCE: (1.0, 1.0),
 }
 
 # PX4 SITL raises these on its GCS port (px4-rc.mavlink "mavlink stream -r 50 ...").

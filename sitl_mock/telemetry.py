@@ -94,6 +94,7 @@ S_POS_TARGET_LOCAL = spec_for(M.MAVLink_position_target_local_ned_message)
 S_ATT_TARGET = spec_for(M.MAVLink_attitude_target_message)
 S_POS_TARGET_GLOBAL = spec_for(M.MAVLink_position_target_global_int_message)
 S_MISSION_CURRENT = spec_for(M.MAVLink_mission_current_message)
+S_EVENT_SEQUENCE = spec_for(M.MAVLink_current_event_sequence_message)
 S_STATUSTEXT = spec_for(M.MAVLink_statustext_message)
 S_COMMAND_ACK = spec_for(M.MAVLink_command_ack_message)
 S_PARAM_VALUE = spec_for(M.MAVLink_param_value_message)
@@ -152,6 +153,7 @@ class TelemetryMixin:
             M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self._g_target_local,
             M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: self._g_target_global,
             M.MAVLINK_MSG_ID_MISSION_CURRENT: self._g_mission_current,
+            M.MAVLINK_MSG_ID_CURRENT_EVENT_SEQUENCE: self._g_event_sequence,
         }
 
     def can_generate(self, msgid: int) -> bool:
@@ -203,7 +205,10 @@ class TelemetryMixin:
     def system_status(self) -> int:
         if self.failsafe:
             return M.MAV_STATE_CRITICAL
-        return M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+        if self.armed:
+            return M.MAV_STATE_ACTIVE
+        # PX4 reports UNINIT while its checks refuse arming in the current mode (10.1)
+        return M.MAV_STATE_STANDBY if self.can_arm_in_mode() else M.MAV_STATE_UNINIT
 
     def _g_heartbeat(self, now: float):
         return S_HEARTBEAT, S_HEARTBEAT.payload(
@@ -558,3 +563,7 @@ class TelemetryMixin:
 
     def _g_mission_current(self, now: float):
         return commands.mission_current_payload(self, force=getattr(self, "_force", False))
+
+    def _g_event_sequence(self, now: float):
+        """CURRENT_EVENT_SEQUENCE: the newest EVENT's sequence, so clients see gaps."""
+        return S_EVENT_SEQUENCE, S_EVENT_SEQUENCE.payload((self.events.latest_sequence, 0))

@@ -34,8 +34,12 @@ from . import commands, failsafe, mission_glue
 from .battery import Battery
 from .control import Command, ControlMixin  # noqa: F401  (Command re-exported)
 from .dynamics import FixedWingModel, KinematicState, MulticopterModel, wrap_pi
+from .events import EventReporter
+from .gcs_link import GcsLinkMonitor
 from .geo import ScalarProjection
+from .health import MODE_BIT, Facts, HealthChecks, evaluate
 from .link import Address, VehicleLink
+from .mode_memory import ModeAfterDisarm
 from .modes import FlightMode
 from .offboard import OffboardSetpoint, from_global_int, from_local_ned
 from .params import (
@@ -67,17 +71,19 @@ from .telemetry import (  # noqa: F401  (CAPABILITIES, PX4_VERSION, S_MISSION_CU
     param_value_payload,
 )
 
-MANUAL_CONTROL_MODES = frozenset(
-    {
-        FlightMode.MANUAL,
-        FlightMode.ALTCTL,
-        FlightMode.POSCTL,
-        FlightMode.STABILIZED,
-        FlightMode.ACRO,
-    }
-)
 log = logging.getLogger(__name__)
 M = mavlink2
+
+# arm_disarm_reason_t by the mock's reason words (companion.dialect.px4_events table).
+ARM_DISARM_REASONS = {4: "external command", 5: "mission start"}
+_DISARM_REASON = {
+    "external command": 4,
+    "landing": 6,
+    "auto preflight disarming": 7,
+    "kill switch": 8,
+    "flight termination": 8,
+    "failsafe": 3,
+}
 
 
 @dataclass
@@ -182,7 +188,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self.land_xy: tuple[float, float] = (sx, sy)
         self.offboard_sp: OffboardSetpoint | None = None
         self.last_setpoint_time = -1e9
-        self.last_gcs_heartbeat: float | None = None
+        self.gcs_link = GcsLinkMonitor()
         self.position_target: tuple[float, float, float] | None = None
         self.velocity_target: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -215,6 +221,11 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             ),
         }
         self._generators = self._make_generators()
+
+        # parts that own their state: events protocol, health/arming checks, mode memory
+        self.events = EventReporter(self._broadcast, self._boot_ms)
+        self.health = HealthChecks(self.events)
+        self.mode_memory = ModeAfterDisarm()
 
         # mission seam (sitl_mock.mission_server / mission_executor, wired when present)
         self.mission = None
@@ -266,6 +277,10 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             self.compid,
             max_items=self.config.mission_max_items,
         )
+
+    def _broadcast(self, msg: M.MAVLink_message) -> None:
+        for lk in self.links.values():
+            lk.send_message(msg)
 
     def _mission_send(self, msg: M.MAVLink_message) -> None:
         link = self._mission_link or self.links[GCS_LINK]
@@ -383,9 +398,12 @@ class MockVehicle(ControlMixin, TelemetryMixin):
     def _dispatch(self, msg, link: VehicleLink, now: float) -> None:
         name = msg.get_type()
         if name == "HEARTBEAT":
-            if msg.type == M.MAV_TYPE_GCS:
-                self.last_gcs_heartbeat = now
+            if msg.type == M.MAV_TYPE_GCS and self.gcs_link.heartbeat(now):
                 failsafe.datalink_regained(self, now)
+            return
+        if name == "REQUEST_EVENT":
+            if self._addressed(msg):
+                self.events.handle_request(msg, link.send_message)
             return
         if name == "SET_POSITION_TARGET_LOCAL_NED":
             if self._addressed(msg):
@@ -544,6 +562,8 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             self._start_takeoff(now)
         elif mode == FlightMode.LAND:
             self.land_xy = (self.pos[0], self.pos[1])
+            if not self.landed:
+                self.events.emit("commander_landing_current_pos", now=now)
         elif mode == FlightMode.RTL:
             self._start_rtl(now)
         elif mode == FlightMode.POSCTL or mode == FlightMode.ALTCTL:
@@ -584,37 +604,45 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         mission_glue.start(self, now)
 
     def can_run(self, mode: FlightMode, now: float) -> bool:
-        """PX4's mode gate while armed."""
-        if mode == FlightMode.OFFBOARD:
-            return self.offboard_signal_ok(now)
-        if mode == FlightMode.MISSION:
-            return self.mission is not None and self.mission.has_valid_mission
-        # manual-control modes require RC / a joystick (PX4's mode requirements); the mock has
-        # none, so an armed switch into them is refused like arming in them is
-        return mode not in MANUAL_CONTROL_MODES
+        """PX4's mode gate while armed: the health checks' can_run modes (health.py)."""
+        bit = MODE_BIT.get(mode, 0)
+        return not bit or bool(evaluate(self.facts(now), mode).can_run & bit)
 
     # ------------------------------------------------------------------ arming
-    def arm(self, now: float) -> tuple[bool, str]:
-        """Run PX4's arming checks; on success arm (home set here, as PX4 does)."""
-        if self.armed:
-            return True, ""
-        if self.arming_failure:
-            return False, self.arming_failure
-        if self.battery.remaining < self.p("BAT_EMERGEN_THR"):
-            return False, "Arming denied: battery level too low"
-        if self.fence is not None and int(self.p("GF_ACTION")) != 0:
+    def facts(self, now: float) -> Facts:
+        """What PX4's health and arming checks look at right now."""
+        outside = False
+        if self.fence is not None and int(self.p("GF_ACTION")) != 0 and not self.armed:
             try:
                 outside = self.fence.enabled and self.fence.breached(self.pos)
             except ValueError:
                 outside = False
-            if outside:
-                return False, "Arming denied: vehicle outside geofence"
-        if self.mode == FlightMode.OFFBOARD and not self.offboard_signal_ok(now):
-            return False, "Arming denied: offboard signal lost"
-        if self.mode == FlightMode.MISSION and not self.can_run(FlightMode.MISSION, now):
-            return False, "Arming denied: no valid mission"
-        if self.mode in MANUAL_CONTROL_MODES:  # these need RC / a joystick; the mock has none
-            return False, "Arming denied: manual control lost"
+        return Facts(
+            offboard_signal=self.offboard_signal_ok(now),
+            mission_valid=self.mission is not None and self.mission.has_valid_mission,
+            gcs_lost_blocks=self.gcs_link.lost and int(self.p("NAV_DLL_ACT")) > 0,
+            sensor_failure=self.arming_failure,
+            battery_low=self.battery.remaining < self.p("BAT_EMERGEN_THR"),
+            outside_fence=outside,
+        )
+
+    def can_arm_in_mode(self) -> bool:
+        """False while the last checks refuse arming in the current mode (HEARTBEAT shows
+        system_status UNINIT then, as PX4 does)."""
+        out = self.health.last
+        return out is None or not out.blocking(self.mode)
+
+    def arm(self, now: float, reason: int = 4) -> tuple[bool, str]:
+        """Run PX4's arming checks; on success arm (home set here, as PX4 does). A refusal
+        sends PX4's texts and events itself; ``reason`` is arm_disarm_reason_t."""
+        if self.armed:
+            return True, ""
+        out = self.health.refresh(self.facts(now), self.mode, now)
+        if out.blocking(self.mode):
+            why = self.health.deny(
+                out, self.mode, now, lambda text: self.statustext(text, failsafe.SEV_CRITICAL, now)
+            )
+            return False, why
         self.armed = True
         self.armed_at = now
         self.took_off_since_arming = False
@@ -625,11 +653,13 @@ class MockVehicle(ControlMixin, TelemetryMixin):
             lat, lon, alt = self._proj.to_geodetic(*self.home_ned)
             self.home = GeoOrigin(lat, lon, alt)
             self.hold_target = self.home_ned
-            out = self.generate(M.MAVLINK_MSG_ID_HOME_POSITION, now, force=True)
-            if out is not None:  # PX4 publishes a new home at once
+            out_home = self.generate(M.MAVLINK_MSG_ID_HOME_POSITION, now, force=True)
+            if out_home is not None:  # PX4 publishes a new home at once
                 for lk in self.links.values():
-                    lk.send_payload(*out)
-        self.statustext("Armed by external command", SEV_INFO, now)
+                    lk.send_payload(*out_home)
+        text = ARM_DISARM_REASONS.get(reason, "external command")
+        self.statustext(f"Armed by {text}", SEV_INFO, now)
+        self.events.emit("commander_armed_by", reason, now=now)
         return True, ""
 
     def disarm(self, now: float, reason: str = "external command", force: bool = False) -> bool:
@@ -641,7 +671,21 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self.failsafe = False
         self.failsafe_reason = ""
         self.statustext(f"Disarmed by {reason}", SEV_INFO, now)
+        self.events.emit("commander_disarmed_by", _DISARM_REASON.get(reason, 3), now=now)
+        self._enter_mode_after_disarm(now)
         return True
+
+    def _enter_mode_after_disarm(self, now: float) -> None:
+        """PX4 switches into the remembered user mode on every disarm (mode_memory.py).
+        Quietly: no RTL announcement or mission restart on the ground."""
+        target = self.mode_memory.mode
+        if target == self.mode:
+            return
+        if self.mode == FlightMode.MISSION:
+            mission_glue.pause(self)
+        log.debug("vehicle %d: %s -> %s after disarm", self.sysid, self.mode.name, target.name)
+        self.mode = target
+        self.hold_target = self._hold_point()
 
     # ------------------------------------------------------------------ physics
     def set_kinematics(self, state: KinematicState, row: int = 0) -> None:
@@ -747,7 +791,11 @@ class MockVehicle(ControlMixin, TelemetryMixin):
                     fn(now)
         self._detect_landing(now)
         self._mode_logic(now)
+        if self.gcs_link.update(now, self.p("COM_DL_LOSS_T")):
+            failsafe.datalink_lost(self, now)
         failsafe.check(self, now)
+        if now >= self.health.next_eval:
+            self.health.update(self.facts(now), self.mode, now)
         moving = self.armed and not self.landed
         effort = 1.0 + 0.05 * math.hypot(self.vel[0], self.vel[1]) + 0.2 * max(0.0, -self.vel[2])
         self.battery.step(
@@ -774,6 +822,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
                 if self.armed:
                     self.took_off_since_arming = True
                 self.statustext("Takeoff detected", SEV_INFO, now)
+                self.events.emit("commander_takeoff_detected", now=now)
             return
         if on_ground:
             if self._ground_since is None:
@@ -785,6 +834,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
                 self.pos[2] = 0.0
                 self.freeze()
                 self.statustext("Landing detected", SEV_INFO, now)
+                self.events.emit("commander_landing_detected", now=now)
         else:
             self._ground_since = None
 

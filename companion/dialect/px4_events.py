@@ -48,6 +48,7 @@ class EventSpec:
     name: str
     text: str
     args: tuple[tuple[str, str], ...] = ()
+    measured: bool = True  # False: taken from PX4's source, not yet seen on a real vehicle
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,40 @@ class DecodedEvent:
 
 _HEALTH = "uint64"  # health_component_t bits (1 << 20 = system)
 _MODES = "uint32"  # navigation_mode_group_t bits
+
+# health_component_t bits seen in the summaries (reference 10.1 / 10.2).
+HEALTH_REMOTE_CONTROL = 1 << 7
+HEALTH_SYSTEM = 1 << 20
+
+# navigation_mode_group_t: bit n is PX4's vehicle_status navigation state n.
+MODE_GROUPS: dict[str, int] = {
+    "manual": 1 << 0,
+    "altctl": 1 << 1,
+    "posctl": 1 << 2,
+    "mission": 1 << 3,
+    "loiter": 1 << 4,
+    "rtl": 1 << 5,
+    "acro": 1 << 10,
+    "offboard": 1 << 14,
+    "stab": 1 << 15,
+    "takeoff": 1 << 17,
+    "land": 1 << 18,
+}
+
+
+def event_id(name: str) -> int:
+    """PX4's event id for ``name``: component 1 in the top byte, FNV-1a-32 of the name in the
+    low 24 bits (events::ID()); every measured id in ``EVENTS`` follows it (tested)."""
+    h = 0x811C9DC5
+    for byte in name.encode():
+        h = ((h ^ byte) * 0x01000193) & 0xFFFFFFFF
+    return (1 << 24) | (h & 0xFFFFFF)
+
+
+def mode_names(bits: int) -> list[str]:
+    """The navigation mode groups set in ``bits`` (for "modes", "can_arm", "can_run")."""
+    return [name for name, bit in MODE_GROUPS.items() if bits & bit]
+
 
 EVENTS: dict[int, EventSpec] = {
     spec.id: spec
@@ -125,6 +160,15 @@ EVENTS: dict[int, EventSpec] = {
             0x102089D,
             "commander_arm_denied_resolve_failures",
             "Arming denied: Resolve system health failures first",
+        ),
+        # PX4 rcAndDataLinkCheck: GCS link marked lost while NAV_DLL_ACT > 0 (not measured;
+        # the id is events::ID() of the name in PX4's source).
+        EventSpec(
+            event_id("check_rc_dl_no_dllink"),
+            "check_rc_dl_no_dllink",
+            "No connection to the ground control station",
+            (("modes", _MODES), ("health_component_index", "uint8")),
+            measured=False,
         ),
     )
 }

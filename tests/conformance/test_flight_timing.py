@@ -73,8 +73,9 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
         assert ess.landed_state == M.MAV_LANDED_STATE_IN_AIR
         t_hold = hold[0] - t0
         # land (a faster descent than the 0.7 m/s default keeps the test short)
+        t_set = time.monotonic()  # before sending: the echo may beat the wait
         p.conn.mav.param_set_send(1, 1, b"MPC_LAND_SPEED", 2.0, 9)
-        assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0)
+        assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0, t_set)
         t1 = time.monotonic()
         acks = p.command(M.MAV_CMD_NAV_LAND, *([NAN] * 7), count=2, wait=0.5)
         assert [a.result for a in acks] == [ACC], "LAND is ACKed once"
@@ -193,7 +194,9 @@ def test_long_statustext_chunks_share_id_and_end_in_tab(port_block):
         t0 = time.monotonic()
         assert [a.result for a in p.arm()] == [M.MAV_RESULT_TEMPORARILY_REJECTED]
         time.sleep(0.2)
-        chunks = [m for _, m in p.messages("STATUSTEXT", t0)]
+        texts = [m for _, m in p.messages("STATUSTEXT", t0)]
+        # the check's own text first, then PX4's "Arming denied: Resolve ..." (its own id)
+        chunks = [m for m in texts if m.id == texts[0].id]
         assert len(chunks) >= 2
         assert len({m.id for m in chunks}) == 1 and chunks[0].id != 0
         assert [m.chunk_seq for m in chunks] == list(range(len(chunks)))

@@ -130,7 +130,8 @@ def test_disarmed_offboard_accepted_then_arming_refused_until_mode_change(vehicl
     assert [a.result for a in p.arm()] == [TMP]
     time.sleep(1.2)
     hb = _next_heartbeat(p)
-    assert hb.custom_mode == MODES["OFFBOARD"][2] and hb.system_status == M.MAV_STATE_STANDBY
+    # section 10.1: in OFFBOARD without setpoints PX4's checks refuse arming: status UNINIT
+    assert hb.custom_mode == MODES["OFFBOARD"][2] and hb.system_status == M.MAV_STATE_UNINIT
     assert not any("Failsafe" in t for _, t in p.texts())
     assert [a.result for a in p.set_mode(4, 3)] == [ACC, ACC]
     assert [a.result for a in p.arm()] == [ACC]
@@ -309,8 +310,9 @@ def test_reboot_is_acked_before_the_vehicle_goes_silent(vehicle):
 def test_parameters_persist_across_a_reboot(vehicle):
     """A parameter set persists across the restart (section 9)."""
     _, p = vehicle
+    t_set = time.monotonic()  # before sending: the echo may beat the wait
     p.conn.mav.param_set_send(1, 1, b"NAV_DLL_ACT", float_bits(2), M.MAV_PARAM_TYPE_INT32)
-    assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0) is not None
+    assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0, t_set) is not None
     p.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, wait=0.3)
     t0 = time.monotonic()
     time.sleep(0.5)
