@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -112,6 +112,23 @@ class FenceError(ValueError):
         super().__init__(f"fence item {seq}: {message}")
         self.ack = ack
         self.seq = seq
+
+
+_INT_FRAME = {0: 5, 3: 6}  # MAV_FRAME_GLOBAL(_RELATIVE_ALT) -> their _INT forms
+
+
+def as_px4_stores(item: MissionItem) -> MissionItem:
+    """A fence item as PX4 keeps and returns it (reference 10.1): command, param1 (vertex
+    count or radius), param2 (inclusion group), x, y and z are kept; the frame comes back in
+    its _INT form, autocontinue, param3 and param4 as 0, and ``current`` is 1 on seq 0 only."""
+    return replace(
+        item,
+        frame=_INT_FRAME.get(item.frame, item.frame),
+        autocontinue=0,
+        param3=0.0,
+        param4=0.0,
+        current=1 if item.seq == 0 else 0,
+    )
 
 
 def check_fence_item(item: MissionItem) -> FenceError | None:

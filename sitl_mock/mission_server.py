@@ -431,6 +431,8 @@ class MissionServer:
         self._ack(x.partner, code, x.mission_type)
 
     def _commit(self, mission_type: int, items: list[MissionItem], current_seq: int) -> None:
+        if mission_type == MISSION_TYPE_FENCE:  # stored the way PX4 stores fence points
+            items = [geofence.as_px4_stores(it) for it in items]
         self._lists[mission_type] = list(items)
         self._versions[mission_type] += 1
         self.version += 1
@@ -492,9 +494,10 @@ class MissionServer:
         self._send(self._item_msg(self._lists[x.mission_type][msg.seq], src))
 
     def _item_msg(self, it: MissionItem, dst: tuple[int, int]) -> mavlink2.MAVLink_message:
-        current = (
-            1 if (it.mission_type == MISSION_TYPE_MISSION and it.seq == self.current_seq) else 0
-        )
+        if it.mission_type == MISSION_TYPE_MISSION:
+            current = 1 if it.seq == self.current_seq else 0
+        else:  # fence: as stored (1 on seq 0); rally: as uploaded
+            current = it.current
         p = (it.param1, it.param2, it.param3, it.param4)
         if self._int_mode:
             return self._mav.mission_item_int_encode(

@@ -15,6 +15,7 @@ from companion.vehicle.mission_item import (
     MISSION_TYPE_RALLY,
     MissionItem,
 )
+from sitl_mock import geofence
 from sitl_mock import mission_server as ms
 from sitl_mock.mission_server import MissionServer
 
@@ -460,8 +461,10 @@ def test_mission_fence_and_rally_are_stored_separately():
     assert [len(w.srv.items(t)) for t in (0, 1, 2)] == [3, 5, 1]
     assert [w.srv.version_of(t) for t in (0, 1, 2)] == [1, 1, 1]
     down_f = [from_int_msg(x) for x in w.download(MISSION_TYPE_FENCE)]
-    assert all(a.same_as(b) for a, b in zip(down_f, f, strict=True))
-    assert all(x.current == 0 for x in down_f)
+    # fence points come back as PX4 stores them (reference 10.1; test_px4_readback.py)
+    stored = [geofence.as_px4_stores(x) for x in f]
+    assert all(a.same_as(b) for a, b in zip(down_f, stored, strict=True))
+    assert [x.current for x in down_f] == [1, 0, 0, 0, 0]
     w.send(w.cli.mission_clear_all_encode(SYSID, COMPID, MISSION_TYPE_FENCE))
     ack = w.one("MISSION_ACK")
     assert (ack.type, ack.mission_type) == (ms.ACCEPTED, MISSION_TYPE_FENCE)
@@ -487,7 +490,8 @@ def test_bad_fence_rejected_and_old_fence_kept(mutate, code):
     assert w.upload(good, MISSION_TYPE_FENCE) == ms.ACCEPTED
     bad = [MissionItem(**{**it.__dict__, "seq": i}) for i, it in enumerate(mutate(fence_items()))]
     assert w.upload(bad, MISSION_TYPE_FENCE) == code
-    assert all(a.same_as(b) for a, b in zip(w.srv.items(MISSION_TYPE_FENCE), good, strict=True))
+    kept = [geofence.as_px4_stores(it) for it in good]
+    assert all(a.same_as(b) for a, b in zip(w.srv.items(MISSION_TYPE_FENCE), kept, strict=True))
 
 
 def test_rally_point_checks():
