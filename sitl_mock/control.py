@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from . import mission_glue
 from .modes import FlightMode
+from .rtl import land_speed
 from .telemetry import FIXED_WING, SEV_INFO, _clamp
 
 
@@ -107,8 +108,7 @@ class ControlMixin:
             self.position_target = self.takeoff_target
             return Command(self._limit_mc(v), yaw=self.takeoff_yaw)
         if mode == FlightMode.LAND:
-            alt = self.altitude
-            speed = self.p("MPC_LAND_SPEED") if alt < self.p("MPC_LAND_ALT2") else down
+            speed = land_speed(self.altitude, self.params)
             vx, vy, _ = self._goto_velocity(
                 (self.land_xy[0], self.land_xy[1], 0.0), self._cruise(), up, down
             )
@@ -126,18 +126,18 @@ class ControlMixin:
     def _rtl_mc(self, now: float) -> tuple[float, float, float]:
         up, down = self.p("MPC_Z_V_AUTO_UP"), self.p("MPC_Z_V_AUTO_DN")
         home = self.home_ned
-        ret_z = home[2] - self.p("RTL_RETURN_ALT")
+        ret_z = self.rtl_return_z  # PX4's return altitude, set when RTL started (rtl.py)
         phase = self.rtl_phase
         if phase == "climb":  # straight up where RTL started
             xy = self._rtl_climb_xy
             target = (xy[0], xy[1], min(ret_z, self.pos[2]))
-            if self.pos[2] <= ret_z + 0.5:
+            if self.pos[2] <= ret_z + self.p("NAV_MC_ALT_RAD"):
                 self._rtl_next("return", now)
         elif phase == "return":
-            z = min(ret_z, self._rtl_cruise_z(now))
-            target = (home[0], home[1], z)
+            target = (home[0], home[1], ret_z)
             if math.hypot(home[0] - self.pos[0], home[1] - self.pos[1]) < self.p("NAV_ACC_RAD"):
-                self._rtl_next("descend", now)
+                # RTL_LAND_DELAY 0 (default): land straight away; else descend and wait
+                self._rtl_next("land" if self.p("RTL_LAND_DELAY") == 0 else "descend", now)
         elif phase == "descend":
             dz = home[2] - self.p("RTL_DESCEND_ALT")
             target = (home[0], home[1], max(self.pos[2], dz))
@@ -150,16 +150,12 @@ class ControlMixin:
                 self._rtl_next("land", now)
                 self.statustext("RTL: land at destination", SEV_INFO, now)
         else:  # land
-            alt = self.altitude
-            speed = self.p("MPC_LAND_SPEED") if alt < self.p("MPC_LAND_ALT2") else down
+            speed = land_speed(self.altitude, self.params)
             vx, vy, _ = self._goto_velocity((home[0], home[1], 0.0), self._cruise(), up, down)
             self.position_target = (home[0], home[1], 0.0)
             return (vx, vy, speed)
         self.position_target = target
         return self._goto_velocity(target, self._cruise(), up, down)
-
-    def _rtl_cruise_z(self, now: float) -> float:
-        return self.pos[2]
 
     def _rtl_next(self, phase: str, now: float) -> None:
         self.rtl_phase = phase
@@ -264,7 +260,7 @@ class ControlMixin:
             return Command((vx, vy, sink))
         if mode == FlightMode.RTL:
             home = self.home_ned
-            ret_z = home[2] - self.p("RTL_RETURN_ALT")
+            ret_z = self.rtl_return_z
             if self.rtl_phase in ("climb", "return"):
                 target = (
                     home[0],

@@ -36,6 +36,7 @@ from sitl_mock.mission_server import (
     FRAME_GLOBAL_RELATIVE_ALT_INT,
     FRAME_MISSION,
 )
+from sitl_mock.rtl import return_altitude
 
 GRAVITY = 9.80665
 
@@ -63,6 +64,7 @@ DEFAULTS = {
     "RTL_RETURN_ALT": 60.0,
     "RTL_DESCEND_ALT": 30.0,
     "RTL_MIN_DIST": 10.0,
+    "RTL_CONE_ANG": 45.0,
     "RTL_LOITER_RAD": 80.0,
     "FW_AIRSPD_TRIM": 15.0,
     "FW_R_LIM": 50.0,
@@ -395,9 +397,7 @@ class MissionExecutor:
         h = self.home_ned
         alt = -(pos[2] - h[2])
         dist = math.hypot(pos[0] - h[0], pos[1] - h[1])
-        ret_alt = max(alt, self.p["RTL_RETURN_ALT"]) if dist > self.p["RTL_MIN_DIST"] else alt
-        if self.fixed_wing:
-            ret_alt = max(ret_alt, self.p["RTL_DESCEND_ALT"])
+        ret_alt = return_altitude(dist, alt, self.p, fixed_wing=self.fixed_wing)
         self._target = (pos[0], pos[1], h[2] - ret_alt)
         self._set("rtl_climb", "rtl")
 

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 from companion.geodesy import GeoOrigin
 
 from .modes import FlightMode
+from .rtl import land_speed
 
 if TYPE_CHECKING:
     from .control import Command
@@ -221,8 +222,7 @@ def control(v: MockVehicle, now: float) -> Command:
     up, down = v.p("MPC_Z_V_AUTO_UP"), v.p("MPC_Z_V_AUTO_DN")
     cruise = speed if speed is not None and speed > 0 else v._cruise()
     if action == "land":
-        alt = v.altitude
-        sink = v.p("MPC_LAND_SPEED") if alt < v.p("MPC_LAND_ALT2") else down
+        sink = land_speed(v.altitude, v.params)
         vx, vy, _ = v._goto_velocity((target[0], target[1], 0.0), cruise, up, down)
         return Command(v._limit_mc((vx, vy, sink)), yaw=yaw)
     if action == "takeoff":

@@ -48,6 +48,7 @@ from .params import (
     MAV_PARAM_TYPE_UINT32,
     ParamStore,
 )
+from .rtl import return_altitude
 from .streams import NORMAL, ONBOARD
 from .telemetry import (  # noqa: F401  (CAPABILITIES, PX4_VERSION, S_MISSION_CURRENT re-exported)
     CAPABILITIES,
@@ -185,6 +186,7 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self.rtl_phase = ""
         self.rtl_phase_since = now
         self._rtl_climb_xy = (sx, sy)
+        self.rtl_return_z = 0.0
         self.land_xy: tuple[float, float] = (sx, sy)
         self.offboard_sp: OffboardSetpoint | None = None
         self.last_setpoint_time = -1e9
@@ -591,10 +593,14 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         self.rtl_phase = "climb"
         self.rtl_phase_since = now
         self._rtl_climb_xy = (self.pos[0], self.pos[1])
-        ret_alt = max(self.p("RTL_RETURN_ALT"), self.altitude)
-        rel = ret_alt - (-self.home_ned[2])
+        home = self.home_ned
+        dist = math.hypot(self.pos[0] - home[0], self.pos[1] - home[1])
+        rel = return_altitude(
+            dist, home[2] - self.pos[2], self.params, fixed_wing=self.airframe == FIXED_WING
+        )
+        self.rtl_return_z = home[2] - rel  # NED z of PX4's return altitude (rtl.py)
         self.statustext(
-            f"RTL: start return at {int(round(self.home.alt_m + ret_alt))} m "
+            f"RTL: start return at {int(round(self.home.alt_m + rel))} m "
             f"({int(round(rel))} m above destination)",
             SEV_INFO,
             now,

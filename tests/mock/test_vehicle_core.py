@@ -240,7 +240,9 @@ def test_unsupported_setpoint_frame_is_not_proof_of_life():
 
 
 def test_offboard_loss_failsafe_timing_and_rtl():
-    h = VehicleHarness(params={"RTL_RETURN_ALT": 6.0})
+    # ~1.5 m from home: no cone (RTL_MIN_DIST 0) and outside NAV_ACC_RAD, so PX4 returns
+    # at RTL_RETURN_ALT (rtl.py); with the defaults it would stay near its altitude
+    h = VehicleHarness(params={"RTL_RETURN_ALT": 6.0, "RTL_MIN_DIST": 0.0, "NAV_ACC_RAD": 0.5})
     arm_and_takeoff(h)
     h.send(_velocity_setpoint(h, 0, 0, 0))
     h.command(M.MAV_CMD_DO_SET_MODE, 129, 6, 0)

@@ -121,10 +121,23 @@ async def test_second_sortie_after_landing_upload_operator_and_agent_restart(tmp
             peers = ",".join(f"127.0.0.1:{q}" for q in ports if q != ports[k])
             runs.append(
                 cli(
-                    "run", "--connect", f"udpin://127.0.0.1:{p.connect + k}",
-                    "--mission", str(MISSION), "--vehicle", str(vid), "--no-upload",
-                    "--peers", peers, "--swarm-port", str(ports[k]), *LOADED,
-                    "--log-dir", str(tmp_path / "logs"), "--json", str(tmp_path / f"r{vid}.json"),
+                    "run",
+                    "--connect",
+                    f"udpin://127.0.0.1:{p.connect + k}",
+                    "--mission",
+                    str(MISSION),
+                    "--vehicle",
+                    str(vid),
+                    "--no-upload",
+                    "--peers",
+                    peers,
+                    "--swarm-port",
+                    str(ports[k]),
+                    *LOADED,
+                    "--log-dir",
+                    str(tmp_path / "logs"),
+                    "--json",
+                    str(tmp_path / f"r{vid}.json"),
                 )  # fmt: skip
             )
         outs = await asyncio.gather(*runs)
