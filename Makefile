@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv demo test lint format bench reproduce clean
+.PHONY: venv demo test sortie lint format bench reproduce clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -27,6 +27,10 @@ format: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider
+
+# issue 11: two sorties on the same (not restarted) mock vehicles, real CLIs over UDP (~2 min)
+sortie: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests/sortie
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

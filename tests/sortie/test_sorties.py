@@ -2,11 +2,12 @@
 
 One mock fleet (PX4-like: the mode after disarming is restored, OFFBOARD included) lives for
 the whole test, as PX4 SITL instances that are not rebooted. Sortie 1 is a `companion fly
---no-mock` process. Between the sorties: the old way of arming (straight away after the
-landing from OFFBOARD) is refused with PX4's reason; `companion upload` puts the mission on
-the vehicles from a ground station; an operator leaves vehicle 1 in Mission and vehicle 2 in
-RTL (vehicle 3 stays in the OFFBOARD PX4 restored). Sortie 2 is three restarted agents
-(`companion run --no-upload`, one process each), which must fly what was uploaded.
+--no-mock` process. Between the sorties: `companion upload` puts the mission (with its
+geofence) on the vehicles from a ground station and verifies it against what the mock keeps,
+as PX4 does; the old way of arming (straight away after the landing from OFFBOARD) is refused
+with PX4's reason; an operator leaves vehicle 1 in Mission and vehicle 2 in RTL (vehicle 3
+stays in the OFFBOARD PX4 restored). Sortie 2 is three restarted agents (`companion run
+--no-upload`, one process each), which must fly what was uploaded.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from companion.vehicle.mission_transfer import verify
 from sitl_mock.fleet import FleetConfig, MockFleet
 from tests.agent.ports import block
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.timeout(240), pytest.mark.slow]  # ~90 s: `make sortie`
 MISSION = Path(__file__).parents[1] / "agent" / "quick_line.yaml"
 FAST_LANDING = {"MPC_LAND_SPEED": 1.5, "COM_DISARM_LAND": 1.0}  # shorter, same logic
 # on a loaded 2-core machine the in-test mock can stall > 0.5 s: this test is about arming
@@ -84,6 +85,12 @@ async def test_second_sortie_after_landing_upload_operator_and_agent_restart(tmp
             lambda: all(v.mode.name == "OFFBOARD" for v in fleet.vehicles), 3.0, "OFFBOARD"
         )
 
+        # --- a ground station uploads (PX4 answers the last sender: one GCS at a time) -----
+        urls = [a for k in range(3) for a in ("--connect", f"udpout://127.0.0.1:{p.gcs + k}")]
+        rc, text = await cli("upload", str(MISSION), "--no-progress", *urls)
+        assert rc == 0, text
+        assert "FAILED" not in text and "differs" not in text, text
+
         # --- the old way: arm straight away -> TEMPORARILY_REJECTED with PX4's reason ------
         vehicles = []
         for k, vid in enumerate(mission.ids):
@@ -101,12 +108,10 @@ async def test_second_sortie_after_landing_upload_operator_and_agent_restart(tmp
         assert refusal.result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
         assert "offboard" in refusal.hints, str(refusal)
         assert "in OFFBOARD without setpoints" in str(refusal)
+        assert "Arming denied: Resolve system health failures first" in str(refusal)
         assert not fleet.vehicles[0].armed
 
-        # --- a ground station uploads; an operator leaves v1 in Mission, v2 in RTL ---------
-        urls = [a for k in range(3) for a in ("--connect", f"udpout://127.0.0.1:{p.gcs + k}")]
-        rc, text = await cli("upload", str(MISSION), "--no-progress", *urls)
-        assert rc == 0, text
+        # --- an operator leaves v1 in Mission, v2 in RTL (v3 stays in OFFBOARD) -----------
         await vehicles[0].set_mode("mission")
         await vehicles[1].set_mode("rtl")
         modes = [v.mode.name for v in fleet.vehicles]
