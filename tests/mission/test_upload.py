@@ -20,7 +20,7 @@ from companion.mission.upload import (
     upload_vehicle,
 )
 from companion.vehicle.mission_item import MissionItem
-from companion.vehicle.mission_transfer import download
+from companion.vehicle.mission_transfer import download, verify
 from sitl_mock.faults import FaultConfig
 from sitl_mock.testing import fleet_in_thread, running_fleet
 
@@ -58,8 +58,10 @@ def stored(fleet, vid: int) -> dict[int, list[MissionItem]]:
     return {t: v.mission.items(t) for t in (0, 1, 2)}
 
 
-def same(a: list[MissionItem], b: list[MissionItem]) -> bool:
-    return len(a) == len(b) and all(x.same_as(y) for x, y in zip(a, b, strict=True))
+def same(actual: list[MissionItem], expected: list[MissionItem]) -> bool:
+    """What the vehicle keeps equals what was sent, in the fields PX4 stores for the type
+    (a fence reads back with autocontinue 0 and current 1 on seq 0: reference 10.1)."""
+    return verify(expected, actual) == []
 
 
 async def test_upload_then_download_equals() -> None:
