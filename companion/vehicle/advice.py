@@ -3,7 +3,13 @@
 A handler table, not an if-chain: each ``Hint`` matches event names or a text pattern in what
 the autopilot said (``reasons.Said``) and gives the sentence a pilot acts on. The first
 matching hint wins; the generic "resolve health failures" event only speaks when nothing more
-precise did. ``context`` carries facts the caller read itself (e.g. ``NAV_DLL_ACT``).
+precise did. ``context`` carries facts the caller read itself (e.g. ``NAV_DLL_ACT``, and
+``mode``, the flight mode the vehicle was in).
+
+PX4 reports every mode that cannot run right now (``check_modes_offboard_signal``, "No manual
+control input"...) with each arming check, whatever the current mode. Such a hint only speaks
+when the vehicle is in one of the modes it is about (``Hint.modes``), so a refused arm in Hold
+with the GCS lost does not also tell the pilot about OFFBOARD or RC.
 """
 
 from __future__ import annotations
@@ -26,6 +32,11 @@ class Hint:
     events: frozenset[str] = frozenset()
     pattern: re.Pattern[str] | None = None
     words: Callable[[Context], str] = field(default=lambda _c: "")
+    modes: frozenset[str] | None = None  # only about these flight modes (None: any)
+
+    def applies(self, ctx: Context) -> bool:
+        mode = ctx.get("mode")
+        return self.modes is None or mode in (None, "UNKNOWN") or str(mode) in self.modes
 
     def matches(self, s: Said) -> bool:
         if s.known and s.level not in _EXPLAINING:
@@ -48,6 +59,8 @@ def _dll(c: Context) -> str:
     )
 
 
+_MANUAL_MODES = frozenset({"MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED", "RATTITUDE"})
+
 HINTS: tuple[Hint, ...] = (
     Hint(
         "gcs_lost",
@@ -66,6 +79,7 @@ HINTS: tuple[Hint, ...] = (
             "in OFFBOARD without setpoints; switch to Hold (the agent does) or "
             "stream setpoints for a second before arming"
         ),
+        frozenset({"OFFBOARD"}),
     ),
     Hint(
         "gps",
@@ -84,12 +98,14 @@ HINTS: tuple[Hint, ...] = (
             "the mode needs RC or a joystick and none is connected; arm in Hold, "
             "or connect manual control"
         ),
+        _MANUAL_MODES,
     ),
     Hint(
         "mission",
         frozenset({"check_modes_mission"}),
         _p(r"no valid mission|mission (rejected|invalid)"),
         lambda _c: "no valid mission on the vehicle; upload one (companion upload) or arm in Hold",
+        frozenset({"MISSION"}),
     ),
     Hint(
         "fence",
@@ -132,13 +148,14 @@ def pilot_words(said: Iterable[Said], context: Context | None = None) -> list[st
     for hint in HINTS:
         if hint.key == "health" and keys:
             continue  # the generic one only when nothing precise matched
-        if any(hint.matches(s) for s in said):
+        if hint.applies(ctx) and any(hint.matches(s) for s in said):
             keys.add(hint.key)
             found.append(hint.words(ctx))
     return found
 
 
-def hint_keys(said: Iterable[Said]) -> set[str]:
+def hint_keys(said: Iterable[Said], context: Context | None = None) -> set[str]:
     """Which problems ``said`` names (``gcs_lost``, ``offboard``, ``gps``...)."""
+    ctx = context or {}
     said = list(said)
-    return {h.key for h in HINTS if any(h.matches(s) for s in said)}
+    return {h.key for h in HINTS if h.applies(ctx) and any(h.matches(s) for s in said)}

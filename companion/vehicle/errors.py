@@ -68,7 +68,8 @@ class CommandDenied(VehicleError):
         self.command, self.sysid, self.result = command, sysid, result
         self.result_name = result_name(result)
         self.said = list(said)
-        self.hints = hint_keys(self.said)
+        self.context = dict(context or {})
+        self.hints = hint_keys(self.said, self.context)
         self.action = action or _ACTIONS.get(command, command_name(command))
         self.summary = f"{command_name(command)} to sysid {sysid}: {self.result_name}"
         self.why = _why(self.said, context, window_s)
@@ -77,7 +78,12 @@ class CommandDenied(VehicleError):
     def with_context(self, context: Context) -> CommandDenied:
         """The same refusal, worded again with facts the caller looked up (e.g. NAV_DLL_ACT)."""
         return CommandDenied(
-            self.command, self.sysid, self.result, self.said, context=context, action=self.action
+            self.command,
+            self.sysid,
+            self.result,
+            self.said,
+            context={**self.context, **context},
+            action=self.action,
         )
 
 

@@ -310,7 +310,8 @@ class Vehicle:
                 result = acks[-1].result
                 if result != mavlink.MAV_RESULT_ACCEPTED:
                     said = await self.reasons.around(t_ack[0])
-                    raise CommandDenied(command, self.sysid, result, said)
+                    mode = {"mode": self.telemetry.flight_mode.value}  # which hints apply
+                    raise CommandDenied(command, self.sysid, result, said, context=mode)
                 return result
             raise CommandTimeout(command, self.sysid, attempts, timeout_s)
         finally:

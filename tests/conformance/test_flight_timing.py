@@ -18,7 +18,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, SetpointStreamer
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§9")]
 
 ACC = M.MAV_RESULT_ACCEPTED
 HOLD, TAKEOFF, RTL, OFFBOARD = 50593792, 33816576, 84148224, 393216

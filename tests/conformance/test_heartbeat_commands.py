@@ -16,7 +16,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, float_bits, int_of
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§2, §3")]
 
 ACC, TMP, DEN, UNS = (
     M.MAV_RESULT_ACCEPTED,

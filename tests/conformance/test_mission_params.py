@@ -14,7 +14,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe, float_bits, int_of
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§5, §6")]
 
 HOME = (47.397742, 8.545594)
 MISSION_MODE = 67371008

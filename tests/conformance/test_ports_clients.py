@@ -29,7 +29,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§7, §8")]
 
 
 def test_vehicle_eleven_and_up_keep_their_own_ports(port_block):

@@ -15,7 +15,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import Probe
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§1")]
 
 WINDOW_S = 4.0
 

@@ -6,12 +6,17 @@ param3/param4 0, ``current`` 1 on seq 0. Mission items and rally points: field f
 
 from __future__ import annotations
 
+import pytest
+
 from companion.vehicle.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem
 from sitl_mock import mission_server as ms
 
 from .test_mission_server import LAT, LON, Wire, from_int_msg
 
 NAN = float("nan")
+
+
+pytestmark = pytest.mark.px4("§10.1")
 
 
 def polygon(frame: int, autocontinue: int, z: float = 0.0, p3: float = 0.0, p4: float = 0.0):

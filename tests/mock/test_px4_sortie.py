@@ -21,6 +21,8 @@ TMP = M.MAV_RESULT_TEMPORARILY_REJECTED
 VEL_MASK = 0x9C7  # velocity + yaw, as MAVSDK sends it
 FAST = {"COM_SPOOLUP_TIME": 0.2, "MPC_TKO_RAMP_T": 0.5, "MPC_LAND_SPEED": 1.5}
 
+pytestmark = pytest.mark.px4("§10.1")
+
 
 def stream(h: VehicleHarness, seconds: float, vz: float = 0.0) -> None:
     """20 Hz velocity setpoints to the vehicle (proof of offboard life)."""

@@ -13,6 +13,7 @@ from sitl_mock.rtl import land_speed, return_altitude
 from sitl_mock.testing import VehicleHarness
 from tests.mock.test_mission_vehicle_flight import at, upload
 
+pytestmark = pytest.mark.px4("§10")
 NAN = float("nan")
 P = ParamStore({})  # PX4 defaults: RTL_RETURN_ALT 60, RTL_MIN_DIST 10, cone 45, NAV_ACC_RAD 2
 
@@ -63,6 +64,13 @@ def _rtl_item_landing(h: VehicleHarness, north: float, alt: float) -> tuple[floa
     return h.now - start[0], peak
 
 
+@pytest.mark.px4(
+    "§10",
+    differs="RTL item 28 m from home at 6 m: PX4 was on the ground ~56 s later, the mock "
+    "takes ~70 s (it climbs to RTL_RETURN_ALT 60 m at MPC_Z_V_AUTO_UP and comes down at "
+    "MPC_Z_V_AUTO_DN/MPC_LAND_SPEED, which cannot take less than ~58 s: PX4 must have "
+    "returned lower or descended faster; needs PX4's altitude trace of that return)",
+)
 def test_rtl_item_28m_out_returns_at_rtl_return_alt_and_lands() -> None:
     """Reference 10's sortie: RTL item 28 m from home at 6 m. The mock climbs to 60 m, comes
     back and lands in ~70 s; PX4 was on the ground after ~56 s (docs/conformance.md, D5)."""

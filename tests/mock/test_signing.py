@@ -3,6 +3,8 @@ is rejected (RADIO_STATUS excepted) and everything the vehicle sends is signed."
 
 from __future__ import annotations
 
+import pytest
+
 from companion.dialect import mavlink as M
 from sitl_mock.encoder import Framer, spec_for
 from sitl_mock.testing import VehicleHarness
@@ -29,6 +31,11 @@ def test_signed_framing_is_byte_identical_to_pymavlink():
     assert mine.signing.timestamp == ref.signing.timestamp == TS + 1
 
 
+@pytest.mark.px4(
+    "§10",
+    differs="PX4 of the measured build has no MAVLink 2 signing; the mock signs after "
+    "SETUP_SIGNING (kept for the links this project owns, such as the swarm bus)",
+)
 def test_setup_signing_rejects_unsigned_and_signs_replies():
     h = VehicleHarness()
     h.send(M.MAVLink_setup_signing_message(1, 1, list(KEY), TS))

@@ -6,10 +6,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from companion.agent.lockstep import LockstepFleet, fly_lockstep
 from companion.mission.loader import load_mission
 from sitl_mock.modes import FlightMode
 
+pytestmark = pytest.mark.px4("§10")
 QUICK_LINE = Path(__file__).parents[1] / "agent" / "quick_line.yaml"
 
 

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from companion.agent.lockstep import LockstepFleet, fly_lockstep
 from companion.mission.items import vehicle_items
 from companion.mission.loader import load_mission_text
 from companion.vehicle.mission_transfer import verify
 
+pytestmark = pytest.mark.px4("§10")
 QUICK_LINE = Path(__file__).parents[1] / "agent" / "quick_line.yaml"
 
 

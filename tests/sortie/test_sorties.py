@@ -28,7 +28,11 @@ from companion.vehicle.mission_transfer import verify
 from sitl_mock.fleet import FleetConfig, MockFleet
 from tests.agent.ports import block
 
-pytestmark = [pytest.mark.timeout(240), pytest.mark.slow]  # ~90 s: `make sortie`
+pytestmark = [
+    pytest.mark.timeout(240),
+    pytest.mark.slow,
+    pytest.mark.px4("§10"),
+]  # ~90 s: `make sortie`
 MISSION = Path(__file__).parents[1] / "agent" / "quick_line.yaml"
 FAST_LANDING = {"MPC_LAND_SPEED": 1.5, "COM_DISARM_LAND": 1.0}  # shorter, same logic
 # on a loaded 2-core machine the in-test mock can stall > 0.5 s: this test is about arming

@@ -106,3 +106,27 @@ def test_pilot_words_per_problem() -> None:
     none = CommandDenied(mavlink.MAV_CMD_NAV_TAKEOFF, 2, 4, [])
     assert "PX4 refuses to take off" in str(none)
     assert "sent no STATUSTEXT or EVENT within 0.5 s" in str(none)
+
+
+def test_mode_check_events_only_speak_for_the_mode_the_vehicle_is_in() -> None:
+    """PX4 lists every mode that cannot run with each arming check; in Hold with the GCS
+    lost, only the GCS advice is the pilot's business (the issue's example sentence)."""
+    clock = ManualClock(0.0)
+    r = Reasons(clock)
+    for seq, name in enumerate(("check_rc_dl_no_dllink", "check_modes_offboard_signal")):
+        r.feed(event(px4_events.BY_NAME[name].id, levels=0x33, seq=seq + 1))
+    r.feed(event(px4_events.BY_NAME["check_modes_manual_control"].id, levels=0x44, seq=3))
+    said = r.between(-1, 1)
+    in_hold = CommandDenied(
+        mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, 1, said, context={"mode": "HOLD"}
+    ).with_context({"NAV_DLL_ACT": 2})
+    assert in_hold.hints == {"gcs_lost"}
+    assert str(in_hold).startswith(
+        "PX4 refuses to arm (MAV_CMD_COMPONENT_ARM_DISARM to sysid 1: "
+        "MAV_RESULT_TEMPORARILY_REJECTED): the ground station link is marked lost and "
+        "NAV_DLL_ACT=2; reconnect a GCS or set NAV_DLL_ACT=0. PX4 said: "
+    )
+    assert 'EVENT check_modes_offboard_signal "No offboard signal"' in str(in_hold)  # kept
+    in_offboard = CommandDenied(1, 1, 1, said, context={"mode": "OFFBOARD"})
+    assert in_offboard.hints == {"gcs_lost", "offboard"}
+    assert hint_keys(said) == {"gcs_lost", "offboard", "manual"}  # mode unknown: all of them
