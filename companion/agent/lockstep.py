@@ -119,6 +119,10 @@ async def fly_lockstep(
 ) -> LockstepReport:
     """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
     ``fleet`` when given: a next sortie on the same vehicles, with new agents)."""
+    if fleet is not None and (params is not None or seed != 0):
+        raise ValueError("fly_lockstep: params and seed belong to the LockstepFleet given")
+    if fleet is not None and set(fleet.ids) != set(mission.ids):
+        raise ValueError(f"fly_lockstep: fleet has vehicles {fleet.ids}, mission {mission.ids}")
     fleet = fleet or LockstepFleet(mission, params=params, seed=seed)
     clock = fleet.clock
     t_end = clock.now() + max_time_s

@@ -54,7 +54,16 @@ class Row:
     behaviour: str
     test: str
     differs: str
-    outcome: str = "not run"
+    passed: int = 0
+    failed: int = 0
+
+    @property
+    def outcome(self) -> str:
+        n = self.passed + self.failed
+        if n == 0:
+            return "not run"
+        word = "pass" if self.failed == 0 else "FAIL"
+        return word if n == 1 else f"{word} ({self.passed}/{n} cases)"
 
 
 def _behaviour(item: pytest.Item) -> str:
@@ -70,7 +79,8 @@ class Collector:
     """pytest plugin: keeps only px4-marked tests and records their outcome."""
 
     def __init__(self) -> None:
-        self.rows: dict[str, Row] = {}
+        self.rows: dict[str, Row] = {}  # one per test function (parametrized cases together)
+        self.of: dict[str, str] = {}  # nodeid -> row key
 
     def pytest_collection_modifyitems(self, config, items) -> None:
         keep, drop = [], []
@@ -81,19 +91,23 @@ class Collector:
                 continue
             keep.append(item)
             ref = mark.args[0] if mark.args else "?"
-            self.rows[item.nodeid] = Row(
-                ref, _behaviour(item), item.nodeid, mark.kwargs.get("differs", "")
-            )
+            key = item.nodeid.split("[", 1)[0]
+            self.of[item.nodeid] = key
+            if key not in self.rows:
+                self.rows[key] = Row(ref, _behaviour(item), key, mark.kwargs.get("differs", ""))
         if drop:
             config.hook.pytest_deselected(items=drop)
         items[:] = keep
 
     def pytest_runtest_logreport(self, report) -> None:
-        row = self.rows.get(report.nodeid)
-        if row is None:
+        key = self.of.get(report.nodeid)
+        if key is None:
             return
-        if report.when == "call" or report.outcome != "passed":
-            row.outcome = "pass" if report.outcome == "passed" else report.outcome.upper()
+        row = self.rows[key]
+        if report.when == "call" and report.passed:
+            row.passed += 1
+        elif report.failed:
+            row.failed += 1
 
 
 def _section_key(ref: str) -> tuple:
@@ -109,7 +123,8 @@ def render(rows: list[Row]) -> str:
     out.append(
         f"{len(same)} behaviours checked as PX4 does them, {len(diff)} known differences "
         f"with a test, {len(WITHOUT_TEST)} without one; "
-        f"{sum(r.outcome == 'pass' for r in rows)} of {len(rows)} tests passed in this run."
+        f"{sum(r.failed == 0 and r.passed > 0 for r in rows)} of {len(rows)} tests passed in "
+        "this run."
     )
     out += ["", "### Remaining differences", ""]
     out += ["| Ref | Difference | Test (asserts the mock's behaviour) or reason | Result |"]

@@ -36,3 +36,11 @@ async def test_fly_land_fly_again_from_the_modes_left_behind() -> None:
         fleet.mock(vid).set_mode(mode, fleet.clock.now(), reason="operator")
     second = await fly_lockstep(mission, fleet=fleet, max_time_s=120.0, upload=False)
     assert completed(second), [r.reason for r in second.results]
+
+
+async def test_a_kept_fleet_with_other_params_is_a_clear_error() -> None:
+    mission = load_mission(QUICK_LINE)
+    fleet = LockstepFleet(mission)
+    with pytest.raises(ValueError, match="params and seed belong to the LockstepFleet"):
+        await fly_lockstep(mission, fleet=fleet, params={"NAV_DLL_ACT": 2})
+    assert fleet.clock.now() == 0.0  # nothing flew
