@@ -21,6 +21,7 @@ from mavsdk.plugins.mission_raw import MissionRawError, MissionRawResult
 from pymavlink import mavutil
 
 from companion.geodesy import DEFAULT_HOME
+from companion.vehicle.mission_item import stored_fields
 from sitl_mock.faults import FaultConfig
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import PortAllocator, fleet_in_thread, running_fleet, wait_until
@@ -133,7 +134,11 @@ async def test_mavsdk_geofence_upload_validated():
         assert len(srv.items(1)) == 4  # the good fence stays
         fence = await c.mission.download_geofence()
         assert [f.command for f in fence] == [5001] * 4
-        assert all(same(a, b) for a, b in zip(fence, square_fence(), strict=True))
+        # as PX4 stores a fence (reference 10.1): autocontinue 0, current 1 on seq 0, the rest kept
+        kept = stored_fields(1)
+        for got, sent in zip(fence, square_fence(), strict=True):
+            assert [getattr(got, f) for f in kept] == [getattr(sent, f) for f in kept]
+            assert got.autocontinue == 0 and got.current == (1 if got.seq == 0 else 0)
 
 
 def _mavutil_upload(conn, items, timeout: float = 20.0, retry_s: float = 0.6) -> tuple[int, int]:

@@ -14,6 +14,7 @@ import pytest
 
 from companion.mission.items import all_vehicle_items
 from companion.mission.loader import load_mission
+from companion.vehicle.mission_transfer import verify
 from sitl_mock import mission_server as ms
 from sitl_mock.geofence import FenceChecker
 from sitl_mock.mission_executor import MissionExecutor
@@ -49,7 +50,7 @@ def test_project_mission_uploads_and_builds(path: Path):
             if items:
                 assert w.upload(items, mission_type) == ms.ACCEPTED, (vid, mission_type)
                 stored = w.srv.items(mission_type)
-                assert all(a.same_as(b) for a, b in zip(stored, items, strict=True))
+                assert verify(items, stored, mission_type) == []  # what PX4 keeps per type
         assert w.srv.has_valid_mission
         home = mission.origin.geo()
         airframe = next(v.airframe for v in mission.vehicles if v.id == vid)
