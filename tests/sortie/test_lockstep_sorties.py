@@ -41,6 +41,6 @@ async def test_fly_land_fly_again_from_the_modes_left_behind() -> None:
 async def test_a_kept_fleet_with_other_params_is_a_clear_error() -> None:
     mission = load_mission(QUICK_LINE)
     fleet = LockstepFleet(mission)
-    with pytest.raises(ValueError, match="params and seed belong to the LockstepFleet"):
+    with pytest.raises(ValueError, match="belong to the LockstepFleet given"):
         await fly_lockstep(mission, fleet=fleet, params={"NAV_DLL_ACT": 2})
     assert fleet.clock.now() == 0.0  # nothing flew
