@@ -64,7 +64,7 @@ class LeaderParams(LawParams):
         description="apf: the paper's virtual leader flown by F_t+F_o+F_k+F_h toward the "
         "mission waypoint; route: the mission runtime's virtual leader (ref_pos/ref_vel)",
     )
-    target_form: Literal["saturated", "printed"] = "saturated"
+    target_form: Literal["saturated", "printed"] = "printed"  # measured: docs/reproduction.md
     obstacle_form: Literal["gradient", "printed"] = "gradient"
     max_dt: float = Field(0.01, gt=0, le=0.1, description="s: internal integration step cap")
     max_speed: float = Field(12.0, gt=0, description="m/s: cap of the velocity command")

@@ -176,7 +176,7 @@ def test_one_tick_matches_the_protocol_by_hand() -> None:
     pos = ref + off + np.array([[0.3, -0.02, 0.0], [0.0, 0.4, 0.1]])
     vel = np.array([[0.1, 0.0, 0.0], [0.0, -0.2, 0.0]])
     wp = np.array([30.0, 0.0, -10.0])
-    law = ImprovedAPF({"topology": "all"})
+    law = ImprovedAPF({"topology": "all", "target_form": "saturated"})  # the hand sum's F_t
     out = law.compute(_state(pos, vel=vel, offsets=off, waypoint=wp))
     # leader at t=0: at ref_pos, at rest; v_d' = F_t (20 m > d_tmin: alpha1 d_tmin toward +x)
     a_d = np.array([10.0, 0.0, 0.0])

@@ -1,0 +1,7 @@
+"""``python -m companion.sim.reproduce``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

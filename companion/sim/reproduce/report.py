@@ -1,0 +1,307 @@
+"""docs/reproduction.md from the experiments' entries (tables, figures, commentary)."""
+
+from __future__ import annotations
+
+import platform
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from ..metrics import STEADY_FRACTION
+from .claims import CLOSE, compare_claim
+from .describe import describe
+from .fmt import fmt
+from .notes import render_note
+
+METRIC_ROWS = [
+    ("min separation (m)", "min_separation_m"),
+    ("  at time (s)", "min_separation_time_s"),
+    ("  pair", "min_separation_pair"),
+    ("first collision (s)", "first_collision_time_s"),
+    ("collisions (pair-events)", "collisions"),
+    ("warning-zone intrusions", "warning_intrusions"),
+    ("min obstacle clearance (m)", "min_obstacle_clearance_m"),
+    ("obstacle / geofence violations", "_violations"),
+    ("formation error RMS (m)", "formation_error_rms_m"),
+    ("formation error mean (m)", "formation_error_mean_m"),
+    ("formation error steady (m)", "formation_error_steady_m"),
+    ("formation error final (m)", "formation_error_final_m"),
+    ("convergence time (s)", "convergence_time_s"),
+    ("recovery after formation change (s)", "recovery_time_s"),
+    ("mean detour recovery (s)", "mean_excursion_recovery_s"),
+    ("at the target (s)", "target_reached_time_s"),
+    ("final distance to the target (m)", "final_target_distance_m"),
+    ("total path length (m)", "total_path_length_m"),
+    ("flight time (s)", "flight_time_s"),
+    ("arrival-time spread (s)", "arrival_time_spread_s"),
+    ("energy proxy ∫\\|a\\|² dt", "total_energy_proxy"),
+    ("simulated duration (s)", "duration_s"),
+    ("speed (× real time)", "realtime_factor"),
+]
+BESIDE_ROWS = [r for r in METRIC_ROWS if r[1] not in {"total_energy_proxy", "realtime_factor"}]
+FORMATION_KEYS = {
+    "formation_error_rms_m",
+    "formation_error_mean_m",
+    "formation_error_steady_m",
+    "formation_error_final_m",
+    "convergence_time_s",
+    "recovery_time_s",
+    "mean_excursion_recovery_s",
+}
+CONVENTIONS = [
+    "Vehicles start where the mission puts them, airborne, with `start_speed` along "
+    "`start_heading`; no take-off phase is simulated (the papers start airborne).",
+    "Control runs at the mission's `guidance.rate_hz`; the dynamics (`sitl_mock/dynamics.py`: "
+    "first-order multicopter velocity loop with PX4-like limits, or the point-mass fixed-wing of "
+    "virtual-guidance-route.txt) sub-step finely against their time constants "
+    "(`companion/sim/engine.py`). Commands pass a limiter (safety speed caps, soft "
+    "geofence/altitude clip) like PX4 would apply.",
+    "Separation is the 3-D distance between vehicle centres, sampled every control tick; a "
+    "*collision* is a pair going below `safety.collision_radius` (one event per entry), a "
+    "*warning intrusion* the same for `safety.warning_radius`. The papers model point masses: "
+    'their "distance reaches 0" is our separation falling below the collision radius.',
+    "Formation error is |position − slot| for every vehicle except the leader and stalled "
+    "drones; laws that fly their own reference (IAPF's virtual leader, VGR's morphing slots) "
+    "report their slots and those are used. Steady state = mean RMS error over the last "
+    f"{STEADY_FRACTION:.0%} of the run. Convergence/recovery = time until every vehicle stays within the tolerance "
+    "(`companion/sim/metrics.py`); a detour's recovery = time from leaving the tolerance to "
+    "re-entering it.",
+    f"Verdicts: *agrees*/*differs* for outcomes; *close (±{CLOSE:.0%})*/*differs (±x%)* for measured "
+    "numbers; *imposed*/*chosen* where the mission itself sets the quantity (no band is applied); "
+    "*input, used* / *input, NOT used by the run* for setup values, checked against what the run "
+    "flew. Runs under **As printed, beside ours** are shown, never judged.",
+]
+
+
+def _cell(m: dict, key: str, digits: int = 3) -> str:
+    if m.get("plan") and key in FORMATION_KEYS:
+        return "n/a (planner)"  # vehicles fly their own planned paths, not formation slots
+    if key == "_violations":
+        return f"{m.get('obstacle_violations', 0)} / {m.get('geofence_violations', 0)}"
+    return fmt(m.get(key), digits)
+
+
+def _node(x: Any) -> str:
+    """A planner node: an int, or a tuple like ('start', ' of vehicle 1')."""
+    if isinstance(x, (list, tuple)):
+        return "".join(str(v) for v in x).split(" of ")[0]
+    return str(x)
+
+
+def _claims(e: dict) -> list[tuple[str, Any, str, str]]:
+    m, exp = e.get("mission"), e["experiment"]
+    if m is None or m.reference is None or not e["runs"]:
+        return []
+    return [
+        (k, c, *compare_claim(k, c, e["runs"], m, exp.chosen))
+        for k, c in m.reference.claims.items()
+    ]
+
+
+def _word(verdict: str) -> str:
+    """The verdict's word for the summary tally ("input NOT used" kept apart from "used")."""
+    if verdict.startswith("input"):
+        return "input NOT used" if "NOT" in verdict else "input used"
+    return verdict.split(" (")[0]
+
+
+def _summary_row(e: dict) -> str:
+    exp, rows = e["experiment"], _claims(e)
+    if not rows:
+        return f"| {exp.title} | `missions/{exp.mission}.yaml` | {e['status']} | — | — | — | — |"
+    outcome = [r for r in rows if not r[3].startswith(("input", "setup", "imposed", "chosen"))]
+    k, c, ours, verdict = (outcome or rows)[0]
+    words = Counter(_word(r[3]) for r in rows)
+    tally = ", ".join(f"{n} {w}" for w, n in sorted(words.items()))
+    return (
+        f"| {exp.title} | `missions/{exp.mission}.yaml` | {e['status']} | {k} = {fmt(c)} | "
+        f"{ours} | {verdict} | {tally} |"
+    )
+
+
+def _plan_table(w, r: dict) -> None:
+    w(f"Planner's choice ({r['run_label']}):")
+    w("")
+    w(
+        "| vehicle | path nodes | length (km) | speed (m/s) | T_a (s) | turn radius (m) | candidates (km) |"
+    )
+    w("|---|---|---|---|---|---|---|")
+    for p in r["plan"]:
+        nodes = " → ".join(_node(x) for x in p.get("nodes", []))
+        w(
+            f"| {p.get('id')} | {nodes} | {fmt(p.get('length_km'), 4)} | "
+            f"{fmt(p.get('speed_mps'), 4)} | {fmt(p.get('arrival_s'), 5)} | "
+            f"{fmt(p.get('turn_radius_m'), 4)} | {fmt(p.get('candidate_lengths_km'), 4)} |"
+        )
+    w("")
+
+
+def _beside(w, e: dict) -> None:
+    exp, m = e["experiment"], e["mission"]
+    cols = list(e["runs"].values()) + list(e["beside"].values())
+    w("**As printed, beside ours** (the paper's own formula or our variant next to the default)")
+    w("")
+    w("| run | what differs from the default |")
+    w("|---|---|")
+    for r in cols:
+        w(f"| {r['run_label']} | {describe(r, m, exp.mission) or 'default (judged above)'} |")
+    w("")
+    w("| metric | " + " | ".join(r["run_label"] for r in cols) + " |")
+    w("|---|" + "---|" * len(cols))
+    for label, key in BESIDE_ROWS:
+        if all(r.get(key) is None for r in cols) and key != "_violations":
+            continue
+        w(f"| {label} | " + " | ".join(_cell(r, key, 4) for r in cols) + " |")
+    w("")
+    for r in e["beside"].values():
+        if r.get("plan"):
+            _plan_table(w, r)
+
+
+def _sweep(w, e: dict) -> None:
+    sw = e["experiment"].sweep
+    w(
+        f"**`{sw.claim}` over the baseline's `{sw.param}` and the trap** (judged runs above are one cell)"
+    )
+    w("")
+    w(f"| mission | {sw.baseline} {sw.param} | RMS ours (m) | RMS {sw.baseline} (m) | reduction | "
+      f"recovery ours / {sw.baseline} (s) | at target ours / {sw.baseline} |")  # fmt: skip
+    w("|---|---|---|---|---|---|---|")
+    for s in e["sweep"]:
+        red = "—" if s["reduction"] is None else f"{s['reduction']:+.0%}"
+        w(
+            f"| {s['label']} (`{s['mission']}`) | {s['value']:g} | {fmt(s['ours_rms_m'])} | "
+            f"{fmt(s['base_rms_m'])} | {red} | {fmt(s['ours_recovery_s'])} / "
+            f"{fmt(s['base_recovery_s'])} | {fmt(s['ours_reaches_target'])} / "
+            f"{fmt(s['base_reaches_target'])} |"
+        )
+    w("")
+
+
+def _section(w, e: dict, img_dir: Path, law_docs: Path, missions: dict) -> None:
+    exp, m = e["experiment"], e.get("mission")
+    w(f"## {exp.title}")
+    w("")
+    law = m.guidance.law if m is not None else None
+    doc = (
+        f"[docs/guidance/{law}.md](guidance/{law}.md)"
+        if law and (law_docs / f"{law}.md").exists()
+        else "—"
+    )
+    w(f"- Paper: `shared/papers/{exp.paper}`")
+    w(f"- Mission: `missions/{exp.mission}.yaml` · law `{law}` · law notes: {doc}")
+    w(f"- Status: **{e['status']}**")
+    w("")
+    if e["status"] == "not yet available":
+        w(f"`missions/{exp.mission}.yaml` is not in the tree yet; nothing was run.")
+        w("")
+        return
+    for err in e["errors"]:
+        w(f"- ⚠ {err}")
+    if e["errors"]:
+        w("")
+    if m is None:
+        return
+    if m.reference is not None and m.reference.experiment:
+        w(f"Paper's experiment: {m.reference.experiment}")
+        w("")
+    if e.get("assumptions"):
+        w("**Setup and assumptions** (from the mission file):")
+        w("")
+        for line in e["assumptions"].splitlines():
+            w(f"> {line}" if line else ">")
+        w("")
+    rows = _claims(e)
+    if rows:
+        w("**The paper's numbers beside ours**")
+        w("")
+        w("| claim | paper | ours | verdict |")
+        w("|---|---|---|---|")
+        for k, c, ours, verdict in rows:
+            w(f"| `{k}` | {fmt(c)} | {ours} | {verdict} |")
+        w("")
+    if e["runs"]:
+        w("**Our runs**")
+        w("")
+        runs = list(e["runs"].values())
+        heads = [
+            r["run_label"] + ("" if f"({r['law']})" in r["run_label"] else f" ({r['law']})")
+            for r in runs
+        ]
+        w("| metric | " + " | ".join(heads) + " |")
+        w("|---|" + "---|" * len(runs))
+        for label, key in METRIC_ROWS:
+            w(f"| {label} | " + " | ".join(_cell(r, key) for r in runs) + " |")
+        w("")
+        for r in runs:
+            if r.get("plan"):
+                _plan_table(w, r)
+    if e.get("beside"):
+        _beside(w, e)
+    if e.get("sweep"):
+        _sweep(w, e)
+    if e.get("compare_plot"):
+        w(f"![{exp.title} — runs compared]({img_dir.name}/{e['compare_plot']})")
+        w("")
+    for r in e["runs"].values():
+        if r.get("plot"):
+            w(f"![{exp.title} — {r['run_label']}]({img_dir.name}/{r['plot']})")
+            w("")
+    w("**Where we differ and why**")
+    w("")
+    note = render_note(exp, e, missions)
+    w(note if note else "_No commentary written yet; see the verdicts above and the law notes._")
+    w("")
+
+
+def write_report(
+    entries: list[dict],
+    out: Path,
+    img_dir: Path,
+    law_docs: Path,
+    inputs: dict[str, Any],
+    missions: dict,
+) -> None:
+    lines: list[str] = []
+    w = lines.append
+    w("# Reproducing the papers' experiments")
+    w("")
+    n_m = sum(1 for p in inputs["files"] if p.startswith("missions/"))
+    w(
+        "Generated by `make reproduce` (`python -m companion.sim.reproduce`) — edit "
+        "`companion/sim/reproduce/`, not this file. "
+        f"Inputs hash `{inputs['hash']}`: sha256 over the {n_m} mission files flown and the "
+        f"{len(inputs['files']) - n_m} project modules that ran, each listed with its own hash "
+        "under `inputs` in `reproduction.json` (`tests/sim/test_reproduce.py` fails when they "
+        f"no longer match the tree). Python {platform.python_version()} on a shared 2-core "
+        "machine (speeds are indicative)."
+    )
+    w("")
+    w(
+        "Every experiment is a mission file in `missions/` flown by the deterministic lockstep "
+        "simulator (`companion simulate`, the same dynamics code as the live mock) with the "
+        "seed in the file. We compare *qualitative* claims (collision or not, which variant is "
+        "better) and show our numbers beside the paper's; where the law as printed can run, its "
+        "numbers are shown beside the default's. Re-run one experiment: `companion simulate "
+        "missions/vvf_overlap.yaml [--no-avoidance] [--plot out.png] [--json out.json]`; "
+        "re-generate this page: `make reproduce` (`--only STEM ...` for a subset)."
+    )
+    w("")
+    w("## Summary")
+    w("")
+    w(
+        "| experiment | mission | status | paper (first outcome claim) | ours | verdict | all verdicts |"
+    )
+    w("|---|---|---|---|---|---|---|")
+    for e in entries:
+        w(_summary_row(e))
+    w("")
+    w("## Simulator conventions that matter for every experiment")
+    w("")
+    for c in CONVENTIONS:
+        w(f"- {c}")
+    w("")
+    for e in entries:
+        _section(w, e, img_dir, law_docs, missions)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines).rstrip() + "\n")
