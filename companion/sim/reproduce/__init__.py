@@ -19,8 +19,9 @@ from pathlib import Path
 from . import inputs as inputs_mod
 from .claims import compare_claim
 from .experiments import EXPERIMENTS, Experiment, Run
+from .history import load_baseline, save_baseline
 from .notes import render_note
-from .report import write_report
+from .report import verdicts, write_report
 from .runner import Flights, run_experiment
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -28,9 +29,10 @@ ROOT = Path(__file__).resolve().parents[3]
 __all__ = ["EXPERIMENTS", "Experiment", "Run", "compare_claim", "main", "render_note", "ROOT"]
 
 
-def _json_entry(e: dict) -> dict:
+def _json_entry(e: dict, claims: dict) -> dict:
     return {
         "status": e["status"],
+        "verdicts": claims,
         "errors": e["errors"],
         "runs": e["runs"],
         "beside": e.get("beside", {}),
@@ -47,7 +49,24 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fast", action="store_true", help="only the experiments the tests rerun")
     p.add_argument("--duration", type=float, help="cap every run (quick checks)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument(
+        "--baseline",
+        type=Path,
+        default=ROOT / "docs" / "reproduction-baseline.json",
+        help="verdicts the closing note compares with",
+    )
+    p.add_argument(
+        "--baseline-from",
+        type=Path,
+        metavar="OLD_MD",
+        help="write --baseline from an earlier report's claims tables and exit",
+    )
+    p.add_argument("--baseline-source", default="an earlier report", help="its description")
     args = p.parse_args(argv)
+    if args.baseline_from:
+        n = save_baseline(args.baseline_from, args.baseline, args.baseline_source)
+        print(f"wrote {args.baseline} ({n} claims)")
+        return 0
     img_dir = args.img_dir or args.out.parent / "img"
     if args.only:
         unknown = sorted(set(args.only) - {e.mission for e in EXPERIMENTS})
@@ -59,22 +78,28 @@ def main(argv: list[str] | None = None) -> int:
         for e in EXPERIMENTS
         if (not args.only or e.mission in args.only) and (not args.fast or e.fast)
     ]
-    flights = Flights(args.missions_dir, img_dir, args.duration, not args.no_plots)
+    flights = Flights(args.missions_dir, img_dir, args.duration, not args.no_plots, progress=True)
     entries = []
     for exp in chosen:
         t0 = time.perf_counter()
-        print(f"{exp.mission}: ", end="", flush=True)
+        print(f"{exp.mission}:", flush=True)
         e = run_experiment(exp, flights)
-        print(f"{e['status']} ({time.perf_counter() - t0:.1f} s)", flush=True)
+        print(f"{exp.mission}: {e['status']} ({time.perf_counter() - t0:.1f} s)", flush=True)
         for err in e["errors"]:
             print(f"  {err}", flush=True)
         entries.append(e)
     table = inputs_mod.inputs_table(ROOT, flights.files | inputs_mod.loaded_code(ROOT))
     inputs = {"hash": inputs_mod.combined(table), "files": table}
-    write_report(entries, args.out, img_dir, ROOT / "docs" / "guidance", inputs, flights.missions)
+    baseline = load_baseline(args.baseline)
+    docs = ROOT / "docs" / "guidance"
+    write_report(entries, args.out, img_dir, docs, inputs, flights.missions, baseline)
+    claims = verdicts(entries)
     doc = {
         "inputs": inputs,
-        "experiments": {e["experiment"].mission: _json_entry(e) for e in entries},
+        "experiments": {
+            e["experiment"].mission: _json_entry(e, claims[e["experiment"].mission])
+            for e in entries
+        },
     }
     json_path = args.out.with_suffix(".json")
     json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n")

@@ -11,6 +11,7 @@ from ..metrics import STEADY_FRACTION
 from .claims import CLOSE, compare_claim
 from .describe import describe
 from .fmt import fmt
+from .history import write_closing
 from .notes import render_note
 
 METRIC_ROWS = [
@@ -254,6 +255,16 @@ def _section(w, e: dict, img_dir: Path, law_docs: Path, missions: dict) -> None:
     w("")
 
 
+def verdicts(entries: list[dict]) -> dict[str, dict[str, dict[str, str]]]:
+    """{mission stem: {claim: {"paper", "ours", "verdict"}}} as the claims tables show them."""
+    return {
+        e["experiment"].mission: {
+            k: {"paper": fmt(c), "ours": ours, "verdict": v} for k, c, ours, v in _claims(e)
+        }
+        for e in entries
+    }
+
+
 def write_report(
     entries: list[dict],
     out: Path,
@@ -261,6 +272,7 @@ def write_report(
     law_docs: Path,
     inputs: dict[str, Any],
     missions: dict,
+    baseline: dict[str, Any] | None = None,
 ) -> None:
     lines: list[str] = []
     w = lines.append
@@ -303,5 +315,6 @@ def write_report(
     w("")
     for e in entries:
         _section(w, e, img_dir, law_docs, missions)
+    write_closing(w, baseline, verdicts(entries), {e["experiment"].mission for e in entries})
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines).rstrip() + "\n")

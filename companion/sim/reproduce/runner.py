@@ -52,9 +52,16 @@ def resolve_params(mission, law: str, params: dict[str, Any]) -> dict[str, Any]:
 class Flights:
     """Loads missions once, flies runs once, records what it read (for the inputs hash)."""
 
-    def __init__(self, missions_dir: Path, img_dir: Path, duration: float | None, plots: bool):
+    def __init__(
+        self,
+        missions_dir: Path,
+        img_dir: Path,
+        duration: float | None,
+        plots: bool,
+        progress: bool = False,
+    ):
         self.missions_dir, self.img_dir = missions_dir, img_dir
-        self.duration, self.plots = duration, plots
+        self.duration, self.plots, self.progress = duration, plots, progress
         self.missions: dict[str, Any] = {}
         self.cache: dict[str, tuple[dict, Any]] = {}
         self.files: set[Path] = set()
@@ -107,6 +114,8 @@ class Flights:
         if plan is not None and hasattr(plan, "summary"):
             summary["plan"] = plan.summary()
         summary["report_wall_s"] = round(time.perf_counter() - t0, 2)
+        if self.progress:
+            print(f"  {run.label}: {summary['report_wall_s']:.1f} s", flush=True)
         self.cache[key] = (summary, res)
         return summary, res
 
