@@ -246,3 +246,45 @@ def test_every_experiment_names_runs_missions_and_claims_that_exist(exp) -> None
     for ab in exp.ablations:
         slugs = {r.slug for r in (*exp.runs, *exp.beside)}
         assert {ab.base, *ab.variants} <= slugs and ab.claim in m.reference.claims
+
+
+def test_closing_note_lists_each_changed_verdict_before_and_after(tmp_path) -> None:
+    from companion.sim.reproduce.history import changed_verdicts, verdicts_from_md, write_closing
+
+    old = (
+        "## VGR scenario 1\n\n- Mission: `missions/vgr_line_abreast.yaml` · law `vgr`\n\n"
+        "**The paper's numbers beside ours**\n\n| claim | paper | ours | verdict |\n"
+        "|---|---|---|---|\n| `steady_state_error_max_m` | 5 | 0.05 m | agrees (below) |\n"
+        "| `spacing_m` | 300 | (input) | setup |\n\n**Our runs**\n\n| `x` | 1 | 2 | agrees |\n"
+    )
+    base = {"source": "old", "verdicts": verdicts_from_md(old)}
+    assert set(base["verdicts"]["vgr_line_abreast"]) == {"steady_state_error_max_m", "spacing_m"}
+    now = {
+        "vgr_line_abreast": {
+            "steady_state_error_max_m": {"ours": "22 m", "verdict": "differs (above)"},
+            "spacing_m": {"ours": "300", "verdict": "setup (not checked)"},
+        }
+    }
+    rows = changed_verdicts(base, now)
+    assert rows == [
+        (
+            "vgr_line_abreast",
+            "steady_state_error_max_m",
+            "agrees (below)",
+            "differs (above)",
+            "22 m",
+        )
+    ]
+    lines: list[str] = []
+    write_closing(lines.append, base, now, {"vgr_line_abreast"})
+    assert "| `vgr_line_abreast` | `steady_state_error_max_m` | agrees (below) | differs" in (
+        "\n".join(lines)
+    )
+
+
+def test_committed_report_has_a_closing_note_against_the_baseline() -> None:
+    md = (DOCS / "reproduction.md").read_text()
+    assert "## Changed verdicts" in md and "_No baseline" not in md
+    committed = json.loads((DOCS / "reproduction.json").read_text())
+    for stem, claims in committed["experiments"].items():
+        assert claims["verdicts"], stem  # every experiment's claims were judged

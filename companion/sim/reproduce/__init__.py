@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         if (not args.only or e.mission in args.only) and (not args.fast or e.fast)
     ]
     flights = Flights(args.missions_dir, img_dir, args.duration, not args.no_plots, progress=True)
-    entries = []
+    entries, start = [], time.perf_counter()
     for exp in chosen:
         t0 = time.perf_counter()
         print(f"{exp.mission}:", flush=True)
@@ -92,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     inputs = {"hash": inputs_mod.combined(table), "files": table}
     baseline = load_baseline(args.baseline)
     docs = ROOT / "docs" / "guidance"
-    write_report(entries, args.out, img_dir, docs, inputs, flights.missions, baseline)
+    wall = time.perf_counter() - start
+    write_report(entries, args.out, img_dir, docs, inputs, flights.missions, baseline, wall)
     claims = verdicts(entries)
     doc = {
         "inputs": inputs,

@@ -88,7 +88,7 @@ HVK_CHOSEN = {
 }
 HVK_NOTE = (
     "Arrival is {x[sync]} at T_a, which the mission imposes (verdict *imposed*). {x[own_ta]} "
-    "{x[paths]} The threat field and Voronoi graph are ours (the paper's map is not given), "
+    "{x[paths]} {x[radii]} The threat field and Voronoi graph are ours (the paper's map is not given), "
     "so chosen paths can only match in character. Formation metrics do not apply to this "
     "planner mission (no formation slots are flown)."
 )
@@ -121,7 +121,9 @@ EXPERIMENTS: list[Experiment] = [
             "{c[without_avoidance_min_distance_m]:g} by ~{c[without_avoidance_collision_time_s]} s); with it {x[outcome][with]}, ending "
             "{with[final_min_separation_m]:.0f} m apart (paper: "
             "{c[with_avoidance_min_distance_m]:g} m at {c[with_avoidance_min_distance_time_s]} s,"
-            " settling near {c[with_avoidance_steady_distance_m]:g} m). {x[ablation]} The start "
+            " settling near {c[with_avoidance_steady_distance_m]:g} m). The printed follower "
+            "traction (paper-errata.md): with avoidance {x[outcome][printed_with]}; without it "
+            "{x[outcome][printed_without]}. {x[ablation]} The start "
             "is the right-angled V, not the printed collinear start, which contradicts the "
             "paper's own distances (paper-errata.md). {x[shared_slot]}"
         ),

@@ -124,6 +124,14 @@ def _planner(r: dict, own: dict | None) -> dict[str, str]:
         for p in r.get("plan") or []
     ]
     x["paths"] = ("By length, " + " and ".join(ranks) + ".") if ranks else ""
+    radii = r.get("turn_radii_m")
+    x["radii"] = (
+        f"The arcs flown have radii {min(radii):,.0f}–{max(radii):,.0f} m (the mission leaves "
+        "`turn_radius` unset, so the arcs follow R_min and each assigned speed), not the "
+        "paper's turn radius: that input is flagged."
+        if radii
+        else ""
+    )
     x["own_ta"] = ""
     if own and own.get("plan"):
         p0 = own["plan"][0]
@@ -149,7 +157,8 @@ def _comparison(runs: dict[str, dict], mission, sweep: list[dict]) -> dict[str, 
         worse = [s for s in sweep if s["reduction"] is not None and s["reduction"] <= 0]
         reds = [s["reduction"] for s in sweep if s["reduction"] is not None]
         cases = "; ".join(
-            f"{s['param']} {s['value']:g} {s['label']} ({-s['reduction']:+.0%})" for s in worse
+            f"{s['param']} {s['value']:g} {s['label']} (error {-s['reduction']:.0%} higher)"
+            for s in worse
         )
         x["sweep"] = (
             f"Over the sweep below ({len(reds)} baselines) the reduction ranges from "
@@ -158,6 +167,18 @@ def _comparison(runs: dict[str, dict], mission, sweep: list[dict]) -> dict[str, 
             if reds
             else "The sweep produced no comparison."
         )
+        ratios = [
+            (s, s["ours_recovery_s"] / s["base_recovery_s"])
+            for s in sweep
+            if s["ours_recovery_s"] is not None and s["base_recovery_s"]
+        ]
+        if ratios:
+            lo, hi = min(r for _, r in ratios), max(r for _, r in ratios)
+            x["sweep"] += (
+                f" Where both recover ({len(ratios)} of {len(sweep)} cells, "
+                f"{', '.join(sorted({s['label'] for s, _ in ratios}))}) the recovery-time ratio "
+                f"is {lo:.2f} to {hi:.2f} (paper: halved)."
+            )
     else:
         x["sweep"] = ""
     ra, rb = recovery(a), recovery(b)

@@ -93,10 +93,31 @@ def _claims(e: dict) -> list[tuple[str, Any, str, str]]:
     m, exp = e.get("mission"), e["experiment"]
     if m is None or m.reference is None or not e["runs"]:
         return []
-    return [
+    rows = [
         (k, c, *compare_claim(k, c, e["runs"], m, exp.chosen))
         for k, c in m.reference.claims.items()
     ]
+    return [_over_sweep(r, exp.sweep, e.get("sweep")) for r in rows]
+
+
+def _over_sweep(row: tuple, sweep, cells: list[dict] | None) -> tuple:
+    """A comparison claim re-judged over the sweep: one baseline's sign is not the verdict."""
+    k, c, ours, verdict = row
+    if sweep is None or k != sweep.claim or not cells:
+        return row
+    reds = [s["reduction"] for s in cells if s["reduction"] is not None]
+    worse = sum(1 for r in reds if r <= 0)
+    if not reds or not worse:
+        return k, c, ours, f"{verdict} (in all {len(reds)} sweep cells)"
+    return (
+        k,
+        c,
+        ours,
+        (
+            f"depends on the baseline (same direction in {len(reds) - worse} of {len(reds)} sweep "
+            f"cells, opposite in {worse}; {min(reds):+.0%} to {max(reds):+.0%})"
+        ),
+    )
 
 
 def _word(verdict: str) -> str:
@@ -273,6 +294,7 @@ def write_report(
     inputs: dict[str, Any],
     missions: dict,
     baseline: dict[str, Any] | None = None,
+    wall_s: float | None = None,
 ) -> None:
     lines: list[str] = []
     w = lines.append
@@ -286,7 +308,8 @@ def write_report(
         f"{len(inputs['files']) - n_m} project modules that ran, each listed with its own hash "
         "under `inputs` in `reproduction.json` (`tests/sim/test_reproduce.py` fails when they "
         f"no longer match the tree). Python {platform.python_version()} on a shared 2-core "
-        "machine (speeds are indicative)."
+        "machine (speeds are indicative)"
+        + (f"; this run took {wall_s / 60:.1f} min wall time." if wall_s is not None else ".")
     )
     w("")
     w(
