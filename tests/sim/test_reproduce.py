@@ -288,3 +288,17 @@ def test_committed_report_has_a_closing_note_against_the_baseline() -> None:
     committed = json.loads((DOCS / "reproduction.json").read_text())
     for stem, claims in committed["experiments"].items():
         assert claims["verdicts"], stem  # every experiment's claims were judged
+
+
+def test_a_comparison_claim_is_judged_over_the_whole_sweep() -> None:
+    from companion.sim.reproduce.experiments import Sweep
+    from companion.sim.reproduce.report import _over_sweep
+
+    sw = Sweep("avg_reduction_vs_apf", "apf", "k_att", (1.0, 10.0), (("m", "with the trap"),))
+    row = ("avg_reduction_vs_apf", 0.3, "64%", "same direction")
+    cells = [{"reduction": 0.64}, {"reduction": -0.09}]
+    verdict = _over_sweep(row, sw, cells)[3]
+    assert verdict.startswith("depends on the baseline") and "opposite in 1" in verdict
+    assert "-9% to +64%" in verdict
+    assert _over_sweep(row, sw, [{"reduction": 0.64}])[3] == "same direction (in all 1 sweep cells)"
+    assert _over_sweep(("other", 1, "x", "agrees"), sw, cells)[3] == "agrees"
