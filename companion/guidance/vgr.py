@@ -28,7 +28,6 @@ from .formation import body_to_world
 from .neighbours import pairs_within
 from .vgr_fuzzy import fuzzy_priority, manoeuvring_potential
 from .vgr_morph import MorphResult, MorphSettings, morph_formation
-from .vgr_one_row import compute_row, wingman_one
 from .vgr_risk import alignment_side, avoidance_side, collision_risk, vertical_side
 from .vgr_route import (
     blend_dk,
@@ -220,6 +219,16 @@ class VGRParams(LawParams):
             raise ValueError(f"sin_parallel must be < 1, got {self.sin_parallel}")
         return self
 
+    @property
+    def neighbour_range(self) -> float:
+        """TTCA risk is evaluated for neighbours within ``risk_range``."""
+        return self.risk_range
+
+    @property
+    def conflict_range(self) -> float:
+        """Inside the protected zone a pair is in conflict now, whatever its tracks."""
+        return self.protect_radius
+
 
 @dataclass
 class Avoidance:
@@ -240,17 +249,13 @@ class Avoidance:
                    np.full(m, np.nan), np.zeros(m), np.full(m, np.nan))  # fmt: skip
 
 
-class VirtualGuidanceRoute(GuidanceLaw):
+class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
     """VGR formation keeping + TTCA/fuzzy-priority collision avoidance + morphing."""
 
     name = "vgr"
     title = "Virtual guidance route with TTCA risk, fuzzy priority and formation morphing"
     paper = "virtual-guidance-route.txt"
     Params = VGRParams
-
-    scalar_paths = True
-    """One row (an agent's own) in ``math`` scalars; tests turn it off to compare with the
-    vectorised code on the same row."""
 
     def __init__(self, params: VGRParams | dict | None = None) -> None:
         super().__init__(params)
@@ -390,9 +395,6 @@ class VirtualGuidanceRoute(GuidanceLaw):
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
         check_finite("vgr", state, np.asarray(state.pos, dtype=float), np.asarray(state.vel))
-        row = self._single_row(state, who)
-        if row is not None:
-            return compute_row(self, state, row)
         p = self.params
         idx = rows(state, who)
         pos = np.asarray(state.pos, dtype=float)
@@ -448,23 +450,9 @@ class VirtualGuidanceRoute(GuidanceLaw):
             "avoiding": av.avoiding,
             "priority_value": av.prio_value,
             "u_psi": u_total,
-            "slot": slots[idx],
             **self._morph_info(morph, idx),
         }
-        return GuidanceOutput(velocity=v_cmd, info=info)
-
-    def _single_row(self, state: FormationState, who: np.ndarray | None) -> int | None:
-        """The row when ``who`` asks for exactly one (the agent's case), else None."""
-        if not self.scalar_paths or who is None:
-            return None
-        if type(who) is np.ndarray and who.shape == (1,) and who.dtype.kind in "iu":
-            row = int(who[0])  # the usual np.array([row]): no rows() normalisation
-        else:
-            idx = rows(state, who)
-            if len(idx) != 1:
-                return None
-            row = int(idx[0])
-        return row if 0 <= row < state.n else None
+        return GuidanceOutput(velocity=v_cmd, slots=slots[idx], info=info)
 
     def _slots(self, state: FormationState, morph: MorphResult | None) -> np.ndarray:
         """Every row's desired position now (morphed if an obstacle is ahead); a real
@@ -501,18 +489,10 @@ class VirtualGuidanceRoute(GuidanceLaw):
         d_avoid, d_long = morph.d_avoid[idx], morph.d_long[idx]
         return {"morphed": (d_avoid != 0) | (d_long != 0), "d_avoid": d_avoid, "d_long": d_long}
 
-    # --- one row --------------------------------------------------------------------------
-
     # --- nominal commands -----------------------------------------------------------------
 
     def _wingmen(self, state, rw, w, slots, track, speed, omega, v_d, u_psi, gamma_d, dk_out):
         p = self.params
-        if len(rw) == 1 and p.blend == "linear" and self.scalar_paths:
-            row = int(rw[0])
-            v_d[w], u_psi[w], gamma_d[w], dk_out[w] = wingman_one(
-                self, state, row, slots[row].tolist(), float(speed[row]), float(track[row]), omega
-            )
-            return
         psi_l = float(state.ref_yaw)
         pos = np.asarray(state.pos, dtype=float)
         pxy = pos[rw, :2]
