@@ -78,11 +78,13 @@ class FlyOptions:
     faults: Any = None  # sitl_mock.faults.FaultConfig or {index: FaultConfig}
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     upload: bool = True
+    ready_timeout_s: float = 30.0  # health wait, then PX4 accepting the arm (each)
     duration_s: float | None = None
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
     streams: str = "lean"  # telemetry streams asked of PX4 (companion.vehicle.streams)
+    safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
 
 
 @dataclass
@@ -107,6 +109,8 @@ class FlyReport:
                 "landed": r.landed,
                 "max_altitude_m": round(r.max_altitude_m, 2),
                 "formation_changes": [[round(t, 2), shape] for t, shape in r.changes],
+                "filter_interventions": r.filter_interventions,
+                "filter_infeasible": r.filter_infeasible,
             }
             for r in self.results
         }
@@ -225,12 +229,14 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 rate_hz=o.rate_hz,
                 failsafe=o.failsafe,
                 upload=o.upload,
+                ready_timeout_s=o.ready_timeout_s,
                 log_dir=o.log_dir,
                 duration_s=o.duration_s,
                 law=o.law,
                 law_params=o.law_params,
                 streams=o.streams,
                 phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
+                safety_filter=o.safety_filter,
             )
             agents.append(
                 Agent(

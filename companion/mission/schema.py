@@ -114,11 +114,14 @@ class Waypoint(Strict):
     pos: Vec3 = Field(description="[north, east, up] m")
     speed: float | None = Field(None, gt=0, description="m/s from here on")
     hold: float = Field(0.0, ge=0, description="s to hold at the waypoint")
-    acceptance_radius: float = Field(2.0, gt=0, description="m")
+    acceptance_radius: float = Field(
+        2.0, gt=0, description="m (when not given, PX4 uses its NAV_ACC_RAD, 2 m by default)"
+    )
     loiter_radius: float | None = Field(
         None,
-        gt=0,
-        description="m: with hold > 0, circle here (MAV_CMD_NAV_LOITER_TIME) instead of hovering",
+        ge=0,
+        description="m: loiter here for `hold` s (MAV_CMD_NAV_LOITER_TIME) instead of a plain "
+        "waypoint; 0 = PX4's default radius (a multicopter hovers)",
     )
 
 
@@ -205,6 +208,54 @@ class Guidance(Strict):
     rate_hz: float = Field(20.0, gt=0, le=200, description="Hz, control rate")
 
 
+def _on_off_schema(schema: dict[str, Any]) -> None:
+    """JSON Schema of ``safety.filter``: the mapping, or the ``on``/``off`` shorthand."""
+    ref = {k: schema.pop(k) for k in ("$ref", "allOf") if k in schema}
+    schema["anyOf"] = [ref, {"type": "boolean"}, {"enum": ["on", "off", "true", "false"]}]
+
+
+class SafetyFilter(Strict):
+    """The separation filter under every law (companion/safety/filter.py, docs/safety-filter.md).
+
+    ``safety.filter: on`` / ``off`` (YAML booleans) is short for ``{enabled: true/false}``.
+    """
+
+    enabled: bool = Field(True, description="run the filter between the law and the limits")
+    keep_out: float | None = Field(
+        None,
+        gt=0,
+        description="m centre to centre kept from every neighbour (None: warning_radius)",
+    )
+    alpha: float = Field(1.0, gt=0, le=20, description="1/s: barrier decay rate")
+    accel_max: float = Field(3.0, gt=0, le=20, description="m/s^2 the vehicle brakes with")
+    lag_s: float = Field(
+        1.0, ge=0, le=5, description="s: velocity-loop lag plus link round trip (command to effect)"
+    )
+    neighbour_accel_max: float = Field(
+        5.0, gt=0, le=50, description="m/s^2 an unobserved neighbour may accelerate"
+    )
+    neighbour_speed_max: float = Field(
+        12.0, ge=0, le=100, description="m/s bound on an unobserved neighbour's speed"
+    )
+    dead_reckon_s: float = Field(
+        1.0, ge=0, le=10, description="s: a neighbour's last velocity is extrapolated this long"
+    )
+    uncertainty_max: float = Field(
+        5.0, ge=0, le=100, description="m: cap on a silent neighbour's growing uncertainty"
+    )
+    position_noise: float = Field(0.25, ge=0, le=20, description="m position uncertainty per state")
+    fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _on_off(cls, value: Any) -> Any:
+        if isinstance(value, bool):
+            return {"enabled": value}
+        if isinstance(value, str) and value.strip().lower() in ("on", "off", "true", "false"):
+            return {"enabled": value.strip().lower() in ("on", "true")}
+        return value
+
+
 class Safety(Strict):
     collision_radius: float = Field(1.0, gt=0, description="m: closer than this is a collision")
     warning_radius: float = Field(3.0, gt=0, description="m: closer is a warning-zone intrusion")
@@ -215,6 +266,11 @@ class Safety(Strict):
     neighbour_timeout: float = Field(1.0, gt=0, description="s before a neighbour is stale")
     neighbour_lost_action: Literal["widen", "hold"] = Field(
         "widen", description="when a neighbour goes stale: widen the gap or hold"
+    )
+    filter: SafetyFilter = Field(
+        default_factory=SafetyFilter,
+        description="separation filter: on, off or its parameters",
+        json_schema_extra=_on_off_schema,
     )
 
 
