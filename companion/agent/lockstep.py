@@ -7,11 +7,17 @@ a minute of flight runs in seconds. Used by the tests to prove the agent is cloc
 transport-agnostic, and usable for quick what-ifs.
 
     report = await fly_lockstep(mission)      # -> LockstepReport (results, positions, setpoints)
+
+Sorties: a ``LockstepFleet`` keeps the mock vehicles and their clock, so the same vehicles fly
+again (``fly_lockstep(mission, fleet=fleet)``) with new agents on new links, as after a
+landing or an agent restart on a real vehicle.
 """
 
 from __future__ import annotations
 
 import asyncio
+import heapq
+import random
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,15 +33,100 @@ from companion.safety.failsafe import FailsafeConfig
 from companion.vehicle.vehicle import Vehicle
 
 
+@dataclass
+class LinkFaults:
+    """Seeded faults on one vehicle's link, on the lockstep clock (both directions).
+
+    Each datagram is lost with ``loss``, else delayed by ``latency_s`` plus a uniform
+    ``[0, jitter_s]`` (released at the first lockstep step at or after its time; order kept
+    per release time), and with ``duplicate`` delivered a second time (its own delay). ``freeze`` silences the vehicle's telemetry over ``[start, end)``;
+    ``kill_at`` ends the agent there as a crash would: its link goes dead first, so nothing
+    it sends afterwards (not even a polite hold) reaches the vehicle.
+    """
+
+    loss: float = 0.0
+    latency_s: float = 0.0
+    jitter_s: float = 0.0
+    duplicate: float = 0.0
+    seed: int = 0
+    freeze: tuple[float, float] | None = None
+    kill_at: float | None = None
+    dropped: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.loss < 1.0:
+            raise ValueError(f"loss must be in [0, 1), got {self.loss}")
+        if not 0.0 <= self.duplicate <= 1.0:
+            raise ValueError(f"duplicate must be in [0, 1], got {self.duplicate}")
+        if self.latency_s < 0 or self.jitter_s < 0:
+            raise ValueError("latency_s and jitter_s must be >= 0")
+        self._rng = random.Random(self.seed)
+        self._count = 0
+
+    def delay(self, now: float) -> float | None:
+        """When a datagram sent now arrives, or None when it is lost."""
+        if self.loss > 0 and self._rng.random() < self.loss:
+            self.dropped += 1
+            return None
+        extra = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
+        return now + self.latency_s + extra
+
+    def arrivals(self, now: float) -> list[float]:
+        """When the copies of a datagram sent now arrive: none (lost), one, or two."""
+        first = self.delay(now)
+        if first is None:
+            return []
+        if self.duplicate > 0 and self._rng.random() < self.duplicate:
+            extra = self._rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
+            return [first, now + self.latency_s + extra]
+        return [first]
+
+    def frozen(self, now: float) -> bool:
+        return self.freeze is not None and self.freeze[0] <= now < self.freeze[1]
+
+    def killed(self, now: float) -> bool:
+        return self.kill_at is not None and now >= self.kill_at
+
+    def push(self, queue: list, at: float, data: bytes) -> None:
+        self._count += 1
+        heapq.heappush(queue, (at, self._count, data))
+
+
 class LockstepVehicle:
     """A mock PX4 vehicle on the far end of an in-memory link, stepped explicitly."""
 
-    def __init__(self, mock: Any, transport: MemoryTransport, clock: ManualClock) -> None:
+    def __init__(
+        self,
+        mock: Any,
+        transport: MemoryTransport,
+        clock: ManualClock,
+        faults: LinkFaults | None = None,
+    ) -> None:
         from sitl_mock.vehicle import ONBOARD_LINK
 
-        self.mock, self.transport, self.clock, self._link = mock, transport, clock, ONBOARD_LINK
-        transport.on_receive = self._receive
+        self.mock, self.clock, self._link = mock, clock, ONBOARD_LINK
+        self.attach(transport, faults)
+
+    def attach(self, transport: MemoryTransport, faults: LinkFaults | None = None) -> None:
+        """Put a new link end (with its faults) on this vehicle: the next sortie's agent."""
+        self.transport, self.faults = transport, faults
+        self._up: list[tuple[float, int, bytes]] = []  # agent -> vehicle, delayed
+        self._down: list[tuple[float, int, bytes]] = []  # vehicle -> agent, delayed
+        transport.on_receive = self._receive if faults is None else self._receive_faulty
         self.setpoints: list[tuple[float, float, float]] = []
+        self.mock.silent = False
+
+    def _receive_faulty(self, data: bytes, addr: Any) -> None:
+        f, now = self.faults, self.clock.now()
+        if f.killed(now):
+            return
+        for at in f.arrivals(now):
+            f.push(self._up, at, data)
+
+    def _release(self, queue: list, deliver) -> None:
+        now = self.clock.now()
+        while queue and queue[0][0] <= now:
+            deliver(heapq.heappop(queue)[2])
 
     def _receive(self, data: bytes, addr: Any) -> None:
         before = self.mock.offboard_sp
@@ -45,9 +136,20 @@ class LockstepVehicle:
             self.setpoints.append(tuple(sp.vel))
 
     def step(self) -> None:
-        self.mock.step(self.clock.now())
+        f = self.faults
+        if f is None:
+            self.mock.step(self.clock.now())
+            for d in self.mock.drain(self._link):
+                self.transport.send(d)
+            return
+        now = self.clock.now()
+        self._release(self._up, lambda d: self._receive(d, None))
+        self.mock.silent = f.frozen(now)
+        self.mock.step(now)
         for d in self.mock.drain(self._link):
-            self.transport.send(d)
+            for at in f.arrivals(now):
+                f.push(self._down, at, d)
+        self._release(self._down, self.transport.send)
 
 
 @dataclass
@@ -58,42 +160,117 @@ class LockstepReport:
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
 
 
+class LockstepFleet:
+    """The mission's mock vehicles and the ManualClock that steps them, kept across sorties."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        *,
+        params: dict[str, Any] | None = None,
+        seed: int = 0,
+        gps_noise_m: float = 0.0,  # every mock's GPS noise, m
+    ) -> None:
+        from sitl_mock.vehicle import MockVehicle, VehicleConfig
+
+        self.clock = ManualClock(0.0)
+        self.ids = sorted(mission.ids)
+        origin = mission.origin.geo()
+        starts = mission.start_ned()
+        self.sims: dict[int, LockstepVehicle] = {}
+        for vid in self.ids:
+            n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
+            cfg = VehicleConfig(
+                sysid=vid,
+                frame_origin=origin,
+                start_ned=(n, e, min(d, 0.0)),
+                params=dict(params or {}),
+                seed=seed * 1000 + vid,
+            )
+            mock = MockVehicle(cfg, 0.0)
+            mock.gps_noise_std = gps_noise_m
+            _, theirs = MemoryTransport.pair(f"lockstep{vid}")
+            self.sims[vid] = LockstepVehicle(mock, theirs, self.clock)
+
+    def mock(self, vid: int) -> Any:
+        return self.sims[vid].mock
+
+    async def run_for(self, seconds: float, dt: float = 0.02) -> None:
+        """Step the vehicles with no agent connected (they land, disarm, sit)."""
+        end = self.clock.now() + seconds
+        while self.clock.now() < end:
+            for s in self.sims.values():
+                s.step()
+            await self.clock.advance(dt)
+
+
+STOP_GRACE_S = 10.0  # lockstep s a cancelled agent gets to stop its vehicle (command + ACK)
+
+
+async def _wind_down(tasks: list, sims: list[LockstepVehicle], clock: ManualClock, dt: float):
+    """Keep the lockstep turning while cancelled agents stop politely: an agent's hold command
+    waits for its ACK on this clock, which would otherwise never move again (a deadlock when
+    ``max_time_s`` ends a flight with agents still running). Past the grace, cancel again."""
+    end = clock.now() + STOP_GRACE_S
+    while not all(t.done() for t in tasks) and clock.now() < end:
+        for s in sims:
+            s.step()
+        for _ in range(4):
+            await asyncio.sleep(0)
+        await clock.advance(dt)
+    for t in tasks:
+        if not t.done():
+            t.cancel()
+
+
 async def fly_lockstep(
     mission: Mission,
     *,
     dt: float = 0.02,
     max_time_s: float = 300.0,
     failsafe: FailsafeConfig | None = None,
+    link_faults: dict[int, LinkFaults] | None = None,  # vehicle id -> faults on its link
+    gps_noise_m: float = 0.0,  # every mock's GPS noise, m
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    fleet: LockstepFleet | None = None,
+    ready_timeout_s: float = 30.0,
+    safety_filter: bool | None = None,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
-    from sitl_mock.vehicle import MockVehicle, VehicleConfig
-
-    clock = ManualClock(0.0)
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
+    ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
+    counts from now). ``link_faults`` are this sortie's; kill times are on the fleet clock.
+    ``safety_filter`` False turns the separation filter off (None: the mission's setting)."""
+    if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
+        raise ValueError(
+            "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
+        )
+    if fleet is not None and set(fleet.ids) != set(mission.ids):
+        raise ValueError(f"fly_lockstep: fleet has vehicles {fleet.ids}, mission {mission.ids}")
+    fleet = fleet or LockstepFleet(mission, params=params, seed=seed, gps_noise_m=gps_noise_m)
+    clock = fleet.clock
+    t_end = clock.now() + max_time_s
     ids = sorted(mission.ids)
-    origin = mission.origin.geo()
     swarms = LocalSwarm.group(ids, clock)
     sims: list[LockstepVehicle] = []
     links: list[MavLink] = []
     agents: list[Agent] = []
-    starts = mission.start_ned()
     for vid in ids:
-        n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
-        cfg = VehicleConfig(
-            sysid=vid,
-            frame_origin=origin,
-            start_ned=(n, e, min(d, 0.0)),
-            params=dict(params or {}),
-            seed=seed * 1000 + vid,
-        )
         ours, theirs = MemoryTransport.pair(f"lockstep{vid}")
-        sims.append(LockstepVehicle(MockVehicle(cfg, clock.now()), theirs, clock))
+        sim = fleet.sims[vid]
+        sim.attach(theirs, (link_faults or {}).get(vid))
+        sims.append(sim)
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
         links.append(link)
-        acfg = AgentConfig(vehicle_id=vid, upload=upload, failsafe=failsafe or FailsafeConfig())
+        acfg = AgentConfig(
+            vehicle_id=vid,
+            upload=upload,
+            failsafe=failsafe or FailsafeConfig(),
+            ready_timeout_s=ready_timeout_s,
+            safety_filter=safety_filter,
+        )
         agents.append(
             Agent(
                 mission,
@@ -119,10 +296,23 @@ async def fly_lockstep(
     for a in agents:
         a.start_gate = gate_for(a.vid)
     tasks = [asyncio.ensure_future(a.run()) for a in agents]
+    kills = (
+        {
+            k: f.kill_at
+            for k, f in enumerate(link_faults.get(a.vid) for a in agents)
+            if f and f.kill_at
+        }
+        if link_faults
+        else {}
+    )
     times: list[float] = []
     pos: list[np.ndarray] = []
     try:
-        while not all(t.done() for t in tasks) and clock.now() < max_time_s:
+        while not all(t.done() for t in tasks) and clock.now() < t_end:
+            for k, at in list(kills.items()):
+                if clock.now() >= at:
+                    tasks[k].cancel()
+                    del kills[k]
             for s in sims:
                 s.step()
             for _ in range(4):  # deliver (call_soon) and let the agents react
@@ -134,6 +324,7 @@ async def fly_lockstep(
         for t in tasks:
             if not t.done():
                 t.cancel()
+        await _wind_down(tasks, sims, clock, dt)
         results = await asyncio.gather(*tasks, return_exceptions=True)
         for a in agents:
             a.vehicle.close()

@@ -18,7 +18,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, SetpointStreamer
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§9")]
 
 ACC = M.MAV_RESULT_ACCEPTED
 HOLD, TAKEOFF, RTL, OFFBOARD = 50593792, 33816576, 84148224, 393216
@@ -195,7 +195,9 @@ def test_long_statustext_chunks_share_id_and_end_in_tab(port_block):
         t0 = time.monotonic()
         assert [a.result for a in p.arm()] == [M.MAV_RESULT_TEMPORARILY_REJECTED]
         time.sleep(0.2)
-        chunks = [m for _, m in p.messages("STATUSTEXT", t0)]
+        texts = [m for _, m in p.messages("STATUSTEXT", t0)]
+        # the check's own text first, then PX4's "Arming denied: Resolve ..." (its own id)
+        chunks = [m for m in texts if m.id == texts[0].id]
         assert len(chunks) >= 2
         assert len({m.id for m in chunks}) == 1 and chunks[0].id != 0
         assert [m.chunk_seq for m in chunks] == list(range(len(chunks)))

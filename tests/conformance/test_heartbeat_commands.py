@@ -16,7 +16,7 @@ from sitl_mock.testing import fleet_in_thread
 
 from .probe import NAN, Probe, float_bits, int_of
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§2, §3")]
 
 ACC, TMP, DEN, UNS = (
     M.MAV_RESULT_ACCEPTED,
@@ -130,7 +130,8 @@ def test_disarmed_offboard_accepted_then_arming_refused_until_mode_change(vehicl
     assert [a.result for a in p.arm()] == [TMP]
     time.sleep(1.2)
     hb = _next_heartbeat(p)
-    assert hb.custom_mode == MODES["OFFBOARD"][2] and hb.system_status == M.MAV_STATE_STANDBY
+    # section 10.1: in OFFBOARD without setpoints PX4's checks refuse arming: status UNINIT
+    assert hb.custom_mode == MODES["OFFBOARD"][2] and hb.system_status == M.MAV_STATE_UNINIT
     assert not any("Failsafe" in t for _, t in p.texts())
     assert [a.result for a in p.set_mode(4, 3)] == [ACC, ACC]
     assert [a.result for a in p.arm()] == [ACC]

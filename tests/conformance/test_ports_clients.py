@@ -31,7 +31,7 @@ from tests.e2e.conftest import assert_clean_output
 
 from .probe import Probe
 
-pytestmark = pytest.mark.timeout(60)
+pytestmark = [pytest.mark.timeout(60), pytest.mark.px4("§7, §8")]
 
 
 def test_vehicle_eleven_and_up_keep_their_own_ports(port_block):
