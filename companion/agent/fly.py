@@ -82,6 +82,8 @@ class FlyOptions:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
+    swarm_extra_peers: list[tuple[str, int]] = field(default_factory=list)  # e.g. companion watch
+    on_agents: Any = None  # called with the agents once built (companion watch's probe)
 
 
 @dataclass
@@ -208,6 +210,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 swarm: Any = local[vid]
             else:
                 peers = [("127.0.0.1", o.swarm_base + j) for j in range(len(ids)) if j != k]
+                peers += o.swarm_extra_peers
                 swarm = await SwarmBus(
                     vid,
                     mission.origin.geo(),
@@ -239,6 +242,8 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                     start_gate=gate.waiter(vid),
                 )
             )
+        if o.on_agents is not None:
+            o.on_agents(agents)
         rec = Recorder(agents, o.record_hz)
         rec_task = asyncio.get_running_loop().create_task(rec.run())
 

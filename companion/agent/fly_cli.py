@@ -39,6 +39,20 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="mock fleet parameter override (repeatable)",
     )
+    p.add_argument(
+        "--gcs-peer-port",
+        type=int,
+        default=None,
+        help="mock GCS links send here (default 14550; with --watch 14551, watch's port)",
+    )
+    p.add_argument(
+        "--watch",
+        action="store_true",
+        help="serve the live view (companion watch) beside the flight; stays up after it",
+    )
+    p.add_argument(
+        "--http", default="127.0.0.1:8080", metavar="HOST:PORT", help="--watch page address"
+    )
     p.add_argument("-v", "--verbose", action="store_true")
     add_failsafe_args(p)
     return p  # fmt: skip
@@ -75,7 +89,7 @@ def _params(items: list[str]) -> dict[str, float]:
 
 
 async def _fly(a: argparse.Namespace) -> int:
-    from companion.agent.fly import FlyOptions, fly
+    from companion.agent.fly import FlyOptions
     from companion.mission.loader import load_mission
 
     mission = load_mission(a.mission)
@@ -84,6 +98,26 @@ async def _fly(a: argparse.Namespace) -> int:
         gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
     )  # fmt: skip
+    if a.gcs_peer_port is not None:
+        o.gcs_peer_port = a.gcs_peer_port
+    if a.watch:
+        from companion.watch.embed import DEFAULT_WATCH_GCS_PORT, probe, start_beside_fly
+
+        o.gcs_peer_port = a.gcs_peer_port or DEFAULT_WATCH_GCS_PORT
+        watch, server, peer = await start_beside_fly(mission, a.http, o.gcs_peer_port)
+        o.swarm_extra_peers.append(peer)
+        o.on_agents = lambda agents: setattr(watch, "probe", probe(agents))
+        try:
+            return await _fly_and_report(a, mission, o, linger=True)
+        finally:
+            await server.close()
+            await watch.close()
+    return await _fly_and_report(a, mission, o, linger=False)
+
+
+async def _fly_and_report(a: argparse.Namespace, mission: Any, o: Any, *, linger: bool) -> int:
+    from companion.agent.fly import fly
+
     task = asyncio.ensure_future(fly(mission, o))
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -101,6 +135,16 @@ async def _fly(a: argparse.Namespace) -> int:
     if a.json:
         a.json.write_text(json.dumps(s, indent=2, default=float))
     ok = all(r.outcome == "completed" for r in report.results) and not s.get("collisions")
+    if linger:  # the page stays up for a look at the flight; Ctrl-C ends it
+        print("companion fly: flight over; the watch page stays up until Ctrl-C", flush=True)
+        stop = asyncio.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        try:
+            await stop.wait()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
     return 0 if ok else 1
 
 
