@@ -126,6 +126,7 @@ class Watch:
         if self.player is not None:
             self._replay_step(dt)
         now = self.now()
+        self.model.settle()
         if self.desk is not None:
             self.desk.tick(now)
         if self.probe is not None:

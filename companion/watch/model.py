@@ -67,6 +67,7 @@ class VehicleView:
     t_agent: float = -math.inf
     t_offboard: float = math.nan  # when OFFBOARD was first seen (formation start estimate)
     lost: bool = False
+    geo: tuple[int, int, float] | None = None  # last fix not yet in ``pos`` (lat e7, lon e7, alt m)
     trail: deque[tuple[float, float, float]] = field(
         default_factory=lambda: deque(maxlen=TRAIL_POINTS)
     )
@@ -82,31 +83,34 @@ class VehicleView:
         return ""
 
     def json(self, now: float) -> dict[str, Any]:
-        def r(x: float, nd: int = 2) -> float | None:
-            return round(float(x), nd) if math.isfinite(x) else None
-
-        phase = None
-        if self.phase is not None:
-            phase = (
-                Phase(self.phase).name
-                if self.phase in Phase._value2member_map_
-                else str(self.phase)
-            )
+        """One table row and marker; runs 10x a second per vehicle, so kept lean."""
+        p, v = self.pos.tolist(), self.vel.tolist()
+        nb = self.neighbour_ages
         return {
             "id": self.sysid,
-            "n": r(self.pos[0]), "e": r(self.pos[1]), "alt": r(-self.pos[2]),
-            "vn": r(self.vel[0]), "ve": r(self.vel[1]), "vd": r(self.vel[2]),
-            "yaw": r(self.yaw, 3),
+            "n": _r(p[0]), "e": _r(p[1]), "alt": _r(-p[2]),
+            "vn": _r(v[0]), "ve": _r(v[1]), "vd": _r(v[2]),
+            "yaw": _r(self.yaw, 3),
             "mode": self.mode, "armed": self.armed, "status": self.system_status,
-            "failsafe": self.failsafe, "phase": phase,
-            "leader": self.role == 1 if self.role is not None else None,
+            "failsafe": self.failsafe,
+            "phase": None if self.phase is None else _PHASES.get(self.phase, str(self.phase)),
+            "leader": None if self.role is None else self.role == 1,
             "battery": self.battery, "voltage": self.voltage,
-            "link_age": r(now - self.t_autopilot, 1),
-            "agent_age": r(now - self.t_agent, 1),
-            "neighbour_ages": {str(k): r(v, 1) for k, v in sorted(self.neighbour_ages.items())},
-            "slot": None if self.slot is None else [r(self.slot[0]), r(self.slot[1]), r(-self.slot[2])],
+            "link_age": _r(now - self.t_autopilot, 1),
+            "agent_age": _r(now - self.t_agent, 1),
+            "neighbour_ages": {str(k): _r(a, 1) for k, a in sorted(nb.items())} if nb else {},
+            "slot": None if self.slot is None else [_r(self.slot[0]), _r(self.slot[1]), _r(-self.slot[2])],
             "mission": None if self.mission_seq is None else [self.mission_seq, self.mission_total],
         }  # fmt: skip
+
+
+_PHASES = {p.value: p.name for p in Phase}
+_INF = math.inf
+
+
+def _r(x: float, nd: int = 2) -> float | None:
+    """Rounded for the page; None for NaN/inf (JSON has neither)."""
+    return round(x, nd) if -_INF < x < _INF else None
 
 
 def _text(x: Any) -> str:
@@ -140,6 +144,11 @@ class FleetModel:
             (AGENT, mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT): self._agent_named,
             (AGENT, mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT): self._agent_named,
         }
+
+    @property
+    def wanted(self) -> set[int]:
+        """Message ids some handler reads (the rest can be dropped undecoded)."""
+        return {msgid for _, msgid in self._handlers}
 
     # --- events ------------------------------------------------------------------------
     def event(self, t: float, sysid: int, kind: str, text: str, level: str = "info") -> Event:
@@ -192,22 +201,28 @@ class FleetModel:
             self.event(now, v.sysid, "failsafe", v.failsafe or "failsafe cleared",
                        "error" if v.failsafe else "info")  # fmt: skip
 
-    def _to_ned(self, m: Any) -> np.ndarray:
+    def _position(self, v: VehicleView, m: Any, now: float) -> None:
         if self.origin is None:  # no mission: the first fix's ground point is the origin
             self.origin = GeoOrigin(m.lat * 1e-7, m.lon * 1e-7, (m.alt - m.relative_alt) * 1e-3)
-        return self.origin.from_int7(m.lat, m.lon, m.alt * 1e-3)
-
-    def _set_pos(self, v: VehicleView, p: np.ndarray, vel: np.ndarray, now: float) -> None:
-        v.pos, v.vel = p, vel
-        last = v.trail[-1] if v.trail else None
-        if last is None or math.hypot(p[0] - last[0], p[1] - last[1]) >= TRAIL_STEP_M:
-            v.trail.append((round(float(p[0]), 2), round(float(p[1]), 2), round(float(-p[2]), 2)))
-
-    def _position(self, v: VehicleView, m: Any, now: float) -> None:
-        vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
-        self._set_pos(v, self._to_ned(m), vel, now)
+        v.geo = (m.lat, m.lon, m.alt * 1e-3)  # projected in ``settle``, all vehicles at once
+        v.vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
         if not math.isfinite(v.yaw) and m.hdg != 65535:
             v.yaw = math.radians(m.hdg / 100.0)
+
+    def settle(self) -> None:
+        """Project the fixes that came in since the last call (one numpy call per tick, not
+        one per message) and extend the trails."""
+        fresh = [v for v in self.vehicles.values() if v.geo is not None]
+        if not fresh or self.origin is None:
+            return
+        g = np.array([v.geo for v in fresh], dtype=float)
+        ned = self.origin.to_ned(g[:, 0] * 1e-7, g[:, 1] * 1e-7, g[:, 2])
+        for v, p in zip(fresh, ned, strict=True):
+            v.geo = None
+            v.pos = p
+            last = v.trail[-1] if v.trail else None
+            if last is None or math.hypot(p[0] - last[0], p[1] - last[1]) >= TRAIL_STEP_M:
+                v.trail.append((round(float(p[0]), 2), round(float(p[1]), 2), round(float(-p[2]), 2)))
 
     def _agent_position(self, v: VehicleView, m: Any, now: float) -> None:
         if now - v.t_autopilot > 1.0:  # no GCS link for this vehicle: the bus is all there is
@@ -271,6 +286,7 @@ class FleetModel:
 
     # --- output ------------------------------------------------------------------------
     def positions(self) -> tuple[list[int], np.ndarray]:
+        self.settle()
         ids = sorted(self.vehicles)
         if not ids:
             return [], np.zeros((0, 3))

@@ -20,6 +20,63 @@ from companion.link.url import parse_url
 from companion.watch.model import FleetModel
 
 WATCH_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER
+# at most this often per vehicle (s): the view needs 10 Hz, PX4 SITL's GCS link sends 50 Hz
+THROTTLE_S = {
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.04,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: 0.1,
+}
+
+
+class FrameFilter:
+    """Drops, before pymavlink decodes them, frames the view does not use or needs less often.
+
+    Decoding is most of watch's CPU with many vehicles (PX4 SITL streams ~150 messages/s per
+    vehicle on the GCS link); a MAVLink header names the message in its first 10 bytes.
+    Anything that does not parse as whole frames is passed on untouched (the link counts it).
+    """
+
+    def __init__(self, wanted: set[int], forward, clock: Clock) -> None:
+        self.wanted, self.forward, self.clock = wanted, forward, clock
+        self.last: dict[tuple[int, int, int], float] = {}
+        self.dropped = 0
+
+    def __call__(self, data: bytes, addr: Any) -> None:
+        keep: list[bytes] = []
+        i, n = 0, len(data)
+        now = self.clock.now()
+        while i < n:
+            magic = data[i]
+            if magic == 0xFD and i + 10 <= n:
+                size = 12 + data[i + 1] + (13 if data[i + 2] & 1 else 0)
+                src, comp = data[i + 5], data[i + 6]
+                msgid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+            elif magic == 0xFE and i + 6 <= n:
+                size, src, comp, msgid = 8 + data[i + 1], data[i + 3], data[i + 4], data[i + 5]
+            else:
+                keep.append(data[i:])
+                break
+            if i + size > n:
+                keep.append(data[i:])
+                break
+            if self._keep(msgid, src, comp, now):
+                keep.append(data[i : i + size])
+            else:
+                self.dropped += 1
+            i += size
+        if keep:
+            self.forward(b"".join(keep) if len(keep) > 1 else keep[0], addr)
+
+    def _keep(self, msgid: int, src: int, comp: int, now: float) -> bool:
+        if msgid not in self.wanted:
+            return False
+        gap = THROTTLE_S.get(msgid)
+        if gap is None:
+            return True
+        key = (src, comp, msgid)
+        if now - self.last.get(key, -1e9) < gap:
+            return False
+        self.last[key] = now
+        return True
 
 
 class SigningUnavailable(ValueError):
@@ -40,6 +97,8 @@ class GcsSource:
             self.url, sysid=self.sysid, compid=WATCH_COMPID, clock=self.clock,
             heartbeat_hz=1.0 if self.heartbeat else 0.0, mav_type=mavlink.MAV_TYPE_GCS,
         )  # fmt: skip
+        t = self.link.transport
+        t.on_receive = FrameFilter(self.model.wanted, t.on_receive, self.clock)
         self.link.add_handler(self._on)
         await self.link.start()
         return self

@@ -37,8 +37,9 @@ async def test_per_vehicle_land_asks_first_then_commands_that_vehicle_only() -> 
         )
         await wait_for(page, "window.__watch.state.vehicles[1].mode === 'LAND'")
         assert [v.mode.name for v in fleet.vehicles] == ["HOLD", "LAND", "HOLD"]
-        row = await page.inner_text("#vehicles tr[data-id='2']")
-        assert "LAND" in row and "Land ACCEPTED" in row
+        await wait_for(page, "document.querySelector(\"#vehicles tr[data-id='2']\").innerText"
+                             ".includes('Land ACCEPTED')")  # fmt: skip
+        assert "LAND" in await page.inner_text("#vehicles tr[data-id='2']")
     assert errors == []
 
 

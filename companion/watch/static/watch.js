@@ -4,7 +4,7 @@
 
 const W = (window.__watch = {
   mission: null, state: null, trails: {}, authorized: false, mode: "live",
-  stats: { frames: 0, times: [], arrivals: [] },
+  stats: { frames: 0, times: [], arrivals: [], parse: [], intervals: [] },
   view: null,
 });
 const $ = (id) => document.getElementById(id);
@@ -30,12 +30,36 @@ function connect() {
     if (msg.type === "state") {
       const s = W.stats;
       s.frames += 1;
-      s.times.push(performance.now() - t0);
       s.arrivals.push(t0);
-      if (s.times.length > 2000) { s.times.splice(0, 1000); s.arrivals.splice(0, 1000); }
+      s.parse.push(performance.now() - t0);
+      trim(s);
     }
   };
 }
+
+function trim(s) {
+  for (const k of ["times", "arrivals", "parse", "intervals"]) if (s[k].length > 4000) s[k].splice(0, 2000);
+}
+
+// Frames are drawn in requestAnimationFrame (at most one per display frame, never queued);
+// the table and readouts, which cost layout, refresh at most every TABLE_MS.
+const TABLE_MS = 250;
+let dirty = false, lastTable = 0, drawnAt = null;
+function frame(ts) {
+  const s = W.stats;
+  // a drawn frame lasts until the next animation frame starts: script + layout + paint
+  if (drawnAt !== null) { s.intervals.push(ts - drawnAt); drawnAt = null; }
+  if (dirty) {
+    const t0 = performance.now();
+    dirty = false;
+    draw();
+    if (t0 - lastTable >= TABLE_MS) { lastTable = t0; updatePanel(W.state); }
+    s.times.push(performance.now() - t0 + (s.parse[s.parse.length - 1] || 0));
+    drawnAt = ts;
+  }
+  requestAnimationFrame(frame);
+}
+requestAnimationFrame(frame);
 
 function send(obj) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(obj)); }
 
@@ -58,7 +82,7 @@ const handlers = {
     $("replay-bar").hidden = m.mode !== "replay";
     for (const b of document.querySelectorAll("header button")) b.hidden = m.mode === "replay";
   },
-  state(m) { applyState(m); draw(); },
+  state(m) { applyState(m); dirty = true; },
   accepted(m) { notice(`${m.action} sent to vehicle(s) ${m.targets.join(", ")}; ACKs in the table and log`); },
   refused(m) { notice(m.reason, true); },
   error(m) { notice(`server: ${m.error}`, true); },
@@ -81,19 +105,27 @@ function applyState(m) {
     if (!last || Math.hypot(v.n - last[0], v.e - last[1]) >= 0.5) tr.push([v.n, v.e, v.alt]);
     if (tr.length > 400) tr.splice(0, tr.length - 400);
   }
+  addEvents(m.events);
   $("sep-now").textContent = fmt(m.sep.now, 2);
   $("sep-min").textContent = fmt(m.sep.min, 2);
+  if (m.replay) updateReplay(m.replay);
+}
+
+function updatePanel(m) {
+  if (!m) return;
   $("sep-min-pair").textContent = m.sep.min_pair ? `(${m.sep.min_pair.join("–")} at ${fmt(m.sep.min_t)} s)` : "";
   const p = m.progress;
   $("progress").textContent = p ? `${p.reached}/${p.waypoints} waypoints` + (p.fraction === null ? "" : ` · ${Math.round(p.fraction * 100)} %`) : "–";
   $("clock").textContent = fmt(m.t, 1);
   const a = W.stats.arrivals;
   if (a.length > 10) $("rate").textContent = fmt(10000 / (a[a.length - 1] - a[a.length - 11]), 1);
-  $("warnings").innerHTML = "";
-  for (const w of m.warnings || []) { const d = document.createElement("div"); d.textContent = w; $("warnings").appendChild(d); }
-  addEvents(m.events);
+  const warn = (m.warnings || []).join("\n");
+  if (warn !== W.lastWarn) {
+    W.lastWarn = warn;
+    $("warnings").innerHTML = "";
+    for (const w of m.warnings || []) { const d = document.createElement("div"); d.textContent = w; $("warnings").appendChild(d); }
+  }
   updateTable(m.vehicles);
-  if (m.replay) updateReplay(m.replay);
 }
 
 function addEvents(evs) {
