@@ -91,9 +91,13 @@ class Pilot(threading.Thread):
                 self._send(i, M.MAVLink_set_position_target_local_ned_message(
                     0, i + 1, 1, 1, VEL_MASK, 0, 0, 0, vn, ve, vz, 0, 0, 0, 0, 0))  # fmt: skip
                 if k == 10:  # after a second of setpoints: arm, then OFFBOARD
-                    self._send(i, M.MAVLink_command_long_message(i + 1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+                    self._send(
+                        i, M.MAVLink_command_long_message(i + 1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                    )
                 if k in (12, 20):
-                    self._send(i, M.MAVLink_command_long_message(i + 1, 1, 176, 0, 129, 6, 0, 0, 0, 0, 0))
+                    self._send(
+                        i, M.MAVLink_command_long_message(i + 1, 1, 176, 0, 129, 6, 0, 0, 0, 0, 0)
+                    )
                 try:
                     while self.socks[i].recv(4096):
                         pass
@@ -130,7 +134,9 @@ async def _drive_page(url: str, warmup: float, window: float, n: int, watch_pid:
         moving = await page.evaluate(
             "window.__watch.state.vehicles.filter(v => Math.hypot(v.vn, v.ve) > 1).length"
         )
-        trail = await page.evaluate("Object.values(window.__watch.trails).reduce((a, t) => a + t.length, 0)")
+        trail = await page.evaluate(
+            "Object.values(window.__watch.trails).reduce((a, t) => a + t.length, 0)"
+        )
     times, frames = np.array(stats["times"]), np.array(stats["intervals"])
     arr = np.array(stats["arrivals"])
     rate = (len(arr) - 1) / ((arr[-1] - arr[0]) / 1000) if len(arr) > 1 else 0.0
@@ -182,8 +188,12 @@ def run_once(n: int, gcs_rates: str, warmup: float, window: float) -> dict:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="bench_watch", description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", type=int, default=100)
-    ap.add_argument("--gcs-rates", nargs="*", default=["sitl", "normal"], choices=("sitl", "normal"))
-    ap.add_argument("--warmup", type=float, default=8.0, help="s: climb, start circling, fill trails")
+    ap.add_argument(
+        "--gcs-rates", nargs="*", default=["sitl", "normal"], choices=("sitl", "normal")
+    )
+    ap.add_argument(
+        "--warmup", type=float, default=8.0, help="s: climb, start circling, fill trails"
+    )
     ap.add_argument("--window", type=float, default=10.0)
     a = ap.parse_args(argv)
     print(f"watch page, {a.vehicles} mock vehicles flying circles, headless chromium "
@@ -192,7 +202,11 @@ def main(argv: list[str] | None = None) -> None:
           f"{'script p95':>10} {'rate Hz':>8} {'watch CPU':>10} {'moving':>7} {'trail pts':>9}  verdict")  # fmt: skip
     for rates in a.gcs_rates:
         r = run_once(a.vehicles, rates, a.warmup, a.window)
-        ok = r["p95"] < P95_TARGET_MS and r["rate"] >= RATE_TARGET_HZ and r["moving"] >= a.vehicles * 0.9
+        ok = (
+            r["p95"] < P95_TARGET_MS
+            and r["rate"] >= RATE_TARGET_HZ
+            and r["moving"] >= a.vehicles * 0.9
+        )
         print(f"{rates:>10} {r['frames']:>7} {r['p50']:>7.2f} {r['p95']:>7.2f} {r['max']:>7.2f} "
               f"{r['script_p95']:>10.2f} {r['rate']:>8.2f} {r['cpu']:>9.0f}% {r['moving']:>7} {r['trail_points']:>9}  "
               f"{'PASS' if ok else 'FAIL'}", flush=True)  # fmt: skip

@@ -17,7 +17,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("companion.agent.run_cli", "run one agent for one vehicle"),
     "fly": ("companion.agent.fly_cli", "fly a whole mission: one agent per vehicle, one process"),
     "deploy": ("companion.deploy.cli", "render/check companion-computer deployment bundles"),
-    "watch": ("companion.watch.cli", "live view of the formation in a browser; fleet Hold/Land/RTL"),
+    "watch": (
+        "companion.watch.cli",
+        "live view of the formation in a browser; fleet Hold/Land/RTL",
+    ),
 }
 
 

@@ -67,7 +67,7 @@ class VehicleView:
     t_agent: float = -math.inf
     t_offboard: float = math.nan  # when OFFBOARD was first seen (formation start estimate)
     lost: bool = False
-    geo: tuple[int, int, float] | None = None  # last fix not yet in ``pos`` (lat e7, lon e7, alt m)
+    fixes: list[tuple[int, int, float]] = field(default_factory=list)  # not yet in ``pos``
     trail: deque[tuple[float, float, float]] = field(
         default_factory=lambda: deque(maxlen=TRAIL_POINTS)
     )
@@ -204,25 +204,29 @@ class FleetModel:
     def _position(self, v: VehicleView, m: Any, now: float) -> None:
         if self.origin is None:  # no mission: the first fix's ground point is the origin
             self.origin = GeoOrigin(m.lat * 1e-7, m.lon * 1e-7, (m.alt - m.relative_alt) * 1e-3)
-        v.geo = (m.lat, m.lon, m.alt * 1e-3)  # projected in ``settle``, all vehicles at once
+        v.fixes.append((m.lat, m.lon, m.alt * 1e-3))  # projected in ``settle``, all at once
         v.vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
         if not math.isfinite(v.yaw) and m.hdg != 65535:
             v.yaw = math.radians(m.hdg / 100.0)
 
     def settle(self) -> None:
         """Project the fixes that came in since the last call (one numpy call per tick, not
-        one per message) and extend the trails."""
-        fresh = [v for v in self.vehicles.values() if v.geo is not None]
+        one per message) and extend the trails with every one of them, in order: a replay
+        folds thousands of fixes between two ticks and its trail must hold them all."""
+        fresh = [v for v in self.vehicles.values() if v.fixes]
         if not fresh or self.origin is None:
             return
-        g = np.array([v.geo for v in fresh], dtype=float)
+        g = np.array([f for v in fresh for f in v.fixes], dtype=float)
         ned = self.origin.to_ned(g[:, 0] * 1e-7, g[:, 1] * 1e-7, g[:, 2])
-        for v, p in zip(fresh, ned, strict=True):
-            v.geo = None
-            v.pos = p
-            last = v.trail[-1] if v.trail else None
-            if last is None or math.hypot(p[0] - last[0], p[1] - last[1]) >= TRAIL_STEP_M:
-                v.trail.append((round(float(p[0]), 2), round(float(p[1]), 2), round(float(-p[2]), 2)))
+        k = 0
+        for v in fresh:
+            pts, k = ned[k : k + len(v.fixes)], k + len(v.fixes)
+            v.fixes.clear()
+            v.pos = pts[-1]
+            for n, e, d in pts.tolist():
+                last = v.trail[-1] if v.trail else None
+                if last is None or math.hypot(n - last[0], e - last[1]) >= TRAIL_STEP_M:
+                    v.trail.append((round(n, 2), round(e, 2), round(-d, 2)))
 
     def _agent_position(self, v: VehicleView, m: Any, now: float) -> None:
         if now - v.t_autopilot > 1.0:  # no GCS link for this vehicle: the bus is all there is
