@@ -14,8 +14,9 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# `make demo WATCH=1` also serves the live view (companion watch) and prints its URL
 demo: $(STAMP)
-	$(BIN)/python -m companion.demo
+	$(BIN)/python -m companion.demo $(if $(WATCH),--watch)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

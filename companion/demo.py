@@ -1,7 +1,8 @@
 """``make demo``: the mock fleet (3 vehicles) plus ``companion fly`` on missions/demo.yaml.
 
 Prints the flight summary with the minimum separation; the .tlog and per-tick CSV of every
-vehicle land in ``logs/demo/``.
+vehicle land in ``logs/demo/``. It also says how to watch the flight in a browser
+(``make demo WATCH=1``: ``companion fly --watch``, which prints the page's URL with its token).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import sys
 from pathlib import Path
 
 DEMO = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+WATCH_HINT = "companion fly missions/demo.yaml --watch, then open the URL it prints"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -18,6 +20,10 @@ def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     mission = str(DEMO)
     print(f"demo: starting a 3-vehicle mock fleet and one agent per vehicle on {DEMO.name} ...")
+    if "--watch" in args:
+        print("demo: the live view's URL (with its action token) follows as 'watch: open ...'")
+    else:
+        print(f"demo: to watch it live in a browser: make demo WATCH=1 (or {WATCH_HINT})")
     return fly_main([mission, "--log-dir", "logs/demo", *args])
 
 

@@ -8,6 +8,10 @@ fleet:
   ground_station:                     # optional: QGroundControl on the same network
     address: 10.42.0.100
     port: 14550
+  watch:                              # optional: `companion watch` on the same laptop
+    address: 10.42.0.100
+    gcs_port: 14551                   # mavlink-router's second GCS endpoint: watch --gcs udpin://0.0.0.0:14551
+    swarm_port: 14601                 # a ground peer of the swarm bus: watch --swarm udpin://0.0.0.0:14601
   log_dir: /var/log/companion
   user: companion
   install_dir: /opt/companion

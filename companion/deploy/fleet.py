@@ -63,6 +63,15 @@ class GroundStation(_Strict):
     port: int = Field(14550, ge=1, le=65535)
 
 
+class WatchStation(_Strict):
+    """A ground laptop running ``companion watch``: its own GCS port beside QGroundControl's,
+    and a swarm-bus peer address the agents add to their peers."""
+
+    address: str = Field(description="the laptop's IP address on the swarm/ground network")
+    gcs_port: int = Field(14551, ge=1, le=65535, description="companion watch --gcs port")
+    swarm_port: int = Field(14601, ge=1, le=65535, description="companion watch --swarm port")
+
+
 class Failsafes(_Strict):
     offboard_loss_timeout: float = Field(1.0, gt=0, le=60, description="COM_OF_LOSS_T, s")
     offboard_loss_action: Literal[tuple(OFFBOARD_LOSS_ACTIONS)] = "return"  # type: ignore[valid-type]
@@ -76,6 +85,7 @@ class FleetSettings(_Strict):
     mission: str = Field(description="mission YAML, relative to the fleet file")
     swarm_port: int = Field(14600, ge=1024, le=65535, description="UDP port of the swarm bus")
     ground_station: GroundStation | None = None
+    watch: WatchStation | None = None
     log_dir: str = "/var/log/companion"
     user: str = "companion"
     install_dir: str = "/opt/companion"
@@ -191,6 +201,17 @@ def fleet_problems(fleet: Fleet, fleet_path: str | Path) -> list[str]:
             ipaddress.ip_address(gs.address)
         except ValueError:
             problems.append(f"fleet.ground_station.address: {gs.address!r} is not an IP address")
+    ws = fleet.fleet.watch
+    if ws is not None:
+        try:
+            ipaddress.ip_address(ws.address)
+        except ValueError:
+            problems.append(f"fleet.watch.address: {ws.address!r} is not an IP address")
+        if gs is not None and (gs.address, gs.port) == (ws.address, ws.gcs_port):
+            problems.append(
+                f"fleet.watch.gcs_port: {ws.gcs_port} on {ws.address} is QGroundControl's "
+                "(fleet.ground_station); watch needs a port of its own"
+            )
     problems += _mission_problems(fleet, Path(fleet_path))
     return problems
 

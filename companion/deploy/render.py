@@ -54,7 +54,10 @@ def agent_connection(fleet: Fleet, v: FleetVehicle) -> str:
 
 def agent_env(fleet: Fleet, v: FleetVehicle) -> dict[str, str]:
     f = fleet.fleet
-    peers = ",".join(f"{p.address}:{f.swarm_port}" for p in peers_of(fleet, v))
+    addrs = [f"{p.address}:{f.swarm_port}" for p in peers_of(fleet, v)]
+    if f.watch is not None:  # a ground peer: companion watch listens to the bus there
+        addrs.append(f"{f.watch.address}:{f.watch.swarm_port}")
+    peers = ",".join(addrs)
     return {
         "COMPANION_CONNECT": agent_connection(fleet, v),
         "COMPANION_VEHICLE": str(v.id),
@@ -172,6 +175,14 @@ def router_conf(fleet: Fleet, v: FleetVehicle) -> str:
             f"Address = {f.ground_station.address}\n"
             f"Port = {f.ground_station.port}\n"
         )
+    if f.watch is not None:
+        gcs += (
+            "\n# companion watch on the operator's laptop (its own port beside QGroundControl's)\n"
+            "[UdpEndpoint watch]\n"
+            "Mode = Normal\n"
+            f"Address = {f.watch.address}\n"
+            f"Port = {f.watch.gcs_port}\n"
+        )
     return _template("main.conf").substitute(
         vehicle_id=v.id,
         device=v.serial.device,
@@ -202,7 +213,10 @@ def bundle_readme(fleet: Fleet, v: FleetVehicle) -> str:
         device=v.serial.device,
         baud=v.serial.baud,
         connection=agent_connection(fleet, v),
-        peers=", ".join(f"{p.hostname} ({p.address}:{f.swarm_port})" for p in peers_of(fleet, v))
+        peers=", ".join(
+            [f"{p.hostname} ({p.address}:{f.swarm_port})" for p in peers_of(fleet, v)]
+            + ([f"companion watch ({f.watch.address}:{f.watch.swarm_port})"] if f.watch else [])
+        )
         or "none",
         config_dir=f.config_dir,
         log_dir=f.log_dir,

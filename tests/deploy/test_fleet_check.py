@@ -54,6 +54,14 @@ def test_clean_fleet_has_no_problems(fleet_dir):
         (lambda d: d["vehicles"][1].update(colour="red"), ["vehicles.1.colour"]),
         (lambda d: d["vehicles"].pop(), ["mission vehicles [3] have no companion"]),
         (lambda d: d["fleet"].update(mission="nope.yaml"), ["fleet.mission", "cannot read file"]),
+        (
+            lambda d: d["fleet"].update(watch={"address": "laptop"}),
+            ["fleet.watch.address: 'laptop' is not an IP address"],
+        ),
+        (
+            lambda d: d["fleet"].update(watch={"address": "10.42.0.100", "gcs_port": 14550}),
+            ["fleet.watch.gcs_port: 14550 on 10.42.0.100 is QGroundControl's"],
+        ),
     ],
 )
 def test_bad_fleet_is_rejected_with_reason(fleet_dir, mutate, expect):

@@ -104,6 +104,20 @@ def test_router_config_parses(fleet_dir, tmp_path):
             assert keys["mode"].lower() in ("normal", "server")
 
 
+def test_watch_ground_peer_gets_its_own_router_port_and_is_a_swarm_peer(fleet_dir, tmp_path):
+    data = fleet_dict("mission.yaml")
+    data["fleet"]["watch"] = {"address": "10.42.0.100", "gcs_port": 14551, "swarm_port": 14601}
+    bundles = render(tmp_path, write_fleet(fleet_dir, data))
+    d = bundles[1].directory
+    conf = parse_router_conf((d / "mavlink-router/main.conf").read_text())
+    watch, gcs = conf[("udpendpoint", "watch")], conf[("udpendpoint", "gcs")]
+    assert watch["mode"].lower() == "normal" and watch["address"] == "10.42.0.100"
+    assert int(watch["port"]) == 14551 != int(gcs["port"])  # beside QGroundControl, not on it
+    env = (d / "agent.env").read_text()
+    assert "COMPANION_PEERS=10.42.0.11:14600,10.42.0.13:14600,10.42.0.100:14601" in env
+    assert "companion watch (10.42.0.100:14601)" in (d / "README.md").read_text()
+
+
 def test_direct_serial_without_router(fleet_dir, tmp_path):
     data = fleet_dict("mission.yaml")
     data["fleet"]["use_mavlink_router"] = False
