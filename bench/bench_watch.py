@@ -5,9 +5,11 @@ watch's port), ``companion watch`` on that port, and this one, which flies every
 (offboard velocity setpoints on its onboard link, each on a circle, so trails grow) and drives
 the page with Playwright + Debian's chromium. Measured over the window, in the page:
 
-- frame time: from the animation frame that draws an update to the next one, so it holds the
-  script (JSON parse, canvas redraw, the table every 250 ms) and the browser's layout and
-  paint, p50/p95/max; and the script part alone, p95;
+- frame time: a drawn update's animation frame from its start to the end of its rendering,
+  so it holds the script (canvas redraw, the table every 250 ms) and the browser's style,
+  layout and paint, p50/p95/max; the script part alone (with the frame's JSON parse), p95;
+  and the interval from a drawn frame to the next animation frame, p95 (that one also holds
+  the wait for the browser's next frame, so it is never below its frame period);
 - update rate: frames received per second;
 - and the watch process's CPU (user+system, % of one core).
 
@@ -125,7 +127,7 @@ async def _drive_page(url: str, warmup: float, window: float, n: int, watch_pid:
         )
         await asyncio.sleep(warmup)
         await page.evaluate(
-            "() => { const s = window.__watch.stats; s.times = []; s.arrivals = []; s.intervals = []; }"
+            "() => { const s = window.__watch.stats; s.times = []; s.arrivals = []; s.intervals = []; s.work = []; }"
         )
         c0, t0 = _cpu(watch_pid), time.monotonic()
         await asyncio.sleep(window)
@@ -137,13 +139,14 @@ async def _drive_page(url: str, warmup: float, window: float, n: int, watch_pid:
         trail = await page.evaluate(
             "Object.values(window.__watch.trails).reduce((a, t) => a + t.length, 0)"
         )
-    times, frames = np.array(stats["times"]), np.array(stats["intervals"])
-    arr = np.array(stats["arrivals"])
+    work, times = np.array(stats["work"]), np.array(stats["times"])
+    gaps, arr = np.array(stats["intervals"]), np.array(stats["arrivals"])
     rate = (len(arr) - 1) / ((arr[-1] - arr[0]) / 1000) if len(arr) > 1 else 0.0
-    return {"frames": len(frames), "script_p95": float(np.percentile(times, 95)),
-            "p50": float(np.percentile(frames, 50)), "p95": float(np.percentile(frames, 95)),
-            "max": float(frames.max()), "rate": rate, "cpu": cpu, "moving": moving,
-            "trail_points": trail}  # fmt: skip
+    return {"frames": len(work), "p50": float(np.percentile(work, 50)),
+            "p95": float(np.percentile(work, 95)), "max": float(work.max()),
+            "script_p95": float(np.percentile(times, 95)),
+            "gap_p95": float(np.percentile(gaps, 95)), "rate": rate, "cpu": cpu,
+            "moving": moving, "trail_points": trail}  # fmt: skip
 
 
 def run_once(n: int, gcs_rates: str, warmup: float, window: float) -> dict:
@@ -199,17 +202,21 @@ def main(argv: list[str] | None = None) -> None:
     print(f"watch page, {a.vehicles} mock vehicles flying circles, headless chromium "
           f"(targets: frame p95 < {P95_TARGET_MS:.0f} ms, rate >= {RATE_TARGET_HZ:.0f} Hz)")  # fmt: skip
     print(f"{'GCS rates':>10} {'frames':>7} {'p50 ms':>7} {'p95 ms':>7} {'max ms':>7} "
-          f"{'script p95':>10} {'rate Hz':>8} {'watch CPU':>10} {'moving':>7} {'trail pts':>9}  verdict")  # fmt: skip
+          f"{'script p95':>10} {'gap p95':>8} {'rate Hz':>8} {'watch CPU':>10} {'moving':>7} "
+          f"{'trail pts':>9} {'load':>5}  verdict")  # fmt: skip
     for rates in a.gcs_rates:
         r = run_once(a.vehicles, rates, a.warmup, a.window)
+        load = os.getloadavg()[0]  # the machine is shared: say how busy it was
         ok = (
             r["p95"] < P95_TARGET_MS
             and r["rate"] >= RATE_TARGET_HZ
             and r["moving"] >= a.vehicles * 0.9
         )
         print(f"{rates:>10} {r['frames']:>7} {r['p50']:>7.2f} {r['p95']:>7.2f} {r['max']:>7.2f} "
-              f"{r['script_p95']:>10.2f} {r['rate']:>8.2f} {r['cpu']:>9.0f}% {r['moving']:>7} {r['trail_points']:>9}  "
+              f"{r['script_p95']:>10.2f} {r['gap_p95']:>8.1f} {r['rate']:>8.2f} {r['cpu']:>9.0f}% "
+              f"{r['moving']:>7} {r['trail_points']:>9} {load:>5.1f}  "
               f"{'PASS' if ok else 'FAIL'}", flush=True)  # fmt: skip
+    print(f"load: 1-minute load average of this {os.cpu_count()}-core machine after each run")
 
 
 if __name__ == "__main__":

@@ -48,4 +48,5 @@ async def open_page(ctx, url: str, errors: list[str] | None = None):
     if errors is not None:
         page.on("pageerror", lambda e: errors.append(str(e)))
     await page.goto(url)
+    await page.wait_for_function("window.__watch !== undefined")  # the page script has run
     return page

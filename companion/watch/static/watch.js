@@ -4,7 +4,7 @@
 
 const W = (window.__watch = {
   mission: null, state: null, trails: {}, authorized: false, mode: "live",
-  stats: { frames: 0, times: [], arrivals: [], parse: [], intervals: [] },
+  stats: { frames: 0, times: [], arrivals: [], parse: [], intervals: [], work: [] },
   view: null,
 });
 const $ = (id) => document.getElementById(id);
@@ -38,16 +38,21 @@ function connect() {
 }
 
 function trim(s) {
-  for (const k of ["times", "arrivals", "parse", "intervals"]) if (s[k].length > 4000) s[k].splice(0, 2000);
+  for (const k of ["times", "arrivals", "parse", "intervals", "work"]) if (s[k].length > 4000) s[k].splice(0, 2000);
 }
 
 // Frames are drawn in requestAnimationFrame (at most one per display frame, never queued);
 // the table and readouts, which cost layout, refresh at most every TABLE_MS.
+// Stats (read by bench/bench_watch.py): ``work`` is a drawn frame's time from the start of
+// its animation frame to the end of its rendering (script, style, layout, paint: a message
+// posted in the rAF callback runs right after the frame is rendered); ``times`` the script
+// part with the frame's JSON parse; ``intervals`` from a drawn frame to the next one.
 const TABLE_MS = 250;
-let dirty = false, lastTable = 0, drawnAt = null;
+let dirty = false, lastTable = 0, drawnAt = null, frameStart = 0;
+const afterPaint = new MessageChannel();
+afterPaint.port1.onmessage = () => { W.stats.work.push(performance.now() - frameStart); };
 function frame(ts) {
   const s = W.stats;
-  // a drawn frame lasts until the next animation frame starts: script + layout + paint
   if (drawnAt !== null) { s.intervals.push(ts - drawnAt); drawnAt = null; }
   if (dirty) {
     const t0 = performance.now();
@@ -55,7 +60,8 @@ function frame(ts) {
     draw();
     if (t0 - lastTable >= TABLE_MS) { lastTable = t0; updatePanel(W.state); }
     s.times.push(performance.now() - t0 + (s.parse[s.parse.length - 1] || 0));
-    drawnAt = ts;
+    drawnAt = frameStart = ts;
+    afterPaint.port2.postMessage(0);
   }
   requestAnimationFrame(frame);
 }
@@ -162,11 +168,12 @@ function updateTable(vs) {
     const nb = Object.entries(v.neighbour_ages).map(([k, a]) => `${k}:${fmt(a)}`).join(" ");
     cell(tr, 0, String(v.id) + (v.leader ? " L" : ""));
     cell(tr, 1, v.mode);
-    cell(tr, 2, v.armed ? "armed" : "–");
+    cell(tr, 2, v.armed ? "✓" : "–");
     cell(tr, 3, v.phase || "–");
     cell(tr, 4, v.battery === null ? "–" : `${Math.round(v.battery)} %`);
     cell(tr, 5, `${fmt(v.link_age)} s`, v.link_age !== null && v.link_age > 2 ? "stale" : "");
     cell(tr, 6, nb || (v.agent_age !== null ? `bus ${fmt(v.agent_age)} s` : "–"));
+    if (tr.children[6].title !== tr.children[6].textContent) tr.children[6].title = tr.children[6].textContent;
     cell(tr, 7, v.failsafe || "–");
     cell(tr, 8, (W.state.acks || {})[v.id] || "–");
     tr.className = v.failsafe ? "fs" : "";
