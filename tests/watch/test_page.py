@@ -37,9 +37,9 @@ async def test_per_vehicle_land_asks_first_then_commands_that_vehicle_only() -> 
         )
         await wait_for(page, "window.__watch.state.vehicles[1].mode === 'LAND'")
         assert [v.mode.name for v in fleet.vehicles] == ["HOLD", "LAND", "HOLD"]
-        await wait_for(page, "document.querySelector(\"#vehicles tr[data-id='2']\").innerText"
-                             ".includes('Land ACCEPTED')")  # fmt: skip
-        assert "LAND" in await page.inner_text("#vehicles tr[data-id='2']")
+        # the row (refreshed every 250 ms) shows the new mode and the ACK
+        row = "document.querySelector(\"#vehicles tr[data-id='2']\").innerText"
+        await wait_for(page, f"{row}.includes('Land ACCEPTED') && {row}.includes('LAND')")
     assert errors == []
 
 
@@ -68,6 +68,16 @@ async def test_garbage_from_a_websocket_client_gets_errors_and_the_page_keeps_up
                 m = json.loads((await ws.receive(timeout=5)).data)
                 if m["type"] != "state":
                     replies.append(m)
+            big = await s.ws_connect(ws_url)  # an oversized message closes that socket only
+            await big.receive()
+            await big.send_str('{"type": "ping", "pad": "' + "x" * 5000 + '"}')
+            while not big.closed and (await big.receive(timeout=5)).type != aiohttp.WSMsgType.CLOSE:
+                pass
+            assert big.close_code == aiohttp.WSCloseCode.MESSAGE_TOO_BIG
+            await ws.send_str('{"type": "ping"}')  # the other socket is unaffected
+            while (m := json.loads((await ws.receive(timeout=5)).data))["type"] == "state":
+                pass
+            assert m == {"type": "pong"}
         assert [r["type"] for r in replies] == ["error"] * 3 + ["refused"] + ["error"] * 2
         texts = " | ".join(r.get("error", r.get("reason", "")) for r in replies)
         assert "not JSON" in texts and "JSON object" in texts and "'boom'" in texts
