@@ -173,9 +173,12 @@ function updateTable(vs) {
     cell(tr, 4, v.battery === null ? "–" : `${Math.round(v.battery)} %`);
     cell(tr, 5, `${fmt(v.link_age)} s`, v.link_age !== null && v.link_age > 2 ? "stale" : "");
     cell(tr, 6, nb || (v.agent_age !== null ? `bus ${fmt(v.agent_age)} s` : "–"));
-    if (tr.children[6].title !== tr.children[6].textContent) tr.children[6].title = tr.children[6].textContent;
     cell(tr, 7, v.failsafe || "–");
     cell(tr, 8, (W.state.acks || {})[v.id] || "–");
+    for (const i of [6, 8]) {  // cut to the column: the whole text on hover
+      const td = tr.children[i];
+      if (td.title !== td.textContent) td.title = td.textContent;
+    }
     tr.className = v.failsafe ? "fs" : "";
     tr.children[9].hidden = W.mode === "replay";
   }
