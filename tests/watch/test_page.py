@@ -23,6 +23,8 @@ async def wait_for(page, js: str, timeout_s: float = 10.0):
 async def test_per_vehicle_land_asks_first_then_commands_that_vehicle_only() -> None:
     errors: list[str] = []
     async with fleet_and_watch() as (fleet, watch, server), browser() as ctx:
+        requests: list[str] = []
+        ctx.on("request", lambda r: requests.append(r.url))
         page = await open_page(ctx, server.url(), errors)
         await wait_for(page, "document.querySelectorAll('#vehicles tbody tr').length === 3")
         assert "actions enabled" in await page.inner_text("#rights")
@@ -41,6 +43,12 @@ async def test_per_vehicle_land_asks_first_then_commands_that_vehicle_only() -> 
         row = "document.querySelector(\"#vehicles tr[data-id='2']\").innerText"
         await wait_for(page, f"{row}.includes('Land ACCEPTED') && {row}.includes('LAND')")
     assert errors == []
+    # no internet needed: the page, its script, style and socket all come from watch itself
+    origin = server.url(token=False).rstrip("/")
+    assert requests and all(u.split("://", 1)[1].startswith(origin.split("://", 1)[1])
+                            for u in requests), requests  # fmt: skip
+    assert {u.split("?")[0].removeprefix(origin) for u in requests} >= {"/", "/static/watch.js",
+                                                                         "/static/watch.css"}  # fmt: skip
 
 
 async def test_garbage_from_a_websocket_client_gets_errors_and_the_page_keeps_updating() -> None:
