@@ -33,6 +33,7 @@ class FrameFilter:
     Decoding is most of watch's CPU with many vehicles (PX4 SITL streams ~150 messages/s per
     vehicle on the GCS link); a MAVLink header names the message in its first 10 bytes.
     Anything that does not parse as whole frames is passed on untouched (the link counts it).
+    Only for UDP: a datagram starts on a frame, a TCP or serial chunk may start mid-frame.
     """
 
     def __init__(self, wanted: set[int], forward, clock: Clock) -> None:
@@ -98,7 +99,8 @@ class GcsSource:
             heartbeat_hz=1.0 if self.heartbeat else 0.0, mav_type=mavlink.MAV_TYPE_GCS,
         )  # fmt: skip
         t = self.link.transport
-        t.on_receive = FrameFilter(self.model.wanted, t.on_receive, self.clock)
+        if isinstance(t, UdpTransport):  # datagrams hold whole frames; a byte stream may not
+            t.on_receive = FrameFilter(self.model.wanted, t.on_receive, self.clock)
         self.link.add_handler(self._on)
         await self.link.start()
         return self

@@ -65,3 +65,14 @@ def test_bytes_that_are_not_whole_frames_are_passed_on_for_the_link_to_count() -
     f(hb + hb[:7], None)  # a whole frame, then a cut one: the tail goes on untouched
     assert got == [garbage, hb + hb[:7]]
     assert f.dropped == 0
+
+
+async def test_the_gcs_link_filters_udp_datagrams() -> None:
+    from companion.watch.sources import GcsSource
+
+    src = await GcsSource("udpin://127.0.0.1:0", FleetModel(), ManualClock()).start()
+    try:
+        assert isinstance(src.link.transport.on_receive, FrameFilter)
+        assert src.port > 0
+    finally:
+        await src.close()
