@@ -7,6 +7,10 @@ a minute of flight runs in seconds. Used by the tests to prove the agent is cloc
 transport-agnostic, and usable for quick what-ifs.
 
     report = await fly_lockstep(mission)      # -> LockstepReport (results, positions, setpoints)
+
+Sorties: a ``LockstepFleet`` keeps the mock vehicles and their clock, so the same vehicles fly
+again (``fly_lockstep(mission, fleet=fleet)``) with new agents on new links, as after a
+landing or an agent restart on a real vehicle.
 """
 
 from __future__ import annotations
@@ -100,12 +104,17 @@ class LockstepVehicle:
     ) -> None:
         from sitl_mock.vehicle import ONBOARD_LINK
 
-        self.mock, self.transport, self.clock, self._link = mock, transport, clock, ONBOARD_LINK
-        self.faults = faults
+        self.mock, self.clock, self._link = mock, clock, ONBOARD_LINK
+        self.attach(transport, faults)
+
+    def attach(self, transport: MemoryTransport, faults: LinkFaults | None = None) -> None:
+        """Put a new link end (with its faults) on this vehicle: the next sortie's agent."""
+        self.transport, self.faults = transport, faults
         self._up: list[tuple[float, int, bytes]] = []  # agent -> vehicle, delayed
         self._down: list[tuple[float, int, bytes]] = []  # vehicle -> agent, delayed
         transport.on_receive = self._receive if faults is None else self._receive_faulty
         self.setpoints: list[tuple[float, float, float]] = []
+        self.mock.silent = False
 
     def _receive_faulty(self, data: bytes, addr: Any) -> None:
         f, now = self.faults, self.clock.now()
@@ -151,6 +160,50 @@ class LockstepReport:
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
 
 
+class LockstepFleet:
+    """The mission's mock vehicles and the ManualClock that steps them, kept across sorties."""
+
+    def __init__(
+        self,
+        mission: Mission,
+        *,
+        params: dict[str, Any] | None = None,
+        seed: int = 0,
+        gps_noise_m: float = 0.0,  # every mock's GPS noise, m
+    ) -> None:
+        from sitl_mock.vehicle import MockVehicle, VehicleConfig
+
+        self.clock = ManualClock(0.0)
+        self.ids = sorted(mission.ids)
+        origin = mission.origin.geo()
+        starts = mission.start_ned()
+        self.sims: dict[int, LockstepVehicle] = {}
+        for vid in self.ids:
+            n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
+            cfg = VehicleConfig(
+                sysid=vid,
+                frame_origin=origin,
+                start_ned=(n, e, min(d, 0.0)),
+                params=dict(params or {}),
+                seed=seed * 1000 + vid,
+            )
+            mock = MockVehicle(cfg, 0.0)
+            mock.gps_noise_std = gps_noise_m
+            _, theirs = MemoryTransport.pair(f"lockstep{vid}")
+            self.sims[vid] = LockstepVehicle(mock, theirs, self.clock)
+
+    def mock(self, vid: int) -> Any:
+        return self.sims[vid].mock
+
+    async def run_for(self, seconds: float, dt: float = 0.02) -> None:
+        """Step the vehicles with no agent connected (they land, disarm, sit)."""
+        end = self.clock.now() + seconds
+        while self.clock.now() < end:
+            for s in self.sims.values():
+                s.step()
+            await self.clock.advance(dt)
+
+
 STOP_GRACE_S = 10.0  # lockstep s a cancelled agent gets to stop its vehicle (command + ACK)
 
 
@@ -181,36 +234,40 @@ async def fly_lockstep(
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    fleet: LockstepFleet | None = None,
+    ready_timeout_s: float = 30.0,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
-    from sitl_mock.vehicle import MockVehicle, VehicleConfig
-
-    clock = ManualClock(0.0)
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
+    ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
+    counts from now). ``link_faults`` are this sortie's; kill times are on the fleet clock."""
+    if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
+        raise ValueError(
+            "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
+        )
+    if fleet is not None and set(fleet.ids) != set(mission.ids):
+        raise ValueError(f"fly_lockstep: fleet has vehicles {fleet.ids}, mission {mission.ids}")
+    fleet = fleet or LockstepFleet(mission, params=params, seed=seed, gps_noise_m=gps_noise_m)
+    clock = fleet.clock
+    t_end = clock.now() + max_time_s
     ids = sorted(mission.ids)
-    origin = mission.origin.geo()
     swarms = LocalSwarm.group(ids, clock)
     sims: list[LockstepVehicle] = []
     links: list[MavLink] = []
     agents: list[Agent] = []
-    starts = mission.start_ned()
     for vid in ids:
-        n, e, d = (float(c) for c in starts[mission.ids.index(vid)])
-        cfg = VehicleConfig(
-            sysid=vid,
-            frame_origin=origin,
-            start_ned=(n, e, min(d, 0.0)),
-            params=dict(params or {}),
-            seed=seed * 1000 + vid,
-        )
         ours, theirs = MemoryTransport.pair(f"lockstep{vid}")
-        mock = MockVehicle(cfg, clock.now())
-        mock.gps_noise_std = gps_noise_m
-        faults = (link_faults or {}).get(vid)
-        sims.append(LockstepVehicle(mock, theirs, clock, faults))
+        sim = fleet.sims[vid]
+        sim.attach(theirs, (link_faults or {}).get(vid))
+        sims.append(sim)
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
         links.append(link)
-        acfg = AgentConfig(vehicle_id=vid, upload=upload, failsafe=failsafe or FailsafeConfig())
+        acfg = AgentConfig(
+            vehicle_id=vid,
+            upload=upload,
+            failsafe=failsafe or FailsafeConfig(),
+            ready_timeout_s=ready_timeout_s,
+        )
         agents.append(
             Agent(
                 mission,
@@ -248,7 +305,7 @@ async def fly_lockstep(
     times: list[float] = []
     pos: list[np.ndarray] = []
     try:
-        while not all(t.done() for t in tasks) and clock.now() < max_time_s:
+        while not all(t.done() for t in tasks) and clock.now() < t_end:
             for k, at in list(kills.items()):
                 if clock.now() >= at:
                     tasks[k].cancel()
