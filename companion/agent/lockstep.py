@@ -236,10 +236,12 @@ async def fly_lockstep(
     seed: int = 0,
     fleet: LockstepFleet | None = None,
     ready_timeout_s: float = 30.0,
+    safety_filter: bool | None = None,
 ) -> LockstepReport:
     """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
     ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
-    counts from now). ``link_faults`` are this sortie's; kill times are on the fleet clock."""
+    counts from now). ``link_faults`` are this sortie's; kill times are on the fleet clock.
+    ``safety_filter`` False turns the separation filter off (None: the mission's setting)."""
     if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
         raise ValueError(
             "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
@@ -267,6 +269,7 @@ async def fly_lockstep(
             upload=upload,
             failsafe=failsafe or FailsafeConfig(),
             ready_timeout_s=ready_timeout_s,
+            safety_filter=safety_filter,
         )
         agents.append(
             Agent(

@@ -56,6 +56,20 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
                    help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
 
 
+def add_filter_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-filter",
+        action="store_true",
+        help="separation filter off (default: the mission's safety.filter, on); "
+        "the law's own avoidance terms are unaffected",
+    )
+
+
+def filter_from_args(a: argparse.Namespace) -> bool | None:
+    """``--no-filter`` -> False; otherwise None (the mission decides)."""
+    return False if getattr(a, "no_filter", False) else None
+
+
 def add_startup_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("start-up")
     g.add_argument(

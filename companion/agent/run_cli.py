@@ -13,8 +13,10 @@ from pathlib import Path
 
 from companion.agent.options import (
     add_failsafe_args,
+    add_filter_arg,
     add_startup_args,
     failsafe_from_args,
+    filter_from_args,
     parse_peers,
     ready_timeout_from_args,
     run_cli,
@@ -60,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true")
     add_startup_args(p)
     add_failsafe_args(p)
+    add_filter_arg(p)
     return p  # fmt: skip
 
 
@@ -113,9 +116,14 @@ async def _run(a: argparse.Namespace) -> int:
 
     vehicle = Vehicle(link, a.vehicle)
     cfg = AgentConfig(
-        vehicle_id=a.vehicle, rate_hz=a.rate, failsafe=fs, upload=not a.no_upload,
-        log_dir=a.log_dir, ready_timeout_s=ready_timeout,
-    )  # fmt: skip
+        vehicle_id=a.vehicle,
+        rate_hz=a.rate,
+        failsafe=fs,
+        upload=not a.no_upload,
+        log_dir=a.log_dir,
+        ready_timeout_s=ready_timeout,
+        safety_filter=filter_from_args(a),
+    )
     agent = Agent(
         mission, vehicle, config=cfg, swarm=swarm, start_gate=gate if swarm and others else None
     )
