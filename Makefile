@@ -34,7 +34,7 @@ sortie: $(STAMP)
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests/sortie
 
 bench: $(STAMP)
-	$(BIN)/python -m bench
+	$(BIN)/python -m bench; rc=$$?; $(BIN)/python -m bench.readme; exit $$rc
 
 reproduce: $(STAMP)
 	$(BIN)/python -m companion.sim.reproduce

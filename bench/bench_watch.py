@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench import results
 from companion.dialect import mavlink as M
 
 P95_TARGET_MS = 50.0  # issue 19: frame time p95 under 50 ms
@@ -198,7 +199,10 @@ def main(argv: list[str] | None = None) -> None:
         "--warmup", type=float, default=8.0, help="s: climb, start circling, fill trails"
     )
     ap.add_argument("--window", type=float, default=10.0)
+    if argv is None:  # run by `python -m bench`: its argv is not ours
+        argv = sys.argv[1:] if __name__ == "__main__" else []
     a = ap.parse_args(argv)
+    rec = results.recorder(__name__)
     print(f"watch page, {a.vehicles} mock vehicles flying circles, headless chromium "
           f"(targets: frame p95 < {P95_TARGET_MS:.0f} ms, rate >= {RATE_TARGET_HZ:.0f} Hz)")  # fmt: skip
     print(f"{'GCS rates':>10} {'frames':>7} {'p50 ms':>7} {'p95 ms':>7} {'max ms':>7} "
@@ -216,6 +220,12 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['script_p95']:>10.2f} {r['gap_p95']:>8.1f} {r['rate']:>8.2f} {r['cpu']:>9.0f}% "
               f"{r['moving']:>7} {r['trail_points']:>9} {load:>5.1f}  "
               f"{'PASS' if ok else 'FAIL'}", flush=True)  # fmt: skip
+        setup = (f"{a.vehicles} mock vehicles flying circles, GCS links at {rates} rates, "
+                 f"headless chromium 1600x900, load average {load:.1f} on {os.cpu_count()} cores")  # fmt: skip
+        rec.record(f"frame_p95_{rates}", "watch page frame time p95 (rAF start to painted)",
+                   r["p95"], "ms", setup, ("<", P95_TARGET_MS), readme=True)  # fmt: skip
+        rec.record(f"rate_{rates}", "watch page updates received", r["rate"], "Hz", setup,
+                   (">=", RATE_TARGET_HZ), readme=True)  # fmt: skip
     print(f"load: 1-minute load average of this {os.cpu_count()}-core machine after each run")
 
 

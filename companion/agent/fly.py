@@ -85,6 +85,7 @@ class FlyOptions:
     seed: int | None = 0
     swarm_extra_peers: list[tuple[str, int]] = field(default_factory=list)  # e.g. companion watch
     on_agents: Any = None  # called with the agents once built (companion watch's probe)
+    streams: str = "lean"  # telemetry streams asked of PX4 (companion.vehicle.streams)
     safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
 
 
@@ -95,6 +96,7 @@ class FlyReport:
     metrics: dict[str, Any]
     times: np.ndarray
     positions: np.ndarray
+    setpoint_times: dict[int, list[float]] = field(default_factory=dict)  # per vehicle, clock s
 
     def summary(self) -> dict[str, Any]:
         out = {k: v for k, v in self.metrics.items() if not isinstance(v, np.ndarray)}
@@ -235,6 +237,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 duration_s=o.duration_s,
                 law=o.law,
                 law_params=o.law_params,
+                streams=o.streams,
                 phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
                 safety_filter=o.safety_filter,
             )
@@ -273,7 +276,9 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             await link.close()
         if fleet is not None:
             await fleet.stop()
-    return _report(mission, list(results), rec, ids)
+    report = _report(mission, list(results), rec, ids)
+    report.setpoint_times = {a.vid: list(a.setpoint_times) for a in agents}
+    return report
 
 
 def _report(

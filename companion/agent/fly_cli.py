@@ -14,6 +14,7 @@ from companion.agent.options import (
     add_failsafe_args,
     add_filter_arg,
     add_startup_args,
+    add_stream_args,
     failsafe_from_args,
     filter_from_args,
     ready_timeout_from_args,
@@ -69,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true")
     add_startup_args(p)
     add_failsafe_args(p)
+    add_stream_args(p)
     add_filter_arg(p)
     return p  # fmt: skip
 
@@ -112,6 +114,7 @@ async def _fly(a: argparse.Namespace) -> int:
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
         gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
+        streams=a.streams,
         safety_filter=filter_from_args(a),
         ready_timeout_s=ready_timeout_from_args(a), upload=not a.no_upload,
     )  # fmt: skip

@@ -56,6 +56,16 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
                    help="control rate (default: mission guidance.rate_hz, 20 Hz)")  # fmt: skip
 
 
+def add_stream_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--streams",
+        choices=("lean", "px4"),
+        default="lean",
+        help="telemetry asked of PX4: lean (default) stops the onboard streams the agent never "
+        "reads; px4 keeps PX4's defaults (another program shares the link)",
+    )
+
+
 def add_filter_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-filter",

@@ -15,6 +15,7 @@ from companion.agent.options import (
     add_failsafe_args,
     add_filter_arg,
     add_startup_args,
+    add_stream_args,
     failsafe_from_args,
     filter_from_args,
     parse_peers,
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true")
     add_startup_args(p)
     add_failsafe_args(p)
+    add_stream_args(p)
     add_filter_arg(p)
     return p  # fmt: skip
 
@@ -121,6 +123,7 @@ async def _run(a: argparse.Namespace) -> int:
         failsafe=fs,
         upload=not a.no_upload,
         log_dir=a.log_dir,
+        streams=a.streams,
         ready_timeout_s=ready_timeout,
         safety_filter=filter_from_args(a),
     )
