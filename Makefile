@@ -25,8 +25,9 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # DEMO_ARGS go to the demo (e.g. --quick, or --connect-base PORT); see companion/demo.py
+# `make demo WATCH=1` also serves the live view (companion watch) and prints its URL
 demo: $(STAMP)
-	$(BIN)/python -m companion.demo $(DEMO_ARGS)
+	$(BIN)/python -m companion.demo $(if $(WATCH),--watch) $(DEMO_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

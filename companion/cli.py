@@ -18,6 +18,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fly": ("companion.agent.fly_cli", "fly a whole mission: one agent per vehicle, one process"),
     "campaign": ("companion.campaign.cli", "randomized fault campaigns (lockstep, Dask)"),
     "deploy": ("companion.deploy.cli", "render/check companion-computer deployment bundles"),
+    "watch": (
+        "companion.watch.cli",
+        "live view of the formation in a browser; fleet Hold/Land/RTL",
+    ),
 }
 
 
