@@ -254,7 +254,8 @@ def test_agent_engine_flies_the_real_stack_through_lossy_late_links():
     assert first["collisions"] == 0 and first["min_separation_m"] > 1.0
 
 
-def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles():
+@pytest.mark.logged_errors  # the killed agent's last hold command gets no ACK: logged, on purpose
+def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles(no_logged_errors):
     sc = draw(parse_spec({**AGENT, "faults": {}}), 0)
     faulty = dataclasses.replace(
         sc,
@@ -269,3 +270,7 @@ def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles():
     assert outcomes["2"] == "cancelled"  # vehicle 2's agent died mid-flight
     assert outcomes["1"] != "completed"  # vehicle 1's agent lost its own telemetry
     assert row["agents_completed"] == 0 and row["outcome"] == "incomplete"
+    # the only errors are the ones these faults cause (the suite fails on any other)
+    for r in no_logged_errors:
+        assert r.name == "companion.agent.agent", r.getMessage()
+        assert "command failed" in r.getMessage() and "no COMMAND_ACK" in r.getMessage()

@@ -21,13 +21,18 @@ def solo_with_rally():
     return load_mission_text(text, "quick_line_rally.yaml")
 
 
-async def test_refused_arm_keeps_items_and_vehicle_on_the_ground() -> None:
+@pytest.mark.logged_errors  # each agent logs PX4's arming refusal: on purpose here
+async def test_refused_arm_keeps_items_and_vehicle_on_the_ground(no_logged_errors) -> None:
     mission = solo_with_rally()
     fleet = LockstepFleet(mission)
     for vid in fleet.ids:
         fleet.mock(vid).fail_arming_check("Preflight Fail: GPS fix too low")
     report = await fly_lockstep(mission, fleet=fleet, max_time_s=30.0, ready_timeout_s=6.0)
     assert [r.outcome for r in report.results] == ["error"] * 3
+    # the errors logged are the three refusals, nothing else (the suite fails on any other)
+    got = sorted(r.getMessage().split(":")[0] for r in no_logged_errors)
+    assert got == [f"vehicle {v}" for v in (1, 2, 3)], got
+    assert all("PX4 refuses to arm" in r.getMessage() for r in no_logged_errors)
     for r in report.results:
         assert r.reason.startswith("PX4 refuses to arm"), r.reason
         assert "GPS not ready" in r.reason  # pilot words
