@@ -31,13 +31,14 @@ REQUIRED = {
 def test_json_and_plot(swap_yaml, tmp_path, capsys) -> None:
     out_json, out_png = tmp_path / "r.json", tmp_path / "r.png"
     rc = companion_main(
-        ["simulate", str(swap_yaml), "--json", str(out_json), "--plot", str(out_png)]
+        ["simulate", str(swap_yaml), "--no-filter", "--json", str(out_json), "--plot", str(out_png)]
     )
     assert rc == 0
     doc = json.loads(out_json.read_text())
     assert REQUIRED <= set(doc)
     assert doc["per_pair"]["1-2"].keys() == {"min_m", "time_s"}
-    # the head-on swap is a collision course the simple test law does not resolve: exactly
+    # the head-on swap is a collision course the simple test law does not resolve (the safety
+    # filter, off here, would; tests/safety covers it): exactly
     # the pair 1-2 comes within the 1 m collision radius, vehicle 3 stays clear of both
     assert doc["collisions"] == 1 and doc["duration_s"] == pytest.approx(20.0)
     assert doc["per_pair"]["1-2"]["min_m"] < 1.0
@@ -62,11 +63,19 @@ def test_compare_runs_each_law(swap_yaml, tmp_path, monkeypatch, capsys) -> None
 
     monkeypatch.setitem(LAW_REGISTRY, "sim_null", "companion.sim.testing:NullLaw")
     single = tmp_path / "s.json"
-    assert companion_main(["simulate", str(swap_yaml), "--json", str(single)]) == 0
+    assert companion_main(["simulate", str(swap_yaml), "--no-filter", "--json", str(single)]) == 0
     alone = json.loads(single.read_text())
     out = tmp_path / "c.json"
     rc = companion_main(
-        ["simulate", str(swap_yaml), "--compare", "sim_slot,sim_null", "--json", str(out)]
+        [
+            "simulate",
+            str(swap_yaml),
+            "--no-filter",
+            "--compare",
+            "sim_slot,sim_null",
+            "--json",
+            str(out),
+        ]
     )
     assert rc == 0
     doc = json.loads(out.read_text())
