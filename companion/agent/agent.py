@@ -42,6 +42,7 @@ from companion.safety.failsafe import (
     check_own_telemetry,
 )
 from companion.safety.limits import SetpointLimits
+from companion.safety.plausibility import OwnTelemetryGate
 from companion.vehicle import mission_transfer
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.modes import FlightMode
@@ -136,6 +137,8 @@ class Agent:
         self._mission_id_set = set(self._mission_order)
         self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
+        self.own_gate = OwnTelemetryGate.for_mission(mission, self.vid, self._frame.to_ned)
+        vehicle.telemetry.gate = self.own_gate  # implausible own samples are never stored
         self.fs = config.failsafe
         self.start_gate = start_gate
         self.phase = Phase.CONNECT
@@ -374,6 +377,9 @@ class Agent:
         v = check_own_telemetry(self.fs, age)
         if v.stop:
             return v
+        if self.own_gate.holding(now):  # an own sample was refused: hover until good again
+            self.vehicle.set_velocity_ned(0.0, 0.0, 0.0)
+            return None
         # neighbours: rows in mission order so a complete table needs no id lookup
         rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
         guard_pos: list[np.ndarray] = []

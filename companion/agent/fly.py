@@ -6,6 +6,11 @@ whatever listens (real PX4 SITL instances on 14540+i). The agents share state ov
 swarm bus. A recorder samples every vehicle's own telemetry (GLOBAL_POSITION_INT in the
 mission frame) and the metrics are computed with ``companion.sim.metrics.compute_metrics``,
 so the report has the same keys as ``companion simulate``.
+
+The swarm bus is signed: with ``swarm_key`` (or the mission's ``swarm.key_file``) that key,
+otherwise a fresh random key made for this run in a private temporary folder (deleted after).
+The report's ``rejected`` block counts every frame and report refused on each agent's swarm
+bus, vehicle link and own-telemetry gate.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import asyncio
 import contextlib
 import logging
 import math
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,12 +28,16 @@ from typing import Any
 import numpy as np
 
 from companion.agent.agent import Agent, AgentConfig, AgentResult, Phase
+from companion.agent.options import swarm_key_path
 from companion.agent.swarm import LocalSwarm, SwarmBus
 from companion.clock import MonotonicClock
 from companion.link.mavlink_link import MavLink
+from companion.link.rejections import Rejections
+from companion.link.signing import Signing, make_key_file
 from companion.mission.loader import load_mission
 from companion.mission.schema import Mission
 from companion.safety.failsafe import FailsafeConfig
+from companion.safety.plausibility import PlausibilityGate
 from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
@@ -82,6 +93,8 @@ class FlyOptions:
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
+    swarm_key: Path | None = None  # None: the mission's swarm.key_file, else a key per run
+    sign: bool = True  # False: an open swarm bus (comparisons, tests of the open bus)
 
 
 @dataclass
@@ -91,6 +104,7 @@ class FlyReport:
     metrics: dict[str, Any]
     times: np.ndarray
     positions: np.ndarray
+    rejected: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         out = {k: v for k, v in self.metrics.items() if not isinstance(v, np.ndarray)}
@@ -108,7 +122,24 @@ class FlyReport:
             }
             for r in self.results
         }
+        out["rejected"] = self.rejected
         return out
+
+
+def _rejected(signed: bool, agents: list[Agent], links: list[MavLink], swarms: list[Any]) -> dict:
+    """Refusal counters per agent and in total, by link (JSON-ready)."""
+    per: dict[str, Any] = {}
+    tot = {"swarm": Rejections(), "vehicle_link": Rejections(), "own_telemetry": Rejections()}
+    for a, link, sw in zip(agents, links, swarms, strict=True):
+        parts = {
+            "swarm": sw.rejections if isinstance(sw, SwarmBus) else Rejections(),
+            "vehicle_link": link.rejections,
+            "own_telemetry": a.own_gate.rejections,
+        }
+        for k, r in parts.items():
+            tot[k].merge(r)
+        per[str(a.vid)] = {k: r.summary() for k, r in parts.items()}
+    return {"swarm_signed": signed, **{k: r.summary() for k, r in tot.items()}, "agents": per}
 
 
 class Recorder:
@@ -163,12 +194,20 @@ def _check_ids(mission: Mission) -> None:
 async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) -> FlyReport:
     """Fly a whole mission; returns the agents' results and the metrics."""
     o = options or FlyOptions()
+    mission_path = None
     if not isinstance(mission, Mission):
+        mission_path = Path(mission)
         mission = load_mission(mission)
     vehicles_sorted = sorted(mission.vehicles, key=lambda v: v.id)
     ids = [v.id for v in vehicles_sorted]
     clock = MonotonicClock()
     fleet = None
+    key_dir: str | None = None
+    key_path = swarm_key_path(o.swarm_key, mission, mission_path)
+    if key_path is None and o.swarm == "udp" and o.sign:
+        key_dir = tempfile.mkdtemp(prefix="companion-fly-key-")
+        key_path = make_key_file(Path(key_dir) / "swarm.key")
+    signed = key_path is not None and o.swarm == "udp" and o.sign
     if o.start_fleet:
         _check_ids(mission)
         from sitl_mock.fleet import FleetConfig, MockFleet
@@ -194,6 +233,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
     swarms: list[Any] = []
     agents: list[Agent] = []
     rec_task: asyncio.Task[None] | None = None
+    rejected: dict[str, Any] = {}
     try:
         gate = StartGate(len(ids))
         local = LocalSwarm.group(ids, clock) if o.swarm == "local" else None
@@ -207,15 +247,20 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             if local is not None:
                 swarm: Any = local[vid]
             else:
-                peers = [("127.0.0.1", o.swarm_base + j) for j in range(len(ids)) if j != k]
+                pins = {i: ("127.0.0.1", o.swarm_base + j) for j, i in enumerate(ids) if i != vid}
+                signing = Signing.from_key_file(key_path, sysid=vid) if signed else None
                 swarm = await SwarmBus(
                     vid,
                     mission.origin.geo(),
                     port=o.swarm_base + k,
                     host="127.0.0.1",
-                    peers=peers,
+                    peers=list(pins.values()),
                     clock=clock,
                     stale_after_s=mission.safety.neighbour_timeout,
+                    roster=ids,
+                    signing=signing,
+                    gate=PlausibilityGate.for_mission(mission, vid),
+                    pinned=pins,
                 ).start()
             swarms.append(swarm)
             cfg = AgentConfig(
@@ -249,6 +294,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 gate.withdraw(a.vid)
 
         results = await asyncio.gather(*(one(a) for a in agents))
+        rejected = _rejected(signed, agents, links, swarms)
     finally:
         if rec_task is not None:
             rec_task.cancel()
@@ -262,7 +308,11 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             await link.close()
         if fleet is not None:
             await fleet.stop()
-    return _report(mission, list(results), rec, ids)
+        if key_dir is not None:
+            shutil.rmtree(key_dir, ignore_errors=True)
+    report = _report(mission, list(results), rec, ids)
+    report.rejected = rejected
+    return report
 
 
 def _report(

@@ -10,7 +10,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from companion.agent.options import add_failsafe_args, failsafe_from_args, run_cli
+from companion.agent.options import (
+    add_failsafe_args,
+    add_swarm_key_arg,
+    failsafe_from_args,
+    run_cli,
+    swarm_key_path,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,6 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="mock fleet parameter override (repeatable)",
     )
     p.add_argument("-v", "--verbose", action="store_true")
+    add_swarm_key_arg(p)
+    p.add_argument(
+        "--open-swarm",
+        action="store_true",
+        help="do not sign the swarm bus (by default a key is made for the run)",
+    )
     add_failsafe_args(p)
     return p  # fmt: skip
 
@@ -57,6 +69,14 @@ def print_summary(s: dict[str, Any]) -> None:
     )
     print(f"  collisions          {s.get('collisions')}")
     print(f"  formation error RMS {f(s.get('formation_error_rms_m'), ' m')}")
+    rej = s.get("rejected") or {}
+    if rej:
+        parts = ", ".join(
+            f"{k} {rej[k]['total']}" for k in ("swarm", "vehicle_link", "own_telemetry")
+        )
+        print(
+            f"  swarm bus {'signed' if rej.get('swarm_signed') else 'OPEN (unsigned)'}; refused: {parts}"
+        )
     for vid, r in s["agents"].items():
         print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped)")  # fmt: skip
 
@@ -83,6 +103,7 @@ async def _fly(a: argparse.Namespace) -> int:
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
         gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
+        swarm_key=swarm_key_path(a.swarm_key, mission, a.mission), sign=not a.open_swarm,
     )  # fmt: skip
     task = asyncio.ensure_future(fly(mission, o))
     loop = asyncio.get_running_loop()

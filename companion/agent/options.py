@@ -6,6 +6,7 @@ import argparse
 import logging
 import sys
 from collections.abc import Callable, Coroutine
+from pathlib import Path
 from typing import Any
 
 from companion.safety.failsafe import FailsafeConfig
@@ -70,13 +71,49 @@ def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
     )
 
 
+def add_swarm_key_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--swarm-key",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="sign the swarm bus with this key (32 raw bytes or 64 hex chars, mode 0600); "
+        "default: the mission's swarm.key_file; without one the bus is open",
+    )
+
+
+def swarm_key_path(cli: Path | None, mission: Any, mission_path: Path | None) -> Path | None:
+    """--swarm-key, else the mission's ``swarm.key_file`` (relative to the mission file)."""
+    if cli is not None:
+        return cli
+    kf = mission.swarm.key_file
+    if kf is None:
+        return None
+    p = Path(kf).expanduser()
+    if not p.is_absolute() and mission_path is not None:
+        p = Path(mission_path).resolve().parent / p
+    return p
+
+
 def parse_peers(text: str | None) -> list[tuple[str, int]]:
     """'127.0.0.1:15541,10.0.0.2:15540' -> [(host, port), ...] (ValueError naming the bad one)."""
+    return parse_peer_list(text)[0]
+
+
+def parse_peer_list(text: str | None) -> tuple[list[tuple[str, int]], dict[int, tuple[str, int]]]:
+    """Peers and pins: 'ID@HOST:PORT' also pins sysid ID to that address (docs/security.md)."""
     out: list[tuple[str, int]] = []
+    pins: dict[int, tuple[str, int]] = {}
     for part in (text or "").split(","):
         part = part.strip()
         if not part:
             continue
+        sid: int | None = None
+        if "@" in part:
+            head, _, part = part.partition("@")
+            if not head.isdigit() or not 1 <= int(head) <= 255:
+                raise ValueError(f"peer {head}@{part!r}: {head!r} is not a sysid 1..255")
+            sid = int(head)
         host, sep, port = part.rpartition(":")
         if not sep or not host:
             raise ValueError(f"peer {part!r}: expected host:port")
@@ -87,7 +124,9 @@ def parse_peers(text: str | None) -> list[tuple[str, int]]:
         if not 1 <= p <= 65535:
             raise ValueError(f"peer {part!r}: port out of range")
         out.append((host, p))
-    return out
+        if sid is not None:
+            pins[sid] = (host, p)
+    return out, pins
 
 
 def run_cli(
@@ -105,10 +144,11 @@ def run_cli(
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
     from companion.link.loop import run
+    from companion.link.signing import KeyFileError
     from companion.mission.loader import MissionError
 
     try:
         return run(body(a))
-    except (MissionError, ValueError, OSError) as exc:
+    except (MissionError, KeyFileError, ValueError, OSError) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2

@@ -13,9 +13,11 @@ from pathlib import Path
 
 from companion.agent.options import (
     add_failsafe_args,
+    add_swarm_key_arg,
     failsafe_from_args,
-    parse_peers,
+    parse_peer_list,
     run_cli,
+    swarm_key_path,
 )
 
 
@@ -36,8 +38,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="mission vehicle id = MAVLink sysid",
     )
     p.add_argument(
-        "--peers", default="", metavar="HOST:PORT,...", help="swarm bus peers (other agents)"
+        "--peers",
+        default="",
+        metavar="[ID@]HOST:PORT,...",
+        help="swarm bus peers (other agents); ID@ pins vehicle ID to that address",
     )
+    p.add_argument(
+        "--swarm-bind",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="address the swarm bus binds (default 127.0.0.1; the fleet network's interface "
+        "address on a companion computer, 0.0.0.0 for all)",
+    )
+    add_swarm_key_arg(p)
     p.add_argument(
         "--swarm-port",
         type=int,
@@ -64,7 +77,9 @@ async def _run(a: argparse.Namespace) -> int:
     from companion.agent.agent import Agent, AgentConfig, Phase
     from companion.agent.swarm import SwarmBus
     from companion.link.mavlink_link import MavLink
+    from companion.link.signing import Signing
     from companion.mission.loader import load_mission
+    from companion.safety.plausibility import PlausibilityGate
     from companion.vehicle.vehicle import Vehicle
 
     mission = load_mission(a.mission)
@@ -75,13 +90,17 @@ async def _run(a: argparse.Namespace) -> int:
         )
         return 2
     fs = failsafe_from_args(a, mission)
-    peers = parse_peers(a.peers)
+    peers, pins = parse_peer_list(a.peers)
+    key = swarm_key_path(a.swarm_key, mission, a.mission)
+    signing = Signing.from_key_file(key, sysid=a.vehicle) if key is not None else None
     link = await MavLink(a.connect, sysid=a.vehicle).start()
     swarm = None
     if peers or a.swarm_port:
         swarm = await SwarmBus(
             a.vehicle, mission.origin.geo(), port=a.swarm_port or 15540 + a.vehicle - 1,
-            peers=peers, stale_after_s=fs.neighbour_stale_s,
+            host=a.swarm_bind, peers=peers, stale_after_s=fs.neighbour_stale_s,
+            roster=mission.ids, signing=signing, pinned=pins,
+            gate=PlausibilityGate.for_mission(mission, a.vehicle),
         ).start()  # fmt: skip
     others = [i for i in mission.ids if i != a.vehicle]
     if others and swarm is None:
@@ -117,8 +136,15 @@ async def _run(a: argparse.Namespace) -> int:
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, agent.request_stop, signal.Signals(sig).name)
+    rejected: dict = {}
     try:
         result = await agent.run()
+        rejected = {
+            "swarm_signed": signing is not None,
+            "swarm": swarm.rejections.summary() if swarm is not None else None,
+            "vehicle_link": link.rejections.summary(),
+            "own_telemetry": agent.own_gate.rejections.summary(),
+        }
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
@@ -129,7 +155,9 @@ async def _run(a: argparse.Namespace) -> int:
     print(f"vehicle {result.vehicle_id}: {result.outcome} ({result.reason}); {result.ticks} ticks, "
           f"{result.overruns} overruns, {result.clips} clipped setpoints")  # fmt: skip
     if a.json:
-        a.json.write_text(json.dumps(dataclasses.asdict(result), indent=2))
+        a.json.write_text(
+            json.dumps({**dataclasses.asdict(result), "rejected": rejected}, indent=2)
+        )
     return 0 if result.outcome in ("completed", "signal") else 1
 
 

@@ -11,11 +11,21 @@ QGroundControl listening on the same UDP port shows every agent as a component o
 Receivers convert positions into the mission's NED frame and keep a neighbour table with
 ages; staleness is decided by the reader (``stale_after_s``), never by deleting entries.
 ``LocalSwarm`` is the same interface in memory, for many agents in one process (benchmarks).
+
+Nothing on the bus is trusted (docs/security.md). With a ``Signing`` key every frame is signed
+and unsigned, badly signed, replayed and MAVLink 1 frames are refused; without one the bus
+warns once that it is open. Only roster sysids (not our own) with compid 191 are heard, each
+pinned to one address; position reports pass a ``PlausibilityGate`` (a refused one leaves the
+last trusted state to age, as a stale neighbour's does) and a phase that ends the formation
+must be confirmed (``PhaseFilter``). Learned reply addresses are capped to the roster. All
+refusals are counted (``rejections``).
 """
 
 from __future__ import annotations
 
+import logging
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -25,9 +35,14 @@ from companion.clock import Clock, MonotonicClock
 from companion.dialect import mavlink
 from companion.geodesy import GeoOrigin
 from companion.link.mavlink_link import MavLink
+from companion.link.rejections import Rejections
+from companion.link.signing import Signing
 from companion.link.transports import UdpTransport
+from companion.safety.plausibility import PhaseFilter, PlausibilityGate
 
+log = logging.getLogger(__name__)
 ROLE_FOLLOWER, ROLE_LEADER = 0, 1
+SWARM_COMPID = 191
 
 
 @dataclass
@@ -52,8 +67,10 @@ class Neighbour:
     priority: float = 0.0
     health: float = 1.0
     phase: int = 0
-    t_pos: float = -math.inf  # clock time of the last position
+    t_pos: float = -math.inf  # clock time of the last trusted position
     t_seen: float = -math.inf  # clock time of the last message of any kind
+    refused: int = 0  # position reports refused by the plausibility gate
+    phase_filter: PhaseFilter = field(default_factory=PhaseFilter, repr=False)
 
     def age(self, now: float) -> float:
         return now - self.t_pos
@@ -72,7 +89,8 @@ def _ages(table: dict[int, Neighbour], now: float) -> dict[int, float]:
 
 
 class SwarmBus:
-    """UDP swarm bus: binds ``port``, sends to every ``peers`` address (and to whoever spoke)."""
+    """UDP swarm bus: binds ``host:port``, sends to every ``peers`` address (and to roster
+    members that spoke). ``pinned``: sysid -> (host, port) of a configured peer."""
 
     NAMED_EVERY_S = 0.5
 
@@ -83,10 +101,14 @@ class SwarmBus:
         *,
         port: int,
         peers: list[tuple[str, int]],
-        host: str = "0.0.0.0",
+        host: str = "127.0.0.1",
         clock: Clock | None = None,
         rate_hz: float = 10.0,
         stale_after_s: float = 1.0,
+        roster: Iterable[int] | None = None,
+        signing: Signing | None = None,
+        gate: PlausibilityGate | None = None,
+        pinned: dict[int, tuple[str, int]] | None = None,
     ) -> None:
         if rate_hz <= 0:
             raise ValueError(f"swarm rate_hz must be positive, got {rate_hz}")
@@ -96,10 +118,19 @@ class SwarmBus:
         self.clock: Clock = clock or MonotonicClock()
         self.period = 1.0 / rate_hz
         self.stale_after_s = stale_after_s
-        self.transport = UdpTransport("in", host, port)
+        self.roster = frozenset(roster) if roster is not None else None
+        self.gate = gate
+        self.signing = signing
+        others = len(self.roster - {sysid}) if self.roster is not None else 16
+        self.transport = UdpTransport("in", host, port, max_peers=others)
         for h, p in peers:
             self.transport.add_peer(h, p)
-        self.link = MavLink(self.transport, sysid=sysid, compid=191, clock=self.clock)
+        self.link = MavLink(
+            self.transport, sysid=sysid, compid=SWARM_COMPID, clock=self.clock,
+            signing=signing, accept=self._accept, mavlink2_only=True,
+        )  # fmt: skip
+        for sid, addr in (pinned or {}).items():
+            self.link.pins.configure(sid, addr)
         self.link.add_handler(self._on_message)
         self.neighbours: dict[int, Neighbour] = {}
         self._last_pos_sent = -math.inf
@@ -109,7 +140,35 @@ class SwarmBus:
 
     async def start(self) -> SwarmBus:
         await self.link.start()
+        if self.signing is None:
+            log.warning(
+                "swarm bus %s:%d is open: frames are not signed, anyone who can reach it can "
+                "impersonate a vehicle (give --swarm-key or swarm.key_file; docs/security.md)",
+                self.transport.host, self.port,
+            )  # fmt: skip
         return self
+
+    @property
+    def rejections(self) -> Rejections:
+        """Every refusal so far: link (signing, address, component, roster) and gate."""
+        r = Rejections()
+        r.merge(self.link.rejections)
+        if self.gate is not None:
+            r.merge(self.gate.rejections)
+        for n in self.neighbours.values():
+            if n.phase_filter.unconfirmed:
+                r.add("phase_unconfirmed", n.sysid, n.phase_filter.unconfirmed)
+        return r
+
+    def _accept(self, m: Any, addr: Any) -> str | None:
+        sid = m.get_srcSystem()
+        if sid == self.sysid:
+            return "own_sysid"
+        if self.roster is not None and sid not in self.roster:
+            return "not_in_roster"
+        if m.get_srcComponent() != SWARM_COMPID:
+            return "not_swarm_component"
+        return None
 
     async def close(self) -> None:
         await self.link.close()
@@ -148,11 +207,8 @@ class SwarmBus:
 
     # --- receive -------------------------------------------------------------------------
     def _on_message(self, m: Any) -> None:
-        if m.get_srcComponent() != 191:
-            return
+        # the link's ``accept`` already refused other components, our sysid and strangers
         sid = m.get_srcSystem()
-        if sid == self.sysid:
-            return
         now = self.clock.now()
         n = self.neighbours.get(sid)
         if n is None:
@@ -160,22 +216,30 @@ class SwarmBus:
         n.t_seen = now
         mid = m.get_msgId()
         if mid == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            n.pos = self.origin.from_int7(m.lat, m.lon, m.alt * 1e-3)
-            n.vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
-            n.t_pos = now
+            pos = self.origin.from_int7(m.lat, m.lon, m.alt * 1e-3)
+            vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
+            if self.gate is not None and not self.gate.neighbour(sid, pos, vel, now):
+                n.refused += 1  # keep the last trusted state; it ages like a stale one
+                return
+            n.pos, n.vel, n.t_pos = pos, vel, now
             self.received += 1
-        elif mid == mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
-            name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode()
+        elif mid in (
+            mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+            mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT,
+        ):
+            raw = m.name
+            name = (raw if isinstance(raw, str) else raw.decode("ascii", "replace")).rstrip("\x00")
+            value = float(m.value)
+            if self.gate is not None and not self.gate.value(sid, name, value):
+                return
             if name == "SW_PRIO":
-                n.priority = float(m.value)
+                n.priority = value
             elif name == "SW_HLTH":
-                n.health = float(m.value)
-        elif mid == mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT:
-            name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode()
-            if name == "SW_ROLE":
-                n.role = int(m.value)
+                n.health = value
+            elif name == "SW_ROLE":
+                n.role = int(value)
             elif name == "SW_PHASE":
-                n.phase = int(m.value)
+                n.phase = n.phase_filter.report(n.phase, int(value), now)
 
     def ages(self, now: float) -> dict[int, float]:
         return _ages(self.neighbours, now)

@@ -5,6 +5,13 @@ remote sysid speaks from and sends messages addressed to that sysid only there, 
 vehicles can share one link. Whole datagrams go through ``parse_buffer`` (never byte at a
 time); on datagram links a truncated tail is dropped so it cannot swallow the next
 datagram. Garbage is counted, never raised.
+
+Nothing from the network is trusted: each sysid is pinned to the address it was first heard
+from (``AddressPins``: a forged HEARTBEAT from elsewhere cannot redirect our sends), the
+transport learns only senders of valid frames, an optional ``accept`` filter refuses frames
+before they are dispatched, and with ``signing`` every frame out is signed and every unsigned,
+badly signed, replayed or MAVLink 1 frame in is refused. Refusals are counted in
+``rejections`` by reason and claimed sysid.
 """
 
 from __future__ import annotations
@@ -18,6 +25,9 @@ from typing import Any
 
 from companion.clock import Clock, MonotonicClock
 from companion.dialect import mavlink
+from companion.link.pinning import AddressPins
+from companion.link.rejections import Rejections
+from companion.link.signing import Signing, count_refusal
 from companion.link.transports import Transport, make_transport
 
 log = logging.getLogger(__name__)
@@ -25,6 +35,7 @@ log = logging.getLogger(__name__)
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 _BAD_TYPES = (mavlink.MAVLink_bad_data, mavlink.MAVLink_unknown)
 Handler = Callable[[Any], None]
+Accept = Callable[[Any, Any], str | None]  # (msg, addr) -> None to accept, or a refusal reason
 RawHook = Callable[[bytes, str, int], None]  # (packet bytes, "rx"/"tx", remote or own sysid)
 
 
@@ -72,6 +83,9 @@ class MavLink:
         heartbeat_hz: float = 1.0,
         mav_type: int = mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
         link_timeout_s: float = 3.0,
+        signing: Signing | None = None,
+        accept: Accept | None = None,
+        mavlink2_only: bool = False,
     ) -> None:
         if not 1 <= sysid <= 255:
             raise ValueError(f"sysid must be 1..255, got {sysid}")
@@ -86,7 +100,16 @@ class MavLink:
         self.codec = new_codec(sysid, compid)
         self.stats = LinkStats()
         self.systems: dict[int, RemoteSystem] = {}
-        self._parser = new_codec(sysid, compid)
+        self.signing = signing
+        self.accept = accept
+        self.mavlink2_only = mavlink2_only
+        self.pins = AddressPins(silence_s=link_timeout_s)
+        self.rejections = Rejections()
+        if signing is not None:
+            signing.attach(self.codec)
+            self._parser: mavlink.MAVLink = signing.codec(sysid, compid)
+        else:
+            self._parser = new_codec(sysid, compid)
         self._handlers: dict[int | None, list[Handler]] = {None: []}
         self._raw_hooks: list[RawHook] = []
         self._lost_listeners: list[Callable[[int, bool], None]] = []
@@ -114,6 +137,8 @@ class MavLink:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await t
         self._tasks.clear()
+        if self.signing is not None:
+            self.signing.persist()
         self.transport.close()
         for _, fut in self._hb_waiters:
             if not fut.done():
@@ -171,6 +196,8 @@ class MavLink:
     # --- send --------------------------------------------------------------------------
     def send(self, msg: Any) -> bytes:
         """Pack with our ids and send: to the sender address of ``target_system`` if known."""
+        if self.signing is not None:
+            self.signing.before_send()
         buf = msg.pack(self.codec)
         self.codec.seq = (self.codec.seq + 1) % 256
         target = getattr(msg, "target_system", 0)
@@ -213,6 +240,11 @@ class MavLink:
         now = self.clock.now()
         for msg in msgs:
             if type(msg) in _BAD_TYPES:
+                reason = getattr(msg, "reason", "")
+                if "signature" in reason and count_refusal(
+                    self.rejections, self.signing, bytes(msg.data), self._parser
+                ):
+                    continue
                 self.stats.rx_bad += 1
                 continue
             self._dispatch(msg, addr, now)
@@ -228,6 +260,18 @@ class MavLink:
         src = msg.get_srcSystem()
         if src == self.sysid and msg.get_srcComponent() == self.compid:
             return  # our own echo
+        if self.mavlink2_only and msg.get_msgbuf()[:1] == b"\xfe":
+            self.rejections.add("mavlink1", src)
+            return
+        if self.accept is not None:
+            why = self.accept(msg, addr)
+            if why is not None:
+                self.rejections.add(why, src)
+                return
+        if not self.pins.admit(src, addr, now, bool(getattr(msg, "_signed", False))):
+            self.rejections.add("address", src)
+            return
+        self.transport.learn(addr, now)
         self.stats.rx_packets += 1
         s = self.systems.get(src)
         if s is None:
@@ -277,6 +321,10 @@ class MavLink:
         while True:
             await self.clock.sleep(period)
             self.check_links()
+            now = self.clock.now()
+            self.transport.expire(now)
+            if self.signing is not None:
+                self.signing.maybe_persist(now)
 
     def check_links(self) -> None:
         now = self.clock.now()

@@ -53,6 +53,12 @@ class Transport:
     def peers(self) -> list[Any]:
         return []
 
+    def learn(self, addr: Any, now: float) -> None:
+        """The link saw a valid frame from ``addr`` (datagram transports reply to it)."""
+
+    def expire(self, now: float) -> None:
+        """Forget learned peers silent for too long (datagram transports)."""
+
     def close(self) -> None:
         self.closed = True
 
@@ -77,20 +83,39 @@ class _DatagramProtocol(asyncio.DatagramProtocol):
 
 
 class UdpTransport(Transport):
-    """``udpin`` binds and replies to every peer it has heard; ``udpout`` sends to one peer.
+    """``udpin`` binds and replies to the peers it has learned; ``udpout`` sends to one peer.
 
-    Like PX4 and mavlink-router, a udpin endpoint learns peers from incoming datagrams and
-    forgets nothing (the link routes by sysid on top of that).
+    Like PX4 and mavlink-router, a udpin endpoint learns peers from incoming traffic, but only
+    from senders of a valid MAVLink frame (the link calls ``learn``), at most ``max_peers`` of
+    them, and it forgets one that has been silent for ``peer_ttl_s`` (the link calls
+    ``expire``): junk datagrams cannot turn a broadcast into a reflector. Peers added with
+    ``add_peer`` (configured) are permanent.
     """
 
-    def __init__(self, mode: str, host: str, port: int, *, bind_port: int = 0) -> None:
+    def __init__(
+        self,
+        mode: str,
+        host: str,
+        port: int,
+        *,
+        bind_port: int = 0,
+        max_peers: int = 16,
+        peer_ttl_s: float = 10.0,
+    ) -> None:
         super().__init__()
         if mode not in ("in", "out"):
             raise ValueError(f"UDP mode must be 'in' or 'out', not {mode!r}")
+        if max_peers < 0 or not peer_ttl_s > 0:
+            raise ValueError(
+                f"UDP max_peers must be >= 0 and peer_ttl_s > 0 ({max_peers}, {peer_ttl_s})"
+            )
         self.mode, self.host, self.port, self.bind_port = mode, host, port, bind_port
+        self.max_peers, self.peer_ttl_s = max_peers, peer_ttl_s
         self._transport: asyncio.DatagramTransport | None = None
-        self._peers: dict[Any, None] = {}
+        self._peers: dict[Any, None] = {}  # configured, permanent
+        self._learned: dict[Any, float] = {}  # address -> clock time of its last valid frame
         self.send_errors = 0
+        self.peers_refused = 0
         if mode == "out":
             self._peers[(host, port)] = None
 
@@ -120,21 +145,36 @@ class UdpTransport(Transport):
         return int(self._transport.get_extra_info("sockname")[1])
 
     def _on_datagram(self, data: bytes, addr: Any) -> None:
-        if addr not in self._peers:
-            self._peers[addr] = None
         self._deliver(data, addr)
 
     def add_peer(self, host: str, port: int) -> None:
         self._peers[(host, port)] = None
 
+    def learn(self, addr: Any, now: float) -> None:
+        if addr is None or addr in self._peers:
+            return
+        if addr in self._learned or len(self._learned) < self.max_peers:
+            self._learned[addr] = now
+            return
+        self.expire(now)
+        if len(self._learned) < self.max_peers:
+            self._learned[addr] = now
+        else:
+            self.peers_refused += 1
+
+    def expire(self, now: float) -> None:
+        old = [a for a, t in self._learned.items() if now - t > self.peer_ttl_s]
+        for a in old:
+            del self._learned[a]
+
     def peers(self) -> list[Any]:
-        return list(self._peers)
+        return list(self._peers) + [a for a in self._learned if a not in self._peers]
 
     def send(self, data: bytes, addr: Any = None) -> None:
         tr = self._transport
         if tr is None or self.closed:
             return
-        targets = (addr,) if addr is not None else self._peers
+        targets = (addr,) if addr is not None else self.peers()
         for a in targets:
             try:
                 tr.sendto(data, a)
@@ -448,6 +488,12 @@ class FaultyTransport(Transport):
 
     def peers(self) -> list[Any]:
         return self.inner.peers()
+
+    def learn(self, addr: Any, now: float) -> None:
+        self.inner.learn(addr, now)
+
+    def expire(self, now: float) -> None:
+        self.inner.expire(now)
 
     def close(self) -> None:
         super().close()

@@ -206,6 +206,14 @@ class Safety(Strict):
     )
 
 
+class SwarmBus(Strict):
+    key_file: str | None = Field(
+        None,
+        description="MAVLink 2 signing key of the swarm bus: 32 raw bytes or 64 hex characters, "
+        "mode 0600; relative to the mission file (docs/security.md). None: the bus is open",
+    )
+
+
 class Reference(Strict):
     """What the paper reports, for the reproduction report (free-form numbers)."""
 
@@ -227,6 +235,7 @@ class Mission(Strict):
     geofence: Geofence | None = Field(None, description="None: no fence")
     guidance: Guidance = Field(default_factory=Guidance, description="the guidance law")
     safety: Safety = Field(default_factory=Safety, description="distances and limits")
+    swarm: SwarmBus = Field(default_factory=SwarmBus, description="the agents' swarm bus")
     dynamics: dict[str, dict[str, float]] = Field(
         default_factory=dict, description="airframe -> model parameter overrides"
     )

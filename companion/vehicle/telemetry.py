@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -105,6 +106,8 @@ class Telemetry:
     mission_state: int = 0
     mission_reached: int = -1
     statustexts: deque[tuple[float, int, str]] = field(default_factory=lambda: deque(maxlen=50))
+    # position samples pass this first (companion.safety.plausibility); False: not stored
+    gate: Callable[[Any, float], bool] | None = field(default=None, repr=False)
 
     @property
     def in_air(self) -> bool:
@@ -128,6 +131,8 @@ def _update_heartbeat(t: Telemetry, m: Any, now: float) -> None:
 
 
 def _update_local(t: Telemetry, m: Any, now: float) -> None:
+    if t.gate is not None and not t.gate(m, now):
+        return
     t.position_ned = (m.x, m.y, m.z)
     t.velocity_ned = (m.vx, m.vy, m.vz)
     t.t_local = now
@@ -135,6 +140,8 @@ def _update_local(t: Telemetry, m: Any, now: float) -> None:
 
 
 def _update_global(t: Telemetry, m: Any, now: float) -> None:
+    if t.gate is not None and not t.gate(m, now):
+        return
     t.lat_deg, t.lon_deg = m.lat * 1e-7, m.lon * 1e-7
     t.alt_amsl_m, t.relative_alt_m = m.alt * 1e-3, m.relative_alt * 1e-3
     t.velocity_global_ned = (m.vx * 0.01, m.vy * 0.01, m.vz * 0.01)
