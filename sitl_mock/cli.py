@@ -47,7 +47,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--offboard-peer-base", type=int, default=14540)
     ap.add_argument("--gcs-bind-base", type=int, default=18570)
     ap.add_argument("--gcs-peer-port", type=int, default=14550)
-    ap.add_argument("--bind-host", default="0.0.0.0")
+    ap.add_argument(
+        "--bind-host",
+        default="127.0.0.1",
+        help="address the links bind (default 127.0.0.1; 0.0.0.0: all)",
+    )
     ap.add_argument("--peer-host", default="127.0.0.1")
     ap.add_argument(
         "--param", action="append", default=[], metavar="NAME=VALUE", help="PX4 parameter override"

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from companion.dialect import mavlink as mavlink2
 
+from . import input_checks
 from .encoder import MessageSpec
 from .modes import FlightMode
 
@@ -84,6 +85,8 @@ def handle_command(v: MockVehicle, msg, link: VehicleLink, now: float) -> None:
     handler = _HANDLERS.get(cmd)
     if handler is None:
         v.ack(link, msg, cmd, UNSUPPORTED)
+        return
+    if input_checks.deny_command(v, link, msg, params, is_int, now):
         return
     result = handler(v, msg, link, now, params, frame, is_int)
     if result != _NO_ACK:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from companion.dialect import mavlink as mavlink2
 
+from . import input_checks
 from .encoder import Framer, MessageSpec
 from .streams import StreamScheduler
 
@@ -121,6 +122,7 @@ class VehicleLink:
                 self._bad(f"unknown message id ({mtype})")
             else:
                 good.append(m)
+        good = input_checks.drop_mavlink1(good, self._bad)
         st.rx_messages += len(good)
         return good
 

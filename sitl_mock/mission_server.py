@@ -24,7 +24,7 @@ from companion.vehicle.mission_item import (
     MISSION_TYPE_RALLY,
     MissionItem,
 )
-from sitl_mock import geofence
+from sitl_mock import geofence, input_checks
 
 log = logging.getLogger(__name__)
 
@@ -359,7 +359,7 @@ class MissionServer:
             # else: a duplicate or early item; PX4 ignores it and re-requests on its timer
             return
         item = self._to_item(msg, int_msg, mission_type)
-        err = self._validate(item, x, int_msg)
+        err = input_checks.mission_item_error(msg, int_msg) or self._validate(item, x, int_msg)
         if err is not None:
             self._fail(x, err[0], f"item {item.seq}: {err[1]}")
             return
