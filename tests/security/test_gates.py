@@ -1,0 +1,111 @@
+"""Plausibility gates, phase confirmation, address pins and bounded peer learning (pure parts)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from companion.dialect import mavlink
+from companion.link.pinning import AddressPins
+from companion.link.transports import UdpTransport
+from companion.mission.loader import load_mission
+from companion.safety.plausibility import (
+    GateConfig,
+    OwnTelemetryGate,
+    PhaseFilter,
+    PlausibilityGate,
+    uncertainty_m,
+)
+
+DEMO = load_mission("missions/demo.yaml")
+Z = np.zeros(3)
+
+
+def test_neighbour_gate_refuses_each_kind_and_counts_it() -> None:
+    g = PlausibilityGate.for_mission(DEMO, own_sysid=2)
+    assert g.neighbour(3, np.array([-8.0, -8.0, -10.0]), Z, 0.0)
+    cases = [
+        (3, [math.nan, 0, -10], Z, "non_finite"),
+        (3, [-8, -8, -10], [0, 0, math.inf], "non_finite"),
+        (3, [-8, -8, -10], [40.0, 0, 0], "too_fast"),
+        (3, [-8, -8.5, -10], [0, 0, 9.0], "too_fast"),
+        (1, [0, 300, -10], Z, "outside_fence"),  # the fake leader 300 m east
+        (1, [0, 0, -200], Z, "outside_fence"),  # above max_alt 30 m + margin
+        (3, [-8, 8, -10], Z, "impossible_jump"),  # 16 m in 10 ms
+        (2, [-8, 8, -10], Z, "own_sysid"),
+        (7, [0, 0, -10], Z, "not_in_roster"),
+    ]
+    for sid, p, v, why in cases:
+        before = g.rejections.by_reason[why]
+        assert not g.neighbour(sid, np.array(p, float), np.array(v, float), 0.01), why
+        assert g.rejections.by_reason[why] == before + 1, why
+    # the same 16 m is possible after long enough: not forgotten, and not stuck either
+    assert g.neighbour(3, np.array([-8.0, 8.0, -10.0]), Z, 2.0)
+    assert g.rejections.by_source[3]["impossible_jump"] == 1
+    assert g.value(1, "SW_PHASE", 5.0) and not g.value(1, "SW_PHASE", 99.0)
+    assert not g.value(1, "SW_HLTH", math.nan) and not g.value(1, "SW_ROLE", 7.0)
+    assert not g.value(1, "SW_EVIL", 1.0)
+    assert uncertainty_m(2.0, g.cfg) > uncertainty_m(1.0, g.cfg) > 0 == uncertainty_m(0.0, g.cfg)
+    with pytest.raises(ValueError, match="pos_margin_m"):
+        GateConfig(pos_margin_m=math.nan)
+
+
+def test_phase_ending_needs_consistent_reports() -> None:
+    f = PhaseFilter()
+    assert f.report(5, 6, 0.0) == 5  # one ENDING: not believed
+    assert f.report(5, 5, 0.5) == 5  # the real leader still in formation: reset
+    assert f.report(5, 6, 0.6) == 5 and f.report(5, 6, 0.7) == 5 and f.report(5, 6, 0.8) == 5
+    assert f.report(5, 6, 1.1) == 5  # three in a row but only 0.5 s
+    assert f.report(5, 6, 1.6) == 6  # repeated over a second: the leader really ends
+    assert f.report(6, 7, 2.0) == 7  # ENDING -> DONE at once
+    assert f.unconfirmed == 5
+
+
+def gpi(lat_e7: int, lon_e7: int, alt_mm: int, vx: int = 0):
+    c = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    return c.global_position_int_encode(0, lat_e7, lon_e7, alt_mm, 10000, vx, 0, 0, 65535)
+
+
+def test_own_telemetry_gate_refuses_spoof_and_holds_until_good_again() -> None:
+    g = OwnTelemetryGate.for_mission(DEMO, 1)
+    home = (473977420, 85455940, 498000)  # 10 m above the origin
+    assert g(gpi(*home), 0.0) and not g.holding(0.0)
+    spoof = gpi(-250_000_000, home[1], 2_147_000_000)  # ~8000 km south, 2147 km up
+    assert not g(spoof, 0.02)
+    assert g.holding(0.5) and g(gpi(*home), 0.5)  # good again, but hold for rejoin_s
+    assert not g.holding(1.03)
+    assert not g(gpi(*home, vx=5000), 1.1)  # 50 m/s
+    assert g.rejections.by_reason == {"outside_fence": 1, "too_fast": 1}
+    c = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    local = c.local_position_ned_encode(0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert not g(local, 1.2) and g.rejections.by_reason["non_finite"] == 1
+    assert g(c.heartbeat_encode(2, 12, 0, 0, 3), 1.3)  # other messages pass untouched
+
+
+def test_pins_hold_until_silence_or_signature() -> None:
+    p = AddressPins(silence_s=3.0)
+    real, spoof = ("127.0.0.1", 14580), ("127.0.0.1", 40000)
+    assert p.admit(1, real, 0.0)
+    assert not p.admit(1, spoof, 0.5)  # hijack refused while the real one speaks
+    assert p.admit(1, real, 1.0) and not p.admit(1, spoof, 3.9)
+    assert p.admit(1, spoof, 4.1)  # the old address fell silent > 3 s: accepted, logged
+    assert p.address(1) == spoof and p.moved == 1
+    assert p.admit(1, real, 4.2, signed=True)  # a valid signature moves it at once
+    p.configure(2, real)
+    assert not p.admit(2, spoof, 100.0)  # configured pins do not move on silence
+    assert p.admit(5, None, 0.0)  # stream transports are not pinned
+
+
+def test_udp_learns_only_valid_senders_bounded_and_expiring() -> None:
+    t = UdpTransport("in", "127.0.0.1", 0, max_peers=2, peer_ttl_s=10.0)
+    t.add_peer("127.0.0.1", 15000)
+    for k in range(3000):  # junk never reaches learn(): the link only learns valid frames
+        t._on_datagram(b"\x00", ("127.0.0.1", 30000 + k))
+    assert t.peers() == [("127.0.0.1", 15000)]
+    for k in range(5):
+        t.learn(("127.0.0.1", 31000 + k), float(k))
+    assert len(t.peers()) == 3 and t.peers_refused == 3
+    t.expire(20.0)
+    assert t.peers() == [("127.0.0.1", 15000)]  # configured peers are permanent
