@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--fleet-bind-base", type=int, default=14580, help="mock vehicle i binds BASE+i")
     p.add_argument("--gcs-bind-base", type=int, default=18570, help="mock GCS links bind BASE+i")
+    p.add_argument("--gcs-peer-port", type=int, default=14550, help="mock GCS links send here")
     p.add_argument("--swarm-base", type=int, default=15540, help="agent i's swarm bus port BASE+i")
     p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the metrics")
     p.add_argument("--log-dir", type=Path, default=None, help=".tlog + per-tick CSV per vehicle")
@@ -101,7 +102,7 @@ async def _fly(a: argparse.Namespace) -> int:
     mission = load_mission(a.mission)
     o = FlyOptions(
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
-        gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
+        gcs_bind_base=a.gcs_bind_base, gcs_peer_port=a.gcs_peer_port, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
         swarm_key=swarm_key_path(a.swarm_key, mission, a.mission), sign=not a.open_swarm,
     )  # fmt: skip
