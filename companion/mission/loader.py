@@ -1,8 +1,10 @@
 """Load a mission YAML safely and report every schema error at once, with its line.
 
-Safe loading only (``yaml.SafeLoader``): a mission file is data, never code. Pydantic's error
-locations are mapped back to lines through the composed node tree, and its messages are
-reworded for pilots ("must be greater than 0, got -3" rather than "Input should be ...").
+Safe, bounded loading only (``bounded``: libyaml's CSafeLoader, a size limit, nesting,
+alias-expansion, vehicle-count and duration caps): a mission file is data, never code, and
+loading it ends quickly whatever it holds. Pydantic's error locations are mapped back to lines
+through the composed node tree, and its messages are reworded for pilots ("must be greater than
+0, got -3" rather than "Input should be ...").
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from . import bounded
+from .bounded import BoundError, Limits
 from .problems import LineIndex, Loc, Problem, loc_to_field
 from .schema import Mission
 
@@ -222,13 +226,58 @@ def _yaml_problem(exc: yaml.YAMLError, path: str) -> Problem:
     return Problem(path, line, "", f"malformed YAML: {text}")
 
 
-def parse_mission(text: str, path: str = "<mission>") -> tuple[Mission | None, list[Problem]]:
+def _caps(root: yaml.Node | None, path: str, limits: Limits) -> list[Problem]:
+    """Vehicle-count and duration caps, read off the node tree before anything is built."""
+    if not isinstance(root, yaml.MappingNode):
+        return []
+    fields = {k.value: (k, v) for k, v in root.value if isinstance(k, yaml.ScalarNode)}
+    out = []
+    if "vehicles" in fields:
+        key, node = fields["vehicles"]
+        if isinstance(node, yaml.SequenceNode) and len(node.value) > limits.max_vehicles:
+            out.append(
+                Problem(
+                    path,
+                    key.start_mark.line + 1,
+                    "vehicles",
+                    f"{len(node.value)} vehicles, at most {limits.max_vehicles} "
+                    "(one MAVLink system id 1..254 each)",
+                )
+            )
+    if "duration" in fields:
+        key, node = fields["duration"]
+        try:
+            duration = float(node.value) if isinstance(node, yaml.ScalarNode) else None
+        except ValueError:
+            duration = None  # not a number: the schema says so
+        if duration is not None and duration > limits.max_duration_s:
+            out.append(
+                Problem(
+                    path,
+                    key.start_mark.line + 1,
+                    "duration",
+                    f"must be at most {limits.max_duration_s:g} s, got {node.value}",
+                )
+            )
+    return out
+
+
+def parse_mission(
+    text: str, path: str = "<mission>", limits: Limits | None = None
+) -> tuple[Mission | None, list[Problem]]:
     """Parse and schema-check mission YAML text; returns (mission or None, problems)."""
+    limits = limits or Limits.from_env()
     try:
-        data = yaml.safe_load(text)
+        root, build = bounded.open_document(text, limits)
+        lines = LineIndex(root)
+        capped = _caps(root, path, limits)
+        if capped:
+            return None, capped
+        data = build()
+    except BoundError as exc:
+        return None, [Problem(path, exc.line, "", exc.message)]
     except yaml.YAMLError as exc:
         return None, [_yaml_problem(exc, path)]
-    lines = LineIndex.from_text(text)
     if not isinstance(data, dict):
         return None, [
             Problem(path, 1, "", "the file must be a YAML mapping (name:, vehicles:, ...)")
@@ -241,24 +290,35 @@ def parse_mission(text: str, path: str = "<mission>") -> tuple[Mission | None, l
         mission = Mission.model_validate(data)
     except ValidationError as exc:
         return None, problems + schema_problems(exc, path, lines)
+    except RecursionError:  # check_events bounds nesting; this is the last line of defence
+        return None, problems + [Problem(path, None, "", "nested too deeply to check")]
     return (None if problems else mission), problems
 
 
-def load_mission_text(text: str, path: str = "<mission>") -> Mission:
+def load_mission_text(text: str, path: str = "<mission>", limits: Limits | None = None) -> Mission:
     """Like ``load_mission`` for text already in memory (tests, QGC import)."""
-    mission, problems = parse_mission(text, path)
+    mission, problems = parse_mission(text, path, limits)
     if mission is None:
         raise MissionError(path, [p.without_path() for p in problems], problems)
     return mission
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Load and schema-check a mission file; raises ``MissionError`` listing every problem."""
+def load_mission(path: str | Path, limits: Limits | None = None) -> Mission:
+    """Load and schema-check a mission file; raises ``MissionError`` listing every problem.
+
+    ``limits`` bounds the file (default ``Limits.from_env()``: 4 MB, 254 vehicles, 24 h).
+    """
     p = Path(path)
+    limits = limits or Limits.from_env()
     try:
-        text = p.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        why = exc.strerror if isinstance(exc, OSError) else "not a UTF-8 text file"
-        prob = Problem(str(p), None, "", f"cannot read file: {why}")
+        text = bounded.read_bounded(p, limits)
+    except (OSError, UnicodeDecodeError, BoundError) as exc:
+        if isinstance(exc, BoundError):
+            why = exc.message
+        elif isinstance(exc, OSError):
+            why = f"cannot read file: {exc.strerror}"
+        else:
+            why = "cannot read file: not a UTF-8 text file"
+        prob = Problem(str(p), None, "", why)
         raise MissionError(str(p), [prob.without_path()], [prob]) from None
-    return load_mission_text(text, str(p))
+    return load_mission_text(text, str(p), limits)

@@ -13,6 +13,8 @@ from typing import Literal
 
 import yaml
 
+from . import bounded
+
 Loc = tuple[str | int, ...]
 
 
@@ -63,9 +65,10 @@ class LineIndex:
 
     @classmethod
     def from_text(cls, text: str) -> LineIndex:
+        """Compose ``text`` (bound it first with ``bounded.check_events``)."""
         try:
-            return cls(yaml.compose(text, Loader=yaml.SafeLoader))
-        except yaml.YAMLError:
+            return cls(bounded.compose(text))
+        except (yaml.YAMLError, RecursionError):
             return cls(None)
 
     def line(self, loc: Sequence[str | int]) -> int | None:
@@ -99,13 +102,22 @@ class LineIndex:
     def duplicate_keys(self) -> list[tuple[Loc, int, int]]:
         """Keys written twice in one mapping: (path, first line, second line).
 
-        YAML loaders silently keep the last value, which can hide a typo'd flight.
+        YAML loaders silently keep the last value, which can hide a typo'd flight. A node
+        reached again through an alias is walked once (aliases share nodes), so the walk is
+        linear in the file, whatever its aliases multiply.
         """
         out: list[tuple[Loc, int, int]] = []
+        visited: set[int] = set()
 
-        def walk(node: yaml.Node | None, loc: Loc) -> None:
+        todo: list[tuple[yaml.Node | None, Loc]] = [(self.root, ())]
+        while todo:  # a stack, not recursion: deep nesting cannot exhaust Python's stack
+            node, loc = todo.pop()
+            if node is None or id(node) in visited:
+                continue
+            visited.add(id(node))
             if isinstance(node, yaml.MappingNode):
                 seen: dict[str, int] = {}
+                children = []
                 for k, v in node.value:
                     key = str(k.value) if isinstance(k, yaml.ScalarNode) else "?"
                     ln = k.start_mark.line + 1
@@ -113,10 +125,8 @@ class LineIndex:
                         out.append(((*loc, key), seen[key], ln))
                     else:
                         seen[key] = ln
-                    walk(v, (*loc, key))
+                    children.append((v, (*loc, key)))
+                todo.extend(reversed(children))
             elif isinstance(node, yaml.SequenceNode):
-                for i, v in enumerate(node.value):
-                    walk(v, (*loc, i))
-
-        walk(self.root, ())
+                todo.extend(reversed([(v, (*loc, i)) for i, v in enumerate(node.value)]))
         return out

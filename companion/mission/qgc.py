@@ -29,6 +29,7 @@ from companion.geodesy import GeoOrigin
 from companion.guidance.formation import body_to_world, shape_offsets
 
 from . import items as it
+from .bounded import BoundError, Limits, load_json, read_bounded
 from .schema import Mission
 
 FIRMWARE_PX4 = 12
@@ -486,11 +487,15 @@ def _import_rally(raw: Any, origin: GeoOrigin, problems: list[str]) -> list[list
     return out
 
 
-def read_plan(path: str | Path) -> dict[str, Any]:
+def read_plan(path: str | Path, limits: Limits | None = None) -> dict[str, Any]:
+    """Parse a .plan file within ``limits`` (size, nesting): PlanError otherwise."""
     p = Path(path)
+    limits = limits or Limits.from_env()
     try:
-        return json.loads(p.read_text())
+        return load_json(read_bounded(p, limits), limits)
     except OSError as exc:
         raise PlanError(str(p), [f"cannot read file: {exc.strerror}"]) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except BoundError as exc:
+        raise PlanError(str(p), [str(exc)]) from None
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, over-long integers
         raise PlanError(str(p), [f"not a JSON plan file: {exc}"]) from None
