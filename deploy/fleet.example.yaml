@@ -8,11 +8,12 @@ fleet:
   ground_station:                     # optional: QGroundControl on the same network
     address: 10.42.0.100
     port: 14550
-  log_dir: /var/log/companion
-  user: companion
+  log_dir: /var/log/companion         # plain absolute paths only (no spaces, quotes, '$', '%')
+  user: companion                     # the service user; root is refused unless allow_root: true
   install_dir: /opt/companion
   config_dir: /etc/companion
-  package_source: formation-companion # pip requirement: a name, a wheel path or a git URL
+  platforms: [aarch64]                # CPU of the companions: one offline wheelhouse each
+  python: "3.11"                      # their python3 (Raspberry Pi OS / Debian 12: 3.11)
   use_mavlink_router: true            # bridge the UART to the agent and the GCS
   control_rate_hz: 20                 # setpoints per second (20 fits a 57600-baud radio)
   telemetry_rate: 0                   # MAV_1_RATE in B/s; 0 = half the link's capacity
@@ -27,7 +28,7 @@ fleet:
 vehicles:
   - id: 1                             # MAVLink system id (MAV_SYS_ID), 1..254, unique
     hostname: drone1
-    address: 10.42.0.11               # companion's address on the swarm network
+    address: 10.42.0.11               # companion's address on the swarm network: the swarm bus binds it
     serial: {device: /dev/ttyAMA0, baud: 921600}
     role: leader
     priority: 3

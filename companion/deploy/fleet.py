@@ -1,19 +1,26 @@
 """Fleet file: what each companion computer and its PX4 need to fly a mission.
 
-One YAML describes the whole fleet (``deploy/fleet.example.yaml``); ``check_fleet`` finds
+One YAML describes the whole fleet (``deploy/fleet.example.yaml``); ``fleet_problems`` finds
 every problem at once, and ``companion deploy render`` turns a clean fleet into per-vehicle
 bundles (systemd unit, env file, mavlink-router config, PX4 .params, install script).
+
+Every string that lands in one of those files is checked against a strict pattern here
+(``fields``): a fleet file is as dangerous as a root shell script, since install.sh runs it.
 """
 
 from __future__ import annotations
 
-import ipaddress
-import re
+import platform
+import sys
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from companion.mission.bounded import BoundError, Limits, load, read_bounded
+
+from . import fields
 
 # Baud rates PX4 accepts for SER_TEL2_BAUD (PX4 serial-port configuration; 0 = auto).
 PX4_BAUD_RATES = (
@@ -46,11 +53,29 @@ OFFBOARD_LOSS_ACTIONS = {
 DATALINK_LOSS_ACTIONS = {"disabled": 0, "hold": 1, "return": 2, "land": 3, "terminate": 5}
 GEOFENCE_ACTIONS = {"none": 0, "warning": 1, "hold": 2, "return": 3, "terminate": 4, "land": 5}
 
-HOSTNAME_RE = re.compile(r"^(?!-)[A-Za-z0-9-]{1,63}(?<!-)$")
+# Target platforms a fleet wheelhouse can be built for (manylinux wheels on PyPI).
+PLATFORMS = ("x86_64", "aarch64")
+# Directories the agent's own dirs must not be (install.sh chowns its log dir to the user).
+SYSTEM_DIRS = {
+    "/bin", "/boot", "/dev", "/etc", "/home", "/lib", "/lib32", "/lib64", "/media", "/mnt",
+    "/opt", "/proc", "/root", "/run", "/sbin", "/srv", "/sys", "/tmp", "/usr", "/var",
+    "/etc/systemd", "/etc/systemd/system", "/usr/bin", "/usr/lib", "/usr/local",
+    "/usr/local/bin", "/usr/sbin", "/usr/share", "/var/lib", "/var/log", "/var/tmp",
+    "/var/cache", "/var/run",
+}  # fmt: skip
+VIRTUAL_FS = ("/proc", "/sys", "/dev", "/run")
+
+
+def host_platform() -> str:
+    return platform.machine()
+
+
+def host_python() -> str:
+    return f"{sys.version_info.major}.{sys.version_info.minor}"
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class SerialLink(_Strict):
@@ -78,11 +103,18 @@ class FleetSettings(_Strict):
     ground_station: GroundStation | None = None
     log_dir: str = "/var/log/companion"
     user: str = "companion"
+    allow_root: bool = Field(False, description="let `user: root` through (not recommended)")
     install_dir: str = "/opt/companion"
     config_dir: str = "/etc/companion"
-    package_source: str = Field(
-        "formation-companion",
-        description="what pip installs on the companion (name, path or wheel)",
+    platforms: list[str] = Field(
+        default_factory=lambda: [host_platform()],
+        min_length=1,
+        description="CPU architectures of the companions (x86_64, aarch64): one wheelhouse each",
+    )
+    python: str = Field(
+        default_factory=host_python,
+        pattern=r"^3\.[0-9]{1,2}$",
+        description="the companions' python3 version (wheels are built for it)",
     )
     use_mavlink_router: bool = True
     router_agent_port: int = Field(14540, ge=1024, le=65535)
@@ -104,6 +136,12 @@ class FleetVehicle(_Strict):
     peers: list[int] | None = Field(
         None, description="vehicle ids to share state with (default: every other vehicle)"
     )
+    platform: str | None = Field(
+        None, description="this companion's architecture (default: the fleet's first platform)"
+    )
+
+    def target(self, fleet: Fleet) -> str:
+        return self.platform or fleet.fleet.platforms[0]
 
 
 class Fleet(_Strict):
@@ -118,13 +156,31 @@ class FleetError(ValueError):
         super().__init__(f"{path}: " + "; ".join(problems))
 
 
-def load_fleet(path: str | Path) -> Fleet:
+def _label(data: Any, loc: tuple) -> str:
+    """('vehicles', 1, 'serial', 'device') -> 'vehicles[1] (id 2).serial.device'."""
+    if len(loc) >= 2 and loc[0] == "vehicles" and isinstance(loc[1], int):
+        vid = None
+        if isinstance(data, dict) and isinstance(data.get("vehicles"), list):
+            vs = data["vehicles"]
+            if 0 <= loc[1] < len(vs) and isinstance(vs[loc[1]], dict):
+                vid = vs[loc[1]].get("id")
+        head = f"vehicles[{loc[1]}]" + (f" (id {vid!r})" if vid is not None else "")
+        return ".".join([head, *(str(x) for x in loc[2:])])
+    return ".".join(str(x) for x in loc)
+
+
+def load_fleet(path: str | Path, limits: Limits | None = None) -> Fleet:
     """Parse and schema-check a fleet file (raises FleetError listing every problem)."""
     p = Path(path)
+    limits = limits or Limits.from_env()
     try:
-        data = yaml.safe_load(p.read_text())
+        data = load(read_bounded(p, limits), limits)
     except OSError as exc:
         raise FleetError(str(p), [f"cannot read file: {exc.strerror}"]) from None
+    except UnicodeDecodeError:
+        raise FleetError(str(p), ["cannot read file: not a UTF-8 text file"]) from None
+    except BoundError as exc:
+        raise FleetError(str(p), [str(exc)]) from None
     except yaml.YAMLError as exc:
         raise FleetError(str(p), [f"malformed YAML: {exc}"]) from None
     if not isinstance(data, dict):
@@ -134,20 +190,93 @@ def load_fleet(path: str | Path) -> Fleet:
     except ValidationError as exc:
         problems = []
         for e in exc.errors():
-            loc = ".".join(str(x) for x in e["loc"])
+            loc = _label(data, tuple(e["loc"]))
             msg = e["msg"]
             if e["type"] == "missing":
                 msg = "is required but missing"
+            if tuple(e["loc"]) == ("fleet", "package_source"):
+                msg = (
+                    "is no longer used: a bundle carries the project's own wheel and a "
+                    "hash-locked wheelhouse (see fleet.platforms); remove the line"
+                )
             problems.append(f"{loc}: {msg}")
         raise FleetError(str(p), problems) from None
+
+
+def _strings(value: Any, where: str) -> list[tuple[str, str]]:
+    """Every string in a dumped model with its field path ('fleet.log_dir', ...)."""
+    if isinstance(value, str):
+        return [(where, value)]
+    if isinstance(value, dict):
+        return [x for k, v in value.items() for x in _strings(v, f"{where}.{k}" if where else k)]
+    if isinstance(value, list):
+        return [x for i, v in enumerate(value) for x in _strings(v, f"{where}[{i}]")]
+    return []
+
+
+def _dir_problems(f: FleetSettings) -> list[str]:
+    out = []
+    dirs = {"log_dir": f.log_dir, "install_dir": f.install_dir, "config_dir": f.config_dir}
+    for name, d in dirs.items():
+        why = fields.check_path(d)
+        if why:
+            out.append(f"fleet.{name}: {why}")
+            continue
+        d = d.rstrip("/") or "/"
+        if d == "/" or d in SYSTEM_DIRS or any(d.startswith(v + "/") for v in VIRTUAL_FS):
+            out.append(
+                f"fleet.{name}: {d!r} is a system directory; give the agent a directory of "
+                f"its own (like {FleetSettings.model_fields[name].default})"
+            )
+    clean = {k: v.rstrip("/") for k, v in dirs.items() if not fields.check_path(v)}
+    names = sorted(clean)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            x, y = clean[a], clean[b]
+            if x == y or x.startswith(y + "/") or y.startswith(x + "/"):
+                out.append(
+                    f"fleet.{a}: {x!r} overlaps fleet.{b} {y!r}; give each its own directory"
+                )
+    return out
 
 
 def fleet_problems(fleet: Fleet, fleet_path: str | Path) -> list[str]:
     """Every consistency problem of a schema-valid fleet (empty list: deployable)."""
     problems: list[str] = []
+    f = fleet.fleet
+    labels = {f"vehicles[{k}]": f"vehicles[{k}] (id {v.id})" for k, v in enumerate(fleet.vehicles)}
+    tainted: set[str] = set()
+    for where, text in _strings(fleet.model_dump(), ""):
+        bad = fields.control_chars(text)
+        if bad:
+            head, dot, rest = where.partition(".")
+            shown = labels.get(head, head) + dot + rest
+            problems.append(
+                f"{shown}: contains control characters ({', '.join(bad)}); "
+                "a newline would start a new line in the unit, env or router file"
+            )
+            tainted.add(where)
+
+    def check(where: str, label: str, why: str | None) -> None:
+        if why and where not in tainted:
+            problems.append(f"{label}: {why}")
+
+    check("fleet.name", "fleet.name", fields.check_name(f.name))
+    check("fleet.user", "fleet.user", fields.check_user(f.user, f.allow_root))
+    problems += [p for p in _dir_problems(f) if p.split(":", 1)[0] not in tainted]
+    for k, plat in enumerate(f.platforms):
+        if plat not in PLATFORMS:
+            check(
+                f"fleet.platforms[{k}]",
+                f"fleet.platforms[{k}]",
+                f"{plat!r} is not a platform wheels are built for (one of {', '.join(PLATFORMS)})",
+            )
+    if len(set(f.platforms)) != len(f.platforms):
+        problems.append("fleet.platforms: a platform is listed twice")
     ids = [v.id for v in fleet.vehicles]
     for k, v in enumerate(fleet.vehicles):
         where = f"vehicles[{k}] (id {v.id})"
+        raw = f"vehicles[{k}]"
         if not 1 <= v.id <= 254:
             problems.append(
                 f"{where}.id: MAVLink system id must be 1..254 (0 is broadcast, 255 is the GCS)"
@@ -157,14 +286,17 @@ def fleet_problems(fleet: Fleet, fleet_path: str | Path) -> list[str]:
                 f"{where}.serial.baud: {v.serial.baud} is not a baud rate PX4 supports on "
                 f"TELEM2 (use one of {', '.join(map(str, PX4_BAUD_RATES))})"
             )
-        if not v.serial.device.startswith("/dev/"):
-            problems.append(f"{where}.serial.device: {v.serial.device!r} is not a /dev path")
-        if not HOSTNAME_RE.match(v.hostname):
-            problems.append(f"{where}.hostname: {v.hostname!r} is not a valid host name")
-        try:
-            ipaddress.ip_address(v.address)
-        except ValueError:
-            problems.append(f"{where}.address: {v.address!r} is not an IP address")
+        check(
+            f"{raw}.serial.device", f"{where}.serial.device", fields.check_device(v.serial.device)
+        )
+        check(f"{raw}.hostname", f"{where}.hostname", fields.check_hostname(v.hostname))
+        check(f"{raw}.address", f"{where}.address", fields.check_unicast_ip(v.address))
+        if v.platform is not None and v.platform not in f.platforms:
+            check(
+                f"{raw}.platform",
+                f"{where}.platform",
+                f"{v.platform!r} is not one of fleet.platforms {f.platforms}",
+            )
         for peer in v.peers or []:
             if peer == v.id:
                 problems.append(f"{where}.peers: a vehicle cannot be its own peer")
@@ -185,13 +317,15 @@ def fleet_problems(fleet: Fleet, fleet_path: str | Path) -> list[str]:
                 seen[val] = k
     if sum(v.role == "leader" for v in fleet.vehicles) > 1:
         problems.append("vehicles: more than one vehicle has role 'leader'")
-    gs = fleet.fleet.ground_station
+    gs = f.ground_station
     if gs is not None:
-        try:
-            ipaddress.ip_address(gs.address)
-        except ValueError:
-            problems.append(f"fleet.ground_station.address: {gs.address!r} is not an IP address")
-    problems += _mission_problems(fleet, Path(fleet_path))
+        check(
+            "fleet.ground_station.address",
+            "fleet.ground_station.address",
+            fields.check_unicast_ip(gs.address),
+        )
+    if "fleet.mission" not in tainted:
+        problems += _mission_problems(fleet, Path(fleet_path))
     return problems
 
 

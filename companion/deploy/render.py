@@ -1,25 +1,41 @@
 """Render one ready-to-copy bundle per vehicle from a checked fleet file.
 
 Bundle layout (``OUT/<hostname>/``):
+  .formation-bundle           marker: render only ever replaces a folder that carries it
   companion-agent.service     systemd unit for the agent
   agent.env                   the agent's settings (connection, sysid, peers, mission)
   mission.yaml                the mission the agent flies (copied, so the bundle is self-contained)
+  swarm.key                   the fleet's 32-byte swarm-bus signing key (mode 0600)
   mavlink-router/main.conf    UART <-> agent / GCS bridge (when the fleet uses mavlink-router)
   px4-vehicle-<id>.params     PX4 parameters for this vehicle, QGroundControl format
-  install.sh                  idempotent installer (venv, unit, config)
+  wheelhouse/                 the project wheel + dependencies for this vehicle's platform,
+                              with requirements.lock (hashes); absent when rendered without
+  install.sh, install-venv.sh idempotent installer (unit, config, key; offline venv)
   README.md                   flashing, wiring and checking the service
+
+``OUT/_fleet/`` (also marked) keeps the fleet key, so a re-render keeps the key the fleet
+already flies with unless ``rotate_key`` is asked for.
+
+Every value is checked by ``fleet_problems`` first; each writer then quotes for its format
+(``fields``), so nothing from the fleet file can add a line, a section or an argument.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import pwd
+import secrets
 import shlex
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from string import Template
 
 from companion.mission import load_mission
 
+from . import fields
 from .fleet import (
     DATALINK_LOSS_ACTIONS,
     GEOFENCE_ACTIONS,
@@ -32,10 +48,18 @@ from .fleet import (
     peers_of,
 )
 from .params_file import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, ParamRow, write_params
+from .wheelhouse import copy_wheelhouse, verify_wheelhouse
 
 TEMPLATES = Path(__file__).parent / "templates"
 MAV_1_CONFIG_TELEM2 = 102
 MAV_MODE_ONBOARD = 2
+MARKER = ".formation-bundle"
+FLEET_DIR = "_fleet"  # '_' is not allowed in host names, so it never meets a bundle
+KEY_FILE = "swarm.key"
+KEY_LEN = 32
+# systemd's StateDirectory=companion: writable by the service user under ProtectSystem=strict,
+# where the agent keeps the key and the signing timestamps it persists beside it.
+STATE_DIR = "/var/lib/companion"
 
 
 @dataclass(frozen=True)
@@ -45,6 +69,18 @@ class Bundle:
     files: tuple[Path, ...]
 
 
+def agent_swarm_security() -> bool:
+    """Whether this agent has ``--swarm-key`` / ``--swarm-bind`` (issue 15's signed bus).
+
+    The unit passes them only then; ``deploy render`` warns loudly otherwise. Once every
+    agent has them (after the swarm-bus signing work is merged) this is always true.
+    """
+    from companion.agent.run_cli import build_parser
+
+    opts = {o for a in build_parser()._actions for o in a.option_strings}
+    return {"--swarm-key", "--swarm-bind"} <= opts
+
+
 def agent_connection(fleet: Fleet, v: FleetVehicle) -> str:
     """How the agent reaches its flight controller: via mavlink-router's UDP, or the UART."""
     if fleet.fleet.use_mavlink_router:
@@ -52,29 +88,54 @@ def agent_connection(fleet: Fleet, v: FleetVehicle) -> str:
     return f"serial://{v.serial.device}:{v.serial.baud}"
 
 
-def agent_env(fleet: Fleet, v: FleetVehicle) -> dict[str, str]:
+def _host(address: str) -> str:
+    return f"[{address}]" if ":" in address else address
+
+
+def agent_env(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> dict[str, str]:
+    """The agent's settings. With the signed bus each peer is pinned: 'ID@ADDRESS:PORT'."""
     f = fleet.fleet
-    peers = ",".join(f"{p.address}:{f.swarm_port}" for p in peers_of(fleet, v))
-    return {
+    secure = agent_swarm_security() if secure is None else secure
+    pin = (lambda p: f"{p.id}@") if secure else (lambda p: "")
+    peers = ",".join(f"{pin(p)}{_host(p.address)}:{f.swarm_port}" for p in peers_of(fleet, v))
+    env = {
         "COMPANION_CONNECT": agent_connection(fleet, v),
         "COMPANION_VEHICLE": str(v.id),
-        "COMPANION_MISSION": f"{f.config_dir}/mission.yaml",
+        "COMPANION_MISSION": f"{f.config_dir.rstrip('/')}/mission.yaml",
         "COMPANION_SWARM_PORT": str(f.swarm_port),
+        "COMPANION_SWARM_BIND": v.address,
+        "COMPANION_SWARM_KEY": f"{STATE_DIR}/{KEY_FILE}",
         "COMPANION_PEERS": peers,
         "COMPANION_RATE_HZ": f"{f.control_rate_hz:g}",
         "COMPANION_LOG_DIR": f.log_dir,
         "COMPANION_ON_SIGNAL": f.on_signal,
     }
+    return env
 
 
-def exec_start(fleet: Fleet) -> str:
+def env_file(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> str:
+    """agent.env in systemd's EnvironmentFile format (each value quoted if not bare)."""
+    lines = [f"# Agent settings for vehicle {v.id} ({v.hostname}); read by companion-agent.service"]
+    for k, val in agent_env(fleet, v, secure).items():
+        lines.append(f"{k}={fields.env_value(val, f'agent.env {k}')}")
+    return "\n".join(lines) + "\n"
+
+
+def exec_start(fleet: Fleet, secure: bool | None = None) -> str:
+    """ExecStart: each ${VAR} is one argument (systemd's braced form never splits)."""
     f = fleet.fleet
+    secure = agent_swarm_security() if secure is None else secure
+    binary = fields.unit_arg(f"{f.install_dir.rstrip('/')}/venv/bin/companion", "install_dir")
+    swarm = (
+        " --swarm-bind ${COMPANION_SWARM_BIND} --swarm-key ${COMPANION_SWARM_KEY}" if secure else ""
+    )
     return (
-        f"{f.install_dir}/venv/bin/companion run"
+        f"{binary} run"
         " --connect ${COMPANION_CONNECT}"
         " --vehicle ${COMPANION_VEHICLE}"
         " --mission ${COMPANION_MISSION}"
         " --swarm-port ${COMPANION_SWARM_PORT}"
+        f"{swarm}"
         " --peers ${COMPANION_PEERS}"
         " --rate ${COMPANION_RATE_HZ}"
         " --log-dir ${COMPANION_LOG_DIR}"
@@ -123,7 +184,7 @@ def _template(name: str) -> Template:
     return Template((TEMPLATES / name).read_text())
 
 
-def unit_file(fleet: Fleet, v: FleetVehicle) -> str:
+def unit_file(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> str:
     f = fleet.fleet
     device_unit = _device_unit(v.serial.device)
     if f.use_mavlink_router:
@@ -134,17 +195,17 @@ def unit_file(fleet: Fleet, v: FleetVehicle) -> str:
         after = f"network-online.target {device_unit}"
         wants = "network-online.target"
         device_lines = f"BindsTo={device_unit}\n"
+    u = fields.unit_value
     return _template("companion-agent.service").substitute(
         vehicle_id=v.id,
-        hostname=v.hostname,
-        after=after,
+        hostname=u(v.hostname, "hostname"),
+        after=u(after, "serial.device"),
         wants=wants,
-        device_lines=device_lines,
-        user=f.user,
-        config_dir=f.config_dir,
-        install_dir=f.install_dir,
-        log_dir=f.log_dir,
-        exec_start=exec_start(fleet),
+        device_lines=u(device_lines.rstrip("\n"), "serial.device") + ("\n" if device_lines else ""),
+        user=u(f.user, "user"),
+        config_dir=u(f.config_dir.rstrip("/"), "config_dir"),
+        log_dir=u(f.log_dir, "log_dir"),
+        exec_start=exec_start(fleet, secure),
     )
 
 
@@ -164,17 +225,18 @@ def _device_unit(device: str) -> str:
 
 def router_conf(fleet: Fleet, v: FleetVehicle) -> str:
     f = fleet.fleet
+    r = fields.router_value
     gcs = ""
     if f.ground_station is not None:
         gcs = (
             "\n[UdpEndpoint gcs]\n"
             "Mode = Normal\n"
-            f"Address = {f.ground_station.address}\n"
+            f"Address = {r(f.ground_station.address, 'ground_station.address')}\n"
             f"Port = {f.ground_station.port}\n"
         )
     return _template("main.conf").substitute(
         vehicle_id=v.id,
-        device=v.serial.device,
+        device=r(v.serial.device, "serial.device"),
         baud=v.serial.baud,
         agent_port=f.router_agent_port,
         gcs_endpoint=gcs,
@@ -183,14 +245,26 @@ def router_conf(fleet: Fleet, v: FleetVehicle) -> str:
 
 def install_script(fleet: Fleet, v: FleetVehicle) -> str:
     f = fleet.fleet
+    q = shlex.quote
+    for name, val in (("user", f.user), ("install_dir", f.install_dir),
+                      ("config_dir", f.config_dir), ("log_dir", f.log_dir)):  # fmt: skip
+        fields.unit_value(val, name)  # refuses control characters
     return _template("install.sh").substitute(
         vehicle_id=v.id,
-        user=shlex.quote(f.user),
-        install_dir=shlex.quote(f.install_dir),
-        config_dir=shlex.quote(f.config_dir),
-        log_dir=shlex.quote(f.log_dir),
-        package=shlex.quote(f.package_source),
+        user=q(f.user),
+        allow_root="1" if f.allow_root else "0",
+        install_dir=q(f.install_dir),
+        config_dir=q(f.config_dir),
+        log_dir=q(f.log_dir),
+        state_dir=q(STATE_DIR),
+        key_file=q(KEY_FILE),
         use_router="1" if f.use_mavlink_router else "0",
+    )
+
+
+def install_venv_script(fleet: Fleet, v: FleetVehicle) -> str:
+    return _template("install-venv.sh").substitute(
+        platform=shlex.quote(v.target(fleet)), python=shlex.quote(fleet.fleet.python)
     )
 
 
@@ -207,53 +281,166 @@ def bundle_readme(fleet: Fleet, v: FleetVehicle) -> str:
         config_dir=f.config_dir,
         log_dir=f.log_dir,
         router="yes" if f.use_mavlink_router else "no (the agent opens the UART itself)",
+        bind=f"{v.address}:{f.swarm_port}",
+        state_dir=STATE_DIR,
+        key_file=KEY_FILE,
+        platform=v.target(fleet),
+        python=f.python,
     )
 
 
-def render_fleet(fleet: Fleet, fleet_path: str | Path, out: str | Path) -> list[Bundle]:
-    """Check the fleet, then write every bundle; nothing is written if any check fails."""
+def _is_bundle(d: Path) -> bool:
+    marker = d / MARKER
+    return not d.is_symlink() and marker.is_file() and not marker.is_symlink()
+
+
+def _replaceable(d: Path) -> str | None:
+    """Why ``d`` must not be replaced (None: it is absent or a bundle we rendered)."""
+    if not d.exists() and not d.is_symlink():
+        return None
+    if d.is_symlink() or not d.is_dir():
+        return f"{d} exists and is not a folder rendered by companion deploy"
+    if not _is_bundle(d):
+        return (
+            f"{d} exists and has no {MARKER} marker, so it is not a bundle rendered by "
+            "companion deploy; move it away or render into another --out"
+        )
+    return None
+
+
+def _write_marker(d: Path, fleet: Fleet, what: str) -> None:
+    from importlib.metadata import version
+
+    (d / MARKER).write_text(
+        json.dumps(
+            {
+                "rendered_by": "companion deploy render",
+                "fleet": fleet.fleet.name,
+                "what": what,
+                "version": version("formation-companion"),
+            },  # fmt: skip
+            indent=1,
+        )
+        + "\n"
+    )
+
+
+def _fleet_key(out: Path, fleet: Fleet, rotate: bool) -> bytes:
+    """The fleet's key: kept from OUT/_fleet/swarm.key across renders unless ``rotate``."""
+    d = out / FLEET_DIR
+    key_path = d / KEY_FILE
+    if not rotate and _is_bundle(d) and key_path.is_file() and not key_path.is_symlink():
+        key = key_path.read_bytes()
+        if len(key) == KEY_LEN and any(key):
+            return key
+    key = secrets.token_bytes(KEY_LEN)
+    d.mkdir(parents=True, exist_ok=True)
+    _write_marker(d, fleet, "fleet key")
+    _write_secret(key_path, key)
+    return key
+
+
+def _write_secret(path: Path, data: bytes, owner: str | None = None) -> None:
+    """Create ``path`` with mode 0600 from the start (never world-readable, even briefly)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.unlink(missing_ok=True)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+    if owner is not None and os.geteuid() == 0:
+        try:
+            pw = pwd.getpwnam(owner)
+        except KeyError:
+            pass  # the user is made on the companion; install.sh sets the owner there
+        else:
+            os.chown(tmp, pw.pw_uid, pw.pw_gid)
+    os.replace(tmp, path)
+
+
+def render_fleet(
+    fleet: Fleet,
+    fleet_path: str | Path,
+    out: str | Path,
+    wheelhouses: dict[str, Path] | None = None,
+    rotate_key: bool = False,
+) -> list[Bundle]:
+    """Check the fleet, then write every bundle; nothing is written if any check fails.
+
+    ``wheelhouses`` maps each platform of the fleet to a built wheelhouse
+    (``wheelhouse.build_wheelhouse``); without it the bundles carry no wheels and
+    install.sh says so. An existing ``OUT/<hostname>`` is replaced only if it is a bundle.
+    """
     problems = fleet_problems(fleet, fleet_path)
+    out = Path(out)
+    for v in fleet.vehicles:
+        why = _replaceable(out / v.hostname)
+        if why:
+            problems.append(f"vehicles (id {v.id}).hostname: {why}")
+    why = _replaceable(out / FLEET_DIR)
+    if why:
+        problems.append(f"--out: {why}")
+    if wheelhouses is not None:
+        for plat in {v.target(fleet) for v in fleet.vehicles}:
+            if plat not in wheelhouses:
+                problems.append(f"fleet.platforms: no wheelhouse was built for {plat}")
+            else:
+                problems += [
+                    f"wheelhouse {plat}: {p}" for p in verify_wheelhouse(wheelhouses[plat])
+                ]
     if problems:
         raise FleetError(str(fleet_path), problems)
     mpath = mission_path(fleet, fleet_path)
     mission = load_mission(mpath)
-    out = Path(out)
+    secure = agent_swarm_security()
+    out.mkdir(parents=True, exist_ok=True)
+    key = _fleet_key(out, fleet, rotate_key)
     bundles = []
     for v in fleet.vehicles:
-        d = out / v.hostname
-        if d.exists():
-            shutil.rmtree(d)
-        (d / "mavlink-router").mkdir(parents=True)
-        files: list[Path] = []
-
-        def put(name: str, text: str, mode: int = 0o644, d=d, files=files) -> None:
-            p = d / name
-            p.write_text(text)
-            p.chmod(mode)
-            files.append(p)
-
-        put("companion-agent.service", unit_file(fleet, v))
-        env = agent_env(fleet, v)
-        put(
-            "agent.env",
-            f"# Agent settings for vehicle {v.id} ({v.hostname}); read by companion-agent.service\n"
-            + "".join(f"{k}={val}\n" for k, val in env.items()),
-        )
-        shutil.copyfile(mpath, d / "mission.yaml")
-        files.append(d / "mission.yaml")
-        if fleet.fleet.use_mavlink_router:
-            put("mavlink-router/main.conf", router_conf(fleet, v))
-        else:
-            (d / "mavlink-router").rmdir()
-        params = d / f"px4-vehicle-{v.id}.params"
-        write_params(
-            params,
-            px4_params(fleet, v, mission),
-            header=f"Fleet {fleet.fleet.name}, vehicle {v.id} ({v.hostname})\n"
-            "Load in QGroundControl: Vehicle Setup > Parameters > Tools > Load from file",
-        )
-        files.append(params)
-        put("install.sh", install_script(fleet, v), 0o755)
-        put("README.md", bundle_readme(fleet, v))
-        bundles.append(Bundle(v.id, d, tuple(files)))
+        final = out / v.hostname
+        d = Path(tempfile.mkdtemp(prefix=f".{v.hostname}.", dir=out))
+        try:
+            files = _write_bundle(d, fleet, v, mission, mpath, key, secure, wheelhouses)
+            if final.exists():
+                shutil.rmtree(final)  # checked above: a bundle we rendered
+            os.replace(d, final)
+        except BaseException:
+            shutil.rmtree(d, ignore_errors=True)
+            raise
+        final.chmod(0o755)
+        bundles.append(Bundle(v.id, final, tuple(final / f.relative_to(d) for f in files)))
     return bundles
+
+
+def _write_bundle(d, fleet, v, mission, mpath, key, secure, wheelhouses) -> list[Path]:
+    files: list[Path] = []
+
+    def put(name: str, text: str, mode: int = 0o644) -> None:
+        p = d / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text)
+        p.chmod(mode)
+        files.append(p)
+
+    _write_marker(d, fleet, f"bundle for vehicle {v.id}")
+    put("companion-agent.service", unit_file(fleet, v, secure))
+    put("agent.env", env_file(fleet, v, secure))
+    shutil.copyfile(mpath, d / "mission.yaml")
+    files.append(d / "mission.yaml")
+    _write_secret(d / KEY_FILE, key, owner=fleet.fleet.user)
+    files.append(d / KEY_FILE)
+    if fleet.fleet.use_mavlink_router:
+        put("mavlink-router/main.conf", router_conf(fleet, v))
+    params = d / f"px4-vehicle-{v.id}.params"
+    write_params(
+        params,
+        px4_params(fleet, v, mission),
+        header=f"Fleet {fleet.fleet.name}, vehicle {v.id} ({v.hostname})\n"
+        "Load in QGroundControl: Vehicle Setup > Parameters > Tools > Load from file",
+    )
+    files.append(params)
+    if wheelhouses is not None:
+        copy_wheelhouse(wheelhouses[v.target(fleet)], d / "wheelhouse")
+    put("install.sh", install_script(fleet, v), 0o755)
+    put("install-venv.sh", install_venv_script(fleet, v), 0o755)
+    put("README.md", bundle_readme(fleet, v))
+    return files

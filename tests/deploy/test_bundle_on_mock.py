@@ -128,6 +128,8 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
                 COMPANION_SWARM_PORT=str(swarm_base + k),
                 COMPANION_PEERS=",".join(f"127.0.0.1:{swarm_base + j}" for j in range(n) if j != k),
                 COMPANION_LOG_DIR=str(tmp_path / f"logs{b.vehicle_id}"),
+                COMPANION_SWARM_BIND="127.0.0.1",  # the fleet's address is not on this machine
+                COMPANION_SWARM_KEY=str(b.directory / "swarm.key"),  # the bundle's fleet key
             )
             argv = exec_start_argv(
                 b.directory / "companion-agent.service", env, fleet.fleet.install_dir

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from companion.deploy.fleet import load_fleet
-from companion.deploy.render import render_fleet
+from companion.deploy.render import agent_swarm_security, render_fleet
 
 from .conftest import fleet_dict, param_rows, write_fleet
 
@@ -60,6 +60,8 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
         "mavlink-router/main.conf",
         "px4-vehicle-2.params",
         "install.sh",
+        "install-venv.sh",
+        "swarm.key",
         "README.md",
     }
     env = dict(
@@ -69,7 +71,9 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
     )
     assert env["COMPANION_VEHICLE"] == "2"
     assert env["COMPANION_CONNECT"] == "udpin://127.0.0.1:14540"
-    assert env["COMPANION_PEERS"] == "10.42.0.11:14600,10.42.0.13:14600"
+    pin = ("1@", "3@") if agent_swarm_security() else ("", "")  # signed bus: peers pinned
+    assert env["COMPANION_PEERS"] == f"{pin[0]}10.42.0.11:14600,{pin[1]}10.42.0.13:14600"
+    assert env["COMPANION_SWARM_BIND"] == "10.42.0.12"
     assert os.access(b2 / "install.sh", os.X_OK)
     subprocess.run(["bash", "-n", str(b2 / "install.sh")], check=True)
 
@@ -130,7 +134,7 @@ def test_units_pass_systemd_analyze_verify(fleet_dir, tmp_path):
     (install / "venv" / "bin" / "companion").symlink_to(real)
     data = fleet_dict("mission.yaml")
     data["fleet"].update(
-        install_dir=str(install), config_dir=str(tmp_path / "etc"), log_dir=str(tmp_path)
+        install_dir=str(install), config_dir=str(tmp_path / "etc"), log_dir=str(tmp_path / "log")
     )
     path = write_fleet(fleet_dir, data)
     for b in render(tmp_path, path):
