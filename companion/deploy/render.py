@@ -385,7 +385,8 @@ def render_fleet(
                 problems.append(f"fleet.platforms: no wheelhouse was built for {plat}")
             else:
                 problems += [
-                    f"wheelhouse {plat}: {p}" for p in verify_wheelhouse(wheelhouses[plat])
+                    f"wheelhouse {plat}: {p}"
+                    for p in verify_wheelhouse(wheelhouses[plat], plat, fleet.fleet.python)
                 ]
     if problems:
         raise FleetError(str(fleet_path), problems)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata as md
+import json
 import os
 import re
 import shutil
@@ -29,6 +30,7 @@ from pathlib import Path
 
 PROJECT = "formation-companion"
 LOCK = "requirements.lock"
+TARGET = "target.json"  # {"platform": ..., "python": ...} the wheels were chosen for
 # manylinux tags pip may pick for each architecture (newest glibc baseline last)
 MANYLINUX = ("manylinux2014", "manylinux_2_17", "manylinux_2_27", "manylinux_2_28")
 
@@ -157,6 +159,7 @@ def build_wheelhouse(
         )
         constraints.unlink()
         write_lock(tmp)
+        (tmp / TARGET).write_text(json.dumps({"platform": platform, "python": python}) + "\n")
         os.replace(tmp, dest)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -185,11 +188,21 @@ def write_lock(directory: Path) -> Path:
     return lock
 
 
-def verify_wheelhouse(directory: Path) -> list[str]:
-    """Problems with a wheelhouse: a locked file missing, changed, or an unlocked wheel."""
+def verify_wheelhouse(directory: Path, platform: str, python: str) -> list[str]:
+    """Problems with a wheelhouse: built for another target, a locked file missing or
+    changed, or a wheel the lock does not name."""
     lock = directory / LOCK
     if not lock.is_file():
         return [f"{lock} is missing"]
+    try:
+        target = json.loads((directory / TARGET).read_text())
+    except (OSError, ValueError):
+        return [f"{directory / TARGET} is missing or unreadable"]
+    if target != {"platform": platform, "python": python}:
+        return [
+            f"{directory} was built for {target.get('platform')} / Python "
+            f"{target.get('python')}, not {platform} / Python {python}"
+        ]
     locked: dict[str, str] = {}
     for line in lock.read_text().splitlines():
         if line and not line.startswith("#"):

@@ -2,10 +2,14 @@
 # Install the agent into INSTALL_DIR/venvs/<lock hash> from this bundle's wheelhouse only
 # (no package index: --no-index --require-hashes), then point INSTALL_DIR/venv at it.
 # The same bundle gives the same venv: a rerun finds it complete and changes nothing.
-# Usage: ./install-venv.sh INSTALL_DIR        (install.sh calls it; PYTHON=python3 by default)
+# Usage: ./install-venv.sh [--no-compile] INSTALL_DIR   (install.sh calls it; PYTHON=python3)
+#   --no-compile skips byte-compiling (a faster install for tests; the agent then starts slower,
+#   as ProtectSystem=strict keeps it from writing .pyc files itself).
 set -euo pipefail
 HERE="$$(cd "$$(dirname "$$0")" && pwd)"
-TARGET="$${1:?usage: install-venv.sh INSTALL_DIR}"
+COMPILE=--compile
+if [ "$${1:-}" = "--no-compile" ]; then COMPILE=--no-compile; shift; fi
+TARGET="$${1:?usage: install-venv.sh [--no-compile] INSTALL_DIR}"
 PYTHON="$${PYTHON:-python3}"
 WANT_PLATFORM=$platform
 WANT_PYTHON=$python
@@ -34,7 +38,7 @@ else
   mkdir -p "$$TARGET/venvs"
   "$$PYTHON" -m venv "$$dest"
   "$$dest/bin/python" -m pip install --quiet --no-index --find-links "$$WHEELS" \
-    --require-hashes --only-binary=:all: --no-cache-dir -r "$$LOCK"
+    --require-hashes --only-binary=:all: --no-cache-dir "$$COMPILE" -r "$$LOCK"
   "$$dest/bin/python" -m pip check
   cp "$$LOCK" "$$dest/.installed"
 fi
