@@ -207,7 +207,16 @@ def schema_problems(exc: ValidationError, path: str, lines: LineIndex) -> list[P
 # --- loading --------------------------------------------------------------------------------
 
 
-def _yaml_problem(exc: yaml.YAMLError, path: str) -> Problem:
+def _yaml_problem(exc: yaml.YAMLError, path: str, text: str = "") -> Problem:
+    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML refuses: no mark, a position
+        line = text.count("\n", 0, exc.position) + 1
+        char = exc.character if isinstance(exc.character, str) else chr(exc.character)
+        return Problem(
+            path,
+            line,
+            "",
+            f"character U+{ord(char):04X} is not allowed in a YAML file ({exc.reason})",
+        )
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     line = mark.line + 1 if mark is not None else None
     problem = getattr(exc, "problem", None) or str(exc)
@@ -277,7 +286,7 @@ def parse_mission(
     except BoundError as exc:
         return None, [Problem(path, exc.line, "", exc.message)]
     except yaml.YAMLError as exc:
-        return None, [_yaml_problem(exc, path)]
+        return None, [_yaml_problem(exc, path, text)]
     if not isinstance(data, dict):
         return None, [
             Problem(path, 1, "", "the file must be a YAML mapping (name:, vehicles:, ...)")
