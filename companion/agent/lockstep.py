@@ -12,6 +12,7 @@ transport-agnostic, and usable for quick what-ifs.
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +21,8 @@ import numpy as np
 from companion.agent.agent import Agent, AgentConfig, AgentResult
 from companion.agent.swarm import LocalSwarm
 from companion.clock import ManualClock
-from companion.link.mavlink_link import MavLink
+from companion.link.mavlink_link import MavLink, RawHook
+from companion.link.rejections import Rejections
 from companion.link.transports import MemoryTransport
 from companion.mission.schema import Mission
 from companion.safety.failsafe import FailsafeConfig
@@ -56,6 +58,7 @@ class LockstepReport:
     times: np.ndarray
     positions: np.ndarray  # (T, N, 3) mission-frame NED, true (mock) positions
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    rejections: dict[int, Rejections] = field(default_factory=dict)  # link + own telemetry
 
 
 async def fly_lockstep(
@@ -67,8 +70,14 @@ async def fly_lockstep(
     upload: bool = True,
     params: dict[str, Any] | None = None,
     seed: int = 0,
+    inject: Callable[[int, float], Iterable[bytes]] | None = None,
+    raw_hook: RawHook | None = None,
 ) -> LockstepReport:
-    """Fly every mission vehicle with its own agent against lockstep mock vehicles."""
+    """Fly every mission vehicle with its own agent against lockstep mock vehicles.
+
+    ``inject(vid, now)``: extra datagrams delivered to agent ``vid`` each tick from its
+    autopilot's side of the link (faults, forgeries, fuzzing); ``raw_hook``: every packet
+    in and out of every agent's link (``MavLink.add_raw_hook``)."""
     from sitl_mock.vehicle import MockVehicle, VehicleConfig
 
     clock = ManualClock(0.0)
@@ -92,6 +101,8 @@ async def fly_lockstep(
         sims.append(LockstepVehicle(MockVehicle(cfg, clock.now()), theirs, clock))
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
+        if raw_hook is not None:
+            link.add_raw_hook(raw_hook)
         links.append(link)
         acfg = AgentConfig(vehicle_id=vid, upload=upload, failsafe=failsafe or FailsafeConfig())
         agents.append(
@@ -123,8 +134,10 @@ async def fly_lockstep(
     pos: list[np.ndarray] = []
     try:
         while not all(t.done() for t in tasks) and clock.now() < max_time_s:
-            for s in sims:
+            for vid, s in zip(ids, sims, strict=True):
                 s.step()
+                for d in inject(vid, clock.now()) if inject is not None else ():
+                    s.transport.send(d)
             for _ in range(4):  # deliver (call_soon) and let the agents react
                 await asyncio.sleep(0)
             times.append(clock.now())
@@ -144,4 +157,12 @@ async def fly_lockstep(
         times=np.array(times),
         positions=np.array(pos),
         setpoints={a.vid: s.setpoints for a, s in zip(agents, sims, strict=True)},
+        rejections={a.vid: _refused(a, link) for a, link in zip(agents, links, strict=True)},
     )
+
+
+def _refused(agent: Agent, link: MavLink) -> Rejections:
+    r = Rejections()
+    r.merge(link.rejections)
+    r.merge(agent.own_gate.rejections)
+    return r

@@ -124,7 +124,11 @@ class Attacks:
         end = asyncio.get_running_loop().time() + seconds
         while asyncio.get_running_loop().time() < end:
             m = self.spy.latest[2]
-            self._send("fake_neighbour", gpi(c, m.lat, east(m, 0.5), m.alt, m.relative_alt), self.swarm_ports[1])
+            self._send(
+                "fake_neighbour",
+                gpi(c, m.lat, east(m, 0.5), m.alt, m.relative_alt),
+                self.swarm_ports[1],
+            )
             await asyncio.sleep(0.01)
 
     async def fake_leader(self, seconds: float) -> None:
@@ -134,7 +138,9 @@ class Attacks:
         while asyncio.get_running_loop().time() < end:
             m = self.spy.latest[1]
             for port in self.swarm_ports[1:]:
-                self._send("fake_leader", gpi(c, m.lat, east(m, 300.0), m.alt, m.relative_alt), port)
+                self._send(
+                    "fake_leader", gpi(c, m.lat, east(m, 300.0), m.alt, m.relative_alt), port
+                )
             await asyncio.sleep(0.05)
 
     def fake_ending(self) -> None:
@@ -148,7 +154,11 @@ class Attacks:
         c = codec(1, 1)
         end = asyncio.get_running_loop().time() + seconds
         while asyncio.get_running_loop().time() < end:
-            self._send("own_spoof", gpi(c, -250_000_000, 85_455_940, 2_147_000_000, 2_146_000_000), self.vehicle_port)
+            self._send(
+                "own_spoof",
+                gpi(c, -250_000_000, 85_455_940, 2_147_000_000, 2_146_000_000),
+                self.vehicle_port,
+            )
             await asyncio.sleep(0.05)
 
     async def heartbeat_hijack(self, seconds: float) -> None:
@@ -183,6 +193,4 @@ class Attacks:
 
 def setpoints_in(data: bytes) -> int:
     p = codec(250, 2)
-    return sum(
-        m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" for m in p.parse_buffer(data) or []
-    )
+    return sum(m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" for m in p.parse_buffer(data) or [])
