@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv demo test lint format bench reproduce clean
+.PHONY: venv demo test test-slow fuzz lint format bench reproduce clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -27,6 +27,21 @@ format: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider
+
+# the tests marked slow (the offline bundle install: needs this machine's package index to
+# build the wheelhouse, never to install it)
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m slow
+
+# the fuzz harness, long: 10^6 MAVLink messages into each of the mock, the swarm bus and the
+# agent, and 20000 drawn files per loader (the suite runs a short, seeded version)
+FUZZ_MESSAGES ?= 1000000
+FUZZ_EXAMPLES ?= 20000
+FUZZ_SEED ?= 0
+fuzz: $(STAMP)
+	FUZZ_MESSAGES=$(FUZZ_MESSAGES) FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) FUZZ_SEED=$(FUZZ_SEED) \
+		$(BIN)/python -m pytest -q -p no:cacheprovider -s -p no:logging \
+		-o timeout=0 tests/fuzz
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

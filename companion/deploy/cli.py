@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 
 from .fleet import FleetError, fleet_problems, load_fleet
-from .render import FLEET_DIR, agent_swarm_security, render_fleet
+from .render import FLEET_DIR, render_fleet
 from .wheelhouse import WheelhouseError, build_project_wheel, build_wheelhouse, check_project_wheel
 
 
@@ -46,12 +46,6 @@ def main(argv: list[str]) -> int:
     c = sub.add_parser("check", help="validate a fleet file and its mission")
     c.add_argument("fleet")
     args = ap.parse_args(argv)
-    if not agent_swarm_security():
-        print(
-            "WARNING: this agent has no --swarm-key/--swarm-bind: the units it renders run an "
-            "unsigned swarm bus (docs/security-deploy.md)",
-            file=sys.stderr,
-        )
     try:
         fleet = load_fleet(args.fleet)
         if args.action == "check":

@@ -69,18 +69,6 @@ class Bundle:
     files: tuple[Path, ...]
 
 
-def agent_swarm_security() -> bool:
-    """Whether this agent has ``--swarm-key`` / ``--swarm-bind`` (issue 15's signed bus).
-
-    The unit passes them only then; ``deploy render`` warns loudly otherwise. Once every
-    agent has them (after the swarm-bus signing work is merged) this is always true.
-    """
-    from companion.agent.run_cli import build_parser
-
-    opts = {o for a in build_parser()._actions for o in a.option_strings}
-    return {"--swarm-key", "--swarm-bind"} <= opts
-
-
 def agent_connection(fleet: Fleet, v: FleetVehicle) -> str:
     """How the agent reaches its flight controller: via mavlink-router's UDP, or the UART."""
     if fleet.fleet.use_mavlink_router:
@@ -92,12 +80,10 @@ def _host(address: str) -> str:
     return f"[{address}]" if ":" in address else address
 
 
-def agent_env(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> dict[str, str]:
-    """The agent's settings. With the signed bus each peer is pinned: 'ID@ADDRESS:PORT'."""
+def agent_env(fleet: Fleet, v: FleetVehicle) -> dict[str, str]:
+    """The agent's settings. Each peer is pinned to its address: 'ID@ADDRESS:PORT'."""
     f = fleet.fleet
-    secure = agent_swarm_security() if secure is None else secure
-    pin = (lambda p: f"{p.id}@") if secure else (lambda p: "")
-    peers = ",".join(f"{pin(p)}{_host(p.address)}:{f.swarm_port}" for p in peers_of(fleet, v))
+    peers = ",".join(f"{p.id}@{_host(p.address)}:{f.swarm_port}" for p in peers_of(fleet, v))
     env = {
         "COMPANION_CONNECT": agent_connection(fleet, v),
         "COMPANION_VEHICLE": str(v.id),
@@ -113,22 +99,19 @@ def agent_env(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> dict
     return env
 
 
-def env_file(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> str:
+def env_file(fleet: Fleet, v: FleetVehicle) -> str:
     """agent.env in systemd's EnvironmentFile format (each value quoted if not bare)."""
     lines = [f"# Agent settings for vehicle {v.id} ({v.hostname}); read by companion-agent.service"]
-    for k, val in agent_env(fleet, v, secure).items():
+    for k, val in agent_env(fleet, v).items():
         lines.append(f"{k}={fields.env_value(val, f'agent.env {k}')}")
     return "\n".join(lines) + "\n"
 
 
-def exec_start(fleet: Fleet, secure: bool | None = None) -> str:
+def exec_start(fleet: Fleet) -> str:
     """ExecStart: each ${VAR} is one argument (systemd's braced form never splits)."""
     f = fleet.fleet
-    secure = agent_swarm_security() if secure is None else secure
     binary = fields.unit_arg(f"{f.install_dir.rstrip('/')}/venv/bin/companion", "install_dir")
-    swarm = (
-        " --swarm-bind ${COMPANION_SWARM_BIND} --swarm-key ${COMPANION_SWARM_KEY}" if secure else ""
-    )
+    swarm = " --swarm-bind ${COMPANION_SWARM_BIND} --swarm-key ${COMPANION_SWARM_KEY}"
     return (
         f"{binary} run"
         " --connect ${COMPANION_CONNECT}"
@@ -184,7 +167,7 @@ def _template(name: str) -> Template:
     return Template((TEMPLATES / name).read_text())
 
 
-def unit_file(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> str:
+def unit_file(fleet: Fleet, v: FleetVehicle) -> str:
     f = fleet.fleet
     device_unit = _device_unit(v.serial.device)
     if f.use_mavlink_router:
@@ -205,7 +188,7 @@ def unit_file(fleet: Fleet, v: FleetVehicle, secure: bool | None = None) -> str:
         user=u(f.user, "user"),
         config_dir=u(f.config_dir.rstrip("/"), "config_dir"),
         log_dir=u(f.log_dir, "log_dir"),
-        exec_start=exec_start(fleet, secure),
+        exec_start=exec_start(fleet),
     )
 
 
@@ -392,7 +375,6 @@ def render_fleet(
         raise FleetError(str(fleet_path), problems)
     mpath = mission_path(fleet, fleet_path)
     mission = load_mission(mpath)
-    secure = agent_swarm_security()
     out.mkdir(parents=True, exist_ok=True)
     key = _fleet_key(out, fleet, rotate_key)
     bundles = []
@@ -400,7 +382,7 @@ def render_fleet(
         final = out / v.hostname
         d = Path(tempfile.mkdtemp(prefix=f".{v.hostname}.", dir=out))
         try:
-            files = _write_bundle(d, fleet, v, mission, mpath, key, secure, wheelhouses)
+            files = _write_bundle(d, fleet, v, mission, mpath, key, wheelhouses)
             if final.exists():
                 shutil.rmtree(final)  # checked above: a bundle we rendered
             os.replace(d, final)
@@ -412,7 +394,7 @@ def render_fleet(
     return bundles
 
 
-def _write_bundle(d, fleet, v, mission, mpath, key, secure, wheelhouses) -> list[Path]:
+def _write_bundle(d, fleet, v, mission, mpath, key, wheelhouses) -> list[Path]:
     files: list[Path] = []
 
     def put(name: str, text: str, mode: int = 0o644) -> None:
@@ -423,8 +405,8 @@ def _write_bundle(d, fleet, v, mission, mpath, key, secure, wheelhouses) -> list
         files.append(p)
 
     _write_marker(d, fleet, f"bundle for vehicle {v.id}")
-    put("companion-agent.service", unit_file(fleet, v, secure))
-    put("agent.env", env_file(fleet, v, secure))
+    put("companion-agent.service", unit_file(fleet, v))
+    put("agent.env", env_file(fleet, v))
     shutil.copyfile(mpath, d / "mission.yaml")
     files.append(d / "mission.yaml")
     _write_secret(d / KEY_FILE, key, owner=fleet.fleet.user)

@@ -2,8 +2,10 @@
 this checkout + every dependency, hash-locked) goes into a fresh venv with no index
 reachable, and the same bundle installs the same venv twice.
 
-The wheelhouse is built once per test session (pip download for this machine's platform;
-the build needs this machine's package index, the install must not)."""
+The real wheelhouse is built once per test session (pip download for this machine's
+platform: the build needs this machine's package index, the install must not); only the
+slow test uses it (``make test-slow``). The refusals are tested on a small wheelhouse of two
+hand-made wheels, with no index and no pip download, so the suite needs no network."""
 
 from __future__ import annotations
 
@@ -14,18 +16,20 @@ import shutil
 import socket
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
 
-from companion.deploy import render as render_mod
 from companion.deploy.fleet import FleetError, host_platform, host_python, load_fleet
 from companion.deploy.render import render_fleet
 from companion.deploy.wheelhouse import (
     LOCK,
+    TARGET,
     build_project_wheel,
     build_wheelhouse,
     verify_wheelhouse,
+    write_lock,
 )
 
 from .conftest import fleet_dict, write_fleet
@@ -43,6 +47,36 @@ def wheelhouse(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("wheelhouse")
     wheel = build_project_wheel(base / "project")
     return build_wheelhouse(base / host_platform(), host_platform(), host_python(), wheel).directory
+
+
+def _wheel(directory: Path, name: str, version: str, requires: list[str]) -> Path:
+    """A minimal, valid pure-Python wheel (metadata only)."""
+    dist = f"{name.replace('-', '_')}-{version}"
+    path = directory / f"{dist}-py3-none-any.whl"
+    meta = f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n" + "".join(
+        f"Requires-Dist: {r}\n" for r in requires
+    )
+    files = {
+        f"{dist}.dist-info/METADATA": meta,
+        f"{dist}.dist-info/WHEEL": "Wheel-Version: 1.0\nGenerator: test\nRoot-Is-Purelib: true\n"
+        "Tag: py3-none-any\n",
+    }
+    record = "".join(f"{f},,\n" for f in files) + f"{dist}.dist-info/RECORD,,\n"
+    with zipfile.ZipFile(path, "w") as z:
+        for f, text in {**files, f"{dist}.dist-info/RECORD": record}.items():
+            z.writestr(f, text)
+    return path
+
+
+@pytest.fixture(scope="session")
+def small_wheelhouse(tmp_path_factory) -> Path:
+    """The project's name and version plus one dependency, locked: no index, no download."""
+    d = tmp_path_factory.mktemp("small-wheelhouse")
+    _wheel(d, "formation-companion", md.version("formation-companion"), ["annotated-types"])
+    _wheel(d, "annotated-types", "0.7.0", [])
+    write_lock(d)
+    (d / TARGET).write_text(json.dumps({"platform": host_platform(), "python": host_python()}))
+    return d
 
 
 def offline_env(tmp_path: Path) -> dict[str, str]:
@@ -132,7 +166,8 @@ def test_bundle_installs_offline_exactly_and_twice_the_same(fleet_dir, tmp_path,
 
 
 @pytest.mark.timeout(600)
-def test_a_tampered_wheel_is_refused(fleet_dir, tmp_path, wheelhouse):
+def test_a_tampered_wheel_is_refused(fleet_dir, tmp_path, small_wheelhouse):
+    wheelhouse = small_wheelhouse
     path = fleet_dir / "fleet.yaml"
     (b, *_) = render_fleet(load_fleet(path), path, tmp_path / "out", {host_platform(): wheelhouse})
     # render refuses a wheelhouse whose files no longer match the lock
@@ -157,7 +192,8 @@ def test_a_tampered_wheel_is_refused(fleet_dir, tmp_path, wheelhouse):
     assert not (tmp_path / "opt" / "venv").exists()
 
 
-def test_wheelhouse_for_another_target_is_refused(fleet_dir, tmp_path, wheelhouse):
+def test_wheelhouse_for_another_target_is_refused(fleet_dir, tmp_path, small_wheelhouse):
+    wheelhouse = small_wheelhouse
     data = fleet_dict("mission.yaml")
     data["fleet"]["python"] = "3.99"
     path = write_fleet(fleet_dir, data)
@@ -172,10 +208,8 @@ def test_bundle_without_wheels_says_so(fleet_dir, tmp_path):
     assert res.returncode == 1 and "requirements.lock is missing" in res.stderr
 
 
-@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
-def test_signed_unit_passes_systemd_analyze_verify(fleet_dir, tmp_path, monkeypatch):
-    """The unit as an agent with --swarm-key/--swarm-bind gets it (after issue 15's bus work)."""
-    monkeypatch.setattr(render_mod, "agent_swarm_security", lambda: True)
+def test_signed_unit_passes_systemd_analyze_verify(fleet_dir, tmp_path):
+    """The unit with the signed bus (--swarm-key/--swarm-bind) is one systemd accepts."""
     install_dir = tmp_path / "opt"
     (install_dir / "venv" / "bin").mkdir(parents=True)
     (install_dir / "venv" / "bin" / "companion").symlink_to(

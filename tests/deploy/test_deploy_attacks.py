@@ -247,9 +247,9 @@ def test_writers_refuse_control_characters_even_unchecked(fleet_dir):
     fleet = _unchecked(fleet_dir, lambda d: d["fleet"].update(log_dir=SHELL_LINE))
     v = fleet.vehicles[0]
     with pytest.raises(fields.UnsafeValue, match="U\\+000A"):
-        unit_file(fleet, v, secure=True)
+        unit_file(fleet, v)
     with pytest.raises(fields.UnsafeValue, match="agent.env COMPANION_LOG_DIR"):
-        env_file(fleet, v, secure=True)
+        env_file(fleet, v)
     fleet = _unchecked(fleet_dir, lambda d: d["vehicles"][0]["serial"].update(device=ROUTER_BLOCK))
     with pytest.raises(fields.UnsafeValue, match="serial.device"):
         router_conf(fleet, fleet.vehicles[0])
@@ -259,7 +259,7 @@ def test_env_file_values_read_back_as_one_value_by_a_shell(fleet_dir, tmp_path):
     """A space (or quote, '$', backtick) is quoted: sh reads each value back exactly."""
     fleet = _unchecked(fleet_dir, lambda d: d["fleet"].update(log_dir=SPACE_ARGS + ' "$(id)`x`'))
     f = tmp_path / "agent.env"
-    f.write_text(env_file(fleet, fleet.vehicles[0], secure=True))
+    f.write_text(env_file(fleet, fleet.vehicles[0]))
     res = subprocess.run(
         ["bash", "-c", f'set -a; . "{f}"; printf "%s" "$COMPANION_LOG_DIR"'],
         capture_output=True,

@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from companion.deploy.fleet import load_fleet
-from companion.deploy.render import agent_swarm_security, render_fleet
+from companion.deploy.render import render_fleet
 
 from .conftest import fleet_dict, param_rows, write_fleet
 
@@ -71,8 +71,7 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
     )
     assert env["COMPANION_VEHICLE"] == "2"
     assert env["COMPANION_CONNECT"] == "udpin://127.0.0.1:14540"
-    pin = ("1@", "3@") if agent_swarm_security() else ("", "")  # signed bus: peers pinned
-    assert env["COMPANION_PEERS"] == f"{pin[0]}10.42.0.11:14600,{pin[1]}10.42.0.13:14600"
+    assert env["COMPANION_PEERS"] == "1@10.42.0.11:14600,3@10.42.0.13:14600"  # pinned peers
     assert env["COMPANION_SWARM_BIND"] == "10.42.0.12"
     assert os.access(b2 / "install.sh", os.X_OK)
     subprocess.run(["bash", "-n", str(b2 / "install.sh")], check=True)

@@ -39,6 +39,7 @@ MESSAGES = int(os.environ.get("FUZZ_MESSAGES", "3000"))
 SEED = int(os.environ.get("FUZZ_SEED", "0"))
 MISSION = load_mission(Path(__file__).parents[1] / "agent" / "quick_line.yaml")
 KEY = bytes(range(7, 39))
+LIMIT_S = 600 if MESSAGES <= 20_000 else 0  # make fuzz: no time limit (0)
 
 
 def _types(*names: str) -> list[type]:
@@ -140,7 +141,7 @@ def fuzz_mock(batch_seed: int, n: int, errors: LogErrors) -> dict[str, int]:
     return {"frames": frames, "handled": good, "bad": bad}
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(LIMIT_S)
 def test_mock_survives_well_formed_frames_and_stays_in_its_limits(log_errors):
     batches = -(-MESSAGES // MOCK_BATCH)
     total = {"frames": 0, "handled": 0, "bad": 0}
@@ -200,7 +201,7 @@ def fuzz_swarm(batch_seed: int, n: int) -> dict[str, int]:
     return {"frames": frames, "dispatched": st_.rx_packets, "refused": refused, "gated": gated}
 
 
-@pytest.mark.timeout(600)
+@pytest.mark.timeout(LIMIT_S)
 def test_swarm_bus_refuses_and_counts_what_it_does_not_trust():
     batches = -(-MESSAGES // SWARM_BATCH)
     total = {"frames": 0, "dispatched": 0, "refused": 0, "gated": 0}
@@ -295,7 +296,7 @@ async def fuzz_agent(batch_seed: int, n: int, max_time_s: float) -> dict[str, in
     return {"frames": sent[0], "refused": refused, "completed": outcomes.count("completed")}
 
 
-@pytest.mark.timeout(900)
+@pytest.mark.timeout(LIMIT_S)
 async def test_agent_survives_fuzzed_autopilot_frames_and_sends_only_sane_setpoints(log_errors):
     rng = np.random.default_rng(SEED)
     total = {"frames": 0, "refused": 0, "completed": 0, "flights": 0}

@@ -150,7 +150,6 @@ async def test_replayed_and_unsigned_frames_are_refused_by_companion_run(tmp_pat
         ))  # fmt: skip
     atk = Attacks(spy, swarm, p.connect, await sock())
     replayed = 0
-    t0 = loop.time()
     try:
         await _wait(lambda: spy.airborne([1, 2, 3], 3.0), 60, "takeoff")
         await asyncio.sleep(1.0)
@@ -164,9 +163,7 @@ async def test_replayed_and_unsigned_frames_are_refused_by_companion_run(tmp_pat
                     replayed += 1
             await asyncio.sleep(0.05)
         await atk.fake_leader(1.0)  # unsigned
-        t_att = loop.time()
         results = [await _finish(a, 90) for a in agents]
-        print("DBG", t0, start, t_att, loop.time())
     finally:
         for a in agents:
             if a.returncode is None:
