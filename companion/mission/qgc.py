@@ -231,6 +231,9 @@ def import_plan(
     if fw != FIRMWARE_PX4:
         warnings.append(f"mission.firmwareType: {fw!r} is not PX4 (12); converting anyway")
     vt = mis.get("vehicleType", MAV_TYPE_QUADROTOR)
+    if not isinstance(vt, int) or isinstance(vt, bool):  # a list here was a TypeError (fuzz)
+        _need(False, problems, "mission.vehicleType", f"must be a MAV_TYPE number, got {vt!r}")
+        vt = MAV_TYPE_QUADROTOR
     if vt in FIXED_WING_TYPES:
         airframe = "fixed_wing"
     else:

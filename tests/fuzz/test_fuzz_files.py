@@ -323,3 +323,18 @@ def test_the_fuzz_bases_are_valid():
         (d / "mission.yaml").write_text(_dump(FLEET_MISSION))
         (d / "fleet.yaml").write_text(_dump(FLEET_BASE))
         assert fleet_problems(load_fleet(d / "fleet.yaml"), d / "fleet.yaml") == []
+
+
+# --- regressions: what the fuzz found, kept as plain tests ------------------------------------
+
+
+def test_plan_with_a_list_as_vehicle_type_is_a_clear_error():
+    """Found by test_plan_documents (FUZZ_SEED=7): ``vehicleType: []`` raised TypeError."""
+    plan = copy.deepcopy(PLAN_BASE)
+    plan["mission"]["vehicleType"] = []
+    try:
+        import_plan(plan, "fuzz.plan")
+    except PlanError as exc:
+        assert any("mission.vehicleType: must be a MAV_TYPE number" in p for p in exc.problems)
+    else:
+        raise AssertionError("a plan with vehicleType [] was imported")
