@@ -102,7 +102,8 @@ async def _fly(a: argparse.Namespace) -> int:
     mission = load_mission(a.mission)
     o = FlyOptions(
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
-        gcs_bind_base=a.gcs_bind_base, gcs_peer_port=a.gcs_peer_port, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
+        gcs_bind_base=a.gcs_bind_base, gcs_peer_port=a.gcs_peer_port, swarm_base=a.swarm_base,
+        rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
         swarm_key=swarm_key_path(a.swarm_key, mission, a.mission), sign=not a.open_swarm,
     )  # fmt: skip
