@@ -165,8 +165,15 @@ def _label(data: Any, loc: tuple) -> str:
             if 0 <= loc[1] < len(vs) and isinstance(vs[loc[1]], dict):
                 vid = vs[loc[1]].get("id")
         head = f"vehicles[{loc[1]}]" + (f" (id {vid!r})" if vid is not None else "")
-        return ".".join([head, *(str(x) for x in loc[2:])])
-    return ".".join(str(x) for x in loc)
+        return ".".join([head, *(_part(x) for x in loc[2:])])
+    if len(loc) == 1 and loc[0] not in ("fleet", "vehicles"):
+        return f"the fleet file's top-level key {loc[0]!r}"  # '' printed nothing (fuzz)
+    return ".".join(_part(x) for x in loc)
+
+
+def _part(x: Any) -> str:
+    """A location part as the user can find it: odd keys ('', 'a b') quoted."""
+    return str(x) if isinstance(x, int) or (isinstance(x, str) and x.isidentifier()) else repr(x)
 
 
 def load_fleet(path: str | Path, limits: Limits | None = None) -> Fleet:

@@ -338,3 +338,19 @@ def test_plan_with_a_list_as_vehicle_type_is_a_clear_error():
         assert any("mission.vehicleType: must be a MAV_TYPE number" in p for p in exc.problems)
     else:
         raise AssertionError("a plan with vehicleType [] was imported")
+
+
+def test_fleet_file_with_an_empty_top_level_key_names_it():
+    """Found by test_fleet_files (FUZZ_SEED=7): an extra key '' gave ': Extra inputs ...'."""
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        (d / "mission.yaml").write_text(_dump(FLEET_MISSION))
+        (d / "fleet.yaml").write_text(_dump({**FLEET_BASE, "": None}))
+        try:
+            load_fleet(d / "fleet.yaml")
+        except FleetError as exc:
+            assert exc.problems == [
+                "the fleet file's top-level key '': Extra inputs are not permitted"
+            ], exc.problems
+        else:
+            raise AssertionError("a fleet file with a key '' was accepted")
