@@ -38,8 +38,10 @@ test-slow: $(STAMP)
 FUZZ_MESSAGES ?= 1000000
 FUZZ_EXAMPLES ?= 20000
 FUZZ_SEED ?= 0
+FUZZ_AGENT_PER_TICK ?= 20
 fuzz: $(STAMP)
 	FUZZ_MESSAGES=$(FUZZ_MESSAGES) FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) FUZZ_SEED=$(FUZZ_SEED) \
+		FUZZ_AGENT_PER_TICK=$(FUZZ_AGENT_PER_TICK) \
 		$(BIN)/python -m pytest -q -p no:cacheprovider -s -p no:logging \
 		-o timeout=0 tests/fuzz
 

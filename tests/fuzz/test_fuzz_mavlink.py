@@ -221,7 +221,8 @@ def test_swarm_bus_refuses_and_counts_what_it_does_not_trust():
 
 # --- the agent (its vehicle link, in lockstep with the mock) ----------------------------------
 
-AGENT_FRAMES_PER_TICK = 3  # per vehicle, on top of the mock's own telemetry
+# per vehicle and tick, on top of the mock's own telemetry (make fuzz: more, to reach 10^6)
+AGENT_FRAMES_PER_TICK = int(os.environ.get("FUZZ_AGENT_PER_TICK", "3"))
 
 
 def _setpoint_problems(raw: bytes, limits: SetpointLimits) -> str | None:
