@@ -185,7 +185,10 @@ def fuzz_swarm(batch_seed: int, n: int) -> dict[str, int]:
         if how >= 0.9:  # a broken signature: a flipped bit in the signature
             data = data[:-1] + bytes([data[-1] ^ 1])
         bus.clock.now = lambda i=i: 1.0 + i * 0.01  # type: ignore[method-assign]
-        bus.link._on_bytes(data, ("127.0.0.1", 40000 + fz.rng.randint(0, 2)))
+        port = (
+            40000 if fz.rng.random() < 0.95 else 40000 + fz.rng.randint(1, 2)
+        )  # moves now and then
+        bus.link._on_bytes(data, ("127.0.0.1", port))
         frames += 1
         for nb in bus.neighbours.values():
             if nb.t_pos > -math.inf:  # a trusted state: finite and inside the gate's limits
