@@ -354,3 +354,12 @@ def test_fleet_file_with_an_empty_top_level_key_names_it():
             ], exc.problems
         else:
             raise AssertionError("a fleet file with a key '' was accepted")
+
+
+def test_a_character_yaml_refuses_is_a_problem_with_its_line():
+    """A reader error (a character YAML refuses) carries no mark: the loader finds the line."""
+    mission, problems = parse_mission("name: x\nvehicles: [{id: 1}]\nnote: a\x07b\n", "m.yaml")
+    assert mission is None
+    assert [(p.line, p.message[:40]) for p in problems] == [
+        (3, "character U+0007 is not allowed in a YAM")
+    ], problems
