@@ -59,6 +59,10 @@ class LockstepReport:
     positions: np.ndarray  # (T, N, 3) mission-frame NED, true (mock) positions
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
     rejections: dict[int, Rejections] = field(default_factory=dict)  # link + own telemetry
+    unfinished: list[int] = field(default_factory=list)  # still flying at max_time_s
+
+
+STOP_GRACE_S = 30.0  # simulated seconds a cancelled agent gets to stop its vehicle
 
 
 async def fly_lockstep(
@@ -132,28 +136,46 @@ async def fly_lockstep(
     tasks = [asyncio.ensure_future(a.run()) for a in agents]
     times: list[float] = []
     pos: list[np.ndarray] = []
+
+    async def tick(injecting: bool) -> None:
+        for vid, s in zip(ids, sims, strict=True):
+            s.step()
+            for d in inject(vid, clock.now()) if injecting and inject is not None else ():
+                s.transport.send(d)
+        for _ in range(4):  # deliver (call_soon) and let the agents react
+            await asyncio.sleep(0)
+        await clock.advance(dt)
+
     try:
         while not all(t.done() for t in tasks) and clock.now() < max_time_s:
-            for vid, s in zip(ids, sims, strict=True):
-                s.step()
-                for d in inject(vid, clock.now()) if inject is not None else ():
-                    s.transport.send(d)
-            for _ in range(4):  # deliver (call_soon) and let the agents react
-                await asyncio.sleep(0)
             times.append(clock.now())
             pos.append(np.array([s.mock.position_ned for s in sims], dtype=float))
-            await clock.advance(dt)
+            await tick(True)
     finally:
         for t in tasks:
             if not t.done():
                 t.cancel()
-        results = await asyncio.gather(*tasks, return_exceptions=True)
+        # A cancelled agent still commands hold or land and waits for the ACK on this clock:
+        # keep the vehicles and the clock going until it is done (it hung here before).
+        end = clock.now() + STOP_GRACE_S
+        while not all(t.done() for t in tasks) and clock.now() < end:
+            await tick(False)
+        for t in tasks:
+            if not t.done():
+                t.cancel()
+        outs = await asyncio.gather(*tasks, return_exceptions=True)
         for a in agents:
             a.vehicle.close()
         for link in links:
             await link.close()
+    crashed = [r for r in outs if isinstance(r, Exception)]
+    if crashed:  # an agent that raised is a bug to see, never a missing row
+        raise crashed[0]
     return LockstepReport(
-        results=[r for r in results if isinstance(r, AgentResult)],
+        results=[r for r in outs if isinstance(r, AgentResult)],
+        unfinished=[
+            vid for vid, r in zip(ids, outs, strict=True) if not isinstance(r, AgentResult)
+        ],
         times=np.array(times),
         positions=np.array(pos),
         setpoints={a.vid: s.setpoints for a, s in zip(agents, sims, strict=True)},

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import asyncio
 from itertools import combinations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from companion.agent.lockstep import fly_lockstep
 from companion.mission.loader import load_mission
@@ -31,3 +33,14 @@ async def test_lockstep_flight_completes_and_is_deterministic() -> None:
         for i, j in combinations(range(3), 2)
     ]
     assert min(seps) > mission.safety.warning_radius
+
+
+@pytest.mark.timeout(60)
+async def test_agents_still_flying_at_max_time_are_stopped_not_hung() -> None:
+    """Agents cancelled at ``max_time_s`` command hold/land and wait for the ACK on the
+    lockstep clock; the loop used to stop stepping it, and fly_lockstep hung for ever
+    (found by the long agent fuzz)."""
+    mission = load_mission(MISSION)
+    r = await asyncio.wait_for(fly_lockstep(mission, max_time_s=8.0), 45)
+    assert r.results == [] and r.unfinished == [1, 2, 3]
+    assert r.times[-1] < 8.0 + 1e-9  # the flight itself stopped at max_time_s

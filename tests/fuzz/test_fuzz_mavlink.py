@@ -292,7 +292,7 @@ async def fuzz_agent(batch_seed: int, n: int, max_time_s: float) -> dict[str, in
     finally:
         loop.set_exception_handler(None)
     assert not escaped, [str(c.get("exception") or c.get("message")) for c in escaped[:3]]
-    assert len(report.results) == len(MISSION.ids), "an agent task raised"
+    assert len(report.results) + len(report.unfinished) == len(MISSION.ids)  # a crash raises
     assert not problems, problems[:3]
     refused = sum(r.total for r in report.rejections.values())
     assert refused >= injected_far[0], (refused, injected_far[0])
