@@ -310,6 +310,8 @@ async def test_agent_survives_fuzzed_autopilot_frames_and_sends_only_sane_setpoi
         for k in r:
             total[k] += r[k]
         total["flights"] += 1
+        if MESSAGES > 20_000:  # make fuzz: progress
+            print("agent fuzz flight", total["flights"], r, flush=True)
     assert total["refused"] > 0, total
     assert not log_errors.records, [r.getMessage() for r in log_errors.records[:3]]
     print("agent fuzz:", total)
