@@ -280,6 +280,9 @@ class Agent:
         waiting = {task, stop} | ({watch} if watch is not None else set())
         try:
             done, _ = await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
+        except BaseException:  # we were cancelled: the step must not outlive us (it leaked)
+            task.cancel()
+            raise
         finally:
             stop.cancel()
             if watch is not None:

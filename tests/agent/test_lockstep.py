@@ -44,3 +44,27 @@ async def test_agents_still_flying_at_max_time_are_stopped_not_hung() -> None:
     r = await asyncio.wait_for(fly_lockstep(mission, max_time_s=8.0), 45)
     assert r.results == [] and r.unfinished == [1, 2, 3]
     assert r.times[-1] < 8.0 + 1e-9  # the flight itself stopped at max_time_s
+
+
+async def test_a_cancelled_agent_step_does_not_outlive_the_agent() -> None:
+    """Found by the long agent fuzz: an agent cancelled while it waited at the start gate
+    left the gate task pending ('Task was destroyed but it is pending!')."""
+    from companion.agent.agent import Agent, AgentConfig
+    from companion.clock import ManualClock
+    from companion.link.mavlink_link import MavLink
+    from companion.link.transports import MemoryTransport
+    from companion.vehicle.vehicle import Vehicle
+
+    clock = ManualClock(0.0)
+    ours, _ = MemoryTransport.pair("gate")
+    link = MavLink(ours, sysid=1, clock=clock)
+    agent = Agent(
+        load_mission(MISSION), Vehicle(link, 1, clock=clock), config=AgentConfig(1), clock=clock
+    )
+    gate = asyncio.get_running_loop().create_future()  # a start gate that never opens
+    step = asyncio.ensure_future(agent._interruptible(gate))
+    await asyncio.sleep(0)
+    step.cancel()
+    with pytest.raises(asyncio.CancelledError):
+        await step
+    assert gate.cancelled()  # the step went with the agent

@@ -246,7 +246,9 @@ def _setpoint_problems(raw: bytes, limits: SetpointLimits) -> str | None:
     return None
 
 
-async def fuzz_agent(batch_seed: int, n: int, max_time_s: float) -> dict[str, int]:
+async def fuzz_agent(
+    batch_seed: int, n: int, max_time_s: float, per_tick: int = AGENT_FRAMES_PER_TICK
+) -> dict[str, int]:
     fuzzers = {
         vid: MessageFuzzer(batch_seed * 7 + vid, AGENT_TYPES + ALL_TYPES[::7], sysid=vid)
         for vid in MISSION.ids
@@ -273,7 +275,7 @@ async def fuzz_agent(batch_seed: int, n: int, max_time_s: float) -> dict[str, in
             return []
         fz = fuzzers[vid]
         out = []
-        for _ in range(AGENT_FRAMES_PER_TICK):
+        for _ in range(per_tick):
             m = fz.message()
             if m.get_type() == "GLOBAL_POSITION_INT" and abs(m.lat) > 900_000_000:
                 injected_far[0] += 1  # must be refused by the own-telemetry gate
