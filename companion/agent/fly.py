@@ -89,12 +89,17 @@ class FlyOptions:
     faults: Any = None  # sitl_mock.faults.FaultConfig or {index: FaultConfig}
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
     upload: bool = True
+    ready_timeout_s: float = 30.0  # health wait, then PX4 accepting the arm (each)
     duration_s: float | None = None
     law: str | None = None
     law_params: dict[str, Any] | None = None
     seed: int | None = 0
     swarm_key: Path | None = None  # None: the mission's swarm.key_file, else a key per run
     sign: bool = True  # False: an open swarm bus (comparisons, tests of the open bus)
+    swarm_extra_peers: list[tuple[str, int]] = field(default_factory=list)  # e.g. companion watch
+    on_agents: Any = None  # called with the agents once built (companion watch's probe)
+    streams: str = "lean"  # telemetry streams asked of PX4 (companion.vehicle.streams)
+    safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
 
 
 @dataclass
@@ -105,6 +110,7 @@ class FlyReport:
     times: np.ndarray
     positions: np.ndarray
     rejected: dict[str, Any] = field(default_factory=dict)
+    setpoint_times: dict[int, list[float]] = field(default_factory=dict)  # per vehicle, clock s
 
     def summary(self) -> dict[str, Any]:
         out = {k: v for k, v in self.metrics.items() if not isinstance(v, np.ndarray)}
@@ -119,6 +125,8 @@ class FlyReport:
                 "landed": r.landed,
                 "max_altitude_m": round(r.max_altitude_m, 2),
                 "formation_changes": [[round(t, 2), shape] for t, shape in r.changes],
+                "filter_interventions": r.filter_interventions,
+                "filter_infeasible": r.filter_infeasible,
             }
             for r in self.results
         }
@@ -249,12 +257,13 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             else:
                 pins = {i: ("127.0.0.1", o.swarm_base + j) for j, i in enumerate(ids) if i != vid}
                 signing = Signing.from_key_file(key_path, sysid=vid) if signed else None
+                peers = list(pins.values()) + o.swarm_extra_peers
                 swarm = await SwarmBus(
                     vid,
                     mission.origin.geo(),
                     port=o.swarm_base + k,
                     host="127.0.0.1",
-                    peers=list(pins.values()),
+                    peers=peers,
                     clock=clock,
                     stale_after_s=mission.safety.neighbour_timeout,
                     roster=ids,
@@ -268,11 +277,14 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 rate_hz=o.rate_hz,
                 failsafe=o.failsafe,
                 upload=o.upload,
+                ready_timeout_s=o.ready_timeout_s,
                 log_dir=o.log_dir,
                 duration_s=o.duration_s,
                 law=o.law,
                 law_params=o.law_params,
+                streams=o.streams,
                 phase_offset_s=k / len(ids) / (o.rate_hz or mission.guidance.rate_hz),
+                safety_filter=o.safety_filter,
             )
             agents.append(
                 Agent(
@@ -284,6 +296,8 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                     start_gate=gate.waiter(vid),
                 )
             )
+        if o.on_agents is not None:
+            o.on_agents(agents)
         rec = Recorder(agents, o.record_hz)
         rec_task = asyncio.get_running_loop().create_task(rec.run())
 
@@ -312,6 +326,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
             shutil.rmtree(key_dir, ignore_errors=True)
     report = _report(mission, list(results), rec, ids)
     report.rejected = rejected
+    report.setpoint_times = {a.vid: list(a.setpoint_times) for a in agents}
     return report
 
 

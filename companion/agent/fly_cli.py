@@ -12,8 +12,13 @@ from typing import Any
 
 from companion.agent.options import (
     add_failsafe_args,
+    add_filter_arg,
+    add_startup_args,
+    add_stream_args,
     add_swarm_key_arg,
     failsafe_from_args,
+    filter_from_args,
+    ready_timeout_from_args,
     run_cli,
     swarm_key_path,
 )
@@ -35,7 +40,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--fleet-bind-base", type=int, default=14580, help="mock vehicle i binds BASE+i")
     p.add_argument("--gcs-bind-base", type=int, default=18570, help="mock GCS links bind BASE+i")
-    p.add_argument("--gcs-peer-port", type=int, default=14550, help="mock GCS links send here")
     p.add_argument("--swarm-base", type=int, default=15540, help="agent i's swarm bus port BASE+i")
     p.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the metrics")
     p.add_argument("--log-dir", type=Path, default=None, help=".tlog + per-tick CSV per vehicle")
@@ -46,6 +50,25 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="mock fleet parameter override (repeatable)",
     )
+    p.add_argument(
+        "--no-upload",
+        action="store_true",
+        help="fly what is on the vehicles (e.g. after `companion upload`); do not upload again",
+    )
+    p.add_argument(
+        "--gcs-peer-port",
+        type=int,
+        default=None,
+        help="mock GCS links send here (default 14550; with --watch 14551, watch's port)",
+    )
+    p.add_argument(
+        "--watch",
+        action="store_true",
+        help="serve the live view (companion watch) beside the flight; stays up after it",
+    )
+    p.add_argument(
+        "--http", default="127.0.0.1:8080", metavar="HOST:PORT", help="--watch page address"
+    )
     p.add_argument("-v", "--verbose", action="store_true")
     add_swarm_key_arg(p)
     p.add_argument(
@@ -53,7 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="do not sign the swarm bus (by default a key is made for the run)",
     )
+    add_startup_args(p)
     add_failsafe_args(p)
+    add_stream_args(p)
+    add_filter_arg(p)
     return p  # fmt: skip
 
 
@@ -79,7 +105,7 @@ def print_summary(s: dict[str, Any]) -> None:
             f"  swarm bus {'signed' if rej.get('swarm_signed') else 'OPEN (unsigned)'}; refused: {parts}"
         )
     for vid, r in s["agents"].items():
-        print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped)")  # fmt: skip
+        print(f"  vehicle {vid}: {r['outcome']:<9} {r['reason']}  ({r['ticks']} ticks, {r['overruns']} overruns, {r['clips']} clipped, {r['filter_interventions']} filtered, {r['filter_infeasible']} boxed in)")  # fmt: skip
 
 
 def _params(items: list[str]) -> dict[str, float]:
@@ -96,17 +122,39 @@ def _params(items: list[str]) -> dict[str, float]:
 
 
 async def _fly(a: argparse.Namespace) -> int:
-    from companion.agent.fly import FlyOptions, fly
+    from companion.agent.fly import FlyOptions
     from companion.mission.loader import load_mission
 
     mission = load_mission(a.mission)
     o = FlyOptions(
         connect_base=a.connect_base, start_fleet=not a.no_mock, fleet_bind_base=a.fleet_bind_base,
-        gcs_bind_base=a.gcs_bind_base, gcs_peer_port=a.gcs_peer_port, swarm_base=a.swarm_base,
-        rate_hz=a.rate, log_dir=a.log_dir,
+        gcs_bind_base=a.gcs_bind_base, swarm_base=a.swarm_base, rate_hz=a.rate, log_dir=a.log_dir,
         fleet_params=_params(a.param), failsafe=failsafe_from_args(a, mission),
         swarm_key=swarm_key_path(a.swarm_key, mission, a.mission), sign=not a.open_swarm,
+        streams=a.streams,
+        safety_filter=filter_from_args(a),
+        ready_timeout_s=ready_timeout_from_args(a), upload=not a.no_upload,
     )  # fmt: skip
+    if a.gcs_peer_port is not None:
+        o.gcs_peer_port = a.gcs_peer_port
+    if a.watch:
+        from companion.watch.embed import DEFAULT_WATCH_GCS_PORT, probe, start_beside_fly
+
+        o.gcs_peer_port = a.gcs_peer_port or DEFAULT_WATCH_GCS_PORT
+        watch, server, peer = await start_beside_fly(mission, a.http, o.gcs_peer_port)
+        o.swarm_extra_peers.append(peer)
+        o.on_agents = lambda agents: setattr(watch, "probe", probe(agents))
+        try:
+            return await _fly_and_report(a, mission, o, linger=True)
+        finally:
+            await server.close()
+            await watch.close()
+    return await _fly_and_report(a, mission, o, linger=False)
+
+
+async def _fly_and_report(a: argparse.Namespace, mission: Any, o: Any, *, linger: bool) -> int:
+    from companion.agent.fly import fly
+
     task = asyncio.ensure_future(fly(mission, o))
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -124,6 +172,16 @@ async def _fly(a: argparse.Namespace) -> int:
     if a.json:
         a.json.write_text(json.dumps(s, indent=2, default=float))
     ok = all(r.outcome == "completed" for r in report.results) and not s.get("collisions")
+    if linger:  # the page stays up for a look at the flight; Ctrl-C ends it
+        print("companion fly: flight over; the watch page stays up until Ctrl-C", flush=True)
+        stop = asyncio.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        try:
+            await stop.wait()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
     return 0 if ok else 1
 
 

@@ -176,11 +176,11 @@ def test_one_tick_matches_the_protocol_by_hand() -> None:
     pos = ref + off + np.array([[0.3, -0.02, 0.0], [0.0, 0.4, 0.1]])
     vel = np.array([[0.1, 0.0, 0.0], [0.0, -0.2, 0.0]])
     wp = np.array([30.0, 0.0, -10.0])
-    law = ImprovedAPF({"topology": "all"})
+    law = ImprovedAPF({"topology": "all", "target_form": "saturated"})  # the hand sum's F_t
     out = law.compute(_state(pos, vel=vel, offsets=off, waypoint=wp))
     # leader at t=0: at ref_pos, at rest; v_d' = F_t (20 m > d_tmin: alpha1 d_tmin toward +x)
     a_d = np.array([10.0, 0.0, 0.0])
-    np.testing.assert_allclose(out.info["leader_pos"], ref)
+    np.testing.assert_allclose(out.leader_pos, ref)
     z = pos - off
     s = z + 3.0 * vel
     u = np.zeros((2, 3))
@@ -343,7 +343,7 @@ def test_iapf_beats_traditional_apf_around_an_obstacle() -> None:
     )
     err, rec = {}, {}
     for law in ("iapf", "apf"):
-        r = simulate(m, law=law, duration=45.0)
+        r = simulate(m, law=law, duration=45.0, safety_filter=False)
         assert r.metrics["collisions"] == 0
         assert r.metrics["obstacle_violations"] == 0
         e = np.linalg.norm(r.positions - r.slot_positions, axis=2)
