@@ -4,7 +4,17 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv demo test test-slow fuzz sortie lint format bench reproduce campaign campaign-short campaign-report clean
+# Tests run on 2 xdist workers (measured: this machine has 2 cores); XDIST= runs them serially.
+XDIST ?= -n 2
+PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider $(XDIST)
+# Byte-compile once before the suite: it starts many Python processes, and where bytecode is not
+# written (PYTHONDONTWRITEBYTECODE=1, as in many CI images) each would compile the 1.8 MB
+# generated dialect again. Up to date, this is a no-op.
+COMPILE := $(BIN)/python -m compileall -q companion sitl_mock tests
+# `make test-long`: random hypothesis draws, 10x the examples, and longer fuzz runs
+FUZZ_LONG ?= 2000
+
+.PHONY: venv demo test test-quick test-long test-slow fuzz sortie lint format bench reproduce campaign campaign-short campaign-report clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -14,9 +24,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# DEMO_ARGS go to the demo (e.g. --quick, or --connect-base PORT); see companion/demo.py
 # `make demo WATCH=1` also serves the live view (companion watch) and prints its URL
 demo: $(STAMP)
-	$(BIN)/python -m companion.demo $(if $(WATCH),--watch)
+	$(BIN)/python -m companion.demo $(if $(WATCH),--watch) $(DEMO_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -27,10 +38,19 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 
 test: lint
-	$(BIN)/python -m pytest -q -p no:cacheprovider
+	@$(COMPILE)
+	$(PYTEST) --durations=15
 
-# the tests marked slow (the offline bundle install: needs this machine's package index to
-# build the wheelhouse, never to install it)
+test-quick: $(STAMP)
+	@$(COMPILE)
+	$(PYTEST) -m "not slow"
+
+test-long: $(STAMP)
+	@$(COMPILE)
+	HYPOTHESIS_PROFILE=long FUZZ_EXAMPLES=$(FUZZ_LONG) $(PYTEST) --durations=15
+
+# only the tests marked slow (the offline bundle install: needs this machine's package index
+# to build the wheelhouse, never to install it; `make test-quick` leaves them out)
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -p no:cacheprovider -m slow
 

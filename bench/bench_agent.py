@@ -289,7 +289,7 @@ PEER = textwrap.dedent(
 )
 
 
-async def latency(port: int = 22950, samples: int = 1500) -> dict[str, float]:
+async def latency(port: int = 31950, samples: int = 1500) -> dict[str, float]:
     mission = bench_mission(3)
     clock = MonotonicClock()
     link = await MavLink(f"udpin://127.0.0.1:{port}", sysid=1, clock=clock).start()

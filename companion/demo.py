@@ -3,6 +3,9 @@
 Prints the flight summary with the minimum separation; the .tlog and per-tick CSV of every
 vehicle land in ``logs/demo/``. It also says how to watch the flight in a browser
 (``make demo WATCH=1``: ``companion fly --watch``, which prints the page's URL with its token).
+``--quick`` gives the mock PX4's take-off and landing quicker parameters (same mission, same
+logic, shorter climb and descent); the test of ``make demo`` uses it. Every other option goes
+to ``companion fly`` (ports, --json, ...).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import sys
 from pathlib import Path
 
 DEMO = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+QUICK = ("MPC_TKO_SPEED=3.0", "MPC_LAND_SPEED=2.5", "COM_DISARM_LAND=0.5")
 WATCH_HINT = "companion fly missions/demo.yaml --watch, then open the URL it prints"
 
 
@@ -18,6 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     from companion.agent.fly_cli import main as fly_main
 
     args = list(sys.argv[1:] if argv is None else argv)
+    if "--quick" in args:
+        args.remove("--quick")
+        args = [*(f"--param={p}" for p in QUICK), *args]
     mission = str(DEMO)
     print(f"demo: starting a 3-vehicle mock fleet and one agent per vehicle on {DEMO.name} ...")
     if "--watch" in args:

@@ -1,4 +1,4 @@
-"""End to end on the mock fleet over real UDP (ports 22300-22699, see ports.py).
+"""End to end on the mock fleet over real UDP (ports from tests/agent/ports.py).
 
 To keep the suite short the independent flights run concurrently in one event loop, each
 with its own fleet, agents and ports.
@@ -11,6 +11,8 @@ import signal
 import sys
 from pathlib import Path
 
+import pytest
+
 from companion.agent.agent import Agent, AgentConfig, Phase
 from companion.agent.fly import FlyOptions, fly
 from companion.link import MavLink
@@ -19,6 +21,7 @@ from companion.vehicle import Vehicle
 from sitl_mock.faults import FaultConfig
 from sitl_mock.fleet import FleetConfig, MockFleet
 from tests.agent.ports import block
+from tests.e2e.conftest import assert_clean_output
 
 MISSION = Path(__file__).with_name("quick_line.yaml")
 
@@ -39,6 +42,7 @@ def opts(**kw) -> FlyOptions:
     )
 
 
+@pytest.mark.slow
 async def test_three_agents_fly_line_formation_clean_and_lossy(tmp_path) -> None:
     clean, lossy = await asyncio.gather(
         fly(MISSION, opts(log_dir=tmp_path / "clean")),
@@ -194,11 +198,13 @@ async def _cli_sigterm(tmp_path: Path) -> dict:
     return out
 
 
+@pytest.mark.slow
 async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path) -> None:
     killed, operator, cli = await asyncio.gather(
         _solo(tmp_path, "kill"), _solo(tmp_path, "operator"), _cli_sigterm(tmp_path)
     )
     assert cli["rc"] == 0, cli["text"]
+    assert_clean_output(cli["text"], "companion run")
     assert "vehicle 1: signal" in cli["text"]
     assert cli["mode"] == "HOLD" and cli["armed"]  # held in the air, as --on-signal hold says
     assert cli["tlog"] > 0

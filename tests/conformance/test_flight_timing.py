@@ -38,6 +38,7 @@ def _mode_time(p: Probe, custom: int, since: float, sysid: int = 1) -> float | N
     return None
 
 
+@pytest.mark.slow
 def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
     """Vehicle 1: NaN takeoff -> AUTO.TAKEOFF -> Hold at MIS_TAKEOFF_ALT -> land ->
     'Disarmed by landing' COM_DISARM_LAND after 'Landing detected'. Meanwhile vehicle 2
@@ -73,7 +74,7 @@ def test_takeoff_land_and_both_auto_disarms_follow_px4_timings(port_block):
         assert ess.landed_state == M.MAV_LANDED_STATE_IN_AIR
         t_hold = hold[0] - t0
         # land (a faster descent than the 0.7 m/s default keeps the test short)
-        t_set = time.monotonic()  # before sending: the echo may beat the wait
+        t_set = time.monotonic()  # before the send, so a quick echo is not missed
         p.conn.mav.param_set_send(1, 1, b"MPC_LAND_SPEED", 2.0, 9)
         assert p.wait("PARAM_VALUE", lambda m: m.param_id == "MPC_LAND_SPEED", 1.0, t_set)
         t1 = time.monotonic()

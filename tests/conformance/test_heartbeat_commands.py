@@ -142,7 +142,7 @@ def test_disarmed_offboard_accepted_then_arming_refused_until_mode_change(vehicl
 )
 def test_misaddressed_commands_get_no_ack_and_no_effect(vehicle, target):
     ft, p = vehicle
-    acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, NAN, target=target, wait=0.6)
+    acks = p.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, NAN, target=target, first_within=0.6)
     assert acks == []
     assert not ft.call(lambda: ft.fleet.vehicles[0].armed)
 
@@ -310,7 +310,7 @@ def test_reboot_is_acked_before_the_vehicle_goes_silent(vehicle):
 def test_parameters_persist_across_a_reboot(vehicle):
     """A parameter set persists across the restart (section 9)."""
     _, p = vehicle
-    t_set = time.monotonic()  # before sending: the echo may beat the wait
+    t_set = time.monotonic()  # before the send: the echo may arrive before wait() is called
     p.conn.mav.param_set_send(1, 1, b"NAV_DLL_ACT", float_bits(2), M.MAV_PARAM_TYPE_INT32)
     assert p.wait("PARAM_VALUE", lambda m: m.param_id == "NAV_DLL_ACT", 1.0, t_set) is not None
     p.command(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, wait=0.3)

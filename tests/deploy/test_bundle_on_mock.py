@@ -20,13 +20,14 @@ from companion.mission import load_mission
 from companion.vehicle.vehicle import Vehicle
 from sitl_mock.params import load_params_file
 from sitl_mock.testing import fleet_ports, running_fleet
+from tests.agent.ports import fleet_block, span
+from tests.e2e.conftest import assert_clean_output
 
 from .conftest import param_rows
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "deploy" / "fleet.example.yaml"
 BIN = Path(sys.executable).parent
-PORTS = 24000  # this folder's UDP range: 24000-24999
 
 
 def env_file(path: Path) -> dict[str, str]:
@@ -62,8 +63,9 @@ async def test_params_file_loads_into_mock_and_reads_back(tmp_path):
     assert set(load_params_file(b.directory / f"px4-vehicle-{b.vehicle_id}.params")) == {
         r.name for r in rows
     }
-    ports = fleet_ports(3, PORTS)
-    async with running_fleet(3, PORTS):
+    base = fleet_block(3)
+    ports = fleet_ports(3, base)
+    async with running_fleet(3, base):
         link = await MavLink(
             f"udpin://127.0.0.1:{ports['offboard_peer_base'] + 1}", sysid=2, compid=190
         ).start()
@@ -83,14 +85,15 @@ async def test_params_file_loads_into_mock_and_reads_back(tmp_path):
             await link.close()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
     fleet = load_fleet(EXAMPLE)
     bundles = render_fleet(fleet, EXAMPLE, tmp_path / "out")
     mission = load_mission(bundles[0].directory / "mission.yaml")
     n = len(bundles)
-    ports = fleet_ports(n, PORTS + 100)
-    swarm_base = PORTS + 200
+    ports = fleet_ports(n, fleet_block(n))
+    swarm_base = span(n)
     home = mission.origin
     mock_cmd = [
         str(BIN / "sitl-mock"),
@@ -108,6 +111,7 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
         str(ports["gcs_peer_port"]),
         "--duration",
         "240",
+        *("--param=MPC_TKO_SPEED=3", "--param=MPC_LAND_SPEED=2.5", "--param=COM_DISARM_LAND=0.5"),
     ]
     for vid in sorted(mission.ids):
         nn, e, _ = mission.vehicle(vid).start
@@ -134,6 +138,9 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
             argv = exec_start_argv(
                 b.directory / "companion-agent.service", env, fleet.fleet.install_dir
             )
+            # four real-time processes on a shared 2-core machine (next to an xdist worker):
+            # a half-second scheduling stall is the machine, not the link the unit configures
+            argv += ["--telemetry-stale", "2.0"]
             procs.append(
                 subprocess.Popen(
                     argv,
@@ -148,8 +155,12 @@ async def test_rendered_agent_config_flies_demo_mission_on_mock(tmp_path):
             outputs.append((p.returncode, out.decode(errors="replace")))
         for (rc, out), b in zip(outputs, sorted(bundles, key=lambda b: b.vehicle_id), strict=True):
             assert rc == 0, out[-2000:]
+            assert_clean_output(out, f"agent of vehicle {b.vehicle_id}")
             assert f"vehicle {b.vehicle_id}: completed" in out, out[-2000:]
             assert list((tmp_path / f"logs{b.vehicle_id}").glob("*.tlog")), "no telemetry log"
+        procs[0].terminate()
+        mock_out, _ = await asyncio.to_thread(procs[0].communicate, timeout=20)
+        assert_clean_output(mock_out.decode(errors="replace"), "sitl-mock")
     finally:
         for p in procs:
             if p.poll() is None:

@@ -1,4 +1,4 @@
-"""Vehicle API against a tiny pymavlink PX4 peer over UDP (ports 22100-22199)."""
+"""Vehicle API against a tiny pymavlink PX4 peer over UDP."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from tests.vehicle.fake_px4 import FakePx4
 
 @pytest.fixture
 async def px4():
-    port = free_port(22100, 22119)
+    port = free_port()
     fake = await FakePx4(port).start()
     link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
     v = Vehicle(link, 1)
@@ -175,8 +175,13 @@ async def test_keep_alive_stream_until_stopped(px4) -> None:
     await v.start_offboard(prestream_s=0.5, rate_hz=20.0, keep_alive=True)
     v.set_velocity_ned(0.5, 0.0, 0.0)
     n = fake.setpoints
-    await asyncio.sleep(0.3)
-    assert fake.setpoints - n >= 4  # the last setpoint keeps flowing
+    # the last setpoint keeps flowing: 4 more (0.2 s at 20 Hz), counted, not slept for, so a
+    # loaded machine's stall cannot fail it; a stream that stopped never gets there
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 10.0
+    while fake.setpoints - n < 4 and loop.time() < end:
+        await asyncio.sleep(0.01)
+    assert fake.setpoints - n >= 4
     assert v.streaming_for > 0.5
     await v.stop_offboard()
     n = fake.setpoints
@@ -185,9 +190,7 @@ async def test_keep_alive_stream_until_stopped(px4) -> None:
 
 
 async def test_wait_ready_names_what_is_missing() -> None:
-    link = await MavLink(
-        f"udpout://127.0.0.1:{free_port(22100, 22119)}", sysid=1, heartbeat_hz=0
-    ).start()
+    link = await MavLink(f"udpout://127.0.0.1:{free_port()}", sysid=1, heartbeat_hz=0).start()
     v = Vehicle(link, 1)
     try:
         with pytest.raises(TimeoutError, match="HEARTBEAT"):
