@@ -33,6 +33,7 @@ from companion.mission.loader import load_mission
 from companion.safety.limits import SetpointLimits
 from companion.safety.plausibility import PlausibilityGate
 from sitl_mock.vehicle import GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
+from tests.conftest import error_counts
 from tests.fuzz.messages import ALL_TYPES, MessageFuzzer
 
 MESSAGES = int(os.environ.get("FUZZ_MESSAGES", "3000"))
@@ -302,6 +303,7 @@ async def fuzz_agent(
     return {"frames": sent[0], "refused": refused, "completed": outcomes.count("completed")}
 
 
+@pytest.mark.logged_errors  # a fuzzed flight may end in a clear, logged error (a failsafe)
 @pytest.mark.timeout(LIMIT_S)
 async def test_agent_survives_fuzzed_autopilot_frames_and_sends_only_sane_setpoints(log_errors):
     rng = np.random.default_rng(SEED)
@@ -316,4 +318,5 @@ async def test_agent_survives_fuzzed_autopilot_frames_and_sends_only_sane_setpoi
             print("agent fuzz flight", total["flights"], r, flush=True)
     assert total["refused"] > 0, total
     assert not log_errors.records, [r.getMessage() for r in log_errors.records[:3]]
+    assert not error_counts()  # nothing swallowed either (handler/rx/tick error counters)
     print("agent fuzz:", total)
