@@ -14,7 +14,7 @@ COMPILE := $(BIN)/python -m compileall -q companion sitl_mock tests
 # `make test-long`: random hypothesis draws, 10x the examples, and longer fuzz runs
 FUZZ_LONG ?= 2000
 
-.PHONY: venv demo test test-quick test-long sortie lint format bench reproduce campaign campaign-short campaign-report clean
+.PHONY: venv demo test test-quick test-long test-slow fuzz sortie lint format bench reproduce campaign campaign-short campaign-report clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -48,6 +48,23 @@ test-quick: $(STAMP)
 test-long: $(STAMP)
 	@$(COMPILE)
 	HYPOTHESIS_PROFILE=long FUZZ_EXAMPLES=$(FUZZ_LONG) $(PYTEST) --durations=15
+
+# only the tests marked slow (the offline bundle install: needs this machine's package index
+# to build the wheelhouse, never to install it; `make test-quick` leaves them out)
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider -m slow
+
+# the fuzz harness, long: 10^6 MAVLink messages into each of the mock, the swarm bus and the
+# agent, and 20000 drawn files per loader (the suite runs a short, seeded version)
+FUZZ_MESSAGES ?= 1000000
+FUZZ_EXAMPLES ?= 20000
+FUZZ_SEED ?= 0
+FUZZ_AGENT_PER_TICK ?= 20
+fuzz: $(STAMP)
+	FUZZ_MESSAGES=$(FUZZ_MESSAGES) FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) FUZZ_SEED=$(FUZZ_SEED) \
+		FUZZ_AGENT_PER_TICK=$(FUZZ_AGENT_PER_TICK) \
+		$(BIN)/python -m pytest -q -p no:cacheprovider -s -p no:logging \
+		-o timeout=0 tests/fuzz
 
 # issue 11: two sorties on the same (not restarted) mock vehicles, real CLIs over UDP (~2 min)
 sortie: $(STAMP)

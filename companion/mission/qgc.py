@@ -29,6 +29,7 @@ from companion.geodesy import GeoOrigin
 from companion.guidance.formation import body_to_world, shape_offsets
 
 from . import items as it
+from .bounded import BoundError, Limits, load_json, read_bounded
 from .schema import Mission
 
 FIRMWARE_PX4 = 12
@@ -243,6 +244,9 @@ def import_plan(
     if fw != FIRMWARE_PX4:
         warnings.append(f"mission.firmwareType: {fw!r} is not PX4 (12); converting anyway")
     vt = mis.get("vehicleType", MAV_TYPE_QUADROTOR)
+    if not isinstance(vt, int) or isinstance(vt, bool):  # a list here was a TypeError (fuzz)
+        _need(False, problems, "mission.vehicleType", f"must be a MAV_TYPE number, got {vt!r}")
+        vt = MAV_TYPE_QUADROTOR
     if vt in FIXED_WING_TYPES:
         airframe = "fixed_wing"
     else:
@@ -505,11 +509,15 @@ def _import_rally(raw: Any, origin: GeoOrigin, problems: list[str]) -> list[list
     return out
 
 
-def read_plan(path: str | Path) -> dict[str, Any]:
+def read_plan(path: str | Path, limits: Limits | None = None) -> dict[str, Any]:
+    """Parse a .plan file within ``limits`` (size, nesting): PlanError otherwise."""
     p = Path(path)
+    limits = limits or Limits.from_env()
     try:
-        return json.loads(p.read_text())
+        return load_json(read_bounded(p, limits), limits)
     except OSError as exc:
         raise PlanError(str(p), [f"cannot read file: {exc.strerror}"]) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except BoundError as exc:
+        raise PlanError(str(p), [str(exc)]) from None
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, over-long integers
         raise PlanError(str(p), [f"not a JSON plan file: {exc}"]) from None
