@@ -2,7 +2,7 @@
 mock vehicle. Nothing may raise in a handler (``handler_errors`` stays 0), physics must keep
 stepping and stay finite, and a clean command still works afterwards.
 
-Seeded, so a failure reproduces; the count comes from ``FUZZ_EXAMPLES`` (tests/fuzz.py). A
+Seeded, so a failure reproduces; the count comes from ``FUZZ_EXAMPLES`` (tests/fuzz/frames.py). A
 failure names the seed and the message.
 """
 
@@ -16,7 +16,7 @@ import pytest
 from companion.dialect import mavlink as M
 from sitl_mock import commands
 from sitl_mock.testing import VehicleHarness
-from tests.fuzz import EXAMPLES, damaged, hostile
+from tests.fuzz.frames import EXAMPLES, damaged, hostile
 
 # every message type the mock's dispatch handles (SETUP_SIGNING left out: a random key turns
 # signing on and every later unsigned message is then rejected before any handler)

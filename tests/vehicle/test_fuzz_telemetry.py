@@ -2,7 +2,7 @@
 vehicle's telemetry reads, plus the replies it waits for) and damaged frames into a real
 ``MavLink`` + ``Vehicle``. No handler may raise; a clean heartbeat is still read afterwards.
 
-Seeded, so a failure reproduces; the count comes from ``FUZZ_EXAMPLES`` (tests/fuzz.py).
+Seeded, so a failure reproduces; the count comes from ``FUZZ_EXAMPLES`` (tests/fuzz/frames.py).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from companion.dialect import mavlink as M
 from companion.link import MavLink, MemoryTransport
 from companion.vehicle import Vehicle
 from companion.vehicle.telemetry import UPDATERS
-from tests.fuzz import EXAMPLES, damaged, hostile
+from tests.fuzz.frames import EXAMPLES, damaged, hostile
 
 TYPES = [M.mavlink_map[mid] for mid in sorted(UPDATERS)] + [
     M.MAVLink_command_ack_message,
