@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from . import mission_glue
 from .modes import FlightMode
-from .rtl import land_speed
+from .rtl import descend_altitude, land_speed
 from .telemetry import FIXED_WING, SEV_INFO, _clamp
 
 
@@ -136,12 +136,11 @@ class ControlMixin:
         elif phase == "return":
             target = (home[0], home[1], ret_z)
             if math.hypot(home[0] - self.pos[0], home[1] - self.pos[1]) < self.p("NAV_ACC_RAD"):
-                # RTL_LAND_DELAY 0 (default): land straight away; else descend and wait
-                self._rtl_next("land" if self.p("RTL_LAND_DELAY") == 0 else "descend", now)
+                self._rtl_next("descend", now)  # PX4: descend, wait RTL_LAND_DELAY, land
         elif phase == "descend":
-            dz = home[2] - self.p("RTL_DESCEND_ALT")
+            dz = home[2] - descend_altitude(home[2] - ret_z, self.params)
             target = (home[0], home[1], max(self.pos[2], dz))
-            if self.pos[2] >= dz - 0.5:
+            if self.pos[2] >= dz - self.p("NAV_MC_ALT_RAD"):
                 self._rtl_next("loiter", now)
         elif phase == "loiter":
             target = (home[0], home[1], self.pos[2])

@@ -36,7 +36,7 @@ from sitl_mock.mission_server import (
     FRAME_GLOBAL_RELATIVE_ALT_INT,
     FRAME_MISSION,
 )
-from sitl_mock.rtl import return_altitude
+from sitl_mock.rtl import descend_altitude, return_altitude
 
 GRAVITY = 9.80665
 
@@ -61,7 +61,7 @@ DEFAULTS = {
     "NAV_FW_ALT_RAD": 10.0,
     "NAV_LOITER_RAD": 80.0,
     "MIS_TAKEOFF_ALT": 2.5,
-    "RTL_RETURN_ALT": 60.0,
+    "RTL_RETURN_ALT": 60.0,  # PX4's parameter defaults; a vehicle passes its own (30 / 10)
     "RTL_DESCEND_ALT": 30.0,
     "RTL_MIN_DIST": 10.0,
     "RTL_CONE_ANG": 45.0,
@@ -333,6 +333,14 @@ class MissionExecutor:
                 if self.fixed_wing:
                     self._radius = self.p["RTL_LOITER_RAD"]
                     return self._reached(it, now, pos)
+                # PX4 descends to the loiter altitude first, then lands (rtl.py)
+                h = self.home_ned
+                down = descend_altitude(h[2] - self._target[2], self.p)
+                self._target = (self._target[0], self._target[1], h[2] - down)
+                self._set("rtl_descend", "rtl")
+            return False
+        if ph == "rtl_descend":
+            if pos[2] >= self._target[2] - self._alt_rad():
                 self._start_descent(pos)
             return False
         if ph == "loiter_forever" or ph == "stopped":

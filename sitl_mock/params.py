@@ -164,6 +164,12 @@ _DEFAULTS: list[tuple[str, int, float]] = [
 
 PX4_DEFAULTS: dict[str, tuple[int, float]] = {n: (t, v) for n, t, v in _DEFAULTS}
 
+# PX4's airframe scripts override parameter defaults with `param set-default`. The SIH
+# quadrotor (10040_sihsim_quadx) sources rc.mc_defaults, which lowers the return: PX4's
+# RTL_RETURN_ALT 60 / RTL_DESCEND_ALT 30 are the parameters' own defaults, which the
+# fixed wing keeps here.
+MULTICOPTER_DEFAULTS: dict[str, float] = {"RTL_RETURN_ALT": 30.0, "RTL_DESCEND_ALT": 10.0}
+
 
 class ParamError(ValueError):
     """A parameter name, value or type that PX4 would not accept."""

@@ -46,6 +46,7 @@ from .params import (
     HASH_CHECK_INDEX,
     HASH_CHECK_NAME,
     MAV_PARAM_TYPE_UINT32,
+    MULTICOPTER_DEFAULTS,
     ParamStore,
 )
 from .rtl import return_altitude
@@ -128,6 +129,9 @@ class MockVehicle(ControlMixin, TelemetryMixin):
         if airframe == FIXED_WING:
             overrides.setdefault("SYS_AUTOSTART", 2100)
             overrides.setdefault("CA_AIRFRAME", 1)
+        else:
+            for name, value in MULTICOPTER_DEFAULTS.items():
+                overrides.setdefault(name, value)
         self.params = ParamStore(overrides)
         self._pvals = self.params.values
         self.boot_time = now

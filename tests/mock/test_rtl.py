@@ -8,20 +8,23 @@ import pytest
 
 from companion.dialect import mavlink as M
 from companion.vehicle.mission_item import MissionItem
-from sitl_mock.params import ParamStore
-from sitl_mock.rtl import land_speed, return_altitude
+from sitl_mock.modes import FlightMode
+from sitl_mock.params import MULTICOPTER_DEFAULTS, ParamStore
+from sitl_mock.rtl import descend_altitude, land_speed, return_altitude
 from sitl_mock.testing import VehicleHarness
 from tests.mock.test_mission_vehicle_flight import at, upload
 
 pytestmark = pytest.mark.px4("§10")
 NAN = float("nan")
-P = ParamStore({})  # PX4 defaults: RTL_RETURN_ALT 60, RTL_MIN_DIST 10, cone 45, NAV_ACC_RAD 2
+# The SIH quadrotor's parameters: PX4's defaults (RTL_MIN_DIST 10, cone 45, NAV_ACC_RAD 2)
+# with its airframe's RTL_RETURN_ALT 30 and RTL_DESCEND_ALT 10 (rc.mc_defaults)
+P = ParamStore(MULTICOPTER_DEFAULTS)
 
 
 @pytest.mark.parametrize(
     ("dist", "alt", "want"),
     [
-        (28.0, 6.0, 60.0),  # outside RTL_MIN_DIST: RTL_RETURN_ALT
+        (28.0, 6.0, 30.0),  # outside RTL_MIN_DIST: RTL_RETURN_ALT
         (28.0, 70.0, 70.0),  # never below the current altitude
         (6.0, 1.0, 6.0),  # on the 45 degree cone: dist / tan(45)
         (3.0, 1.0, 4.0),  # cone 3 m, but never below 2 * NAV_ACC_RAD outside it
@@ -31,6 +34,31 @@ P = ParamStore({})  # PX4 defaults: RTL_RETURN_ALT 60, RTL_MIN_DIST 10, cone 45,
 )
 def test_return_altitude_follows_px4s_rule(dist, alt, want) -> None:
     assert return_altitude(dist, alt, P) == pytest.approx(want)
+
+
+def test_return_altitude_without_a_cone_and_on_a_vertical_one() -> None:
+    """RTL_CONE_ANG 0 is PX4's standard return: RTL_RETURN_ALT even right above home; 90 is
+    clamped to 89 degrees, so close in only the 2 * NAV_ACC_RAD floor is left."""
+    no_cone = ParamStore({**MULTICOPTER_DEFAULTS, "RTL_CONE_ANG": 0})
+    assert return_altitude(1.0, 0.5, no_cone) == pytest.approx(30.0)
+    assert return_altitude(28.0, 40.0, no_cone) == pytest.approx(40.0)
+    vertical = ParamStore({**MULTICOPTER_DEFAULTS, "RTL_CONE_ANG": 90})
+    assert return_altitude(8.0, 1.0, vertical) == pytest.approx(4.0)
+    assert return_altitude(8.0, 1.0, P) == pytest.approx(8.0)  # the 45 degree cone
+
+
+def test_descend_altitude_is_rtl_descend_alt_never_above_the_return() -> None:
+    assert descend_altitude(30.0, P) == pytest.approx(10.0)
+    assert descend_altitude(6.0, P) == pytest.approx(6.0)
+
+
+def test_airframes_carry_px4s_rtl_defaults() -> None:
+    """The multicopter gets rc.mc_defaults' return (30 m / 10 m); the fixed wing keeps the
+    parameters' own defaults (60 m / 30 m)."""
+    mc = VehicleHarness().v.params
+    assert (mc["RTL_RETURN_ALT"], mc["RTL_DESCEND_ALT"]) == (30.0, 10.0)
+    fw = VehicleHarness(airframe="fixed_wing").v.params
+    assert (fw["RTL_RETURN_ALT"], fw["RTL_DESCEND_ALT"]) == (60.0, 30.0)
 
 
 def test_land_speed_is_linear_between_the_land_altitudes() -> None:
@@ -66,21 +94,52 @@ def _rtl_item_landing(h: VehicleHarness, north: float, alt: float) -> tuple[floa
 
 @pytest.mark.px4(
     "§10",
-    differs="RTL item 28 m from home at 6 m: PX4 was on the ground ~56 s later, the mock "
-    "takes ~70 s (it climbs to RTL_RETURN_ALT 60 m at MPC_Z_V_AUTO_UP and comes down at "
-    "MPC_Z_V_AUTO_DN/MPC_LAND_SPEED, which cannot take less than ~58 s: PX4 must have "
-    "returned lower or descended faster; needs PX4's altitude trace of that return)",
+    differs="RTL item 28 m from home at 6 m: PX4 was on the ground 56 s later; the mock, "
+    "at the same 30 m return altitude (the SIH airframe's RTL_RETURN_ALT) and PX4's "
+    "speeds, takes ~40 s. Its velocity loop reaches MPC_Z_V_AUTO_UP/MPC_XY_CRUISE/"
+    "MPC_Z_V_AUTO_DN almost at once and it detects the landing 0.3 s after touch-down, "
+    "where PX4's jerk-limited trajectory (MPC_JERK_AUTO, MPC_ACC_HOR) and its land "
+    "detector take longer; how PX4's 56 s split into phases was not measured",
 )
 def test_rtl_item_28m_out_returns_at_rtl_return_alt_and_lands() -> None:
-    """Reference 10's sortie: RTL item 28 m from home at 6 m. The mock climbs to 60 m, comes
-    back and lands in ~70 s; PX4 was on the ground after ~56 s (docs/conformance.md, D5)."""
+    """Reference 10's sortie: RTL item 28 m from home at 6 m. The mock climbs to the SIH
+    airframe's RTL_RETURN_ALT 30 m, comes back and lands in ~40 s; PX4 took 56 s."""
     seconds, peak = _rtl_item_landing(VehicleHarness(), 28.0, 6.0)
-    assert peak == pytest.approx(60.0, abs=1.0)
-    assert 55.0 <= seconds <= 75.0, seconds
+    assert peak == pytest.approx(30.0, abs=1.0)
+    assert 36.0 <= seconds <= 44.0, seconds
+
+
+def test_rtl_mode_descends_to_rtl_descend_alt_before_it_lands() -> None:
+    """RTL mode 28 m out at 6 m: climb to 30 m where it is, return at 30 m, descend to
+    RTL_DESCEND_ALT 10 m, and only then land (RTL_LAND_DELAY 0: no wait)."""
+    h = VehicleHarness()
+    items = [
+        MissionItem(0, 6, 22, 1, 1, 0, 0, 0, NAN, *at(h, 0, 0), 6.0),
+        MissionItem(1, 6, 17, 0, 1, 0, 0, 0, NAN, *at(h, 28.0, 0), 6.0),  # LOITER_UNLIM
+    ]
+    assert upload(h, items) == M.MAV_MISSION_ACCEPTED
+    assert h.command(M.MAV_CMD_MISSION_START, 0, 1)[-1].result == M.MAV_RESULT_ACCEPTED
+    assert h.advance(60.0, until=lambda: math.hypot(*h.v.pos[:2]) > 27.0 and h.v.vel[0] < 0.1)
+    assert h.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)[-1].result == M.MAV_RESULT_ACCEPTED
+    seen: dict[str, tuple[float, float]] = {}  # phase -> (altitude, distance from home) on entry
+
+    def track() -> bool:
+        seen.setdefault(h.v.rtl_phase, (h.v.altitude, math.hypot(*h.v.pos[:2])))
+        return h.v.landed
+
+    assert h.advance(80.0, until=track)
+    assert h.v.mode == FlightMode.RTL or not h.v.armed
+    assert list(seen) == ["climb", "return", "descend", "loiter", "land"]
+    assert seen["return"][0] == pytest.approx(30.0, abs=1.0)  # climbed where it was
+    assert seen["return"][1] > 26.0
+    assert seen["descend"][0] == pytest.approx(30.0, abs=1.0)  # arrived at 30 m
+    assert seen["land"][0] == pytest.approx(10.0, abs=1.0)  # landing starts at 10 m
+    assert seen["land"][1] < 2.0
+    assert any("land at destination" in t for t in h.statustexts())
 
 
 def test_rtl_item_near_home_stays_low() -> None:
-    """Inside RTL_MIN_DIST PX4 returns on the cone, so a close RTL does not climb to 60 m."""
+    """Inside RTL_MIN_DIST PX4 returns on the cone, so a close RTL does not climb to 30 m."""
     seconds, peak = _rtl_item_landing(VehicleHarness(), 6.0, 4.0)
     assert peak < 6.5 and math.isfinite(seconds)
     assert seconds < 20.0, seconds
