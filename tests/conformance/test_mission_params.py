@@ -144,7 +144,9 @@ DEFAULTS = {
     "COM_DISARM_LAND": (M.MAV_PARAM_TYPE_REAL32, 2.0),
     "COM_DISARM_PRFLT": (M.MAV_PARAM_TYPE_REAL32, 10.0),
     "MIS_TAKEOFF_ALT": (M.MAV_PARAM_TYPE_REAL32, 2.5),
-    "RTL_RETURN_ALT": (M.MAV_PARAM_TYPE_REAL32, 60.0),
+    # §6 lists the parameter default, 60; the SIH quadrotor airframe (rc.mc_defaults)
+    # sets 30 with param set-default, and that is what its PARAM_VALUE says
+    "RTL_RETURN_ALT": (M.MAV_PARAM_TYPE_REAL32, 30.0),
     "MPC_XY_VEL_MAX": (M.MAV_PARAM_TYPE_REAL32, 12.0),
     "MPC_Z_VEL_MAX_UP": (M.MAV_PARAM_TYPE_REAL32, 3.0),
     "MPC_Z_VEL_MAX_DN": (M.MAV_PARAM_TYPE_REAL32, 1.5),

@@ -37,8 +37,8 @@ def test_return_altitude_follows_px4s_rule(dist, alt, want) -> None:
 
 
 def test_return_altitude_without_a_cone_and_on_a_vertical_one() -> None:
-    """RTL_CONE_ANG 0 is PX4's standard return: RTL_RETURN_ALT even right above home; 90 is
-    clamped to 89 degrees, so close in only the 2 * NAV_ACC_RAD floor is left."""
+    """RTL_CONE_ANG 0 is PX4's standard return (RTL_RETURN_ALT even right above home) and 90
+    is clamped to 89 degrees, so close in only the 2 * NAV_ACC_RAD floor is left."""
     no_cone = ParamStore({**MULTICOPTER_DEFAULTS, "RTL_CONE_ANG": 0})
     assert return_altitude(1.0, 0.5, no_cone) == pytest.approx(30.0)
     assert return_altitude(28.0, 40.0, no_cone) == pytest.approx(40.0)
@@ -48,13 +48,14 @@ def test_return_altitude_without_a_cone_and_on_a_vertical_one() -> None:
 
 
 def test_descend_altitude_is_rtl_descend_alt_never_above_the_return() -> None:
+    """On arrival PX4 descends to RTL_DESCEND_ALT, never above the return altitude."""
     assert descend_altitude(30.0, P) == pytest.approx(10.0)
     assert descend_altitude(6.0, P) == pytest.approx(6.0)
 
 
 def test_airframes_carry_px4s_rtl_defaults() -> None:
-    """The multicopter gets rc.mc_defaults' return (30 m / 10 m); the fixed wing keeps the
-    parameters' own defaults (60 m / 30 m)."""
+    """The multicopter gets rc.mc_defaults' RTL_RETURN_ALT 30 and RTL_DESCEND_ALT 10, the
+    fixed wing keeps the parameters' own defaults (60 and 30)."""
     mc = VehicleHarness().v.params
     assert (mc["RTL_RETURN_ALT"], mc["RTL_DESCEND_ALT"]) == (30.0, 10.0)
     fw = VehicleHarness(airframe="fixed_wing").v.params
@@ -110,8 +111,8 @@ def test_rtl_item_28m_out_returns_at_rtl_return_alt_and_lands() -> None:
 
 
 def test_rtl_mode_descends_to_rtl_descend_alt_before_it_lands() -> None:
-    """RTL mode 28 m out at 6 m: climb to 30 m where it is, return at 30 m, descend to
-    RTL_DESCEND_ALT 10 m, and only then land (RTL_LAND_DELAY 0: no wait)."""
+    """RTL mode 28 m out at 6 m climbs to 30 m where it is, returns at 30 m, descends to
+    RTL_DESCEND_ALT 10 m and only then lands, with no wait at RTL_LAND_DELAY 0."""
     h = VehicleHarness()
     items = [
         MissionItem(0, 6, 22, 1, 1, 0, 0, 0, NAN, *at(h, 0, 0), 6.0),
