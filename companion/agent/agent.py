@@ -44,6 +44,7 @@ from companion.safety.failsafe import (
 )
 from companion.safety.filter import Neighbours, SeparationFilter
 from companion.safety.limits import SetpointLimits
+from companion.safety.plausibility import OwnTelemetryGate
 from companion.vehicle import mission_transfer
 from companion.vehicle.arming import arm_when_ready
 from companion.vehicle.errors import VehicleError
@@ -144,6 +145,8 @@ class Agent:
         self._mission_id_set = set(self._mission_order)
         self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
+        self.own_gate = OwnTelemetryGate.for_mission(mission, self.vid, self._frame.to_ned)
+        vehicle.telemetry.gate = self.own_gate  # implausible own samples are never stored
         use_filter = (
             mission.safety.filter.enabled if config.safety_filter is None else config.safety_filter
         )
@@ -298,6 +301,9 @@ class Agent:
         waiting = {task, stop} | ({watch} if watch is not None else set())
         try:
             done, _ = await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
+        except BaseException:  # we were cancelled: the step must not outlive us (it leaked)
+            task.cancel()
+            raise
         finally:
             stop.cancel()
             if watch is not None:
@@ -395,6 +401,9 @@ class Agent:
         v = check_own_telemetry(self.fs, age)
         if v.stop:
             return v
+        if self.own_gate.holding(now):  # an own sample was refused: hover until good again
+            self.vehicle.set_velocity_ned(0.0, 0.0, 0.0)
+            return None
         # neighbours: rows in mission order so a complete table needs no id lookup
         rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
         guard_pos: list[np.ndarray] = []

@@ -18,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import heapq
 import random
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,7 +27,8 @@ import numpy as np
 from companion.agent.agent import Agent, AgentConfig, AgentResult
 from companion.agent.swarm import LocalSwarm
 from companion.clock import ManualClock
-from companion.link.mavlink_link import MavLink
+from companion.link.mavlink_link import MavLink, RawHook
+from companion.link.rejections import Rejections
 from companion.link.transports import MemoryTransport
 from companion.mission.schema import Mission
 from companion.safety.failsafe import FailsafeConfig
@@ -158,6 +160,8 @@ class LockstepReport:
     times: np.ndarray
     positions: np.ndarray  # (T, N, 3) mission-frame NED, true (mock) positions
     setpoints: dict[int, list[tuple[float, float, float]]] = field(default_factory=dict)
+    rejections: dict[int, Rejections] = field(default_factory=dict)  # link + own telemetry
+    unfinished: list[int] = field(default_factory=list)  # still flying at max_time_s
 
 
 class LockstepFleet:
@@ -237,11 +241,16 @@ async def fly_lockstep(
     fleet: LockstepFleet | None = None,
     ready_timeout_s: float = 30.0,
     safety_filter: bool | None = None,
+    inject: Callable[[int, float], Iterable[bytes]] | None = None,
+    raw_hook: RawHook | None = None,
 ) -> LockstepReport:
     """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
     ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
     counts from now). ``link_faults`` are this sortie's; kill times are on the fleet clock.
-    ``safety_filter`` False turns the separation filter off (None: the mission's setting)."""
+    ``safety_filter`` False turns the separation filter off (None: the mission's setting).
+    ``inject(vid, now)``: extra datagrams delivered to agent ``vid`` each tick from its
+    autopilot's side of the link (forgeries, fuzzing); ``raw_hook``: every packet in and out
+    of every agent's link (``MavLink.add_raw_hook``)."""
     if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
         raise ValueError(
             "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
@@ -263,6 +272,8 @@ async def fly_lockstep(
         sims.append(sim)
         await theirs.open()
         link = await MavLink(ours, sysid=vid, clock=clock).start()
+        if raw_hook is not None:
+            link.add_raw_hook(raw_hook)
         links.append(link)
         acfg = AgentConfig(
             vehicle_id=vid,
@@ -307,14 +318,17 @@ async def fly_lockstep(
     )
     times: list[float] = []
     pos: list[np.ndarray] = []
+
     try:
         while not all(t.done() for t in tasks) and clock.now() < t_end:
             for k, at in list(kills.items()):
                 if clock.now() >= at:
                     tasks[k].cancel()
                     del kills[k]
-            for s in sims:
+            for vid, s in zip(ids, sims, strict=True):
                 s.step()
+                for d in inject(vid, clock.now()) if inject is not None else ():
+                    s.transport.send(d)
             for _ in range(4):  # deliver (call_soon) and let the agents react
                 await asyncio.sleep(0)
             times.append(clock.now())
@@ -325,14 +339,28 @@ async def fly_lockstep(
             if not t.done():
                 t.cancel()
         await _wind_down(tasks, sims, clock, dt)
-        results = await asyncio.gather(*tasks, return_exceptions=True)
+        outs = await asyncio.gather(*tasks, return_exceptions=True)
         for a in agents:
             a.vehicle.close()
         for link in links:
             await link.close()
+    crashed = [r for r in outs if isinstance(r, Exception)]
+    if crashed:  # an agent that raised is a bug to see, never a missing row
+        raise crashed[0]
     return LockstepReport(
-        results=[r for r in results if isinstance(r, AgentResult)],
+        results=[r for r in outs if isinstance(r, AgentResult)],
+        unfinished=[
+            vid for vid, r in zip(ids, outs, strict=True) if not isinstance(r, AgentResult)
+        ],
         times=np.array(times),
         positions=np.array(pos),
         setpoints={a.vid: s.setpoints for a, s in zip(agents, sims, strict=True)},
+        rejections={a.vid: _refused(a, link) for a, link in zip(agents, links, strict=True)},
     )
+
+
+def _refused(agent: Agent, link: MavLink) -> Rejections:
+    r = Rejections()
+    r.merge(link.rejections)
+    r.merge(agent.own_gate.rejections)
+    return r

@@ -44,14 +44,14 @@ def test_clean_fleet_has_no_problems(fleet_dir):
         ),
         (
             lambda d: d["vehicles"][1]["serial"].pop("device"),
-            ["vehicles.1.serial.device: is required but missing"],
+            ["vehicles[1] (id 2).serial.device: is required but missing"],
         ),
         (lambda d: d["vehicles"][1].update(address="10.42.0.11"), ["vehicles[1].address"]),
         (lambda d: d["vehicles"][1].update(hostname="drone1"), ["vehicles[1].hostname"]),
         (lambda d: d["vehicles"][1].update(peers=[7]), ["peer 7 is not a vehicle of this fleet"]),
         (lambda d: d["vehicles"][1].update(address="not-an-ip"), ["is not an IP address"]),
         (lambda d: d["vehicles"][1].update(role="leader"), ["more than one vehicle has role"]),
-        (lambda d: d["vehicles"][1].update(colour="red"), ["vehicles.1.colour"]),
+        (lambda d: d["vehicles"][1].update(colour="red"), ["vehicles[1] (id 2).colour"]),
         (lambda d: d["vehicles"].pop(), ["mission vehicles [3] have no companion"]),
         (lambda d: d["fleet"].update(mission="nope.yaml"), ["fleet.mission", "cannot read file"]),
         (

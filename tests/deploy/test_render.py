@@ -60,6 +60,8 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
         "mavlink-router/main.conf",
         "px4-vehicle-2.params",
         "install.sh",
+        "install-venv.sh",
+        "swarm.key",
         "README.md",
     }
     env = dict(
@@ -69,7 +71,8 @@ def test_bundle_files_and_contents(fleet_dir, tmp_path):
     )
     assert env["COMPANION_VEHICLE"] == "2"
     assert env["COMPANION_CONNECT"] == "udpin://127.0.0.1:14540"
-    assert env["COMPANION_PEERS"] == "10.42.0.11:14600,10.42.0.13:14600"
+    assert env["COMPANION_PEERS"] == "1@10.42.0.11:14600,3@10.42.0.13:14600"  # pinned peers
+    assert env["COMPANION_SWARM_BIND"] == "10.42.0.12"
     assert os.access(b2 / "install.sh", os.X_OK)
     subprocess.run(["bash", "-n", str(b2 / "install.sh")], check=True)
 
@@ -114,7 +117,7 @@ def test_watch_ground_peer_gets_its_own_router_port_and_is_a_swarm_peer(fleet_di
     assert watch["mode"].lower() == "normal" and watch["address"] == "10.42.0.100"
     assert int(watch["port"]) == 14551 != int(gcs["port"])  # beside QGroundControl, not on it
     env = (d / "agent.env").read_text()
-    assert "COMPANION_PEERS=10.42.0.11:14600,10.42.0.13:14600,10.42.0.100:14601" in env
+    assert "COMPANION_PEERS=1@10.42.0.11:14600,3@10.42.0.13:14600,10.42.0.100:14601" in env
     assert "companion watch (10.42.0.100:14601)" in (d / "README.md").read_text()
 
 
@@ -148,7 +151,7 @@ def test_units_pass_systemd_analyze_verify(fleet_dir, tmp_path):
     (install / "venv" / "bin" / "companion").symlink_to(real)
     data = fleet_dict("mission.yaml")
     data["fleet"].update(
-        install_dir=str(install), config_dir=str(tmp_path / "etc"), log_dir=str(tmp_path)
+        install_dir=str(install), config_dir=str(tmp_path / "etc"), log_dir=str(tmp_path / "log")
     )
     path = write_fleet(fleet_dir, data)
     for b in render(tmp_path, path):
