@@ -126,7 +126,7 @@ def crowded_mission(
     params = {**(base.guidance.params if own else {}), **PARAMS.get(law, {})}
     base = base.model_copy(update={"guidance": base.guidance.model_copy(update={"params": params})})
     law_obj = make_law(law, params)
-    radius = law_radius(law, law_obj)
+    radius = law_radius(law_obj)
     rng = np.random.default_rng(seed)
     proto = base.vehicles[1] if len(base.vehicles) > 1 else base.vehicles[0]
     wing = np.array(proto.start, dtype=float)

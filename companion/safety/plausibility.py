@@ -101,6 +101,8 @@ class PlausibilityGate:
         self.own_sysid = own_sysid
         self.tracks: dict[Any, Track] = {}
         self.rejections = Rejections()
+        # per source: (north, east, signed slack to the fence verdict) of its last exact check
+        self._fence_memo: dict[Any, tuple[float, float, float]] = {}
 
     @classmethod
     def for_mission(cls, mission: Mission, own_sysid: int | None, **kw: float) -> PlausibilityGate:
@@ -120,11 +122,10 @@ class PlausibilityGate:
             return "not_in_roster"
         return None
 
-    def _outside(self, p: np.ndarray) -> bool:
+    def _outside(self, p: np.ndarray, key: Any = None) -> bool:
         c, f = self.cfg, self.fence
         if f is not None and (f.inclusion_polys or f.inclusion_circles):
-            margin, _ = f.horizontal_margin(p)
-            if margin[0] < -c.pos_margin_m:
+            if self._outside_fence(f, p, key):
                 return True
         elif math.hypot(p[0], p[1]) > c.max_range_m:
             return True
@@ -132,6 +133,21 @@ class PlausibilityGate:
         top = f.max_alt if f is not None and f.max_alt is not None else c.max_height_m
         bottom = f.min_alt if f is not None and f.min_alt is not None else -c.max_height_m
         return not (bottom - c.pos_margin_m <= up <= top + c.pos_margin_m)
+
+    def _outside_fence(self, f: FenceZones, p: np.ndarray, key: Any) -> bool:
+        """Beyond the fence by more than pos_margin_m. The fence margin is a signed distance
+        (1-Lipschitz in position), so a report closer to the source's last exactly checked
+        one than that check's slack has the same verdict: the polygon distance (the costly
+        part, at the telemetry's 50 Hz) runs only when a report may have crossed."""
+        memo = self._fence_memo.get(key)
+        if memo is not None and math.hypot(p[0] - memo[0], p[1] - memo[1]) < abs(memo[2]):
+            return memo[2] < 0.0
+        margin, _ = f.horizontal_margin(p)
+        slack = float(margin[0]) + self.cfg.pos_margin_m  # < 0: outside
+        if len(self._fence_memo) > 4096:
+            self._fence_memo.clear()
+        self._fence_memo[key] = (float(p[0]), float(p[1]), slack)
+        return slack < 0.0
 
     def state(
         self, key: Any, pos: np.ndarray, vel: np.ndarray, now: float, *, in_frame: bool = True
@@ -144,7 +160,7 @@ class PlausibilityGate:
             return "non_finite"
         if math.hypot(v[0], v[1]) > c.xy_limit or abs(v[2]) > c.z_limit:
             return "too_fast"
-        if in_frame and self._outside(p):
+        if in_frame and self._outside(p, key):
             return "outside_fence"
         tr = self.tracks.get(key)
         if tr is not None:

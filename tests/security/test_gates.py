@@ -109,3 +109,30 @@ def test_udp_learns_only_valid_senders_bounded_and_expiring() -> None:
     assert len(t.peers()) == 3 and t.peers_refused == 3
     t.expire(20.0)
     assert t.peers() == [("127.0.0.1", 15000)]  # configured peers are permanent
+
+
+def test_fence_verdicts_reuse_only_what_cannot_have_changed(monkeypatch) -> None:
+    """A walk out through the fence and back: every verdict equals the exact check's, and the
+    polygon distance runs only when a report may have crossed (not at telemetry rate)."""
+    g = PlausibilityGate.for_mission(DEMO, own_sysid=None)
+    exact = PlausibilityGate.for_mission(DEMO, own_sysid=None)
+    assert g.fence is not None
+    calls = {"n": 0}
+    real = type(g.fence).horizontal_margin
+
+    def counted(self, pos):
+        calls["n"] += 1
+        return real(self, pos)
+
+    east = np.concatenate([np.linspace(0.0, 400.0, 800), np.linspace(400.0, 0.0, 800)])
+    verdicts, truth = [], []
+    for e in east:
+        p = np.array([0.0, e, -10.0])
+        exact._fence_memo.clear()
+        truth.append(exact._outside(p, 1))
+    monkeypatch.setattr(type(g.fence), "horizontal_margin", counted)
+    for e in east:
+        verdicts.append(g._outside(np.array([0.0, e, -10.0]), 1))
+    assert verdicts == truth
+    assert any(truth) and not all(truth)  # it really went out and came back
+    assert calls["n"] < len(east) / 4
