@@ -15,6 +15,7 @@ from typing import Any
 from companion.clock import Clock
 from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
+from companion.link.signing import Signing, load_key
 from companion.link.transports import UdpTransport
 from companion.link.url import parse_url
 from companion.watch.model import FleetModel
@@ -80,10 +81,6 @@ class FrameFilter:
         return True
 
 
-class SigningUnavailable(ValueError):
-    """``--swarm-key`` given, but this build's swarm bus has no signing API yet."""
-
-
 @dataclass
 class GcsSource:
     url: str
@@ -133,18 +130,17 @@ class SwarmSource:
     link: MavLink | None = None
 
     async def start(self) -> SwarmSource:
-        if self.key_file is not None:
-            raise SigningUnavailable(
-                f"--swarm-key {self.key_file}: this build's swarm bus has no MAVLink signing "
-                "yet (it comes with the swarm-bus security work); watch can only listen to an "
-                "unsigned bus for now, so run it without --swarm-key"
-            )
         ep = parse_url(self.url)
         if ep.scheme != "udpin":
             raise ValueError(f"--swarm {self.url!r}: the swarm bus is UDP; use udpin://HOST:PORT")
+        # with the fleet key watch is a roster peer of a signed bus: frames not signed with the
+        # key (forged, replayed, MAVLink 1, unsigned) are refused and counted by the link; it
+        # only listens, so it keeps no timestamp file
+        signing = Signing(load_key(self.key_file)) if self.key_file is not None else None
         self.link = MavLink(
             UdpTransport("in", ep.host, ep.port), sysid=250, compid=WATCH_COMPID,
-            clock=self.clock, heartbeat_hz=0.0,
+            clock=self.clock, heartbeat_hz=0.0, signing=signing,
+            mavlink2_only=signing is not None,
         )  # fmt: skip
         self.link.add_handler(self._on)
         await self.link.start()
