@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 
 from .fleet import FleetError, fleet_problems, load_fleet
-from .render import FLEET_DIR, render_fleet
+from .render import fleet_dir, render_fleet
 from .wheelhouse import WheelhouseError, build_project_wheel, build_wheelhouse, check_project_wheel
 
 
@@ -17,7 +17,7 @@ def _wheelhouses(fleet, out: Path, wheel: Path | None) -> dict[str, Path]:
     the previous render's, which lives inside the marked _fleet folder)."""
     import shutil
 
-    base = out / FLEET_DIR / "wheelhouse"
+    base = fleet_dir(out, fleet) / "wheelhouse"  # refuses a foreign _fleet before writing
     with tempfile.TemporaryDirectory() as tmp:
         if wheel is None:
             wheel = build_project_wheel(Path(tmp))

@@ -322,6 +322,19 @@ def _write_marker(d: Path, fleet: Fleet, what: str) -> None:
     )
 
 
+def fleet_dir(out: Path, fleet: Fleet) -> Path:
+    """``OUT/_fleet``, marked as ours; a FleetError when something not rendered by us is there
+    (checked before anything is written into it, e.g. the wheelhouses)."""
+    d = Path(out) / FLEET_DIR
+    why = _replaceable(d)
+    if why:
+        raise FleetError(str(out), [f"--out: {why}"])
+    d.mkdir(parents=True, exist_ok=True)
+    if not _is_bundle(d):
+        _write_marker(d, fleet, "fleet key and wheelhouses")
+    return d
+
+
 def _fleet_key(out: Path, fleet: Fleet, rotate: bool) -> bytes:
     """The fleet's key: kept from OUT/_fleet/swarm.key across renders unless ``rotate``."""
     d = out / FLEET_DIR

@@ -173,3 +173,25 @@ def test_example_fleet_renders(tmp_path):
     assert len(data["vehicles"]) >= 3
     bundles = render_fleet(load_fleet(example), example, tmp_path / "out")
     assert len(bundles) == len(data["vehicles"])
+
+
+def test_fleet_dir_is_marked_before_anything_is_written_into_it(fleet_dir, tmp_path):
+    """`deploy render` builds the wheelhouses into OUT/_fleet before the bundles: that folder
+    must carry the marker from the start (a first render into a fresh --out was refused as
+    foreign), and a foreign _fleet is refused before anything is written."""
+    from companion.deploy.fleet import FleetError
+    from companion.deploy.render import fleet_dir as make_fleet_dir
+
+    fleet_file = write_fleet(fleet_dir, fleet_dict("mission.yaml"))
+    fleet = load_fleet(fleet_file)
+    out = tmp_path / "fresh"
+    (make_fleet_dir(out, fleet) / "wheelhouse").mkdir()  # what the wheelhouse build does
+    bundles = render_fleet(fleet, fleet_file, out)
+    assert len(bundles) == len(fleet.vehicles)
+    assert (out / "_fleet" / "wheelhouse").is_dir()  # kept: it is ours
+    foreign = tmp_path / "foreign"
+    (foreign / "_fleet").mkdir(parents=True)
+    (foreign / "_fleet" / "notes.txt").write_text("mine")
+    with pytest.raises(FleetError, match="no .formation-bundle marker"):
+        make_fleet_dir(foreign, fleet)
+    assert sorted(p.name for p in (foreign / "_fleet").iterdir()) == ["notes.txt"]

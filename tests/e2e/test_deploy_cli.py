@@ -20,8 +20,11 @@ BUNDLE = {
     "mission.yaml",
     "mavlink-router/main.conf",
     "install.sh",
+    "install-venv.sh",
+    "swarm.key",
     "README.md",
 }
+MARKER = ".formation-bundle"  # on disk beside the bundle's files: what render may replace
 
 
 def deploy(cwd: Path, *args: str) -> subprocess.CompletedProcess:
@@ -32,11 +35,15 @@ def deploy(cwd: Path, *args: str) -> subprocess.CompletedProcess:
 
 
 def files_of(d: Path) -> dict[str, bytes]:
-    return {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
+    return {
+        p.relative_to(d).as_posix(): p.read_bytes()
+        for p in d.rglob("*")
+        if p.is_file() and p.name != MARKER
+    }
 
 
 def test_deploy_render_cli_writes_one_bundle_per_vehicle(tmp_path: Path) -> None:
-    res = deploy(tmp_path, "render", str(EXAMPLE), "--out", "out/bundles")
+    res = deploy(tmp_path, "render", str(EXAMPLE), "--out", "out/bundles", "--no-wheels")
     assert res.returncode == 0, res.stderr
     assert res.stderr == ""
     ids = [v["id"] for v in yaml.safe_load(EXAMPLE.read_text())["vehicles"]]
@@ -59,7 +66,7 @@ def test_deploy_render_cli_writes_one_bundle_per_vehicle(tmp_path: Path) -> None
     assert first is not None
     # rendering again over the same directory gives the same bytes (a re-deploy is a no-op)
     before = files_of(first)
-    again = deploy(tmp_path, "render", str(EXAMPLE), "--out", "out/bundles")
+    again = deploy(tmp_path, "render", str(EXAMPLE), "--out", "out/bundles", "--no-wheels")
     assert again.returncode == 0 and again.stdout == res.stdout, again.stderr
     assert files_of(first) == before
 
