@@ -87,8 +87,8 @@ campaign: $(STAMP)
 	$(BIN)/companion campaign run $(CAMPAIGN_SPEC) --filter on --out $(CAMPAIGN_OUT)/filter-on $(CAMPAIGN_ARGS)
 
 # A few short scenarios on a LocalCluster (a minute or two), report into docs/campaign.md.
-# SHORT_FILTER=on once the safety filter is in the build (a build without it refuses 'on').
-SHORT_FILTER ?= off
+# The short campaign flies with the safety filter (SHORT_FILTER=off for the raw laws).
+SHORT_FILTER ?= on
 campaign-short: $(STAMP)
 	$(BIN)/companion campaign run campaigns/short.yaml --filter $(SHORT_FILTER) --out docs/campaign/short $(CAMPAIGN_ARGS)
 	$(BIN)/companion campaign report docs/campaign/short --docs docs/campaign.md

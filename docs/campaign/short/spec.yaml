@@ -2,7 +2,7 @@ name: short
 seed: 7
 scenarios: 6
 engine: sim
-filter: false
+filter: true
 laws:
 - apf
 - hvk
