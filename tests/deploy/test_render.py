@@ -137,11 +137,10 @@ def test_direct_serial_without_router(fleet_dir, tmp_path):
 
 
 def test_units_pass_systemd_analyze_verify(fleet_dir, tmp_path):
-    if shutil.which("systemd-analyze") is None:
-        # .ci/run installs it; in CI a missing tool is a failure, not a silent skip
-        if os.environ.get("CI"):
-            pytest.fail("systemd-analyze is missing in CI (.ci/run installs the systemd package)")
-        pytest.skip("systemd-analyze not installed (apt-get install systemd)")
+    # .ci/run installs it; a missing tool is a failure, never a silent skip
+    assert shutil.which("systemd-analyze"), (
+        "systemd-analyze is missing: run .ci/run once or apt-get install systemd"
+    )
     # Point install_dir at a tree whose venv/bin/companion is this project's real entry point,
     # so verify checks the real ExecStart binary.
     install = tmp_path / "opt"
