@@ -3,7 +3,7 @@
 ``sitl-mock`` runs N vehicles in its own process and sends each agent PX4's default onboard
 streams (about 395 messages/s per vehicle, reference section 9), so decoding is part of the
 agents' load, as on a real companion computer serving several vehicles. The agents are the
-ones ``companion fly`` runs (``companion.agent.fly.fly`` with the mock outside, neighbours
+ones ``companion fly`` runs (``companion.launch.fly.fly`` with the mock outside, neighbours
 through the in-process table): arm, take off, fly the formation, land. The figures are the
 intervals between one vehicle's setpoints while in formation (PX4's offboard failsafe fires
 after COM_OF_LOSS_T = 1 s without one; the target is a max gap under 250 ms) and the share
@@ -22,7 +22,7 @@ import numpy as np
 
 from bench import results
 from bench.bench_agent import bench_mission
-from companion.agent.fly import FlyOptions, fly
+from companion.launch.fly import FlyOptions, fly
 
 BASE = 32000  # above the tests' port ranges; N <= 200 vehicles use BASE .. BASE + 4 N
 FORMATION_S = 8.0

@@ -15,10 +15,10 @@ import time
 import numpy as np
 
 from bench import results
+from companion.core.dynamics import KinematicState, make_model
+from companion.core.geodesy import DEFAULT_HOME
+from companion.core.mission_item import MissionItem
 from companion.dialect import mavlink as mavlink2
-from companion.geodesy import DEFAULT_HOME
-from companion.vehicle.mission_item import MissionItem
-from sitl_mock.dynamics import KinematicState, make_model
 from sitl_mock.geofence import FenceChecker
 from sitl_mock.mission_executor import MissionExecutor
 from sitl_mock.mission_server import MissionServer

@@ -15,7 +15,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("companion.mission.plan_cli", "import/export QGroundControl .plan files"),
     "simulate": ("companion.sim.cli", "run a mission in the deterministic lockstep simulator"),
     "run": ("companion.agent.run_cli", "run one agent for one vehicle"),
-    "fly": ("companion.agent.fly_cli", "fly a whole mission: one agent per vehicle, one process"),
+    "fly": ("companion.launch.fly_cli", "fly a whole mission: one agent per vehicle, one process"),
     "campaign": ("companion.campaign.cli", "randomized fault campaigns (lockstep, Dask)"),
     "deploy": ("companion.deploy.cli", "render/check companion-computer deployment bundles"),
     "watch": (

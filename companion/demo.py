@@ -19,7 +19,7 @@ WATCH_HINT = "companion fly missions/demo.yaml --watch, then open the URL it pri
 
 
 def main(argv: list[str] | None = None) -> int:
-    from companion.agent.fly_cli import main as fly_main
+    from companion.launch.fly_cli import main as fly_main
 
     args = list(sys.argv[1:] if argv is None else argv)
     if "--quick" in args:

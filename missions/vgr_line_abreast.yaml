@@ -4,7 +4,7 @@
 #
 # Assumptions where the paper is silent (docs/guidance/vgr.md):
 # - The paper flies a nonlinear F-15 model; we fly the point-mass FixedWingModel of
-#   sitl_mock/dynamics.py with jet-like limits (below), at 3000 m, no wind.
+#   companion/core/dynamics.py with jet-like limits (below), at 3000 m, no wind.
 # - Leader-follower: vehicle 1 leads and flies the route itself at 170 m/s; wingmen 2, 3, 4
 #   take the line-abreast slots 300 m right, 300 m left and 600 m right of it.
 # - Dispersed starts: 1.8-3.5 km behind and up to 1.5 km to the side, +-100 m in altitude,

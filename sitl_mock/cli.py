@@ -15,7 +15,7 @@ import logging
 import signal
 import sys
 
-from companion.geodesy import DEFAULT_HOME, GeoOrigin
+from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 
 from .faults import FaultConfig, FaultConfigError
 from .fleet import LAYOUTS, FleetConfig, FleetConfigError, MockFleet

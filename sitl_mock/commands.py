@@ -290,7 +290,7 @@ def _change_speed(v, msg, link, now, p, frame, is_int) -> int:
 
 
 def _set_home(v, msg, link, now, p, frame, is_int) -> int:
-    from companion.geodesy import GeoOrigin
+    from companion.core.geodesy import GeoOrigin
 
     if _finite(p[0]) and p[0] >= 0.5:
         ned = (v.pos[0], v.pos[1], v.pos[2])

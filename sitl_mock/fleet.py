@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.geodesy import DEFAULT_HOME, GeoOrigin
+from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel
+from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 
-from .dynamics import FixedWingModel, KinematicState, MulticopterModel
 from .faults import FaultConfig, FaultState, resolve
 from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file, save_params_file
 from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig

@@ -1,4 +1,4 @@
-"""Scalar versions of ``companion.geodesy.GeoOrigin`` conversions for the hot path.
+"""Scalar versions of ``companion.core.geodesy.GeoOrigin`` conversions for the hot path.
 
 The numpy versions cost ~20 us per call on one point; the mock converts every vehicle's
 position at its physics rate, so it uses these plain-math twins (same formulas, same
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from companion.geodesy import EARTH_RADIUS_M, GeoOrigin
+from companion.core.geodesy import EARTH_RADIUS_M, GeoOrigin
 
 
 class ScalarProjection:

@@ -4,8 +4,8 @@ PX4 geofences are 2-D zones (vertex altitudes are ignored) plus optional flat li
 GF_MAX_HOR_DIST / GF_MAX_VER_DIST about home. A vehicle is breached when it is outside every
 inclusion zone (if any exists), inside any exclusion zone, or beyond a limit set > 0.
 
-The polygon helpers at the top are pure, vectorised numpy and work on any (north, east)
-coordinates, so the rest of the project (planning, the simulator) can reuse them.
+Polygon tests come from ``companion.core.geometry`` (the one implementation the product's
+fence margins and the safety filter use too).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from companion.geodesy import GeoOrigin
-from companion.vehicle.mission_item import MissionItem
+from companion.core.geodesy import GeoOrigin
+from companion.core.geometry import Polygon
+from companion.core.mission_item import MissionItem
 
 # MAV_CMD / MAV_MISSION_RESULT / MAV_FRAME values used here (common.xml).
 CMD_FENCE_RETURN_POINT = 5000
@@ -35,71 +36,6 @@ ACK_INVALID_PARAM1 = 6
 # The ACK a polygon with fewer than 3 vertices gets. The project contract asks for
 # INVALID_PARAM1; PX4's mavlink_mission.cpp answers MAV_MISSION_ERROR (1) for the same check.
 FENCE_VERTEX_COUNT_ACK = ACK_INVALID_PARAM1
-
-
-# --------------------------------------------------------------------------- pure helpers
-
-
-def _as_points(points: np.ndarray | Sequence[float]) -> tuple[np.ndarray, bool]:
-    """(..., >=2) -> (N, 2) float array of the first two columns, and whether input was 1 point."""
-    arr = np.asarray(points, dtype=float)
-    single = arr.ndim == 1
-    arr = arr.reshape(-1, arr.shape[-1])
-    if arr.shape[1] < 2:
-        raise ValueError(f"points need at least 2 coordinates (north, east), got shape {arr.shape}")
-    return arr[:, :2], single
-
-
-def _as_polygon(polygon: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
-    poly = np.asarray(polygon, dtype=float)
-    if poly.ndim != 2 or poly.shape[0] < 3 or poly.shape[1] < 2:
-        raise ValueError(f"a polygon needs >= 3 vertices of (north, east), got shape {poly.shape}")
-    if not np.all(np.isfinite(poly[:, :2])):
-        raise ValueError("polygon vertices must be finite")
-    return poly[:, :2]
-
-
-def points_in_polygon(points, polygon) -> np.ndarray | bool:
-    """Even-odd rule: which points (N, 2|3, NED metres) lie inside the polygon (M, 2).
-
-    Vectorised over points and edges (O(N*M) memory). Returns a bool array, or a bool for a
-    single point. Points exactly on an edge may go either way.
-    """
-    p, single = _as_points(points)
-    v = _as_polygon(polygon)
-    a = v[None, :, :]
-    b = np.roll(v, -1, axis=0)[None, :, :]
-    px = p[:, 0:1]
-    py = p[:, 1:2]
-    ay, by = a[..., 1], b[..., 1]
-    straddle = (ay > py) != (by > py)
-    dy = np.where(straddle, by - ay, 1.0)
-    x_cross = a[..., 0] + (py - ay) * (b[..., 0] - a[..., 0]) / dy
-    crossings = np.count_nonzero(straddle & (px < x_cross), axis=1)
-    inside = (crossings % 2) == 1
-    return bool(inside[0]) if single else inside
-
-
-def distance_to_polygon(points, polygon) -> np.ndarray | float:
-    """Horizontal distance (m) from each point to the polygon's boundary (always >= 0)."""
-    p, single = _as_points(points)
-    v = _as_polygon(polygon)
-    a = v[None, :, :]
-    ab = (np.roll(v, -1, axis=0) - v)[None, :, :]
-    ap = p[:, None, :] - a
-    len2 = np.einsum("...i,...i->...", ab, ab)
-    t = np.clip(np.einsum("...i,...i->...", ap, ab) / np.where(len2 > 0, len2, 1.0), 0.0, 1.0)
-    closest = a + t[..., None] * ab
-    d = np.min(np.linalg.norm(p[:, None, :] - closest, axis=-1), axis=1)
-    return float(d[0]) if single else d
-
-
-def signed_distance_to_polygon(points, polygon) -> np.ndarray | float:
-    """Distance to the boundary, negative inside the polygon (a margin: how far in you are)."""
-    d = np.atleast_1d(distance_to_polygon(points, polygon))
-    inside = np.atleast_1d(points_in_polygon(points, polygon))
-    s = np.where(inside, -d, d)
-    return float(s[0]) if np.asarray(points, dtype=float).ndim == 1 else s
 
 
 # --------------------------------------------------------------------------- validation
@@ -191,33 +127,21 @@ def validate_fence_items(items: Sequence[MissionItem]) -> FenceError | None:
 # --------------------------------------------------------------------------- zones / checker
 
 
-def _point_in_polygon_xy(n: float, e: float, verts: tuple[tuple[float, float], ...]) -> bool:
-    """Scalar even-odd test in plain Python: ~20x faster than numpy for one point."""
-    inside = False
-    an, ae = verts[-1]
-    for bn, be in verts:
-        if (ae > e) != (be > e) and n < an + (e - ae) * (bn - an) / (be - ae):
-            inside = not inside
-        an, ae = bn, be
-    return inside
-
-
 @dataclass(frozen=True)
 class PolygonZone:
     vertices_ne: np.ndarray  # (M, 2) north, east metres about home
     inclusion: bool
     first_seq: int
-    _verts: tuple[tuple[float, float], ...] = field(default=(), repr=False, compare=False)
+    polygon: Polygon = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        verts = tuple((float(n), float(e)) for n, e in self.vertices_ne)
-        object.__setattr__(self, "_verts", verts)
+        object.__setattr__(self, "polygon", Polygon.of(self.vertices_ne))
 
-    def contains(self, pos_ned) -> np.ndarray | bool:
-        return points_in_polygon(pos_ned, self.vertices_ne)
+    def contains(self, pos_ned) -> np.ndarray:
+        return self.polygon.contains(pos_ned)
 
     def contains_xy(self, n: float, e: float) -> bool:
-        return _point_in_polygon_xy(n, e, self._verts)
+        return self.polygon.contains_point(n, e)
 
     def describe(self) -> str:
         kind = "inclusion" if self.inclusion else "exclusion"
@@ -232,10 +156,9 @@ class CircleZone:
     inclusion: bool
     first_seq: int
 
-    def contains(self, pos_ned) -> np.ndarray | bool:
-        p, single = _as_points(pos_ned)
-        inside = np.hypot(p[:, 0] - self.center_ne[0], p[:, 1] - self.center_ne[1]) <= self.radius
-        return bool(inside[0]) if single else inside
+    def contains(self, pos_ned) -> np.ndarray:
+        p = np.asarray(pos_ned, dtype=float).reshape(-1, 3)
+        return np.hypot(p[:, 0] - self.center_ne[0], p[:, 1] - self.center_ne[1]) <= self.radius
 
     def contains_xy(self, n: float, e: float) -> bool:
         return math.hypot(n - self.center_ne[0], e - self.center_ne[1]) <= self.radius

@@ -3,7 +3,7 @@
 The executor knows nothing about sockets or vehicle dynamics: each ``step`` gets the
 vehicle's position and velocity (local NED about ``home``) and returns a ``MissionTarget``
 (where to go, how fast, which yaw, and what kind of motion). The vehicle turns that into a
-velocity command for ``sitl_mock.dynamics``, and turns ``pop_events()`` into
+velocity command for ``companion.core.dynamics``, and turns ``pop_events()`` into
 MISSION_CURRENT / MISSION_ITEM_REACHED. The same executor serves the offline simulator.
 
 Altitudes of relative frames (3, 6) are above the current home; absolute frames (0, 5) are
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.geodesy import GeoOrigin
-from companion.vehicle.mission_item import MISSION_TYPE_MISSION, MissionItem
+from companion.core.geodesy import GeoOrigin
+from companion.core.mission_item import MISSION_TYPE_MISSION, MissionItem
 from sitl_mock.mission_server import (
     CMD_DELAY,
     CMD_DO_CHANGE_SPEED,

@@ -19,7 +19,7 @@ import logging
 import math
 from typing import TYPE_CHECKING
 
-from companion.geodesy import GeoOrigin
+from companion.core.geodesy import GeoOrigin
 
 from .modes import FlightMode
 from .rtl import land_speed

@@ -17,13 +17,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-from companion.dialect import mavlink as mavlink2
-from companion.vehicle.mission_item import (
+from companion.core.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
     MissionItem,
 )
+from companion.dialect import mavlink as mavlink2
 from sitl_mock import geofence, input_checks
 
 log = logging.getLogger(__name__)

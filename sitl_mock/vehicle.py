@@ -27,13 +27,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel
+from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
+from companion.core.geometry import wrap_pi
 from companion.dialect import mavlink as mavlink2
-from companion.geodesy import DEFAULT_HOME, GeoOrigin
 
 from . import commands, failsafe, mission_glue
 from .battery import Battery
 from .control import Command, ControlMixin  # noqa: F401  (Command re-exported)
-from .dynamics import FixedWingModel, KinematicState, MulticopterModel, wrap_pi
 from .events import EventReporter
 from .gcs_link import GcsLinkMonitor
 from .geo import ScalarProjection

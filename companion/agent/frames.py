@@ -1,6 +1,6 @@
 """Scalar geodetic -> mission NED, for the per-tick hot path.
 
-Same azimuthal-equidistant projection as ``companion.geodesy.GeoOrigin`` (PX4's), written
+Same azimuthal-equidistant projection as ``companion.core.geodesy.GeoOrigin`` (PX4's), written
 with ``math`` on floats: numpy's per-call overhead is ~10x the arithmetic for one point.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from companion.geodesy import EARTH_RADIUS_M, GeoOrigin
+from companion.core.geodesy import EARTH_RADIUS_M, GeoOrigin
 
 
 class ScalarFrame:

@@ -32,8 +32,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from companion.clock import Clock, MonotonicClock
+from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink
-from companion.geodesy import GeoOrigin
 from companion.link.mavlink_link import MavLink
 from companion.link.rejections import Rejections
 from companion.link.signing import Signing

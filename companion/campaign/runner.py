@@ -61,7 +61,7 @@ def _run_sim(sc: Scenario, mission) -> dict[str, Any]:
 
 def _link_faults(sc: Scenario) -> dict:
     """The scenario's link faults per vehicle id (loss and latency on every link)."""
-    from companion.agent.lockstep import LinkFaults
+    from companion.launch.lockstep import LinkFaults
 
     loss = sc.faults.get("packet_loss", {}).get("loss", 0.0)
     lat = sc.faults.get("latency", {})
@@ -88,10 +88,10 @@ AGENT_SETUP_S = 40.0  # s of lockstep time allowed for connect, upload, arm and 
 
 
 def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
-    """companion.agent.lockstep.fly_lockstep: agents, swarm bus, mock vehicles, faulty links."""
+    """companion.launch.lockstep.fly_lockstep: agents, swarm bus, mock vehicles, faulty links."""
     import asyncio
 
-    from companion.agent.lockstep import fly_lockstep
+    from companion.launch.lockstep import fly_lockstep
     from companion.sim.metrics import compute_metrics
 
     gps = sc.faults.get("gps_noise")

@@ -104,7 +104,7 @@ class Faults(_Strict):
 
 
 # What each engine can model. 'sim' is companion.sim.simulate (the law, the limiter and the
-# mock's dynamics, no links); 'agent' is companion.agent.lockstep.fly_lockstep (agents, swarm
+# mock's dynamics, no links); 'agent' is companion.launch.lockstep.fly_lockstep (agents, swarm
 # bus, mock vehicles, links).
 ENGINE_FAULTS: dict[str, frozenset[str]] = {
     "sim": frozenset({"gps_noise", "wind", "dead_neighbour"}),

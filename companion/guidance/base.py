@@ -19,6 +19,8 @@ from typing import Any, ClassVar, Generic, TypeVar, cast
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from companion.core.geometry import Polygon, distance_to_prism
+
 
 class GuidanceError(ValueError):
     """Bad law name, bad parameters or an impossible problem; the message names the culprit."""
@@ -104,7 +106,7 @@ class Obstacles:
             aways.append(away)
             vels.append(np.zeros((len(self.cyl_radii), 3)))
         for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
-            d, away3 = _distance_to_prism(pos, poly, top)
+            d, away3 = distance_to_prism(pos, Polygon.of(poly), top)
             dists.append(d[:, None])
             aways.append(away3[:, None, :])
             vels.append(np.zeros((1, 3)))
@@ -138,49 +140,8 @@ class Obstacles:
             near = np.flatnonzero(ok & (np.sqrt((gap * gap).sum(1)) < margin))
             if len(near) == 0:
                 continue
-            ok[near] = _distance_to_prism(pos[near], a, top)[0] >= clearance
+            ok[near] = distance_to_prism(pos[near], Polygon.of(a), top)[0] >= clearance
         return ok
-
-
-def _distance_to_prism(
-    pos: np.ndarray, poly: np.ndarray, top: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Distance (negative inside) and outward unit direction (N, 3) from a vertical prism
-    over polygon ``poly`` with NED top ``top`` (-inf: none): above it, the cap counts."""
-    d, away = _distance_to_polygon(pos[:, :2], poly)
-    away3 = np.zeros((len(pos), 3))
-    away3[:, :2] = away
-    above = pos[:, 2] < top
-    d = np.where(above, np.maximum(d, top - pos[:, 2]), d)
-    away3[above] = np.array([0.0, 0.0, -1.0])
-    return d, away3
-
-
-def _distance_to_polygon(p: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance (negative inside) and outward unit direction from a 2-D polygon."""
-    a = np.asarray(poly, dtype=float)
-    b = np.roll(a, -1, axis=0)
-    ab = b - a  # (V, 2)
-    ap = p[:, None, :] - a[None, :, :]  # (N, V, 2)
-    t = np.clip(np.einsum("nvk,vk->nv", ap, ab) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    diff = p[:, None, :] - closest
-    dn = np.linalg.norm(diff, axis=2)
-    k = np.argmin(dn, axis=1)
-    rows = np.arange(len(p))
-    d = dn[rows, k]
-    direction = diff[rows, k] / np.maximum(d, 1e-9)[:, None]
-    # even-odd rule for inside
-    y = p[:, 1][:, None]
-    x = p[:, 0][:, None]
-    cond = (a[None, :, 1] > y) != (b[None, :, 1] > y)
-    xint = a[None, :, 0] + (y - a[None, :, 1]) * ab[None, :, 0] / np.where(
-        ab[None, :, 1] == 0, 1e-12, ab[None, :, 1]
-    )
-    inside = (np.count_nonzero(cond & (x < xint), axis=1) % 2) == 1
-    d = np.where(inside, -d, d)
-    direction = np.where(inside[:, None], -direction, direction)
-    return d, direction
 
 
 @dataclass

@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 from pydantic import field_validator, model_validator
 
-from sitl_mock.dynamics import wrap_pi
+from companion.core.geometry import wrap_pi
 
 from .base import FormationState, GuidanceLaw, GuidanceOutput, LawParams, check_finite, rows
 from .formation import body_to_world

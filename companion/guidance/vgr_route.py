@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from sitl_mock.dynamics import wrap_pi
+from companion.core.geometry import wrap_pi
 
 
 def wrap_angle(a: float) -> float:

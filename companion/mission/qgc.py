@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink
-from companion.geodesy import GeoOrigin
 from companion.guidance.formation import body_to_world, shape_offsets
 
 from . import items as it

@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from companion.geodesy import GeoOrigin
+from companion.core.geodesy import GeoOrigin
 from companion.guidance import law_names
 
 Vec3 = tuple[float, float, float]
@@ -53,7 +53,7 @@ class Vehicle(Strict):
     )
     priority: float = Field(1.0, description="higher has right of way")
     airframe: Literal["multicopter", "fixed_wing"] = Field(
-        "multicopter", description="dynamics model and speed limits (sitl_mock.dynamics)"
+        "multicopter", description="dynamics model and speed limits (companion.core.dynamics)"
     )
     connection: str | None = Field(None, description="e.g. udpin://0.0.0.0:14540")
     start: Vec3 = Field((0.0, 0.0, 0.0), description="[north, east, up] m")

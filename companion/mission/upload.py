@@ -14,15 +14,15 @@ import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from companion.dialect import mavlink
-from companion.link.mavlink_link import MavLink
-from companion.link.url import ConnectionStringError, parse_url
-from companion.vehicle.mission_item import (
+from companion.core.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
     MissionItem,
 )
+from companion.dialect import mavlink
+from companion.link.mavlink_link import MavLink
+from companion.link.url import ConnectionStringError, parse_url
 from companion.vehicle.mission_transfer import (
     MISSION_TYPE_NAMES,
     MissionTransferError,

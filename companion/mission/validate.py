@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.core.dynamics import FixedWingModel, MulticopterModel
 from companion.guidance import GuidanceError, law_class
 from companion.guidance.base import Obstacles
 from companion.guidance.formation import body_to_world, min_slot_separation, topology
 from companion.link.url import ConnectionStringError, parse_url
-from sitl_mock.dynamics import FixedWingModel, MulticopterModel
 
 from .loader import MissionError, load_mission
 from .problems import LineIndex, Loc, Problem, loc_to_field

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.guidance.base import Obstacles
-from companion.sim.fence import FenceZones
+from companion.safety.fence import FenceZones
 
 
 @dataclass(frozen=True)
@@ -105,63 +105,11 @@ def _row(normal: np.ndarray, dist: float, s: BarrierShape, v: np.ndarray, vb: fl
     return normal, _beta(dist - s.fence_margin - s.lag_s * closing, s) + vb
 
 
-@dataclass(frozen=True)
-class Polygon:
-    """A fence polygon's edges, prepared once (the filter runs every tick)."""
-
-    a: np.ndarray  # (V, 2) vertices
-    b: np.ndarray  # (V, 2) next vertices
-    ab: np.ndarray  # (V, 2) edge vectors
-    ab2: np.ndarray  # (V,) squared edge lengths (>= 1e-12)
-
-    @classmethod
-    def of(cls, poly: np.ndarray) -> Polygon:
-        a = np.asarray(poly, dtype=float)
-        b = np.roll(a, -1, axis=0)
-        ab = b - a
-        return cls(a, b, ab, np.maximum((ab * ab).sum(axis=1), 1e-12))
-
-    def edges(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        """Vectors from ``xy`` to each edge's nearest point (V, 2), their lengths (V,), and
-        whether ``xy`` is inside (even-odd rule, as ``_distance_to_polygon``)."""
-        t = np.clip(((xy - self.a) * self.ab).sum(axis=1) / self.ab2, 0.0, 1.0)
-        to_wall = self.a + t[:, None] * self.ab - xy
-        dist = np.hypot(to_wall[:, 0], to_wall[:, 1])
-        x, y = xy
-        cond = (self.a[:, 1] > y) != (self.b[:, 1] > y)
-        dy = np.where(self.ab[:, 1] == 0, 1e-12, self.ab[:, 1])
-        xint = self.a[:, 0] + (y - self.a[:, 1]) * self.ab[:, 0] / dy
-        return to_wall, dist, bool(np.count_nonzero(cond & (x < xint)) % 2)
-
-
-@dataclass(frozen=True)
-class PreparedFence:
-    """A mission fence with its polygons prepared for ``fence_rows``."""
-
-    inclusion: list[Polygon]
-    inclusion_circles: list[tuple[np.ndarray, float]]
-    exclusion: list[Polygon]
-    exclusion_circles: list[tuple[np.ndarray, float]]
-    min_alt: float | None
-    max_alt: float | None
-
-    @classmethod
-    def of(cls, f: FenceZones) -> PreparedFence:
-        return cls(
-            [Polygon.of(p) for p in f.inclusion_polys],
-            list(f.inclusion_circles),
-            [Polygon.of(p) for p in f.exclusion_polys],
-            list(f.exclusion_circles),
-            f.min_alt,
-            f.max_alt,
-        )
-
-
 def _h3(xy: np.ndarray) -> np.ndarray:
     return np.array([xy[0], xy[1], 0.0])
 
 
-def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: PreparedFence) -> list:
+def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: FenceZones) -> list:
     """Rows for the geofence: every edge of the inclusion zone the vehicle is in (a barrier on
     the distance to each edge segment, so corners and non-convex shapes hold), each exclusion
     zone, and the altitude limits."""
@@ -169,7 +117,7 @@ def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: PreparedFen
     xy = p[:2]
     reach = _reach(s)
     best: tuple[float, list] | None = None  # (margin, rows) of the best inclusion zone
-    for poly in fence.inclusion:
+    for poly in fence.inclusion_polys:
         to_wall, dist, inside = poly.edges(xy)
         k = int(np.argmin(dist))
         d = float(dist[k])
@@ -192,7 +140,7 @@ def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: PreparedFen
             best = (margin, [_row(_h3(out / max(dn, 1e-9)), margin, s, v)])
     if best is not None:
         rows += best[1]
-    for poly in fence.exclusion:
+    for poly in fence.exclusion_polys:
         to_wall, dist, inside = poly.edges(xy)
         k = int(np.argmin(dist))
         d = float(dist[k])

@@ -31,12 +31,11 @@ from companion.guidance.base import Obstacles
 from companion.mission.schema import Mission
 from companion.safety.barriers import (
     BarrierShape,
-    PreparedFence,
     fence_rows,
     neighbour_rows,
     obstacle_rows,
 )
-from companion.sim.fence import FenceZones
+from companion.safety.fence import FenceZones
 
 log = logging.getLogger(__name__)
 
@@ -140,12 +139,10 @@ class SeparationFilter:
     _shape: BarrierShape = field(init=False, repr=False)
     _last_log: float = field(default=-math.inf, repr=False)
 
-    _fence: PreparedFence | None = field(init=False, repr=False)
     _n_nb: int = field(default=0, init=False, repr=False)  # neighbour rows come first
 
     def __post_init__(self) -> None:
         self._shape = self.config.shape()
-        self._fence = PreparedFence.of(self.fence) if self.fence is not None else None
 
     @classmethod
     def from_mission(cls, mission: Mission) -> SeparationFilter:
@@ -222,8 +219,8 @@ class SeparationFilter:
         a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop)
         self._n_nb = len(b_n)
         extra = []
-        if self._fence is not None:
-            extra += fence_rows(s, p, v, self._fence)
+        if self.fence is not None:
+            extra += fence_rows(s, p, v, self.fence)
         if self.obstacles is not None:
             extra += obstacle_rows(s, p, v, self.obstacles)
         extra = [(a, b) for a, b in extra if b < s.speed_bound]

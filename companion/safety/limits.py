@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.mission.schema import Mission
-from companion.sim.limits import CommandLimiter
+from companion.safety.limiter import CommandLimiter
 
 log = logging.getLogger(__name__)
 

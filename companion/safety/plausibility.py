@@ -26,7 +26,7 @@ import numpy as np
 from companion.dialect import mavlink
 from companion.link.rejections import Rejections
 from companion.mission.schema import Mission
-from companion.sim.fence import FenceZones
+from companion.safety.fence import FenceZones
 
 ENDING_PHASES = frozenset({6, 7})  # agent.Phase.ENDING, DONE
 PHASES = range(0, 10)  # agent.Phase values

@@ -13,12 +13,12 @@ from typing import Any
 
 import numpy as np
 
+from companion.core.dynamics import make_model
 from companion.guidance import GuidanceError, law_class
 from companion.mission.loader import MissionError
 from companion.mission.problems import LineIndex, Loc, Problem, loc_to_field
 from companion.mission.runtime import obstacles_ned
 from companion.mission.schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
-from sitl_mock.dynamics import make_model
 
 AIRFRAMES = ("multicopter", "fixed_wing")
 

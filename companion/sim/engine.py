@@ -3,7 +3,7 @@
 Each control tick (``guidance.rate_hz``) the mission runtime builds the law's
 ``FormationState`` for the whole fleet, the law returns velocity commands for every vehicle
 at once, the limiter applies speed caps and the fence, and the shared batch dynamics of
-``sitl_mock.dynamics`` (one model per airframe, with the mission's overrides) advance in
+``companion.core.dynamics`` (one model per airframe, with the mission's overrides) advance in
 physics substeps small against each model's time constants (``_Group.max_dt``). The only
 randomness is a seeded generator (optional position noise) and numpy's global generator
 seeded for laws that draw from it, so the same mission and seed give the same numbers.
@@ -27,15 +27,15 @@ from typing import Any
 
 import numpy as np
 
+from companion.core.dynamics import KinematicState, make_model
 from companion.guidance import GuidanceError, GuidanceOutput
 from companion.mission.loader import MissionError, load_mission
 from companion.mission.runtime import MissionRuntime
 from companion.mission.schema import Mission
 from companion.safety.filter import FleetFilter
-from sitl_mock.dynamics import KinematicState, make_model
+from companion.safety.limiter import CommandLimiter
 
 from .checks import check_mission
-from .limits import CommandLimiter
 from .metrics import compute_metrics
 
 MAX_PHYSICS_DT = 0.05  # s: multicopter substep ceiling (tau 0.35 s: 7 steps per tau)

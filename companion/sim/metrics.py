@@ -31,8 +31,7 @@ from scipy.spatial import cKDTree
 
 from companion.guidance.base import Obstacles
 from companion.mission.schema import Mission
-
-from .fence import FenceZones
+from companion.safety.fence import FenceZones
 
 DENSE_MAX = 100  # above this many vehicles separation uses a k-d tree, never all pairs
 CHUNK = 256  # time samples per vectorised chunk (bounds memory for long runs)

@@ -1,5 +1,6 @@
 """Vehicle control over MAVLink: typed async commands, telemetry, parameters, missions."""
 
+from companion.core.mission_item import MissionItem
 from companion.vehicle.arming import ArmRefused, arm_when_ready
 from companion.vehicle.errors import (
     CommandDenied,
@@ -9,7 +10,6 @@ from companion.vehicle.errors import (
     ParamError,
     VehicleError,
 )
-from companion.vehicle.mission_item import MissionItem
 from companion.vehicle.mission_transfer import MissionTransferError, MissionVerifyError
 from companion.vehicle.modes import FlightMode, decode_custom_mode, encode_custom_mode, parse_mode
 from companion.vehicle.telemetry import Health, Telemetry

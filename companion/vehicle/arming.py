@@ -24,30 +24,11 @@ from typing import TYPE_CHECKING
 
 from companion.dialect import mavlink
 from companion.vehicle.errors import CommandDenied, ParamError, VehicleError
-from companion.vehicle.modes import FlightMode
-from companion.vehicle.telemetry import Telemetry
 
 if TYPE_CHECKING:
     from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
-
-# A stream younger than this does not count: PX4 wants ~1 s of setpoints before OFFBOARD.
-STREAM_OK_S = 0.5
-# Left for Hold while on the ground: they cannot arm-and-take-off (or would run a mission).
-_LEAVE_ON_GROUND = frozenset({FlightMode.MISSION, FlightMode.RTL, FlightMode.LAND})
-# Never arm into a running mission or return, even in the air (as MAVSDK's action.arm).
-_LEAVE_ALWAYS = frozenset({FlightMode.MISSION, FlightMode.RTL})
-
-
-def mode_to_leave(t: Telemetry, streaming_for: float) -> str | None:
-    """Why the vehicle must go to Hold before arming, or None when its mode can arm."""
-    mode = t.flight_mode
-    if mode is FlightMode.OFFBOARD and not t.armed and streaming_for < STREAM_OK_S:
-        return "in OFFBOARD without a setpoint stream (PX4 refuses to arm there)"
-    if mode in _LEAVE_ALWAYS or (mode in _LEAVE_ON_GROUND and not t.in_air and not t.armed):
-        return f"in {mode.value} (left there by an operator or a previous sortie)"
-    return None
 
 
 class ArmRefused(VehicleError):

@@ -24,10 +24,10 @@ from collections.abc import Callable
 from typing import Any
 
 from companion.clock import Clock
+from companion.core.mission_item import MISSION_TYPE_MISSION, MissionItem, stored_fields
 from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError, command_name
-from companion.vehicle.mission_item import MISSION_TYPE_MISSION, MissionItem, stored_fields
 from companion.vehicle.reasons import Said, attach, describe_said
 from companion.vehicle.waiting import wait_future
 

@@ -20,7 +20,7 @@ from typing import Any
 from companion.clock import Clock
 from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
-from companion.vehicle.arming import mode_to_leave
+from companion.vehicle.arm_rule import mode_to_leave
 from companion.vehicle.errors import (
     CommandDenied,
     CommandTimeout,

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from companion.agent.agent import Phase
+from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink
-from companion.geodesy import GeoOrigin
 from companion.vehicle.modes import decode_custom_mode
 
 AUTOPILOT, AGENT = 1, 191

@@ -6,9 +6,9 @@ import asyncio
 
 import pytest
 
-from companion.agent.fly import StartGate
-from companion.agent.fly_cli import _params
 from companion.agent.options import parse_peers
+from companion.launch.fly import StartGate
+from companion.launch.fly_cli import _params
 
 
 def test_parse_peers() -> None:

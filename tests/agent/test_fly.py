@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from companion.agent.agent import Agent, AgentConfig, Phase
-from companion.agent.fly import FlyOptions, fly
+from companion.launch.fly import FlyOptions, fly
 from companion.link import MavLink
 from companion.mission.loader import load_mission
 from companion.vehicle import Vehicle

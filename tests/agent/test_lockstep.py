@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from companion.agent.lockstep import fly_lockstep
+from companion.launch.lockstep import fly_lockstep
 from companion.mission.loader import load_mission
 
 MISSION = Path(__file__).with_name("quick_line.yaml")

@@ -9,8 +9,8 @@ import pytest
 
 from companion.agent.swarm import ROLE_LEADER, LocalSwarm, SwarmBus, SwarmState
 from companion.clock import ManualClock
+from companion.core.geodesy import DEFAULT_HOME
 from companion.dialect import mavlink
-from companion.geodesy import DEFAULT_HOME
 from tests.agent.ports import free_port
 
 

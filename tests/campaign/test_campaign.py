@@ -224,7 +224,7 @@ AGENT = {
 
 
 def test_link_faults_are_seeded_on_the_lockstep_clock():
-    from companion.agent.lockstep import LinkFaults
+    from companion.launch.lockstep import LinkFaults
 
     a, b = (
         LinkFaults(loss=0.2, latency_s=0.1, jitter_s=0.05, seed=3),

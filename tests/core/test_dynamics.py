@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sitl_mock.dynamics import FixedWingModel, KinematicState, MulticopterModel, make_model
+from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel, make_model
 
 
 def test_multicopter_tracks_velocity_within_px4_limits():

@@ -10,7 +10,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from companion.clock import ManualClock
-from companion.geodesy import DEFAULT_HOME, GeoOrigin
+from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 
 
 @settings(max_examples=60, deadline=None)

@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
+from companion.core.geodesy import DEFAULT_HOME
 from companion.dialect import mavlink as M
-from companion.geodesy import DEFAULT_HOME
 from tests.conformance.probe import Probe
 
 from .conftest import sitl_mock

@@ -25,9 +25,9 @@ import pytest
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
-from companion.agent.lockstep import fly_lockstep
 from companion.agent.swarm import SWARM_COMPID, SwarmBus
 from companion.dialect import mavlink as M
+from companion.launch.lockstep import fly_lockstep
 from companion.link.signing import Signing
 from companion.mission.loader import load_mission
 from companion.safety.limits import SetpointLimits

@@ -364,7 +364,7 @@ def test_experiment_synchronised_arrival_without_collision(mission: str) -> None
 
 def _encounter(avoidance: bool, starts, goals) -> tuple[float, set[str]]:
     """Two small fixed-wings planned through open sky toward crossing goals; min distance."""
-    from sitl_mock.dynamics import FixedWingModel, KinematicState
+    from companion.core.dynamics import FixedWingModel, KinematicState
 
     law = make_law(
         "hvk",

@@ -8,6 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from companion.core.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from companion.guidance.formation import body_to_world
 from companion.mission import load_mission
 from companion.mission.items import (
@@ -27,7 +28,6 @@ from companion.mission.items import (
     rally_items,
 )
 from companion.mission.loader import load_mission_text
-from companion.vehicle.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY
 from sitl_mock.geofence import FenceChecker
 
 from .conftest import MISSIONS

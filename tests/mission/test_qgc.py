@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from companion.geodesy import GeoOrigin
+from companion.core.geodesy import GeoOrigin
 from companion.mission import load_mission
 from companion.mission.items import mission_items
 from companion.mission.loader import load_mission_text

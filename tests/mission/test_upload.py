@@ -7,6 +7,7 @@ import dataclasses
 
 import pytest
 
+from companion.core.mission_item import MissionItem
 from companion.link.mavlink_link import MavLink
 from companion.mission import load_mission, upload_cli
 from companion.mission import upload as up
@@ -19,7 +20,6 @@ from companion.mission.upload import (
     upload_mission,
     upload_vehicle,
 )
-from companion.vehicle.mission_item import MissionItem
 from companion.vehicle.mission_transfer import download, verify
 from sitl_mock.faults import FaultConfig
 from sitl_mock.testing import fleet_in_thread, running_fleet

@@ -216,7 +216,7 @@ def test_stream_scheduler_rates_and_interval_semantics():
 
 
 def test_scalar_projection_matches_geodesy():
-    from companion.geodesy import DEFAULT_HOME
+    from companion.core.geodesy import DEFAULT_HOME
 
     p = ScalarProjection(DEFAULT_HOME)
     for ned in [(0.0, 0.0, 0.0), (120.5, -33.2, -10.0), (-2500.0, 4000.0, 5.0)]:

@@ -1,14 +1,12 @@
-"""Geofence polygon helpers and FenceChecker built from PX4 fence items."""
+"""FenceChecker built from PX4 fence items (polygon geometry: tests/core/test_geometry.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from companion.geodesy import GeoOrigin
-from companion.vehicle.mission_item import MissionItem
+from companion.core.geodesy import GeoOrigin
+from companion.core.mission_item import MissionItem
 from sitl_mock import geofence as gf
 from sitl_mock.geofence import FenceChecker, FenceError
 
@@ -35,58 +33,6 @@ def items_for_polygon(ne: np.ndarray, command: int, start_seq: int = 0) -> list[
 def circle_item(seq: int, n: float, e: float, r: float, command: int) -> MissionItem:
     lat, lon, _ = HOME.to_int7([n, e, 0.0])
     return MissionItem(seq, 5, command, param1=r, x=lat, y=lon, mission_type=1)
-
-
-# ------------------------------------------------------------- pure helpers
-
-
-def test_points_in_convex_and_concave_polygon():
-    pts = np.array([[5, 5, -3], [11, 5, 0], [-1, -1, 0], [9.9, 0.1, 0]])
-    assert gf.points_in_polygon(pts, SQUARE).tolist() == [True, False, False, True]
-    u = np.array([[2, 5], [7, 5], [7, 1.5], [7, 8.5], [11, 5]])
-    assert gf.points_in_polygon(u, U_SHAPE).tolist() == [True, False, True, True, False]
-    assert gf.points_in_polygon([5.0, 5.0, 0.0], SQUARE) is True
-
-
-def test_distance_and_signed_distance_to_polygon():
-    pts = np.array([[5, 5], [5, 12], [13, 14], [1, 5]])
-    d = gf.distance_to_polygon(pts, SQUARE)
-    np.testing.assert_allclose(d, [5.0, 2.0, 5.0, 1.0])
-    s = gf.signed_distance_to_polygon(pts, SQUARE)
-    np.testing.assert_allclose(s, [-5.0, 2.0, 5.0, -1.0])
-    # inside the U's notch the nearest boundary is the notch wall
-    assert gf.distance_to_polygon([7.0, 5.0], U_SHAPE) == pytest.approx(2.0)
-    assert gf.signed_distance_to_polygon([7.0, 5.0], U_SHAPE) == pytest.approx(2.0)
-
-
-def test_polygon_helpers_reject_bad_input():
-    with pytest.raises(ValueError, match=">= 3 vertices"):
-        gf.points_in_polygon([[0, 0]], [[0, 0], [1, 1]])
-    with pytest.raises(ValueError, match="finite"):
-        gf.distance_to_polygon([[0, 0]], [[0, 0], [1, np.nan], [2, 0]])
-    with pytest.raises(ValueError, match="at least 2"):
-        gf.points_in_polygon([[1.0]], SQUARE)
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    st.lists(st.tuples(st.floats(-50, 50), st.floats(-50, 50)), min_size=1, max_size=20),
-    st.floats(1.0, 40.0),
-    st.integers(3, 12),
-)
-def test_regular_polygon_matches_analytic_inradius_test(points, radius, n):
-    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    poly = np.stack([radius * np.cos(ang), radius * np.sin(ang)], axis=1)
-    p = np.array(points)
-    r = np.hypot(p[:, 0], p[:, 1])
-    inr = radius * np.cos(np.pi / n)
-    inside = np.asarray(gf.points_in_polygon(p, poly))
-    # inside the inscribed circle => inside; outside the circumscribed circle => outside
-    assert np.all(inside[r < inr - 1e-6])
-    assert not np.any(inside[r > radius + 1e-6])
-    d = np.asarray(gf.signed_distance_to_polygon(p, poly))
-    assert np.all((d < 0) == inside)
-    assert np.all(np.abs(d) <= np.abs(r - radius) + radius)  # bounded by distance to vertices
 
 
 # ------------------------------------------------------------- FenceChecker

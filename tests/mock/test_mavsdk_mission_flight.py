@@ -10,7 +10,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.plugins.mission_raw import MissionItem as RawItem
 
-from companion.geodesy import DEFAULT_HOME
+from companion.core.geodesy import DEFAULT_HOME
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import running_fleet
 

@@ -1,4 +1,4 @@
-"""MissionExecutor flown in closed loop with the shared dynamics (sitl_mock.dynamics)."""
+"""MissionExecutor flown in closed loop with the shared dynamics (companion.core.dynamics)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from companion.geodesy import GeoOrigin
-from companion.vehicle.mission_item import MissionItem
+from companion.core.dynamics import KinematicState, make_model, position_hold_velocity
+from companion.core.geodesy import GeoOrigin
+from companion.core.mission_item import MissionItem
 from sitl_mock import mission_executor as mx
-from sitl_mock.dynamics import KinematicState, make_model, position_hold_velocity
 from sitl_mock.mission_executor import MissionExecutor, MissionTarget
 
 HOME = GeoOrigin(47.397742, 8.545594, 488.0)

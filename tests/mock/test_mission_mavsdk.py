@@ -20,8 +20,8 @@ from mavsdk.plugins.mission_raw import MissionItem as RawItem
 from mavsdk.plugins.mission_raw import MissionRawError, MissionRawResult
 from pymavlink import mavutil
 
-from companion.geodesy import DEFAULT_HOME
-from companion.vehicle.mission_item import stored_fields
+from companion.core.geodesy import DEFAULT_HOME
+from companion.core.mission_item import stored_fields
 from sitl_mock.faults import FaultConfig
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import fleet_in_thread, running_fleet, wait_until

@@ -8,13 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from companion.dialect import mavlink as mavlink2
-from companion.vehicle.mission_item import (
+from companion.core.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
     MissionItem,
 )
+from companion.dialect import mavlink as mavlink2
 from sitl_mock import geofence
 from sitl_mock import mission_server as ms
 from sitl_mock.mission_server import MissionServer

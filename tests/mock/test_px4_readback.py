@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from companion.vehicle.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem
+from companion.core.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, MissionItem
 from sitl_mock import mission_server as ms
 
 from .test_mission_server import LAT, LON, Wire, from_int_msg

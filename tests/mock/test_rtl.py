@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from companion.core.mission_item import MissionItem
 from companion.dialect import mavlink as M
-from companion.vehicle.mission_item import MissionItem
 from sitl_mock.modes import FlightMode
 from sitl_mock.params import MULTICOPTER_DEFAULTS, ParamStore
 from sitl_mock.rtl import descend_altitude, land_speed, return_altitude

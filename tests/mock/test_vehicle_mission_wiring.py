@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from companion.core.mission_item import MissionItem
 from companion.dialect import mavlink as M
-from companion.vehicle.mission_item import MissionItem
 from sitl_mock.modes import FlightMode
 from sitl_mock.testing import VehicleHarness
 

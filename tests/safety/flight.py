@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.core.dynamics import KinematicState, MulticopterModel
 from companion.guidance.base import Obstacles
+from companion.safety.fence import FenceZones
 from companion.safety.filter import FilterConfig, Neighbours, SeparationFilter
-from companion.sim.fence import FenceZones
-from sitl_mock.dynamics import KinematicState, MulticopterModel
 
 Law = Callable[[float, np.ndarray, np.ndarray], np.ndarray]  # (t, pos, vel) -> (N, 3)
 

@@ -12,8 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from companion.core.geometry import Polygon
+from companion.safety.fence import FenceZones
 from companion.safety.filter import FilterConfig, FilterInputError, Neighbours, SeparationFilter
-from companion.sim.fence import FenceZones
 
 from .flight import fly, toward
 
@@ -131,7 +132,7 @@ def test_stale_neighbour_grows_its_keep_out():
 
 def _square_fence(half: float) -> FenceZones:
     sq = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
-    return FenceZones(inclusion_polys=[sq], max_alt=20.0)
+    return FenceZones(inclusion_polys=[Polygon.of(sq)], max_alt=20.0)
 
 
 @pytest.mark.parametrize("heading", [0.0, 45.0, 100.0])

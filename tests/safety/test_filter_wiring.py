@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from companion.agent.lockstep import fly_lockstep
 from companion.guidance import LAW_REGISTRY
+from companion.launch.lockstep import fly_lockstep
 from companion.mission.loader import MissionError, load_mission, load_mission_text
 from companion.sim import simulate, testing
 from companion.sim.cli import main as simulate_main
@@ -113,7 +113,7 @@ async def test_agent_lockstep_head_on_keeps_out() -> None:
 
 async def test_agent_lockstep_head_on_with_300ms_latency_keeps_out() -> None:
     """The same swap with 300 ms (+ 50 ms jitter) on every vehicle link, both directions."""
-    from companion.agent.lockstep import LinkFaults
+    from companion.launch.lockstep import LinkFaults
 
     # take off to PX4's default MIS_TAKEOFF_ALT (2.5 m): at 300 ms the set-up's parameter set
     # trips over a late echo (the set-up bug issue 18 lists; not the filter's business)
@@ -136,8 +136,9 @@ def test_paper_missions_still_load_with_the_filter_default() -> None:
 
 
 def test_fly_and_run_take_no_filter() -> None:
-    from companion.agent import fly_cli, run_cli
+    from companion.agent import run_cli
     from companion.agent.options import filter_from_args
+    from companion.launch import fly_cli
 
     fly = fly_cli.build_parser()
     assert filter_from_args(fly.parse_args(["m.yaml", "--no-filter"])) is False

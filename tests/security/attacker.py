@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink
-from companion.geodesy import GeoOrigin
 
 EARTH_R = 6_371_000.0
 

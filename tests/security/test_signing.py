@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from companion.agent.swarm import SwarmBus, SwarmState
+from companion.core.geodesy import DEFAULT_HOME
 from companion.dialect import mavlink
-from companion.geodesy import DEFAULT_HOME
 from companion.link.signing import (
     KeyFileError,
     Signing,

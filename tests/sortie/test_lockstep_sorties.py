@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from companion.agent.lockstep import LockstepFleet, fly_lockstep
+from companion.launch.lockstep import LockstepFleet, fly_lockstep
 from companion.mission.loader import load_mission
 from sitl_mock.modes import FlightMode
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from companion.agent.lockstep import LockstepFleet, fly_lockstep
+from companion.launch.lockstep import LockstepFleet, fly_lockstep
 from companion.mission.items import vehicle_items
 from companion.mission.loader import load_mission_text
 from companion.vehicle.mission_transfer import verify

@@ -9,9 +9,9 @@ import math
 
 import pytest
 
-from companion.agent.lockstep import LockstepVehicle
 from companion.clock import ManualClock
-from companion.geodesy import DEFAULT_HOME
+from companion.core.geodesy import DEFAULT_HOME
+from companion.launch.lockstep import LockstepVehicle
 from companion.link import MavLink, MemoryTransport
 from companion.vehicle import CommandDenied, FlightMode, MissionItem, Vehicle
 from companion.vehicle import mission_transfer as mt

@@ -10,7 +10,7 @@ import pytest
 
 from companion.agent.swarm import SwarmBus, SwarmState
 from companion.clock import MonotonicClock
-from companion.geodesy import DEFAULT_HOME
+from companion.core.geodesy import DEFAULT_HOME
 from companion.link.signing import KeyFileError, Signing, load_key, make_key_file
 from companion.watch.model import FleetModel
 from companion.watch.sources import SwarmSource

@@ -22,7 +22,7 @@ def describe(run: dict, mission, stem: str) -> str:
         where = "mission" if key in mission.guidance.params else "default"
         parts.append(f"`{key}: {_show(value)}` ({where} `{_show(default)}`)")
     for airframe, over in (ov.get("dynamics") or {}).items():
-        from sitl_mock.dynamics import make_model
+        from companion.core.dynamics import make_model
 
         model = make_model(airframe, **mission.dynamics.get(airframe, {}))
         was = ", ".join(f"{k} {_show(getattr(model, k, None))}" for k in over)

@@ -52,7 +52,7 @@ FORMATION_KEYS = {
 CONVENTIONS = [
     "Vehicles start where the mission puts them, airborne, with `start_speed` along "
     "`start_heading`; no take-off phase is simulated (the papers start airborne).",
-    "Control runs at the mission's `guidance.rate_hz`; the dynamics (`sitl_mock/dynamics.py`: "
+    "Control runs at the mission's `guidance.rate_hz`; the dynamics (`companion/core/dynamics.py`: "
     "first-order multicopter velocity loop with PX4-like limits, or the point-mass fixed-wing of "
     "virtual-guidance-route.txt) sub-step finely against their time constants "
     "(`companion/sim/engine.py`). Commands pass a limiter (safety speed caps, soft "

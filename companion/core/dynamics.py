@@ -15,12 +15,9 @@ from typing import Protocol
 
 import numpy as np
 
+from companion.core.geometry import wrap_pi
+
 GRAVITY = 9.80665
-
-
-def wrap_pi(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angle(s) to [-pi, pi)."""
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass

@@ -122,7 +122,7 @@ def _params(items: list[str]) -> dict[str, float]:
 
 
 async def _fly(a: argparse.Namespace) -> int:
-    from companion.agent.fly import FlyOptions
+    from companion.launch.fly import FlyOptions
     from companion.mission.loader import load_mission
 
     mission = load_mission(a.mission)
@@ -153,7 +153,7 @@ async def _fly(a: argparse.Namespace) -> int:
 
 
 async def _fly_and_report(a: argparse.Namespace, mission: Any, o: Any, *, linger: bool) -> int:
-    from companion.agent.fly import fly
+    from companion.launch.fly import fly
 
     task = asyncio.ensure_future(fly(mission, o))
     loop = asyncio.get_running_loop()

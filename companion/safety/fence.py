@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from companion.guidance.base import _distance_to_polygon
+from companion.core.geometry import Polygon
 from companion.mission.schema import Geofence, Mission
 
 
@@ -20,9 +20,9 @@ from companion.mission.schema import Geofence, Mission
 class FenceZones:
     """A mission's fence in NED arrays; ``None``/empty parts are not enforced."""
 
-    inclusion_polys: list[np.ndarray] = field(default_factory=list)
+    inclusion_polys: list[Polygon] = field(default_factory=list)
     inclusion_circles: list[tuple[np.ndarray, float]] = field(default_factory=list)
-    exclusion_polys: list[np.ndarray] = field(default_factory=list)
+    exclusion_polys: list[Polygon] = field(default_factory=list)
     exclusion_circles: list[tuple[np.ndarray, float]] = field(default_factory=list)
     min_alt: float | None = None
     max_alt: float | None = None
@@ -42,7 +42,7 @@ class FenceZones:
         ):
             for item in zone:
                 if item.polygon is not None:
-                    polys.append(np.asarray(item.polygon, dtype=float))
+                    polys.append(Polygon.of(item.polygon))
                 elif item.circle is not None:
                     circles.append(
                         (np.asarray(item.circle.center, dtype=float), item.circle.radius)
@@ -71,7 +71,7 @@ class FenceZones:
         # inclusion: the vehicle needs to be in at least one zone -> best (max) margin
         inc_m, inc_n = [], []
         for poly in self.inclusion_polys:
-            d, away = _distance_to_polygon(p, poly)  # d < 0 inside; away points outward
+            d, away = poly.signed_distance(p)  # d < 0 inside; away points outward
             inc_m.append(-d)
             inc_n.append(away)
         for c, r in self.inclusion_circles:
@@ -85,7 +85,7 @@ class FenceZones:
             margins.append(m[k, np.arange(n)])
             normals.append(np.stack(inc_n)[k, np.arange(n)])
         for poly in self.exclusion_polys:
-            d, away = _distance_to_polygon(p, poly)
+            d, away = poly.signed_distance(p)
             margins.append(d)
             normals.append(-away)  # out of the allowed region = into the exclusion zone
         for c, r in self.exclusion_circles:

@@ -1,0 +1,6 @@
+"""Launchers: the only place the product starts mock vehicles (``sitl_mock``).
+
+``fly`` runs a whole mission (one agent per vehicle, one process; mock fleet over UDP unless
+``--no-mock``), ``fly_cli`` is ``companion fly`` (with the embedded live view), ``lockstep``
+runs agents against in-process mock vehicles on a manual clock (tests, campaigns).
+"""
