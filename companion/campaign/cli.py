@@ -6,6 +6,7 @@
     companion campaign report DIR [--docs docs/campaign.md]
     companion campaign show SPEC.yaml ID        # the scenario's mission YAML and faults
     companion campaign replay SPEC.yaml ID      # fly one scenario again, print its row
+    companion campaign replay FAILURE.yaml      # fly an exported failure again (no SPEC)
 
 Exit status: 0 ran (whatever the outcomes), 2 the SPEC or options were rejected before
 anything ran, 1 the run itself failed (e.g. no scheduler at that address).
@@ -56,8 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     for verb in ("show", "replay"):
         s = sub.add_parser(verb, help=f"{verb} one scenario of a SPEC")
-        s.add_argument("spec")
-        s.add_argument("id", type=int)
+        s.add_argument("spec", help="the SPEC (replay: or a --export-failures file, no ID)")
+        s.add_argument("id", type=int, nargs="?" if verb == "replay" else None)
         s.add_argument("--filter", type=_on_off, help="override the SPEC's filter")
     return p
 
@@ -150,6 +151,7 @@ def _report(args) -> int:
 
 def _scenario_yaml(sc, row: dict | None = None) -> str:
     """A scenario as YAML: its faults, its outcome (if flown) and its mission document."""
+    from .runner import drawn_fields
     from .scenarios import build_mission
 
     doc = build_mission(sc).model_dump(mode="json", exclude_defaults=True)
@@ -157,7 +159,8 @@ def _scenario_yaml(sc, row: dict | None = None) -> str:
     if row is not None:
         head["outcome"] = row["outcome"]
         head["min_separation_m"] = row.get("min_separation_m")
-    return yaml.safe_dump({**head, "mission": doc}, sort_keys=False)
+    # everything `companion campaign replay FILE` needs to fly it again without the SPEC
+    return yaml.safe_dump({**head, "drawn": drawn_fields(sc), "mission": doc}, sort_keys=False)
 
 
 def _show(args) -> int:
@@ -171,9 +174,12 @@ def _show(args) -> int:
 
 
 def _replay(args) -> int:
-    from .runner import run_scenario
+    from .runner import run_exported, run_scenario
     from .scenarios import draw
 
+    if args.id is None:  # an exported failure file: flown as written, no SPEC needed
+        print(json.dumps(run_exported(args.spec), indent=2, sort_keys=True))
+        return 0
     spec = _spec(args)
     if not 0 <= args.id < spec.scenarios:
         raise CampaignError("id", [f"id: {args.id} is not in 0..{spec.scenarios - 1}"])

@@ -14,6 +14,8 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -156,12 +158,33 @@ def _num(x: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def run_scenario(sc: Scenario) -> dict[str, Any]:
-    """One row: the drawn parameters, the safety figures, the outcome and the cost."""
+def drawn_fields(sc: Scenario) -> dict[str, Any]:
+    """The scenario's drawn fields as plain YAML/JSON values (an exported failure keeps them)."""
+    d = asdict(sc)
+    d["waypoints"] = [list(w) for w in sc.waypoints]
+    return d
+
+
+def run_exported(path: str | Path) -> dict[str, Any]:
+    """Fly a ``--export-failures`` file again: its drawn scenario with its mission as written
+    (so a regression test keeps flying the same mission when the generator or SPEC changes)."""
+    import yaml
+
+    from companion.mission.schema import Mission
+
+    doc = yaml.safe_load(Path(path).read_text())
+    drawn = dict(doc["drawn"])
+    drawn["waypoints"] = tuple(tuple(w) for w in drawn["waypoints"])
+    return run_scenario(Scenario(**drawn), Mission.model_validate(doc["mission"]))
+
+
+def run_scenario(sc: Scenario, mission=None) -> dict[str, Any]:
+    """One row: the drawn parameters, the safety figures, the outcome and the cost.
+    ``mission`` defaults to the scenario's own (``build_mission``)."""
     row: dict[str, Any] = sc.as_row()
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        mission = build_mission(sc)
+        mission = build_mission(sc) if mission is None else mission
         rec = ENGINES[sc.engine](sc, mission)
         m = rec["metrics"]
         pair = m.get("min_separation_pair")

@@ -36,10 +36,18 @@ class KinematicState:
     track: np.ndarray  # (N,) rad
     gamma: np.ndarray  # (N,) flight-path angle, rad, climb positive
     acc: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) last acceleration
+    # multicopter velocity loop under wind (MulticopterModel.step): the wind its integrator has
+    # learnt, and the part of the last step's wind it had not (ground = loop velocity + that)
+    wind_est: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) m/s
+    wind_residual: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) m/s
 
     def __post_init__(self) -> None:
         if self.acc is None:
             self.acc = np.zeros_like(self.pos)
+        if self.wind_est is None:
+            self.wind_est = np.zeros_like(self.pos)
+        if self.wind_residual is None:
+            self.wind_residual = np.zeros_like(self.pos)
 
     @classmethod
     def create(
@@ -73,6 +81,8 @@ class KinematicState:
             self.track.copy(),
             self.gamma.copy(),
             self.acc.copy(),
+            self.wind_est.copy(),
+            self.wind_residual.copy(),
         )
 
 
@@ -107,6 +117,9 @@ class MulticopterModel:
     max_yaw_rate: float = math.radians(200.0)
     yaw_gain: float = 2.5
     ground_down: float = 0.0  # NED z of the ground
+    # s: how fast the velocity loop's integral action learns a steady wind (PX4's velocity
+    # PID tracks the EKF's velocity over ground; a wind is a disturbance it rejects)
+    wind_tau: float = 4.0
 
     def limit_velocity(self, vel_cmd: np.ndarray) -> np.ndarray:
         v = np.array(vel_cmd, dtype=float, copy=True).reshape(-1, 3)
@@ -127,15 +140,24 @@ class MulticopterModel:
         wind: np.ndarray | None = None,
     ) -> None:
         target = self.limit_velocity(vel_cmd)
-        acc = (target - state.vel) / max(self.tau, dt)
+        # ``state.vel`` is over ground; the loop's own velocity is that minus the wind it has
+        # not rejected yet. The loop tracks the command over ground (first order, accel
+        # limited) and its integrator learns the wind (``wind_tau``): a steady wind leaves no
+        # drift, a gust or a change of wind a transient one.
+        loop_vel = state.vel - state.wind_residual
+        acc = (target - loop_vel) / max(self.tau, dt)
         norm = np.linalg.norm(acc, axis=1)
         over = norm > self.max_acc
         if np.any(over):
             acc[over] *= (self.max_acc / norm[over])[:, None]
         state.acc = acc
-        state.vel = state.vel + acc * dt
-        ground_vel = state.vel if wind is None else state.vel + np.asarray(wind).reshape(-1, 3)
-        state.pos = state.pos + ground_vel * dt
+        loop_vel = loop_vel + acc * dt
+        if wind is not None or state.wind_est.any():
+            w = np.zeros(3) if wind is None else np.asarray(wind, dtype=float).reshape(-1, 3)
+            state.wind_residual = w - state.wind_est
+            state.wind_est = state.wind_est + state.wind_residual * min(1.0, dt / self.wind_tau)
+        state.vel = loop_vel + state.wind_residual
+        state.pos = state.pos + state.vel * dt
         below = state.pos[:, 2] > self.ground_down
         if np.any(below):
             state.pos[below, 2] = self.ground_down

@@ -186,8 +186,9 @@ def simulate(
     ``dt`` is the control period (default 1 / guidance.rate_hz); an explicit ``seed`` also
     seeds a law with a ``seed`` parameter unless the mission sets one. ``pos_noise_std`` (m) adds
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
-    ``wind(t)`` (NED m/s, shape (3,)) drifts every vehicle over the ground (the dynamics'
-    ``wind`` input), held over each control period. (Campaign faults, docs/campaign.md.)
+    ``wind(t)`` (NED m/s, shape (3,)) is the dynamics' ``wind`` input, held over each control
+    period: a multicopter's velocity loop rejects a steady wind over ground (a gust or a change
+    leaves a transient drift), a fixed-wing drifts with it. (Campaign faults, docs/campaign.md.)
 
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     ``safety_filter`` turns the separation filter on/off (None: the mission's

@@ -80,3 +80,36 @@ def test_make_model_rejects_unknown_airframe():
         assert "blimp" in str(exc)
     else:
         raise AssertionError("unknown airframe accepted")
+
+
+def test_multicopter_holds_position_in_a_steady_wind():
+    """PX4's velocity loop tracks the command over ground: in a steady 4 m/s wind a vehicle
+    commanded to hover is pushed off by a transient and then holds (it used to drift at the
+    full wind speed), and the velocity it reports is over ground."""
+
+    m = MulticopterModel()
+    st = KinematicState.create(np.zeros((1, 3)))
+    wind = np.array([[4.0, 0.0, 0.0]])
+    dt = 0.02
+    trace = []
+    for _ in range(int(60 / dt)):
+        before = st.pos.copy()
+        m.step(st, np.zeros((1, 3)), dt, wind=wind)
+        assert np.allclose((st.pos - before) / dt, st.vel)  # reported velocity = ground
+        trace.append(st.pos[0, 0])
+    assert max(trace) < 4.0 * m.wind_tau  # bounded: the integrator learnt the wind
+    assert abs(st.vel[0, 0]) < 0.05  # and the vehicle holds
+    assert trace[-1] - trace[int(50 / dt)] < 0.5
+
+
+def test_multicopter_without_wind_is_unchanged_by_the_wind_loop():
+
+    m = MulticopterModel()
+    a = KinematicState.create(np.full((2, 3), -50.0))
+    b = KinematicState.create(np.full((2, 3), -50.0))
+    cmd = np.array([[3.0, 1.0, -0.5], [0.0, -2.0, 0.5]])
+    for _ in range(200):
+        m.step(a, cmd, 0.05)
+        m.step(b, cmd, 0.05, wind=np.zeros((1, 3)))
+    assert np.allclose(a.pos, b.pos) and np.allclose(a.vel, b.vel)
+    assert np.allclose(a.vel, cmd, atol=1e-3)
