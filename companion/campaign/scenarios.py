@@ -29,6 +29,10 @@ ROUTE_SHARE = 0.6  # the route is at most this share of what the cruise speed co
 # (vvf: demo.yaml's values; vgr, hvk: fixed-wing jets scaled down to metres and m/s; apf,
 # iapf: a 1 m anti-collision distance for 1 m collision radius). These are campaign choices,
 # not tuned: the campaign measures what each law does with them (docs/campaign.md).
+# apf/iapf fly the mission's route leader (leader_mode "route"), as the other laws do: the
+# paper's own force-driven leader ignores the route speed (damping 50 1/s against a unit
+# attraction: it closes on a waypoint with a 50 s time constant), so no route sized to the
+# drawn speed and duration could be finished, filter on or off.
 LAW_PARAMS: dict[str, dict[str, Any]] = {
     "vvf": {"s1": 10.0, "sm": 30.0, "d_tmax": 5.0, "r_max": 5.0, "b1": 2.0, "b2": 2.0},
     "hvk": {
@@ -60,8 +64,8 @@ LAW_PARAMS: dict[str, dict[str, Any]] = {
         "morph_lateral_step": 1.0,
         "morph_long_step": 6.0,
     },
-    "apf": {"d_safe": 1.0},
-    "iapf": {"d_safe": 1.0},
+    "apf": {"d_safe": 1.0, "leader_mode": "route"},
+    "iapf": {"d_safe": 1.0, "leader_mode": "route"},
 }
 
 

@@ -274,3 +274,16 @@ def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles(no_logged_errors
     for r in no_logged_errors:
         assert r.name == "companion.agent.agent", r.getMessage()
         assert "command failed" in r.getMessage() and "no COMMAND_ACK" in r.getMessage()
+
+
+@pytest.mark.parametrize("law", ["apf", "iapf"])
+def test_apf_laws_fly_the_route_at_the_drawn_speed(law):
+    """apf/iapf used to fly the paper's force-driven leader, which closes on a waypoint with a
+    50 s time constant whatever the route speed: no drawn route was finished, filter on or off
+    (12 of the first 40 default scenarios). They fly the mission's route leader now."""
+    spec = _tiny(laws=[law], templates=["crossing"], duration_s=[25.0, 25.0], faults={})
+    sc = dataclasses.replace(draw(spec, 0), filter=filter_supported())
+    assert mission_dict(sc)["guidance"]["params"]["leader_mode"] == "route"
+    row = run_scenario(sc)
+    assert row["outcome"] == "ok", row
+    assert row["route_done"] and row["route_done_time_s"] < 25.0
