@@ -12,7 +12,6 @@ import asyncio
 import contextlib
 import logging
 import math
-import struct
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -26,9 +25,17 @@ from companion.vehicle.errors import (
     CommandTimeout,
     ModeChangeFailed,
     NotConnected,
-    ParamError,
 )
 from companion.vehicle.modes import FlightMode, main_sub, parse_mode
+from companion.vehicle.params import (  # noqa: F401 - the encodings are part of this API
+    MAV_PARAM_TYPE_INT32,
+    MAV_PARAM_TYPE_REAL32,
+    ParamLedger,
+    int32_to_param_float,
+    param_float_to_int32,
+)
+from companion.vehicle.params import get_param as _get_param
+from companion.vehicle.params import set_param as _set_param
 from companion.vehicle.reasons import Reasons
 from companion.vehicle.telemetry import UPDATERS, Telemetry
 from companion.vehicle.waiting import wait_future
@@ -43,18 +50,6 @@ MASK_POSITION = 0x9F8  # 2552, position + yaw
 MASK_VELOCITY_YAW = 0x9C7  # 2503, velocity + yaw
 MASK_VELOCITY_YAWRATE = 0x5C7  # 1479, velocity + yaw rate
 MASK_POS_VEL = 0x9C0  # 2496, position + velocity + yaw
-
-MAV_PARAM_TYPE_INT32 = mavlink.MAV_PARAM_TYPE_INT32
-MAV_PARAM_TYPE_REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
-
-
-def int32_to_param_float(value: int) -> float:
-    """PX4's byte-wise encoding: the int's 4 bytes copied into the float field."""
-    return struct.unpack("<f", struct.pack("<i", int(value)))[0]
-
-
-def param_float_to_int32(value: float) -> int:
-    return struct.unpack("<i", struct.pack("<f", value))[0]
 
 
 @dataclass
@@ -120,7 +115,7 @@ class Vehicle:
         self._waiters: list[_Waiter] = []
         self._subs: list[Subscription] = []
         self._listeners: list[Callable[[Any], None]] = []
-        self._param_types: dict[str, int] = {}
+        self.params = ParamLedger()  # per parameter: type, last value, late replies due
         self._sp: Any = None  # last setpoint message (re-sent by the offboard keep-alive)
         self._sp_since = -math.inf  # start of the current uninterrupted setpoint stream
         self._sp_last = -math.inf
@@ -604,28 +599,12 @@ class Vehicle:
         self._stop_stream()
         await self.set_mode(then)
 
-    # --- parameters ----------------------------------------------------------------------
+    # --- parameters (delegates to companion.vehicle.params) ------------------------------
     async def get_param(
         self, name: str, *, timeout_s: float = 0.5, retries: int = 5
     ) -> int | float:
         """PARAM_REQUEST_READ by name; INT32 values decoded byte-wise."""
-        pid = name.encode()[:16]
-        if not pid:
-            raise ParamError("parameter name is empty")
-        for _ in range(retries + 1):
-            fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
-            self.link.send(
-                self.link.codec.param_request_read_encode(self.sysid, self.compid, pid, -1)
-            )
-            try:
-                m = await wait_future(fut, timeout_s, self.clock)
-            except TimeoutError:
-                continue
-            self._param_types[name] = m.param_type
-            return _decode_param(m)
-        raise ParamError(
-            f"sysid {self.sysid}: no PARAM_VALUE for {name!r} after {retries + 1} requests"
-        )
+        return await _get_param(self, name, timeout_s=timeout_s, retries=retries)
 
     async def set_param(
         self,
@@ -636,42 +615,10 @@ class Vehicle:
         timeout_s: float = 0.5,
         retries: int = 5,
     ) -> None:
-        """PARAM_SET; succeeds when PX4 echoes the same type and value."""
-        if param_type is None:
-            param_type = self._param_types.get(name)
-        if param_type is None:
-            await self.get_param(name, timeout_s=timeout_s, retries=retries)
-            param_type = self._param_types[name]
-        if param_type == MAV_PARAM_TYPE_INT32:
-            if isinstance(value, float) and not value.is_integer():
-                raise ParamError(f"{name} is INT32; {value!r} is not an integer")
-            wire = int32_to_param_float(int(value))
-            want: int | float = int(value)
-        elif param_type == MAV_PARAM_TYPE_REAL32:
-            wire = float(value)
-            want = struct.unpack("<f", struct.pack("<f", wire))[0]
-        else:
-            raise ParamError(f"{name}: parameter type {param_type} not supported (INT32 or REAL32)")
-        pid = name.encode()[:16]
-        for _ in range(retries + 1):
-            fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
-            self.link.send(
-                self.link.codec.param_set_encode(self.sysid, self.compid, pid, wire, param_type)
-            )
-            try:
-                m = await wait_future(fut, timeout_s, self.clock)
-            except TimeoutError:
-                continue
-            got = _decode_param(m)
-            if m.param_type == param_type and (
-                got == want or (math.isnan(want) and math.isnan(got))
-            ):
-                return
-            raise ParamError(
-                f"sysid {self.sysid}: {name} set to {value!r} but vehicle echoed {got!r}"
-            )
-        raise ParamError(
-            f"sysid {self.sysid}: no echo for PARAM_SET {name} after {retries + 1} tries"
+        """PARAM_SET; succeeds when the vehicle echoes this type and value (never a late
+        reply to an earlier request: companion/vehicle/params.py)."""
+        await _set_param(
+            self, name, value, param_type=param_type, timeout_s=timeout_s, retries=retries
         )
 
     # --- missions (delegates to mission_transfer) ---------------------------------------
@@ -689,16 +636,3 @@ class Vehicle:
         from companion.vehicle import mission_transfer
 
         await mission_transfer.clear(self, mission_type, **kw)
-
-
-def _pid(m: Any) -> str:
-    pid = m.param_id
-    if isinstance(pid, bytes):
-        pid = pid.decode(errors="replace")
-    return pid.rstrip("\x00")
-
-
-def _decode_param(m: Any) -> int | float:
-    if m.param_type == MAV_PARAM_TYPE_INT32:
-        return param_float_to_int32(m.param_value)
-    return float(m.param_value)
