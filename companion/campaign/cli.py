@@ -178,6 +178,8 @@ def _replay(args) -> int:
     from .scenarios import draw
 
     if args.id is None:  # an exported failure file: flown as written, no SPEC needed
+        if args.filter is not None:
+            raise CampaignError("--filter", ["--filter: an exported file flies as written"])
         print(json.dumps(run_exported(args.spec), indent=2, sort_keys=True))
         return 0
     spec = _spec(args)

@@ -172,10 +172,22 @@ def run_exported(path: str | Path) -> dict[str, Any]:
 
     from companion.mission.schema import Mission
 
+    from .spec import CampaignError
+
     doc = yaml.safe_load(Path(path).read_text())
+    if not (isinstance(doc, dict) and isinstance(doc.get("drawn"), dict) and "mission" in doc):
+        raise CampaignError(
+            str(path),
+            [f"{path}: not an exported scenario (no 'drawn' and 'mission'); a SPEC needs an ID"],
+        )
     drawn = dict(doc["drawn"])
-    drawn["waypoints"] = tuple(tuple(w) for w in drawn["waypoints"])
-    return run_scenario(Scenario(**drawn), Mission.model_validate(doc["mission"]))
+    drawn["waypoints"] = tuple(tuple(w) for w in drawn.get("waypoints", ()))
+    try:
+        sc = Scenario(**drawn)
+        mission = Mission.model_validate(doc["mission"])
+    except (TypeError, ValueError) as exc:
+        raise CampaignError(str(path), [f"{path}: {exc}"]) from None
+    return run_scenario(sc, mission)
 
 
 def run_scenario(sc: Scenario, mission=None) -> dict[str, Any]:

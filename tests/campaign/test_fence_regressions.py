@@ -43,3 +43,12 @@ def test_exported_fence_breach_holds_the_fence(path):
     assert row["min_geofence_margin_m"] > 0.0
     assert row["collisions"] == 0
     assert row["min_separation_m"] >= safety.warning_radius - 1e-6
+
+
+def test_replay_refuses_a_spec_without_an_id(capsys):
+    from companion.campaign.cli import main
+
+    spec = Path(__file__).resolve().parents[2] / "campaigns" / "default.yaml"
+    assert main(["replay", str(spec)]) == 2
+    assert "not an exported scenario" in capsys.readouterr().err
+    assert main(["replay", str(FILES[0]), "--filter", "off"]) == 2
