@@ -35,10 +35,10 @@ class KinematicState:
     airspeed: np.ndarray  # (N,) m/s
     track: np.ndarray  # (N,) rad
     gamma: np.ndarray  # (N,) flight-path angle, rad, climb positive
-    acc: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) last acceleration
+    acc: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) last acceleration
 
     def __post_init__(self) -> None:
-        if self.acc is None:
+        if self.acc.size == 0:  # not given: at rest, one row per vehicle
             self.acc = np.zeros_like(self.pos)
 
     @classmethod

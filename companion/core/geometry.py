@@ -13,12 +13,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
 
+@overload
+def wrap_pi(a: np.ndarray) -> np.ndarray: ...
+@overload
+def wrap_pi(a: float) -> float: ...
 def wrap_pi(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angle(s) to [-pi, pi)."""
+    """Wrap angle(s) to [-pi, pi); an array of angles comes back an array, one angle a numpy float."""
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 

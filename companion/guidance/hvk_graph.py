@@ -37,8 +37,8 @@ class Threats:
         """Cylinders (and spheres, by their horizontal circle) become threats."""
         c = [np.asarray(obs.cyl_centers, dtype=float).reshape(-1, 2)]
         r = [np.asarray(obs.cyl_radii, dtype=float)]
-        w = np.asarray(obs.cyl_threat, dtype=float)
-        w = [w if len(w) == len(r[0]) else np.ones(len(r[0]))]
+        w0 = np.asarray(obs.cyl_threat, dtype=float)
+        w = [w0 if len(w0) == len(r[0]) else np.ones(len(r[0]))]
         if len(obs.sphere_radii):
             c.append(np.asarray(obs.sphere_centers, dtype=float)[:, :2])
             r.append(np.asarray(obs.sphere_radii, dtype=float))
@@ -267,9 +267,11 @@ def k_shortest_paths(
         raise GuidanceError("hvk: the corridor graph is empty (no threat-free Voronoi edge)")
     g = cg.graph.copy()
     s_node, t_node = "start", "target"
-    opts = dict(k=k, form=form, clearance=clearance, count=link_count)
-    link_endpoint(cg, g, s_node, start, what=f"start{label}", **opts)
-    link_endpoint(cg, g, t_node, target, what=f"target{label}", **opts)
+    for node, point, what in ((s_node, start, "start"), (t_node, target, "target")):
+        link_endpoint(
+            cg, g, node, point, k=k, form=form, clearance=clearance, count=link_count,
+            what=f"{what}{label}",
+        )  # fmt: skip
     direct = _edge_weights(
         np.asarray(start, dtype=float)[None, :2],
         np.asarray(target, dtype=float)[None, :2],
@@ -287,7 +289,7 @@ def k_shortest_paths(
         raise GuidanceError(
             f"hvk: target{label} is unreachable from start{label} through the threat field"
         ) from None
-    pos = {n: cg.vertices[n] for n in range(len(cg.vertices))}
+    pos: dict[int | str, np.ndarray] = {n: cg.vertices[n] for n in range(len(cg.vertices))}
     pos[s_node] = np.asarray(start, dtype=float)[:2]
     pos[t_node] = np.asarray(target, dtype=float)[:2]
     out = []

@@ -410,7 +410,8 @@ def _combinations(feas, cands, s: PlanSettings, order) -> list[tuple[int, ...]]:
         return combos
     combo = [0] * len(feas)
     for i in order:
-        combo[i] = min(feas[i], key=lambda j, i=i: cands[i][j].cost)
+        cost_of = {j: cands[i][j].cost for j in feas[i]}
+        combo[i] = min(feas[i], key=cost_of.__getitem__)
     return [tuple(combo)]
 
 

@@ -20,6 +20,7 @@ repulsion from drones and obstacles, the same virtual leader without the loop fo
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal, TypeVar
 
@@ -445,6 +446,7 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
             return vel
         t = float(state.t)
         rows_of = self.id_index(state).rows_of
+        found: Iterator[tuple[Sequence[int], tuple[float, np.ndarray, np.ndarray] | None]]
         if len(self._mem) <= len(rows_of):  # an agent remembers its own id only
             found = ((rows_of.get(vid, ()), m) for vid, m in self._mem.items())
         else:

@@ -25,13 +25,15 @@ import numpy as np
 from .base import GuidanceError
 from .iapf_forces import sal
 
+Verdict = Literal["stable", "unstable", "inconclusive"]
+
 
 @dataclass
 class StabilityResult:
     """Verdict and the numbers behind it."""
 
     stable: bool
-    verdict: Literal["stable", "unstable", "inconclusive"]
+    verdict: Verdict
     reason: str
     eigenvalues: np.ndarray  # of M0
     worst_eigenvalue: complex  # the one with the largest real part
@@ -138,6 +140,7 @@ def check_stability(
     pert = float(np.hypot(k1, k2) * cv.max())
     printed = float(np.abs(m0).sum(axis=1).max() * (k1 + k2) * cv.max())
     b_in = np.vstack([np.zeros((n, n)), np.eye(n)])
+    verdict: Verdict
     if margin <= 1e-12:
         # M0 (the lowest sal gains) is not Hurwitz. That proves instability only where the
         # closed loop really is that linear system: sal linear (no gain range), or the

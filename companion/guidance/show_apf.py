@@ -41,7 +41,7 @@ def barrier_potential(d: np.ndarray, b: float, c: float, d_min: float) -> np.nda
         return b / (np.exp(d / c) - np.exp(d_min / c))
 
 
-def barrier_speed(d: np.ndarray, b: float, c: float, d_min: float) -> np.ndarray:
+def barrier_speed(d: np.ndarray | float, b: float, c: float, d_min: float) -> np.ndarray:
     """-dJ_rep/dd = (b/c) e^{d/c} / (e^{d/c} - e^{d_min/c})^2, written overflow-free.
 
     Dividing numerator and denominator by e^{2d/c} gives (b/c) e^{-d/c} / (1 - e^{(d_min-d)/c})^2.

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import field_validator, model_validator
@@ -568,14 +568,15 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
         wx, wy, wz = np.asarray(wp, dtype=float).tolist()
         mem = self._leader_wp
         if mem is None:
-            self._leader_wp = (np.array([px, py, pz]), np.array([wx, wy, wz]))
+            mem = (np.array([px, py, pz]), np.array([wx, wy, wz]))
         else:
             prev = mem[1].tolist()
             if prev != [wx, wy, wz] and not all(
                 abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in zip(prev, (wx, wy, wz), strict=True)
             ):  # np.allclose(previous waypoint, wp)
-                self._leader_wp = (mem[1], np.array([wx, wy, wz]))
-        qx, qy = self._leader_wp[0].tolist()[:2]
+                mem = (mem[1], np.array([wx, wy, wz]))
+        self._leader_wp = mem
+        qx, qy = mem[0].tolist()[:2]
         if math.hypot(wx - px, wy - py) < 1e-6:
             e_ct = e_head = 0.0
         else:
@@ -754,7 +755,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
 DEFAULT_SPEED = 170.0
 
 
-def params_for_speed(cruise_speed: float, **overrides) -> dict:
+def params_for_speed(cruise_speed: float, **overrides: Any) -> dict[str, Any]:
     """VGR parameters rescaled from the paper's 170 m/s to another cruise speed.
 
     Distances scale with speed and gains per metre inversely, so every time constant, intercept
@@ -766,7 +767,7 @@ def params_for_speed(cruise_speed: float, **overrides) -> dict:
         raise ValueError(f"params_for_speed: cruise_speed must be > 0 m/s, got {cruise_speed}")
     d = VGRParams()
     f = cruise_speed / DEFAULT_SPEED
-    out = {
+    out: dict[str, Any] = {
         "delta": d.delta * f,
         "inner_ellipse": (d.inner_ellipse[0] * f, d.inner_ellipse[1] * f),
         "outer_ellipse": (d.outer_ellipse[0] * f, d.outer_ellipse[1] * f),

@@ -71,7 +71,7 @@ def lane_clear(
     body[..., 1] = lat[:, None]
     body[..., 2] = down
     world = body_to_world(np.asarray(ref_pos, dtype=float), ref_yaw, body.reshape(-1, 3))
-    return obstacles.clear_of(world, clearance).reshape(len(lat), len(xs)).all(axis=1)
+    return np.asarray(obstacles.clear_of(world, clearance).reshape(len(lat), len(xs)).all(axis=1))
 
 
 def morph_formation(
