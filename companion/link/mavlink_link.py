@@ -239,7 +239,7 @@ class MavLink:
             return
         now = self.clock.now()
         for msg in msgs:
-            if type(msg) in _BAD_TYPES:
+            if isinstance(msg, _BAD_TYPES):  # neither has subclasses: same as a type() check
                 reason = getattr(msg, "reason", "")
                 if "signature" in reason and count_refusal(
                     self.rejections, self.signing, bytes(msg.data), self._parser

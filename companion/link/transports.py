@@ -136,8 +136,8 @@ class UdpTransport(Transport):
             where = f"udp{self.mode}://{self.host}:{self.port}"
             raise TransportError(exc.errno, f"cannot open {where}: {exc.strerror}") from exc
         if hasattr(tr, "max_size"):
-            tr.max_size = DATAGRAM_MAX_SIZE  # type: ignore[attr-defined]
-        self._transport = tr  # type: ignore[assignment]
+            tr.max_size = DATAGRAM_MAX_SIZE
+        self._transport = tr
         self.on_state(True)
 
     @property

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from companion.clock import Clock, MonotonicClock
 
@@ -16,7 +16,8 @@ async def wait_future(fut: asyncio.Future[T], timeout: float, clock: Clock) -> T
         return await asyncio.wait_for(fut, timeout)
     sleeper = asyncio.ensure_future(clock.sleep(timeout))
     try:
-        done, _ = await asyncio.wait({fut, sleeper}, return_when=asyncio.FIRST_COMPLETED)
+        waiters: set[asyncio.Future[Any]] = {fut, sleeper}
+        done, _ = await asyncio.wait(waiters, return_when=asyncio.FIRST_COMPLETED)
     finally:
         sleeper.cancel()
     if fut in done:

@@ -58,9 +58,9 @@ class WatchServer:
         await self.runner.setup()
         site = web.TCPSite(self.runner, self.host, self.port)
         await site.start()
-        sock = site._server.sockets[0] if site._server and site._server.sockets else None  # type: ignore[union-attr]
-        if sock is not None:
-            self.port = int(sock.getsockname()[1])
+        bound = self.runner.addresses  # port 0 asks the OS for one: read back the real one
+        if bound:
+            self.port = int(bound[0][1])
         self.watch.on_frame = self._broadcast
         return self
 
@@ -126,8 +126,10 @@ class WatchServer:
     def _handle(self, client: Client, text: str) -> dict[str, Any]:
         try:
             data = json.loads(text)
-        except ValueError as exc:
+        except json.JSONDecodeError as exc:
             return self._error(f"message is not JSON ({exc.msg} at character {exc.pos})")
+        except (ValueError, RecursionError) as exc:  # nested too deep, a number too long
+            return self._error(f"message is not JSON we can read ({exc})")
         if not isinstance(data, dict):
             return self._error(f"message must be a JSON object, not {type(data).__name__}")
         kind = data.get("type")
