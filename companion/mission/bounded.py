@@ -133,7 +133,7 @@ def check_events(text: str, limits: Limits) -> None:
         elif isinstance(ev, yaml.AliasEvent):
             if ev.anchor in open_anchors:
                 raise BoundError(line, f"alias *{ev.anchor} refers to a node that contains it")
-            n = sizes.get(ev.anchor, 1)  # an unknown anchor is the composer's error
+            n = 1 if ev.anchor is None else sizes.get(ev.anchor, 1)  # unknown: the composer's error
             stack[-1][1] += n
         else:
             continue

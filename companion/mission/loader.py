@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from . import bounded
 from .bounded import BoundError, Limits
@@ -113,7 +114,7 @@ def _components(loc: Loc) -> str:
     return "[north, east, up]"
 
 
-def _friendly(err: dict[str, Any]) -> tuple[Loc, str]:
+def _friendly(err: ErrorDetails) -> tuple[Loc, str]:
     """(cleaned location, message a pilot understands) for one pydantic error."""
     raw_loc: Loc = tuple(err["loc"])
     loc = _clean_loc(raw_loc)
@@ -208,6 +209,7 @@ def schema_problems(exc: ValidationError, path: str, lines: LineIndex) -> list[P
 
 
 def _yaml_problem(exc: yaml.YAMLError, path: str, text: str = "") -> Problem:
+    line: int | None
     if isinstance(exc, yaml.reader.ReaderError):  # a character YAML refuses: no mark, a position
         line = text.count("\n", 0, exc.position) + 1
         char = exc.character if isinstance(exc.character, str) else chr(exc.character)

@@ -27,8 +27,8 @@ def _import(a: argparse.Namespace) -> int:
         res = import_plan(read_plan(a.plan), a.plan, opts)
     except PlanError as exc:
         print(f"{exc.path}: cannot import this plan:", file=sys.stderr)
-        for p in exc.problems:
-            print(f"  {p}", file=sys.stderr)
+        for reason in exc.problems:
+            print(f"  {reason}", file=sys.stderr)
         return 1
     for w in res.warnings:
         print(f"{a.plan}: warning: {w}", file=sys.stderr)
@@ -74,8 +74,8 @@ def _export(a: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"{a.out}: cannot write the plans: {exc.strerror}", file=sys.stderr)
         return 1
-    for p in paths:
-        print(f"wrote {p}")
+    for path in paths:
+        print(f"wrote {path}")
     return 0
 
 

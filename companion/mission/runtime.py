@@ -251,7 +251,9 @@ class MissionRuntime:
             ids = np.asarray(ids, dtype=int)
             rows = np.array([int(np.flatnonzero(self.ids == i)[0]) for i in ids], dtype=int)
         self._apply_changes(t)
-        leader_rows = np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
+        leader_rows: np.ndarray | list[int] = (
+            np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
+        )
         if self.leader_id is not None and len(leader_rows):
             lr = int(leader_rows[0])
             ref_pos = np.asarray(pos[lr], dtype=float)
@@ -268,7 +270,10 @@ class MissionRuntime:
             leader = lr
         else:
             if self.leader_id is None:
-                self._advance_route(t, self.progress.vl_pos)
+                vl_pos = self.progress.vl_pos
+                if vl_pos is None:  # __init__ places the virtual leader when the mission has none
+                    raise RuntimeError("mission runtime: the virtual leader has no position")
+                self._advance_route(t, vl_pos)
                 self._step_virtual_leader(t, dt)
             ref_pos = self.progress.vl_pos if self.progress.vl_pos is not None else pos.mean(0)
             ref_yaw = self.progress.vl_yaw

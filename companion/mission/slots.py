@@ -18,7 +18,7 @@ from companion.guidance.formation import body_to_world
 
 from .problems import Loc
 from .runtime import offsets_for
-from .schema import Mission, neu_to_ned
+from .schema import Mission, Vec3, neu_to_ned
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,9 @@ def formation_phases(mission: Mission) -> list[Phase]:
     ids = mission.ids
     out: list[Phase] = []
     shape, spacing, overrides = f.shape, f.spacing, f.offsets
-    specs = [(shape, spacing, overrides, ("formation",))]
+    specs: list[tuple[str, float, dict[int, Vec3] | None, Loc]] = [
+        (shape, spacing, overrides, ("formation",))
+    ]
     for k, c in enumerate(f.changes):
         shape = c.shape or shape
         spacing = c.spacing or spacing

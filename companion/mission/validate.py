@@ -135,11 +135,11 @@ class _Checker:
                         f"{p.who} is outside the geofence by {d_in[k, z]:.1f} m "
                         f"(nearest inclusion zone: {name})",
                     )
-                for z in np.flatnonzero(d_ex[k] < 0.0) if d_ex.shape[1] else []:
-                    name = lab_ex[z].format(kind="exclusion")
+                for zx in np.flatnonzero(d_ex[k] < 0.0) if d_ex.shape[1] else []:
+                    name = lab_ex[zx].format(kind="exclusion")
                     self.r.add(
                         p.loc,
-                        f"{p.who} is inside the no-fly zone {name} by {-d_ex[k, z]:.1f} m",
+                        f"{p.who} is inside the no-fly zone {name} by {-d_ex[k, zx]:.1f} m",
                     )
         if self.obstacles.count:
             dist, _, _ = self.obstacles.nearest(ned)
@@ -294,9 +294,9 @@ class _Checker:
             if vid == leader:
                 continue
             for j in range(len(wps)):
-                for arr, ph in ((True, plan.phase_arriving[j]), (False, plan.phase_leaving[j])):
+                for arr, k_ph in ((True, plan.phase_arriving[j]), (False, plan.phase_leaving[j])):
                     pos = plan.arriving[vi, j] if arr else plan.leaving[vi, j]
-                    label = plan.phases[ph].label
+                    label = plan.phases[k_ph].label
                     pts.append(
                         _Point(
                             ("route", "waypoints", j, "pos"),
