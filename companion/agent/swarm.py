@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -77,14 +77,15 @@ class Neighbour:
 
 
 class Swarm(Protocol):
-    neighbours: dict[int, Neighbour]
+    @property
+    def neighbours(self) -> Mapping[int, Neighbour]: ...
 
-    def publish(self, state: SwarmState) -> None: ...
+    def publish(self, state: SwarmState, *, force: bool = False) -> None: ...
 
     def ages(self, now: float) -> dict[int, float]: ...
 
 
-def _ages(table: dict[int, Neighbour], now: float) -> dict[int, float]:
+def _ages(table: Mapping[int, Neighbour], now: float) -> dict[int, float]:
     return {k: now - n.t_pos for k, n in table.items() if n.t_pos > -math.inf}
 
 
@@ -253,7 +254,7 @@ class LocalSwarm:
 
     def __init__(self, hub: dict[int, Neighbour], sysid: int, clock: Clock) -> None:
         self.hub, self.sysid, self.clock = hub, sysid, clock
-        self.neighbours: dict[int, Neighbour] = _LocalView(hub, sysid)  # type: ignore[assignment]
+        self.neighbours: Mapping[int, Neighbour] = _LocalView(hub, sysid)
 
     @classmethod
     def group(cls, sysids: list[int], clock: Clock) -> dict[int, LocalSwarm]:
@@ -279,35 +280,22 @@ class LocalSwarm:
         return None
 
 
-class _LocalView(dict):
-    """The hub minus oneself, without copying."""
+class _LocalView(Mapping[int, Neighbour]):
+    """The hub minus oneself, without copying (read-only: members publish into the hub)."""
 
     def __init__(self, hub: dict[int, Neighbour], me: int) -> None:
-        super().__init__()
         self._hub, self._me = hub, me
 
-    def items(self):  # type: ignore[override]
-        return ((k, v) for k, v in self._hub.items() if k != self._me)
-
-    def values(self):  # type: ignore[override]
-        return (v for k, v in self._hub.items() if k != self._me)
-
-    def keys(self):  # type: ignore[override]
-        return (k for k in self._hub if k != self._me)
-
-    def __iter__(self):
-        return iter(list(self.keys()))
+    def __iter__(self) -> Iterator[int]:
+        return iter([k for k in self._hub if k != self._me])
 
     def __len__(self) -> int:
         return len(self._hub) - (1 if self._me in self._hub else 0)
 
-    def get(self, k, default=None):  # type: ignore[override]
-        return default if k == self._me else self._hub.get(k, default)
-
-    def __getitem__(self, k):
+    def __getitem__(self, k: int) -> Neighbour:
         if k == self._me:
             raise KeyError(k)
         return self._hub[k]
 
-    def __contains__(self, k) -> bool:
+    def __contains__(self, k: object) -> bool:
         return k != self._me and k in self._hub

@@ -361,6 +361,7 @@ def mission_path(fleet: Fleet, fleet_path: str | Path) -> Path:
 
 def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     from companion.mission import MissionError, load_mission
+    from companion.mission.validate import validate_mission
 
     path = mission_path(fleet, fleet_path)
     try:
@@ -368,14 +369,9 @@ def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     except MissionError as exc:
         return [f"fleet.mission: {path}: {p}" for p in exc.problems]
     out: list[str] = []
-    try:
-        from companion.mission.validate import validate_mission
-    except ImportError:
-        validate_mission = None
-    if validate_mission is not None:
-        for prob in validate_mission(mission, str(path)):
-            if getattr(prob, "severity", "error") == "error":
-                out.append(f"fleet.mission: {prob}")
+    for prob in validate_mission(mission, str(path)):
+        if prob.severity == "error":
+            out.append(f"fleet.mission: {prob}")
     mission_ids = set(mission.ids)
     fleet_ids = {v.id for v in fleet.vehicles}
     if mission_ids - fleet_ids:

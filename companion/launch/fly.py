@@ -215,7 +215,8 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
     if key_path is None and o.swarm == "udp" and o.sign:
         key_dir = tempfile.mkdtemp(prefix="companion-fly-key-")
         key_path = make_key_file(Path(key_dir) / "swarm.key")
-    signed = key_path is not None and o.swarm == "udp" and o.sign
+    sign_key = key_path if o.swarm == "udp" and o.sign else None
+    signed = sign_key is not None
     if o.start_fleet:
         _check_ids(mission)
         from sitl_mock.fleet import FleetConfig, MockFleet
@@ -256,7 +257,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
                 swarm: Any = local[vid]
             else:
                 pins = {i: ("127.0.0.1", o.swarm_base + j) for j, i in enumerate(ids) if i != vid}
-                signing = Signing.from_key_file(key_path, sysid=vid) if signed else None
+                signing = Signing.from_key_file(sign_key, sysid=vid) if sign_key else None
                 peers = list(pins.values()) + o.swarm_extra_peers
                 swarm = await SwarmBus(
                     vid,

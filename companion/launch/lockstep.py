@@ -120,6 +120,9 @@ class LockstepVehicle:
 
     def _receive_faulty(self, data: bytes, addr: Any) -> None:
         f, now = self.faults, self.clock.now()
+        if f is None:  # attach() installs this receiver only together with faults
+            self._receive(data, addr)
+            return
         if f.killed(now):
             return
         for at in f.arrivals(now):

@@ -101,3 +101,11 @@ def test_local_swarm_hides_self() -> None:
     assert sorted(k for k, _ in g[2].neighbours.items()) == [1, 3]
     assert 2 not in g[2].neighbours and len(g[2].neighbours) == 2
     assert g[1].ages(6.0) == {2: 1.0, 3: 1.0}
+    view = g[2].neighbours  # a read-only mapping over the shared hub, not a copy
+    assert dict(view).keys() == {1, 3} and len(view.items()) == 2
+    assert view.get(2) is None and view.get(1) is view[1]
+    with pytest.raises(KeyError):
+        view[2]
+    g[4] = LocalSwarm(g[1].hub, 4, clock)  # a member joining later is seen at once
+    g[4].publish(SwarmState(4, np.zeros(3), np.zeros(3)))
+    assert sorted(view) == [1, 3, 4]
