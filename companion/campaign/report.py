@@ -144,7 +144,7 @@ def plot_figures(rows: list[dict[str, Any]], out: Path, prefix: str = "") -> dic
     import matplotlib.pyplot as plt
 
     seps = np.array([r["min_separation_m"] for r in rows if r.get("min_separation_m") is not None])
-    radius = next((r.get("collision_radius_m") for r in rows if r.get("collision_radius_m")), 1.0)
+    radius = next((r["collision_radius_m"] for r in rows if r.get("collision_radius_m")), 1.0)
     names: dict[str, str] = {}
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))

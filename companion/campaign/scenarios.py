@@ -130,7 +130,10 @@ def _faults(spec: CampaignSpec, rng: np.random.Generator, n: int, dur: float) ->
     return out
 
 
-def _fit_route(wps, template: str, budget: float):
+Route2D = tuple[tuple[float, float], ...]  # (north, east) waypoints, m
+
+
+def _fit_route(wps: Route2D, template: str, budget: float) -> Route2D:
     """Shrink the route about the fence centre until its length (from its start) is at most
     ``budget`` m, so it can be flown within the duration; a shorter route is kept as drawn."""
     pts = np.array(wps, dtype=float)
@@ -157,12 +160,14 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
     if template == "crossing":
         a = float(rng.uniform(0.0, 2 * math.pi))
         p = (reach * math.cos(a), reach * math.sin(a))
-        wps = ((p[0], p[1]), (-p[0], -p[1]))  # start at the first, fly through the centre
+        wps: Route2D = ((p[0], p[1]), (-p[0], -p[1]))  # start at the first, through the centre
     else:
         m = int(rng.integers(2, 5))
         r = reach * np.sqrt(rng.uniform(0.2, 1.0, m))
-        a = rng.uniform(0.0, 2 * math.pi, m)
-        wps = tuple((float(x), float(y)) for x, y in zip(r * np.cos(a), r * np.sin(a), strict=True))
+        ang = rng.uniform(0.0, 2 * math.pi, m)
+        wps = tuple(
+            (float(x), float(y)) for x, y in zip(r * np.cos(ang), r * np.sin(ang), strict=True)
+        )
     wps = _fit_route(wps, template, ROUTE_SHARE * speed * dur)
     wps = tuple((round(x, 2), round(y, 2)) for x, y in wps)
     faults = _faults(spec, rng, n, dur)

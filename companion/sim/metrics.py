@@ -24,7 +24,7 @@ Definitions (chosen where the papers leave them open):
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -42,6 +42,23 @@ def pair_key(a: int, b: int) -> str:
     """'1-2' with the smaller id first (the JSON key of ``per_pair``)."""
     lo, hi = (a, b) if a <= b else (b, a)
     return f"{lo}-{hi}"
+
+
+class Manoeuvre(TypedDict):
+    """One formation change: when it began and how long the formation took to settle."""
+
+    time_s: float | None
+    shape: str
+    reached_time_s: float | None
+    recovery_time_s: float | None
+
+
+class Excursion(TypedDict):
+    """One stretch outside the formation tolerance."""
+
+    start_s: float | None
+    recovery_s: float | None
+    peak_error_m: float | None
 
 
 def _f(x: Any) -> float | None:
@@ -160,11 +177,11 @@ def _separation_dense(t, pos, ids, rc, rw, out, interpolate: bool = True) -> dic
         prev_c, prev_w = bc[-1], bw[-1]
         if first_coll is None and bc.any():
             row = int(np.flatnonzero(bc.any(axis=1))[0])
-            q = np.flatnonzero(bc[row])
+            cols = np.flatnonzero(bc[row])
             if use_int:
                 # entry into the collision sphere within the interval: |r0 + s dr| = rc
-                c0 = (r0[row, q] ** 2).sum(axis=1) - rc * rc
-                aa, bb = a[row, q], b[row, q]
+                c0 = (r0[row, cols] ** 2).sum(axis=1) - rc * rc
+                aa, bb = a[row, cols], b[row, cols]
                 disc = np.sqrt(np.maximum(bb * bb - aa * c0, 0.0))
                 s_in = np.where(
                     c0 <= 0, 0.0, np.divide(-bb - disc, aa, out=np.zeros_like(aa), where=aa > 0)
@@ -412,7 +429,8 @@ def formation_metrics(
     bounds = [float(t[0])] + [float(c[0]) for c in (changes or []) if c[0] > t[0]]
     labels = ["start"] + [c[1] for c in (changes or []) if c[0] > t[0]]
     bad = worst_t > tolerance_m
-    manoeuvres, excursions = [], []
+    manoeuvres: list[Manoeuvre] = []
+    excursions: list[Excursion] = []
     for s, (b0, label) in enumerate(zip(bounds, labels, strict=True)):
         b1 = bounds[s + 1] if s + 1 < len(bounds) else math.inf
         idx = np.flatnonzero((t >= b0) & (t < b1))
@@ -447,9 +465,8 @@ def formation_metrics(
                 )
     out["manoeuvres"] = manoeuvres
     rec = [x["recovery_time_s"] for x in manoeuvres]
-    out["recovery_time_s"] = (
-        None if not rec or any(r is None for r in rec) else _f(max(r for r in rec))
-    )
+    known = [r for r in rec if r is not None]
+    out["recovery_time_s"] = _f(max(known)) if rec and len(known) == len(rec) else None
     out["excursions"] = excursions
     done = [x["recovery_s"] for x in excursions if x["recovery_s"] is not None]
     out["mean_excursion_recovery_s"] = _f(np.mean(done)) if done else None

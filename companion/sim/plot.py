@@ -68,15 +68,15 @@ def plot_result(res: SimResult, path: str | Path, title: str | None = None) -> P
             c = plt.Circle((ob.center[1], ob.center[0]), ob.radius, color="tab:orange", alpha=0.25)
             ax_xy.add_patch(c)
         elif isinstance(ob, PolygonObstacle):
-            v = np.asarray(ob.vertices + [ob.vertices[0]], dtype=float)
-            ax_xy.fill(v[:, 1], v[:, 0], color="tab:red", alpha=0.25)
+            verts = np.asarray(ob.vertices + [ob.vertices[0]], dtype=float)
+            ax_xy.fill(verts[:, 1], verts[:, 0], color="tab:red", alpha=0.25)
     g = res.mission.geofence
     if g is not None:
         for zones, style in ((g.inclusion, "g--"), (g.exclusion, "r--")):
             for z in zones:
                 if z.polygon is not None:
-                    v = np.asarray(z.polygon + [z.polygon[0]], dtype=float)
-                    ax_xy.plot(v[:, 1], v[:, 0], style, lw=1)
+                    verts = np.asarray(z.polygon + [z.polygon[0]], dtype=float)
+                    ax_xy.plot(verts[:, 1], verts[:, 0], style, lw=1)
                 elif z.circle is not None:
                     ax_xy.add_patch(
                         plt.Circle(

@@ -25,13 +25,13 @@ class SlotTrackerParams(LawParams):
     k_rep: float = Field(3.0, ge=0, description="m/s per m of intrusion")
 
 
-class SlotTracker(GuidanceLaw):
+class SlotTracker(GuidanceLaw[SlotTrackerParams]):
     name: ClassVar[str] = NAME
     title: ClassVar[str] = "slot tracker (simulator test law)"
     Params: ClassVar[type[LawParams]] = SlotTrackerParams
 
     def compute(self, state: FormationState, who: np.ndarray | None = None) -> GuidanceOutput:
-        p: SlotTrackerParams = self.params  # type: ignore[assignment]
+        p = self.params
         r = rows(state, who)
         v = state.ref_vel[None, :] + p.kp * (state.slot_pos[r] - state.pos[r])
         avoiding = np.zeros(len(r), dtype=bool)

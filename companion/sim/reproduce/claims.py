@@ -131,7 +131,7 @@ def _vs_claim(key: str, claim: Any, runs: dict, mission) -> tuple[str, str]:
     a, b = _pair(runs, mission)
     if key.startswith("avg_position_error_reduction"):
         red = reduction(a, b)
-        if red is None:
+        if red is None or a is None or b is None:  # a reduction needs both runs
             return "—", "needs a run of the law and of the baseline"
         verdict = "same direction" if red > 0 else "opposite direction"
         if red > 0 and abs(red - float(claim)) <= 0.1:

@@ -20,7 +20,8 @@ _ROW = re.compile(r"^\| `([^`]+)` \| (.*) \| (.*) \| (.*) \|$")
 def verdicts_from_md(text: str) -> dict[str, dict[str, dict[str, str]]]:
     """{mission stem: {claim: {"paper", "ours", "verdict"}}} from a report's claims tables."""
     out: dict[str, dict[str, dict[str, str]]] = {}
-    stem, in_claims = None, False
+    stem: str | None = None
+    in_claims = False  # only ever true under a mission's heading (stem set)
     for line in text.splitlines():
         if line.startswith("## "):
             stem, in_claims = None, False
@@ -30,7 +31,7 @@ def verdicts_from_md(text: str) -> dict[str, dict[str, dict[str, str]]]:
             in_claims = stem is not None
         elif in_claims and line.startswith("**"):
             in_claims = False
-        elif in_claims and (r := _ROW.match(line)) is not None:
+        elif in_claims and stem is not None and (r := _ROW.match(line)) is not None:
             key, paper, ours, verdict = r.groups()
             out.setdefault(stem, {})[key] = {"paper": paper, "ours": ours, "verdict": verdict}
     return out

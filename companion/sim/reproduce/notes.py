@@ -247,7 +247,7 @@ def derived(exp, entry: dict[str, Any], missions: dict[str, Any]) -> dict[str, A
     runs, beside, mission = entry["runs"], entry.get("beside", {}), entry["mission"]
     claims = mission.reference.claims if mission.reference else {}
     allruns = {**beside, **runs}
-    first = next(iter(runs.values()), {})
+    first: dict[str, Any] = next(iter(runs.values()), {})
     x: dict[str, Any] = {"outcome": {k: outcome(r) for k, r in allruns.items()}}
     x["steady"] = f"{STEADY_FRACTION:.0%}"
     x["ablation"] = " ".join(
