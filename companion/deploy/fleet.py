@@ -40,7 +40,12 @@ PX4_BAUD_RATES = (
 )
 
 # COM_OBL_RC_ACT / NAV_DLL_ACT / GF_ACTION values by name (PX4 parameter reference).
-OFFBOARD_LOSS_ACTIONS = {
+OffboardLossAction = Literal[
+    "position", "altitude", "manual", "return", "land", "hold", "terminate", "disarm"
+]
+DatalinkLossAction = Literal["disabled", "hold", "return", "land", "terminate"]
+GeofenceAction = Literal["none", "warning", "hold", "return", "terminate", "land"]
+OFFBOARD_LOSS_ACTIONS: dict[OffboardLossAction, int] = {
     "position": 0,
     "altitude": 1,
     "manual": 2,
@@ -50,8 +55,21 @@ OFFBOARD_LOSS_ACTIONS = {
     "terminate": 6,
     "disarm": 7,
 }
-DATALINK_LOSS_ACTIONS = {"disabled": 0, "hold": 1, "return": 2, "land": 3, "terminate": 5}
-GEOFENCE_ACTIONS = {"none": 0, "warning": 1, "hold": 2, "return": 3, "terminate": 4, "land": 5}
+DATALINK_LOSS_ACTIONS: dict[DatalinkLossAction, int] = {
+    "disabled": 0,
+    "hold": 1,
+    "return": 2,
+    "land": 3,
+    "terminate": 5,
+}
+GEOFENCE_ACTIONS: dict[GeofenceAction, int] = {
+    "none": 0,
+    "warning": 1,
+    "hold": 2,
+    "return": 3,
+    "terminate": 4,
+    "land": 5,
+}
 
 # Target platforms a fleet wheelhouse can be built for (manylinux wheels on PyPI).
 PLATFORMS = ("x86_64", "aarch64")
@@ -99,10 +117,10 @@ class WatchStation(_Strict):
 
 class Failsafes(_Strict):
     offboard_loss_timeout: float = Field(1.0, gt=0, le=60, description="COM_OF_LOSS_T, s")
-    offboard_loss_action: Literal[tuple(OFFBOARD_LOSS_ACTIONS)] = "return"  # type: ignore[valid-type]
-    datalink_loss_action: Literal[tuple(DATALINK_LOSS_ACTIONS)] = "return"  # type: ignore[valid-type]
+    offboard_loss_action: OffboardLossAction = "return"
+    datalink_loss_action: DatalinkLossAction = "return"
     datalink_loss_timeout: int = Field(10, ge=5, le=300, description="COM_DL_LOSS_T, s")
-    geofence_action: Literal[tuple(GEOFENCE_ACTIONS)] = "return"  # type: ignore[valid-type]
+    geofence_action: GeofenceAction = "return"
 
 
 class FleetSettings(_Strict):

@@ -16,6 +16,7 @@ import yaml
 from . import bounded
 
 Loc = tuple[str | int, ...]
+Severity = Literal["error", "warning"]
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,7 @@ class Problem:
     line: int | None
     field: str
     message: str
-    severity: Literal["error", "warning"] = "error"
+    severity: Severity = "error"
 
     def __str__(self) -> str:
         where = f"{self.path}:{self.line}" if self.line is not None else self.path

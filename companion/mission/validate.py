@@ -22,7 +22,7 @@ from companion.guidance.formation import body_to_world, min_slot_separation, top
 from companion.link.url import ConnectionStringError, parse_url
 
 from .loader import MissionError, load_mission
-from .problems import LineIndex, Loc, Problem, loc_to_field
+from .problems import LineIndex, Loc, Problem, Severity, loc_to_field
 from .runtime import INF_TOP, obstacles_ned, offsets_for
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
 from .slots import SlotPlan, arrival_times, route_start_heading, route_start_ned, slot_plan
@@ -40,12 +40,12 @@ class _Report:
         self.items: list[Problem] = []
         self._seen: set[tuple[str, str]] = set()
 
-    def add(self, loc: Loc, message: str, severity: str = "error") -> None:
+    def add(self, loc: Loc, message: str, severity: Severity = "error") -> None:
         field = loc_to_field(loc)
         if (field, message) in self._seen:
             return
         self._seen.add((field, message))
-        self.items.append(Problem(self.path, self.lines.line(loc), field, message, severity))  # type: ignore[arg-type]
+        self.items.append(Problem(self.path, self.lines.line(loc), field, message, severity))
 
     def warn(self, loc: Loc, message: str) -> None:
         self.add(loc, message, "warning")

@@ -80,10 +80,12 @@ class Watch:
             self.problems += rec.problems
         else:
             if o.gcs:
-                self.gcs = await GcsSource(
+                gcs = self.gcs = await GcsSource(
                     o.gcs, self.model, self.clock, o.sysid, o.heartbeat
                 ).start()
-                self.desk = ActionDesk(self.gcs.link.codec, self.gcs.send, self._log)  # type: ignore[union-attr]
+                if gcs.link is None:  # start() opens the link or raises
+                    raise RuntimeError("watch: the GCS link did not open")
+                self.desk = ActionDesk(gcs.link.codec, gcs.send, self._log)
                 self.model.ack_listeners.append(self.desk.on_ack)
             if o.swarm:
                 self.swarm = await SwarmSource(o.swarm, self.model, self.clock, o.swarm_key).start()

@@ -9,10 +9,12 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import get_args
 
 import pytest
 import yaml
 
+from companion.deploy import fleet
 from companion.deploy.fleet import load_fleet
 from companion.deploy.render import render_fleet
 
@@ -194,3 +196,15 @@ def test_fleet_dir_is_marked_before_anything_is_written_into_it(fleet_dir, tmp_p
     with pytest.raises(FleetError, match="no .formation-bundle marker"):
         make_fleet_dir(foreign, fleet)
     assert sorted(p.name for p in (foreign / "_fleet").iterdir()) == ["notes.txt"]
+
+
+@pytest.mark.parametrize(
+    ("names", "table"),
+    [
+        (fleet.OffboardLossAction, fleet.OFFBOARD_LOSS_ACTIONS),
+        (fleet.DatalinkLossAction, fleet.DATALINK_LOSS_ACTIONS),
+        (fleet.GeofenceAction, fleet.GEOFENCE_ACTIONS),
+    ],
+)
+def test_every_failsafe_action_the_schema_accepts_has_a_px4_value(names, table) -> None:
+    assert list(get_args(names)) == list(table)  # a name without a value would fail at render
