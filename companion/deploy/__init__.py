@@ -1,0 +1,1 @@
+"""Companion-computer deployment bundles: fleet file -> systemd units, router configs, venv."""

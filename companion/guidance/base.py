@@ -227,6 +227,8 @@ class GuidanceLaw(ABC, Generic[P]):
     title: ClassVar[str] = ""
     paper: ClassVar[str] = ""  # file name in shared/papers
     Params: ClassVar[type[LawParams]] = LawParams
+    # the law repels from the geofence as from obstacles (FormationState.fence_walls)
+    repels_fence_walls: ClassVar[bool] = False
     params: P
 
     def __init__(self, params: LawParams | dict[str, Any] | None = None) -> None:

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.guidance import FormationState, GuidanceLaw, Obstacles, make_law
+from companion.guidance.fence_walls import fence_walls_from_geofence
 from companion.guidance.formation import body_to_world, shape_offsets
-from companion.guidance.show_apf import fence_walls_from_geofence
 
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, fru_to_frd, neu_to_ned
 
@@ -99,7 +99,10 @@ class MissionRuntime:
         self.law: GuidanceLaw = make_law(name, p)
         self.law_name = name
         self.obstacles = obstacles_ned(mission)
-        self.fence_walls = fence_walls_from_geofence(mission.geofence)  # show APF repels from them
+        # only a law that repels from the fence gets walls (the safety filter keeps every law in)
+        self.fence_walls = (
+            fence_walls_from_geofence(mission.geofence) if self.law.repels_fence_walls else None
+        )
         self.leader_id = mission.leader_id()
         self.leader_row = (
             int(np.flatnonzero(self.ids == self.leader_id)[0]) if self.leader_id is not None else -1

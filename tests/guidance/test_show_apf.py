@@ -11,12 +11,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from companion.guidance import FormationState, GuidanceError, Obstacles, make_law
+from companion.guidance.fence_walls import fence_walls, fence_walls_from_geofence
 from companion.guidance.show_apf import (
     ConsensusShowAPF,
     barrier_potential,
     barrier_speed,
-    fence_walls,
-    fence_walls_from_geofence,
     kappa,
 )
 from companion.mission.loader import load_mission
@@ -357,3 +356,15 @@ def test_non_finite_positions_name_the_vehicle() -> None:
     st_ = _state([[0, 0, -10], [np.nan, 0, -10], [3, 0, -10]])
     with pytest.raises(GuidanceError, match=r"vehicle ids \[2\]"):
         _law().compute(st_)
+
+
+def test_only_a_law_that_repels_from_the_fence_gets_walls() -> None:
+    """MissionRuntime builds fence walls for show_apf only; other laws never read them."""
+    from companion.guidance import LAW_REGISTRY
+    from companion.mission.runtime import MissionRuntime
+
+    m = load_mission(MISSIONS / "demo.yaml")
+    assert m.geofence is not None
+    for name in LAW_REGISTRY:
+        rt = MissionRuntime(m, law=name)
+        assert (rt.fence_walls is not None) == (name == "show_apf"), name
