@@ -32,7 +32,8 @@ def summary(module: str) -> str:
     path = ROOT / Path(*module.split("."))
     src = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
     doc = ast.get_docstring(ast.parse(src.read_text())) or ""
-    return doc.strip().splitlines()[0].rstrip(".") if doc.strip() else ""
+    first = doc.strip().splitlines()[0].rstrip(".") if doc.strip() else ""
+    return first.replace("``", "`")
 
 
 def render() -> str:
@@ -47,9 +48,8 @@ def render() -> str:
             out.append(f"| {len(rows) - k} | `{container}.{m}` | {summary(f'{container}.{m}')} |")
     out += ["", "```mermaid", "flowchart TD"]
     for k, row in enumerate(rows):
-        names = " & ".join(f"L{k}_{m}[{m}]" for m in row)
         out.append(f"    subgraph L{k}[layer {len(rows) - k}]")
-        out.append(f"        {names}")
+        out += [f"        L{k}_{m}[{m}]" for m in row]
         out.append("    end")
     for k in range(len(rows) - 1):
         out.append(f"    L{k} --> L{k + 1}")
