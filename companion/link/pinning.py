@@ -15,6 +15,10 @@ from typing import Any
 
 log = logging.getLogger(__name__)
 
+# A sysid's moves are logged at most once per this many seconds (the rest are counted and
+# reported with the next line): a peer that keeps re-homing must not flood the log.
+MOVE_LOG_EVERY_S = 60.0
+
 
 @dataclass
 class _Pin:
@@ -29,6 +33,7 @@ class AddressPins:
     pins: dict[int, _Pin] = field(default_factory=dict)
     moved: int = 0
     _logged: set[tuple[int, Any]] = field(default_factory=set)
+    _move_logged: dict[int, tuple[float, int]] = field(default_factory=dict)  # last log, unsaid
 
     def configure(self, sysid: int, addr: Any) -> None:
         """A fixed address for ``sysid`` (from a peer list); moves only with a valid signature."""
@@ -51,10 +56,7 @@ class AddressPins:
             return True
         silent = not p.configured and now - p.last > self.silence_s
         if signed or silent:
-            log.warning(
-                "sysid %d moved from %r to %r (%s)",
-                sysid, p.addr, addr, "valid signature" if signed else f"old silent > {self.silence_s:g} s",
-            )  # fmt: skip
+            self._log_move(sysid, p.addr, addr, signed, now)
             self.pins[sysid] = _Pin(addr, now, p.configured and not signed)
             self.moved += 1
             return True
@@ -64,3 +66,13 @@ class AddressPins:
                 "refusing frames claiming sysid %d from %r: it is pinned to %r", sysid, addr, p.addr
             )
         return False
+
+    def _log_move(self, sysid: int, old: Any, new: Any, signed: bool, now: float) -> None:
+        last, unsaid = self._move_logged.get(sysid, (float("-inf"), 0))
+        if now - last < MOVE_LOG_EVERY_S:
+            self._move_logged[sysid] = (last, unsaid + 1)
+            return
+        why = "valid signature" if signed else f"old silent > {self.silence_s:g} s"
+        more = f"; {unsaid} more moves in the last {now - last:.0f} s not logged" if unsaid else ""
+        log.warning("sysid %d moved from %r to %r (%s%s)", sysid, old, new, why, more)
+        self._move_logged[sysid] = (now, 0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -96,6 +97,19 @@ def test_pins_hold_until_silence_or_signature() -> None:
     p.configure(2, real)
     assert not p.admit(2, spoof, 100.0)  # configured pins do not move on silence
     assert p.admit(5, None, 0.0)  # stream transports are not pinned
+
+
+def test_a_re_homing_sysid_logs_its_moves_at_most_once_a_minute(caplog) -> None:
+    """Moves still happen and are counted; the log gets one line per minute per sysid, and
+    that line says how many moves it left out."""
+    p = AddressPins(silence_s=3.0)
+    with caplog.at_level(logging.WARNING, logger="companion.link.pinning"):
+        for k in range(40):  # a new address every 4 s (the old one silent): 40 moves in 160 s
+            assert p.admit(7, ("127.0.0.1", 40000 + k), 4.0 * k)
+    moves = [r.getMessage() for r in caplog.records if "moved" in r.getMessage()]
+    assert p.moved == 39
+    assert len(moves) == 3  # at 4 s, 64 s, 124 s
+    assert "14 more moves" in moves[1] and "14 more moves" in moves[2]
 
 
 def test_udp_learns_only_valid_senders_bounded_and_expiring() -> None:
