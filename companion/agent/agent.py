@@ -38,6 +38,7 @@ from companion.mission.schema import Mission
 from companion.safety.failsafe import (
     Action,
     FailsafeConfig,
+    FaultHold,
     Verdict,
     check_neighbours,
     check_own_telemetry,
@@ -110,6 +111,8 @@ class AgentResult:
     changes: list[tuple[float, str]] = field(default_factory=list)  # formation changes seen
     filter_interventions: int = 0  # ticks the separation filter changed the law's command
     filter_infeasible: int = 0  # ticks it was boxed in (flew the most-clearance velocity)
+    fault_holds: int = 0  # brief data faults hovered through (failsafe.FaultHold)
+    rejoins: int = 0  # ... of which the vehicle rejoined the formation afterwards
 
 
 class Agent:
@@ -158,6 +161,8 @@ class Agent:
         )
         self._filters_too = {v.id for v in mission.vehicles if v.airframe == "multicopter"}
         self.fs = config.failsafe
+        self.fault_hold = FaultHold.of(self.fs)
+        self._last_tick_at = -math.inf  # own samples refused after this are this tick's fault
         self.start_gate = start_gate
         self.phase = Phase.CONNECT
         self.stream_refusals: list[str] = []  # streams PX4 kept at its default rate
@@ -399,11 +404,12 @@ class Agent:
         if -pos[2] > self.max_altitude:
             self.max_altitude = float(-pos[2])
         v = check_own_telemetry(self.fs, age)
-        if v.stop:
-            return v
-        if self.own_gate.holding(now):  # an own sample was refused: hover until good again
-            self.vehicle.set_velocity_ned(0.0, 0.0, 0.0)
-            return None
+        refused = self.own_gate.refused_since(self._last_tick_at)
+        self._last_tick_at = now
+        if v.stop or refused:  # never fly on a stale or refused sample: hover, then rejoin
+            why = v.reason if v.stop else "own telemetry refused by the plausibility gate"
+            return self._hold_through(now, self.fault_hold.update(now, why), why, None)
+        lost: str | None = None  # a lost leader (or, with "hold", neighbour): hover, rejoin
         # neighbours: rows in mission order so a complete table needs no id lookup
         rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
         guard_pos: list[np.ndarray] = []
@@ -426,8 +432,8 @@ class Agent:
                 ages[sid] = a
                 if sid == self.leader_id:
                     if a > keep_s:
-                        return Verdict(Action.HOLD, f"leader {sid} lost for {a:.1f} s")
-                    if n.phase in (Phase.ENDING, Phase.DONE):
+                        lost = f"leader {sid} lost for {a:.1f} s"
+                    elif n.phase in (Phase.ENDING, Phase.DONE):
                         return Verdict(Action.CONTINUE, f"leader {sid} finished the route")
                 # stale: its last known state, not extrapolated
                 rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
@@ -456,8 +462,11 @@ class Agent:
         V = np.array([rows[i][1] for i in order])
         A = np.array([rows[i][2] for i in order])
         v = check_neighbours(self.fs, ages)
-        if v.stop:
-            return v
+        if v.stop and lost is None:
+            lost = v.reason
+        held = self.fault_hold.update(now, lost)
+        if held != "fly":
+            return self._hold_through(now, held, lost or self.fault_hold.reason, (pos, vel))
         try:
             if not self._law_prepared:  # planners plan from the mission's start: one plan
                 self.runtime.law.prepare(self.runtime.start_state(self.period))
@@ -490,6 +499,20 @@ class Agent:
             self._csv.row(
                 t, self.phase, pos, vel, cmd, self.last_slot, ages, rep.any, tel.flight_mode.value
             )
+        return None
+
+    def _hold_through(
+        self, now: float, state: str, why: str, publish: tuple[np.ndarray, np.ndarray] | None
+    ) -> Verdict | None:
+        """A data fault this tick, or the wait for good data after one (``FaultHold``): hover
+        and keep offboard alive; fail safe only when the hold outlasts ``fault_hold_max_s``."""
+        if state == "failsafe":
+            since = self.fault_hold.since
+            held = now - since if since is not None else 0.0
+            return Verdict(Action.HOLD, f"{why} (held {held:.1f} s)")
+        self.vehicle.set_velocity_ned(0.0, 0.0, 0.0)
+        if publish is not None:
+            self._publish(*publish)
         return None
 
     # --- endings -----------------------------------------------------------------------------
@@ -559,6 +582,8 @@ class Agent:
             changes=list(self.runtime.change_log),
             filter_interventions=self.filter.interventions if self.filter is not None else 0,
             filter_infeasible=self.filter.infeasible_events if self.filter is not None else 0,
+            fault_holds=self.fault_hold.holds,
+            rejoins=self.fault_hold.rejoins,
         )
 
     # --- logs ----------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
         type=float,
         default=0.5,
         metavar="S",
-        help="own position older than this: stop setpoints, hold (default 0.5)",
+        help="own position older than this: hover until it is fresh again (default 0.5)",
     )
     g.add_argument(
         "--neighbour-stale",
@@ -46,6 +46,21 @@ def add_failsafe_args(p: argparse.ArgumentParser) -> None:
         type=float,
         default=2.0,
         help="lost neighbour guard radius = factor x min_separation (default 2)",
+    )
+    g.add_argument(
+        "--rejoin-after",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="after a data fault (own telemetry stale or refused, leader lost) fly the "
+        "formation again once the data has been good this long (default 2)",
+    )
+    g.add_argument(
+        "--fault-hold-max",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="a data fault longer than this ends in the failsafe (Hold); 0: at once (default 10)",
     )
     g.add_argument(
         "--on-signal",
@@ -111,6 +126,8 @@ def failsafe_from_args(a: argparse.Namespace, mission) -> FailsafeConfig:
         neighbour_lost_action=a.neighbour_lost or mission.safety.neighbour_lost_action,
         widen_factor=a.widen_factor,
         on_signal=a.on_signal,
+        rejoin_after_s=a.rejoin_after,
+        fault_hold_max_s=a.fault_hold_max,
     )
 
 

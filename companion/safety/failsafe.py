@@ -22,7 +22,7 @@ class Action(StrEnum):
 
 @dataclass(frozen=True)
 class FailsafeConfig:
-    telemetry_stale_s: float = 0.5  # own position older than this: stop and hold
+    telemetry_stale_s: float = 0.5  # own position older than this: hover until fresh again
     neighbour_stale_s: float = 1.0  # older: still avoided at its last known state
     neighbour_keep_s: float = 5.0  # after this a stale neighbour counts as lost
     neighbour_forget_s: float = 60.0  # then dropped from the table entirely
@@ -30,6 +30,12 @@ class FailsafeConfig:
     widen_factor: float = 2.0  # lost neighbour's guard radius = factor x min_separation
     on_signal: str = "hold"  # SIGINT/SIGTERM: "hold" or "land"
     law_error_action: str = "hold"
+    # A brief data fault (own telemetry stale or refused, the leader or a neighbour lost with
+    # neighbour_lost_action "hold") hovers in place and rejoins once the data has been good
+    # for rejoin_after_s; a fault longer than fault_hold_max_s ends in the failsafe (Hold).
+    # fault_hold_max_s 0: fail safe at once, as before there was a rejoin.
+    rejoin_after_s: float = 2.0
+    fault_hold_max_s: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("telemetry_stale_s", "neighbour_stale_s", "neighbour_keep_s", "widen_factor"):
@@ -40,6 +46,10 @@ class FailsafeConfig:
             raise ValueError(
                 "failsafe: need neighbour_stale_s <= neighbour_keep_s <= neighbour_forget_s"
             )
+        for name in ("rejoin_after_s", "fault_hold_max_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= 3600):
+                raise ValueError(f"failsafe {name} must be in [0, 3600] s, got {v!r}")
         if self.neighbour_lost_action not in ("widen", "hold"):
             raise ValueError(
                 f"failsafe neighbour_lost_action must be 'widen' or 'hold', "
@@ -64,6 +74,46 @@ class Verdict:
 
 
 OK = Verdict(Action.CONTINUE)
+
+
+@dataclass
+class FaultHold:
+    """Hover through a brief data fault, then rejoin; fail safe when it lasts.
+
+    ``update(now, fault)`` once per tick with the tick's fault (a reason) or None. Answers
+    ``"fly"``, ``"hold"`` (hover in place, offboard kept alive) or ``"failsafe"`` (the fault
+    outlasted ``hold_max_s``). After a fault, the data must be good for ``rejoin_s`` in a row
+    before the vehicle flies its law again: one good sample in a flapping link is not enough.
+    """
+
+    rejoin_s: float
+    hold_max_s: float
+    since: float | None = None  # when the current hold began
+    good_since: float | None = None  # when the data was last seen good again, in a hold
+    reason: str = ""
+    holds: int = 0
+    rejoins: int = 0
+
+    @classmethod
+    def of(cls, cfg: FailsafeConfig) -> FaultHold:
+        return cls(cfg.rejoin_after_s, cfg.fault_hold_max_s)
+
+    def update(self, now: float, fault: str | None) -> str:
+        if fault is not None:
+            if self.since is None:
+                self.since, self.reason = now, fault
+                self.holds += 1
+            self.good_since = None
+            return "failsafe" if now - self.since >= self.hold_max_s else "hold"
+        if self.since is None:
+            return "fly"
+        if self.good_since is None:
+            self.good_since = now
+        if now - self.good_since >= self.rejoin_s:
+            self.since = self.good_since = None
+            self.rejoins += 1
+            return "fly"
+        return "hold"
 
 
 def check_own_telemetry(cfg: FailsafeConfig, age_s: float) -> Verdict:

@@ -8,7 +8,8 @@ Pure decisions (no I/O, time passed in), used twice:
   it avoids a stale neighbour (``uncertainty_m`` grows with the age);
 - for the agent's own telemetry (``OwnTelemetryGate``, called by ``vehicle.telemetry``'s
   updaters before a sample is stored): a refused sample is never flown on; the agent hovers
-  (``holding``) until samples have been good again for ``rejoin_s``.
+  (``refused_since``; the agent's ``failsafe.FaultHold``) until samples have been good again
+  for the failsafe's ``rejoin_after_s``.
 ``PhaseFilter``: a phase that ends the formation needs consistent reports over a second.
 Every refusal is counted by reason and claimed source in ``rejections``.
 """
@@ -43,7 +44,6 @@ class GateConfig:
     jump_margin_m: float = 5.0  # position noise allowed on top of speed x time
     max_range_m: float = 20_000.0  # no inclusion fence: this far from the origin at most
     max_height_m: float = 5_000.0  # no max_alt: this high at most (and this deep)
-    rejoin_s: float = 1.0  # own telemetry good this long after a refusal: fly again
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -273,9 +273,10 @@ class OwnTelemetryGate:
         self.last_refused = now
         return False
 
-    def holding(self, now: float) -> bool:
-        """Hover instead of flying: a sample was refused less than ``rejoin_s`` ago."""
-        return now - self.last_refused < self.gate.cfg.rejoin_s
+    def refused_since(self, t: float) -> bool:
+        """Whether a sample was refused after ``t`` (the agent's last tick): a data fault the
+        agent hovers through and rejoins after (``failsafe.FaultHold``)."""
+        return self.last_refused > t
 
     def _global(self, m: Any, now: float) -> str | None:
         lat, lon = m.lat * 1e-7, m.lon * 1e-7

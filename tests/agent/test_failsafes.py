@@ -7,6 +7,7 @@ verdict is deterministic. The live behaviour (real UDP, the mock) is in test_fly
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -92,8 +93,9 @@ def test_normal_tick_sends_one_finite_setpoint() -> None:
     assert len(v.setpoints) == 1 and all(math.isfinite(x) for x in v.setpoints[0])
 
 
-def test_own_telemetry_stale_stops_and_holds() -> None:
-    mission, clock, swarms, v, agent = make()
+def test_own_telemetry_stale_stops_and_holds_at_once_without_a_rejoin() -> None:
+    """fault_hold_max_s 0: a stale own position fails safe on the tick it is seen."""
+    mission, clock, swarms, v, agent = make(fs=FailsafeConfig(fault_hold_max_s=0.0))
     fly_ready(mission, clock, swarms, v)
     assert agent._tick(0.0) is None
     clock._now += 0.8  # no position for 0.8 s > 0.5 s
@@ -102,6 +104,59 @@ def test_own_telemetry_stale_stops_and_holds() -> None:
     verdict = agent._tick(0.8)
     assert verdict is not None and verdict.action is Action.HOLD and "stale" in verdict.reason
     assert len(v.setpoints) == 1  # nothing sent on the failing tick
+
+
+def _tick_for(agent, v, mission, clock, swarms, seconds: float, fresh: bool, dt: float = 0.1):
+    """Tick every dt for ``seconds``, own telemetry fresh or frozen; neighbours keep talking."""
+    verdicts = []
+    for _ in range(round(seconds / dt)):
+        clock._now += dt
+        if fresh:
+            place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+        publish(swarms, 1, (0.0, 0.0, -4.0))
+        publish(swarms, 3, (0.0, -6.0, -4.0))
+        verdicts.append(agent._tick(clock.now()))
+    return verdicts
+
+
+def test_brief_telemetry_freeze_hovers_then_rejoins() -> None:
+    """Frozen 3 s (the issue's fault): hover with zero setpoints, never a failsafe; the law
+    flies again only after the telemetry has been fresh for rejoin_after_s (2 s)."""
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    assert _tick_for(agent, v, mission, clock, swarms, 3.0, fresh=False) == [None] * 30
+    assert all(sp == (0.0, 0.0, 0.0) for sp in v.setpoints[-25:])  # hovering, offboard alive
+    n = len(v.setpoints)
+    assert _tick_for(agent, v, mission, clock, swarms, 1.9, fresh=True) == [None] * 19
+    assert all(sp == (0.0, 0.0, 0.0) for sp in v.setpoints[n:])  # good, but not 2 s yet
+    assert _tick_for(agent, v, mission, clock, swarms, 0.3, fresh=True) == [None] * 3
+    assert v.setpoints[-1] != (0.0, 0.0, 0.0)  # back in formation, flying its law
+    assert (agent.fault_hold.holds, agent.fault_hold.rejoins) == (1, 1)
+    assert agent._result("completed", "").rejoins == 1
+
+
+def test_long_telemetry_freeze_ends_in_the_failsafe() -> None:
+    mission, clock, swarms, v, agent = make(fs=FailsafeConfig(fault_hold_max_s=4.0))
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    verdicts = _tick_for(agent, v, mission, clock, swarms, 5.0, fresh=False)
+    stop = next(i for i, x in enumerate(verdicts) if x is not None)
+    # stale from 0.5 s on (t = 0.6 is the first stale tick), held for 4 s: fails at ~4.6 s
+    assert 44 <= stop <= 46, stop
+    assert verdicts[stop].action is Action.HOLD and "stale" in verdicts[stop].reason
+    assert re.search(r"held 4\.[01] s", verdicts[stop].reason)  # 4 s, to the tick
+
+
+def test_a_flapping_link_does_not_rejoin_on_one_good_sample() -> None:
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    for _ in range(4):  # 1 s frozen, 1 s fresh, four times: never 2 s of good data
+        _tick_for(agent, v, mission, clock, swarms, 1.0, fresh=False)
+        _tick_for(agent, v, mission, clock, swarms, 1.0, fresh=True)
+    assert agent.fault_hold.rejoins == 0
+    assert all(sp == (0.0, 0.0, 0.0) for sp in v.setpoints[-60:])
 
 
 async def test_finish_on_failsafe_commands_hold() -> None:
@@ -185,15 +240,38 @@ def test_stale_neighbour_avoided_then_lost_widens_guard() -> None:
 
 
 def test_neighbour_lost_hold_when_configured() -> None:
-    fs = FailsafeConfig(neighbour_stale_s=0.5, neighbour_keep_s=1.0, neighbour_lost_action="hold")
+    """neighbour_lost_action "hold": a lost neighbour hovers us (a fault), then fails safe
+    after fault_hold_max_s, unless it is heard again."""
+    fs = FailsafeConfig(
+        neighbour_stale_s=0.5, neighbour_keep_s=1.0, neighbour_lost_action="hold",
+        fault_hold_max_s=3.0,
+    )  # fmt: skip
     mission, clock, swarms, v, agent = make(vid=2, fs=fs)
     fly_ready(mission, clock, swarms, v)
     assert agent._tick(0.0) is None
     clock._now += 1.5
     place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
     publish(swarms, 1, (0.0, 0.0, -4.0))  # vehicle 3 silent for 1.5 s
-    verdict = agent._tick(1.5)
+    assert agent._tick(1.5) is None and v.setpoints[-1] == (0.0, 0.0, 0.0)
+    clock._now += 3.0
+    place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+    publish(swarms, 1, (0.0, 0.0, -4.0))
+    verdict = agent._tick(4.5)
     assert verdict is not None and verdict.action is Action.HOLD and "[3]" in verdict.reason
+
+
+def test_lost_leader_heard_again_is_rejoined() -> None:
+    mission, clock, swarms, v, agent = make(vid=2)
+    fly_ready(mission, clock, swarms, v)
+    assert agent._tick(0.0) is None
+    for _ in range(60):  # the leader silent for 6 s (> neighbour_keep_s 5 s): hover
+        clock._now += 0.1
+        place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+        publish(swarms, 3, (0.0, -6.0, -4.0))
+        assert agent._tick(clock.now()) is None
+    assert v.setpoints[-1] == (0.0, 0.0, 0.0) and "leader 1 lost" in agent.fault_hold.reason
+    assert _tick_for(agent, v, mission, clock, swarms, 2.2, fresh=True) == [None] * 22
+    assert agent.fault_hold.rejoins == 1 and v.setpoints[-1] != (0.0, 0.0, 0.0)
 
 
 @pytest.mark.parametrize("on_signal", ["hold", "land"])
@@ -211,6 +289,8 @@ async def test_signal_stops_with_configured_action(on_signal: str) -> None:
 def test_bad_failsafe_config_names_field() -> None:
     with pytest.raises(ValueError, match="telemetry_stale_s"):
         FailsafeConfig(telemetry_stale_s=-1)
+    with pytest.raises(ValueError, match="fault_hold_max_s"):
+        FailsafeConfig(fault_hold_max_s=math.nan)
     with pytest.raises(ValueError, match="neighbour_lost_action"):
         FailsafeConfig(neighbour_lost_action="pray")
 

@@ -69,14 +69,14 @@ def gpi(lat_e7: int, lon_e7: int, alt_mm: int, vx: int = 0):
     return c.global_position_int_encode(0, lat_e7, lon_e7, alt_mm, 10000, vx, 0, 0, 65535)
 
 
-def test_own_telemetry_gate_refuses_spoof_and_holds_until_good_again() -> None:
+def test_own_telemetry_gate_refuses_spoof_and_reports_it_once() -> None:
     g = OwnTelemetryGate.for_mission(DEMO, 1)
     home = (473977420, 85455940, 498000)  # 10 m above the origin
-    assert g(gpi(*home), 0.0) and not g.holding(0.0)
+    assert g(gpi(*home), 0.0) and not g.refused_since(-1.0)
     spoof = gpi(-250_000_000, home[1], 2_147_000_000)  # ~8000 km south, 2147 km up
     assert not g(spoof, 0.02)
-    assert g.holding(0.5) and g(gpi(*home), 0.5)  # good again, but hold for rejoin_s
-    assert not g.holding(1.03)
+    assert g.refused_since(0.0)  # the tick after the refusal sees it (the agent hovers)
+    assert g(gpi(*home), 0.5) and not g.refused_since(0.05)  # the next ticks do not
     assert not g(gpi(*home, vx=5000), 1.1)  # 50 m/s
     assert g.rejections.by_reason == {"outside_fence": 1, "too_fast": 1}
     c = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
