@@ -14,7 +14,7 @@ COMPILE := $(BIN)/python -m compileall -q companion sitl_mock tests
 # `make test-long`: random hypothesis draws, 10x the examples, and longer fuzz runs
 FUZZ_LONG ?= 2000
 
-.PHONY: venv demo test test-quick test-long test-slow fuzz sortie lint format bench reproduce campaign campaign-short campaign-report clean
+.PHONY: venv demo test test-quick test-long test-slow fuzz faults sortie lint format bench reproduce campaign campaign-short campaign-report clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -65,6 +65,10 @@ fuzz: $(STAMP)
 		FUZZ_AGENT_PER_TICK=$(FUZZ_AGENT_PER_TICK) \
 		$(BIN)/python -m pytest -q -p no:cacheprovider -s -p no:logging \
 		-o timeout=0 tests/fuzz
+
+# issue 18: the six faulty flights of demo.yaml on the agent stack (make test flies three)
+faults: $(STAMP)
+	FAULT_FLIGHTS=all $(BIN)/python -m pytest -q -p no:cacheprovider $(XDIST) tests/faults
 
 # issue 11: two sorties on the same (not restarted) mock vehicles, real CLIs over UDP (~2 min)
 sortie: $(STAMP)

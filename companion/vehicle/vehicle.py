@@ -653,26 +653,47 @@ class Vehicle:
         else:
             raise ParamError(f"{name}: parameter type {param_type} not supported (INT32 or REAL32)")
         pid = name.encode()[:16]
-        for _ in range(retries + 1):
-            fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
-            self.link.send(
-                self.link.codec.param_set_encode(self.sysid, self.compid, pid, wire, param_type)
-            )
-            try:
-                m = await wait_future(fut, timeout_s, self.clock)
-            except TimeoutError:
-                continue
+
+        def echoes(m: Any) -> bool:
             got = _decode_param(m)
-            if m.param_type == param_type and (
+            return m.param_type == param_type and (
                 got == want or (math.isnan(want) and math.isnan(got))
-            ):
-                return
-            raise ParamError(
-                f"sysid {self.sysid}: {name} set to {value!r} but vehicle echoed {got!r}"
             )
-        raise ParamError(
-            f"sysid {self.sysid}: no echo for PARAM_SET {name} after {retries + 1} tries"
-        )
+
+        # PARAM_VALUE carries no request id: a late reply to an earlier read (or a broadcast of
+        # the old value) looks like a refusal. Only the echo of our value ends the wait; other
+        # values are noted, and the set is resent after each window (the protocol's retry).
+        others: list[int | float] = []
+
+        def note(m: Any) -> None:
+            if m.get_msgId() == mavlink.MAVLINK_MSG_ID_PARAM_VALUE and _pid(m) == name:
+                if not echoes(m):
+                    others.append(_decode_param(m))
+
+        remove = self.on_message(note)
+        try:
+            for _ in range(retries + 1):
+                fut = self.expect(
+                    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name and echoes(m)
+                )
+                self.link.send(
+                    self.link.codec.param_set_encode(self.sysid, self.compid, pid, wire, param_type)
+                )
+                try:
+                    await wait_future(fut, timeout_s, self.clock)
+                    return
+                except TimeoutError:
+                    continue
+        finally:
+            remove()
+        tries = retries + 1
+        if others:
+            raise ParamError(
+                f"sysid {self.sysid}: {name} set to {value!r} but the vehicle kept answering "
+                f"{others[-1]!r} ({len(others)} PARAM_VALUE over {tries} tries): refused or out "
+                "of range"
+            )
+        raise ParamError(f"sysid {self.sysid}: no echo for PARAM_SET {name} after {tries} tries")
 
     # --- missions (delegates to mission_transfer) ---------------------------------------
     async def upload_mission(self, items: Iterable[Any], mission_type: int = 0, **kw: Any) -> None:

@@ -50,6 +50,8 @@ class FakePx4(asyncio.DatagramProtocol):
         self.commands: list[int] = []
         self.last_params: dict[int, tuple[float, ...]] = {}
         self.silent_commands: set[int] = set()
+        self.stale_before_echo = 0  # PARAM_VALUEs of the old value sent before a set's echo
+        self.refuse_params: set[str] = set()  # PARAM_SET answered with the unchanged value
         self.deny_arm = False
         # one entry per coming arm request: the words to say before refusing it
         # (("text", severity, text) / ("event", id, argument bytes, log_levels)); [] = silent
@@ -160,7 +162,12 @@ class FakePx4(asyncio.DatagramProtocol):
         elif t == "PARAM_SET":
             name = m.param_id.rstrip("\x00")
             if name in self.params and self.params[name][1] == m.param_type:
-                self.params[name] = (m.param_value, m.param_type)
+                old, ty = self.params[name]
+                for _ in range(self.stale_before_echo):  # a late reply to an earlier read
+                    self.send(self.codec.param_value_encode(name.encode(), old, ty, 1, 0))
+                if name not in self.refuse_params:
+                    self.params[name] = (m.param_value, m.param_type)
+                m.param_value = self.params[name][0]
                 self.send(
                     self.codec.param_value_encode(
                         name.encode(), m.param_value, m.param_type, len(self.params), 0

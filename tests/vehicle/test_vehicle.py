@@ -138,6 +138,25 @@ async def test_params_int_and_float(px4) -> None:
         await v.get_param("NO_SUCH", timeout_s=0.1, retries=1)
 
 
+async def test_a_late_reply_to_an_earlier_read_is_not_the_echo_of_a_set(px4) -> None:
+    """PARAM_VALUE has no request id: the old value arriving first (a read's late reply, as on
+    a 300 ms link) must not fail the set; only the echo of the value set ends the wait."""
+    fake, v = px4
+    assert await v.get_param("MIS_TAKEOFF_ALT") == pytest.approx(2.5)
+    fake.stale_before_echo = 2
+    await v.set_param("MIS_TAKEOFF_ALT", 10.0)
+    assert fake.params["MIS_TAKEOFF_ALT"][0] == pytest.approx(10.0)
+
+
+async def test_a_refused_set_names_the_value_the_vehicle_keeps(px4) -> None:
+    fake, v = px4
+    await v.get_param("MIS_TAKEOFF_ALT")
+    fake.refuse_params.add("MIS_TAKEOFF_ALT")
+    with pytest.raises(ParamError, match=r"kept answering 2\.5 .* over 3 tries"):
+        await v.set_param("MIS_TAKEOFF_ALT", 10.0, timeout_s=0.2, retries=2)
+    assert fake.params["MIS_TAKEOFF_ALT"][0] == pytest.approx(2.5)
+
+
 async def test_subscription_and_rates(px4) -> None:
     fake, v = px4
     with v.subscribe("HEARTBEAT", "EXTENDED_SYS_STATE") as sub:
