@@ -18,7 +18,10 @@ import numpy as np
 
 
 def wrap_pi(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angle(s) to [-pi, pi)."""
+    """Wrap angle(s) to [-pi, pi). A Python number stays a Python float (the same operations
+    without numpy's per-call overhead: the one-row paths of the laws call it per tick)."""
+    if isinstance(a, float | int):
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 

@@ -40,7 +40,6 @@ from .vgr_route import (
     speed_command,
     switch_dk,
     velocity_from_commands,
-    wrap_angle,
 )
 
 Pair = tuple[float, float]
@@ -355,7 +354,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
         if state.t <= t0:
             return rate0
         dt = state.t - t0
-        raw = wrap_angle(float(state.ref_yaw) - float(yaw0)) / dt
+        raw = float(wrap_pi(float(state.ref_yaw) - float(yaw0))) / dt
         a = dt / (p.turn_rate_tau + dt)
         rate = rate0 + a * (raw - rate0)
         self._ref = (state.t, state.ref_yaw, rate)
@@ -582,7 +581,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
             dx, dy = wx - qx, wy - qy
             psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else trk
             e_ct = (qx - px) * -math.sin(psi_r) + (qy - py) * math.cos(psi_r)
-            e_head = wrap_angle(psi_r - trk)
+            e_head = float(wrap_pi(psi_r - trk))
         if p.cross_track_sat > 0:
             e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
         return v, p.k_path * e_ct + p.k_head * e_head, self._climb_one(pz - wz)

@@ -7,17 +7,9 @@ heading is h = (cos psi, sin psi) and the unit to its right is r = (-sin psi, co
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from companion.core.geometry import wrap_pi
-
-
-def wrap_angle(a: float) -> float:
-    """``wrap_pi`` for one Python float (to [-pi, pi)): the same operations without numpy's
-    per-call overhead, for the one-row paths."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def heading_unit(psi: np.ndarray | float) -> np.ndarray:

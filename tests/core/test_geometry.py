@@ -93,3 +93,10 @@ def test_regular_polygon_matches_analytic_inradius_test(points, radius, n):
     assert np.all((d < 0) == inside)
     assert np.all([poly.contains_point(x, y) for x, y in p] == inside)
     assert np.all(np.abs(d) <= np.abs(r - radius) + radius)  # bounded by distance to vertices
+
+
+def test_wrap_pi_keeps_a_python_float_a_float_with_the_same_value():
+    for a in (-7.5, -math.pi, 0.0, 3.2, 1e3):
+        fast = wrap_pi(a)
+        assert isinstance(fast, float)
+        assert fast == float(wrap_pi(np.array([a]))[0])
