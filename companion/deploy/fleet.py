@@ -368,14 +368,11 @@ def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     except MissionError as exc:
         return [f"fleet.mission: {path}: {p}" for p in exc.problems]
     out: list[str] = []
-    try:
-        from companion.mission.validate import validate_mission
-    except ImportError:
-        validate_mission = None
-    if validate_mission is not None:
-        for prob in validate_mission(mission, str(path)):
-            if getattr(prob, "severity", "error") == "error":
-                out.append(f"fleet.mission: {prob}")
+    from companion.mission.validate import validate_mission  # the laws: only when checking
+
+    for prob in validate_mission(mission, str(path)):
+        if getattr(prob, "severity", "error") == "error":
+            out.append(f"fleet.mission: {prob}")
     mission_ids = set(mission.ids)
     fleet_ids = {v.id for v in fleet.vehicles}
     if mission_ids - fleet_ids:
