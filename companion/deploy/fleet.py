@@ -379,7 +379,6 @@ def mission_path(fleet: Fleet, fleet_path: str | Path) -> Path:
 
 def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     from companion.mission import MissionError, load_mission
-    from companion.mission.validate import validate_mission
 
     path = mission_path(fleet, fleet_path)
     try:
@@ -387,6 +386,8 @@ def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     except MissionError as exc:
         return [f"fleet.mission: {path}: {p}" for p in exc.problems]
     out: list[str] = []
+    from companion.mission.validate import validate_mission  # the laws: only when checking
+
     for prob in validate_mission(mission, str(path)):
         if prob.severity == "error":
             out.append(f"fleet.mission: {prob}")
