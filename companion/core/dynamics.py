@@ -35,18 +35,18 @@ class KinematicState:
     airspeed: np.ndarray  # (N,) m/s
     track: np.ndarray  # (N,) rad
     gamma: np.ndarray  # (N,) flight-path angle, rad, climb positive
-    acc: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) last acceleration
+    acc: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) last acceleration
     # multicopter velocity loop under wind (MulticopterModel.step): the wind its integrator has
     # learnt, and the part of the last step's wind it had not (ground = loop velocity + that)
-    wind_est: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) m/s
-    wind_residual: np.ndarray = field(default=None)  # type: ignore[assignment]  # (N, 3) m/s
+    wind_est: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) m/s
+    wind_residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) m/s
 
     def __post_init__(self) -> None:
-        if self.acc is None:
+        if self.acc.size == 0:  # not given: at rest, one row per vehicle
             self.acc = np.zeros_like(self.pos)
-        if self.wind_est is None:
+        if self.wind_est.size == 0:
             self.wind_est = np.zeros_like(self.pos)
-        if self.wind_residual is None:
+        if self.wind_residual.size == 0:
             self.wind_residual = np.zeros_like(self.pos)
 
     @classmethod

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import field_validator, model_validator
@@ -40,7 +40,6 @@ from .vgr_route import (
     speed_command,
     switch_dk,
     velocity_from_commands,
-    wrap_angle,
 )
 
 Pair = tuple[float, float]
@@ -355,7 +354,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
         if state.t <= t0:
             return rate0
         dt = state.t - t0
-        raw = wrap_angle(float(state.ref_yaw) - float(yaw0)) / dt
+        raw = float(wrap_pi(float(state.ref_yaw) - float(yaw0))) / dt
         a = dt / (p.turn_rate_tau + dt)
         rate = rate0 + a * (raw - rate0)
         self._ref = (state.t, state.ref_yaw, rate)
@@ -568,21 +567,22 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
         wx, wy, wz = np.asarray(wp, dtype=float).tolist()
         mem = self._leader_wp
         if mem is None:
-            self._leader_wp = (np.array([px, py, pz]), np.array([wx, wy, wz]))
+            mem = (np.array([px, py, pz]), np.array([wx, wy, wz]))
         else:
             prev = mem[1].tolist()
             if prev != [wx, wy, wz] and not all(
                 abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in zip(prev, (wx, wy, wz), strict=True)
             ):  # np.allclose(previous waypoint, wp)
-                self._leader_wp = (mem[1], np.array([wx, wy, wz]))
-        qx, qy = self._leader_wp[0].tolist()[:2]
+                mem = (mem[1], np.array([wx, wy, wz]))
+        self._leader_wp = mem
+        qx, qy = mem[0].tolist()[:2]
         if math.hypot(wx - px, wy - py) < 1e-6:
             e_ct = e_head = 0.0
         else:
             dx, dy = wx - qx, wy - qy
             psi_r = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else trk
             e_ct = (qx - px) * -math.sin(psi_r) + (qy - py) * math.cos(psi_r)
-            e_head = wrap_angle(psi_r - trk)
+            e_head = float(wrap_pi(psi_r - trk))
         if p.cross_track_sat > 0:
             e_ct = p.cross_track_sat * math.tanh(e_ct / p.cross_track_sat)
         return v, p.k_path * e_ct + p.k_head * e_head, self._climb_one(pz - wz)
@@ -754,7 +754,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
 DEFAULT_SPEED = 170.0
 
 
-def params_for_speed(cruise_speed: float, **overrides) -> dict:
+def params_for_speed(cruise_speed: float, **overrides: Any) -> dict[str, Any]:
     """VGR parameters rescaled from the paper's 170 m/s to another cruise speed.
 
     Distances scale with speed and gains per metre inversely, so every time constant, intercept
@@ -766,7 +766,7 @@ def params_for_speed(cruise_speed: float, **overrides) -> dict:
         raise ValueError(f"params_for_speed: cruise_speed must be > 0 m/s, got {cruise_speed}")
     d = VGRParams()
     f = cruise_speed / DEFAULT_SPEED
-    out = {
+    out: dict[str, Any] = {
         "delta": d.delta * f,
         "inner_ellipse": (d.inner_ellipse[0] * f, d.inner_ellipse[1] * f),
         "outer_ellipse": (d.outer_ellipse[0] * f, d.outer_ellipse[1] * f),

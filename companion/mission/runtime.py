@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from companion.guidance import FormationState, GuidanceLaw, Obstacles, make_law
+from companion.guidance.fence_walls import fence_walls_from_geofence
 from companion.guidance.formation import body_to_world, shape_offsets
-from companion.guidance.show_apf import fence_walls_from_geofence
 
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, fru_to_frd, neu_to_ned
 
@@ -99,7 +99,10 @@ class MissionRuntime:
         self.law: GuidanceLaw = make_law(name, p)
         self.law_name = name
         self.obstacles = obstacles_ned(mission)
-        self.fence_walls = fence_walls_from_geofence(mission.geofence)  # show APF repels from them
+        # only a law that repels from the fence gets walls (the safety filter keeps every law in)
+        self.fence_walls = (
+            fence_walls_from_geofence(mission.geofence) if self.law.repels_fence_walls else None
+        )
         self.leader_id = mission.leader_id()
         self.leader_row = (
             int(np.flatnonzero(self.ids == self.leader_id)[0]) if self.leader_id is not None else -1
@@ -251,7 +254,9 @@ class MissionRuntime:
             ids = np.asarray(ids, dtype=int)
             rows = np.array([int(np.flatnonzero(self.ids == i)[0]) for i in ids], dtype=int)
         self._apply_changes(t)
-        leader_rows = np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
+        leader_rows: np.ndarray | list[int] = (
+            np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
+        )
         if self.leader_id is not None and len(leader_rows):
             lr = int(leader_rows[0])
             ref_pos = np.asarray(pos[lr], dtype=float)
@@ -268,7 +273,10 @@ class MissionRuntime:
             leader = lr
         else:
             if self.leader_id is None:
-                self._advance_route(t, self.progress.vl_pos)
+                vl_pos = self.progress.vl_pos
+                if vl_pos is None:  # __init__ places the virtual leader when the mission has none
+                    raise RuntimeError("mission runtime: the virtual leader has no position")
+                self._advance_route(t, vl_pos)
                 self._step_virtual_leader(t, dt)
             ref_pos = self.progress.vl_pos if self.progress.vl_pos is not None else pos.mean(0)
             ref_yaw = self.progress.vl_yaw

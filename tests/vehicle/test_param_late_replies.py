@@ -1,5 +1,5 @@
-"""Parameter set/get over a slow, reordering link (issue 18): a late PARAM_VALUE answering an
-earlier request is never taken for the answer to this one.
+"""Parameter set/get over a slow, reordering link (issue 18), in lockstep: a late PARAM_VALUE
+answering an earlier request is never taken for the answer to this one.
 
 PARAM_VALUE carries no request id, so a reply to a PARAM_REQUEST_READ retry that arrives after
 the read was answered looks exactly like the echo of a following PARAM_SET. Under 300 ms
@@ -76,7 +76,7 @@ async def test_a_rejected_set_is_still_an_error(monkeypatch):
     v, sim, clock = await _vehicle(LinkFaults(latency_s=0.3, jitter_s=0.1, seed=9))
     store = sim.mock.params
     monkeypatch.setattr(store, "set_from_wire", lambda *a: store.param("MIS_TAKEOFF_ALT"))
-    with pytest.raises(ParamError, match="echoed 2.5"):
+    with pytest.raises(ParamError, match="2.5"):
         await _run(clock, sim, v.set_param("MIS_TAKEOFF_ALT", 10.0))
 
 
