@@ -6,13 +6,13 @@ the read was answered looks exactly like the echo of a following PARAM_SET. Unde
 latency and 100 ms jitter each way the round trip outlasts the 0.5 s retry timeout, the read
 is retried, and its second reply (the old value) used to be taken as the set's echo:
 "MIS_TAKEOFF_ALT set to 10.0 but vehicle echoed 2.5". In lockstep with seeded LinkFaults, so
-the delays and the reordering are the same on every run.
+the delays and the reordering are the same on every run. (The whole demo sortie under the
+issue's worst link is tests/faults.)
 """
 
 from __future__ import annotations
 
 import asyncio
-from pathlib import Path
 
 import pytest
 
@@ -78,25 +78,3 @@ async def test_a_rejected_set_is_still_an_error(monkeypatch):
     monkeypatch.setattr(store, "set_from_wire", lambda *a: store.param("MIS_TAKEOFF_ALT"))
     with pytest.raises(ParamError, match="2.5"):
         await _run(clock, sim, v.set_param("MIS_TAKEOFF_ALT", 10.0))
-
-
-@pytest.mark.slow
-async def test_demo_sortie_survives_30_percent_loss_300ms_latency():
-    """Issue 18's worst faulty flight, in lockstep: missions/demo.yaml, 30 % loss, 300 ms
-    latency, 100 ms jitter on every link. Before the fix vehicles 1 and 3 gave up at set-up
-    ("MIS_TAKEOFF_ALT set to 10.0 but vehicle echoed 2.5") and 2 failed safe ("leader 1
-    lost"). About 10 CPU s: make test-slow."""
-    import numpy as np
-
-    from companion.launch.lockstep import fly_lockstep
-    from companion.mission.loader import load_mission
-    from companion.sim.metrics import compute_metrics
-
-    m = load_mission(Path(__file__).resolve().parents[2] / "missions" / "demo.yaml")
-    faults = {v: LinkFaults(loss=0.3, latency_s=0.3, jitter_s=0.1, seed=100 + v) for v in m.ids}
-    rep = await fly_lockstep(m, max_time_s=130.0, link_faults=faults, seed=1)
-    assert {r.vehicle_id: r.outcome for r in rep.results} == dict.fromkeys(m.ids, "completed")
-    vel = np.gradient(rep.positions, rep.times, axis=0)
-    metrics = compute_metrics(rep.times, rep.positions, vel, sorted(m.ids), m)
-    assert metrics["collisions"] == 0
-    assert metrics["min_separation_m"] >= m.safety.warning_radius
