@@ -16,11 +16,14 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .scenarios import Scenario, build_mission
+
+if TYPE_CHECKING:
+    from companion.mission.schema import Mission
 
 # Outcome precedence: the first that applies names the row (a collision beats a breach).
 OUTCOMES = ("error", "nan", "collision", "fence_breach", "warning_intrusion", "incomplete", "ok")
@@ -190,7 +193,7 @@ def run_exported(path: str | Path) -> dict[str, Any]:
     return run_scenario(sc, mission)
 
 
-def run_scenario(sc: Scenario, mission=None) -> dict[str, Any]:
+def run_scenario(sc: Scenario, mission: Mission | None = None) -> dict[str, Any]:
     """One row: the drawn parameters, the safety figures, the outcome and the cost.
     ``mission`` defaults to the scenario's own (``build_mission``)."""
     row: dict[str, Any] = sc.as_row()
