@@ -188,7 +188,8 @@ def simulate(
     seeded Gaussian noise to the positions the law sees (the metrics use the true ones).
     ``wind(t)`` (NED m/s, shape (3,)) is the dynamics' ``wind`` input, held over each control
     period: a multicopter's velocity loop rejects a steady wind over ground (a gust or a change
-    leaves a transient drift), a fixed-wing drifts with it. (Campaign faults, docs/campaign.md.)
+    leaves a transient drift; the wind at t = 0 is learnt already: the vehicles start airborne),
+    a fixed-wing drifts with it. (Campaign faults, docs/campaign.md.)
 
     ``record_info`` keeps the law's per-vehicle diagnostics as (T, N) series in ``info``.
     ``safety_filter`` turns the separation filter on/off (None: the mission's
@@ -221,6 +222,11 @@ def simulate(
     np.random.seed(seed % (2**32))  # laws drawing from numpy's global generator
     pos, vel, heading = _initial_state(mission)
     groups = _groups(mission, pos, vel, heading)
+    if wind is not None:  # airborne from the start: their velocity loops have learnt the wind
+        w0 = np.asarray(wind(0.0), dtype=float).reshape(1, 3)
+        for g in groups:
+            if not g.fixed_wing:
+                g.state.wind_est = np.repeat(w0, len(g.rows), axis=0)
     limiter = CommandLimiter.from_mission(mission)
     use_filter = mission.safety.filter.enabled if safety_filter is None else bool(safety_filter)
     fleet_filter = FleetFilter.from_mission(mission) if use_filter else None

@@ -120,14 +120,19 @@ def test_rows_are_deterministic_and_real():
 
 
 def test_wind_changes_the_flight():
+    """Multicopters start airborne with the steady wind learnt (PX4 holds over ground: it
+    changes nothing); the gusts push them about."""
     sc = draw(_tiny(), 0)
     calm = dataclasses.replace(sc, faults={})
-    windy = dataclasses.replace(
-        sc,
-        faults={"wind": {"speed": 3.0, "gust": 0.0, "gust_period_s": 5.0, "direction_deg": 90.0}},
-    )
-    a, b = run_scenario(calm), run_scenario(windy)
-    assert a["total_path_length_m"] != pytest.approx(b["total_path_length_m"], rel=1e-3)
+
+    def wind(gust: float) -> dict:
+        return {"speed": 3.0, "gust": gust, "gust_period_s": 5.0, "direction_deg": 90.0}
+
+    steady = dataclasses.replace(sc, faults={"wind": wind(0.0)})
+    gusty = dataclasses.replace(sc, faults={"wind": wind(1.5)})
+    a, b, c = run_scenario(calm), run_scenario(steady), run_scenario(gusty)
+    assert a["total_path_length_m"] == pytest.approx(b["total_path_length_m"], rel=1e-9)
+    assert a["total_path_length_m"] != pytest.approx(c["total_path_length_m"], rel=1e-3)
     w = wind_function({"speed": 2.0, "gust": 1.0, "gust_period_s": 4.0, "direction_deg": 90.0})
     assert np.allclose(w(0.0), [0.0, 2.0, 0.0], atol=1e-9)
     assert np.allclose(w(1.0), [0.0, 3.0, 0.0], atol=1e-9)
