@@ -85,6 +85,7 @@ class MessageFuzzer:
     def __post_init__(self) -> None:
         self.rng = random.Random(self.seed)
         self._codecs: dict[tuple[int, int, int], M.MAVLink] = {}
+        self._ids = frozenset(cls.id for cls in self.types)
 
     # --- values ----------------------------------------------------------------------------
     def _float(self, old: float | None = None) -> float:
@@ -136,6 +137,29 @@ class MessageFuzzer:
         """A real message of the conversation, to mutate later."""
         if type(msg) in self.types:
             self.seen[msg.get_msgId()] = msg
+
+    def observe_datagram(self, data: bytes, parser: Any) -> None:
+        """``observe`` every message of a datagram whose type is fuzzed. Frames of other types
+        are skipped by their header's message id, never decoded: pymavlink's parser is pure
+        Python, and decoding the mock's whole telemetry stream was most of a long run's time."""
+        ids = self._ids
+        keep = bytearray()
+        i, n = 0, len(data)
+        while i + 8 <= n:
+            magic, length = data[i], data[i + 1]
+            if magic == 0xFD:  # MAVLink 2: 10-byte header, CRC, optional 13-byte signature
+                size = 12 + length + (13 if data[i + 2] & 1 else 0)
+                msgid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+            elif magic == 0xFE:  # MAVLink 1
+                size, msgid = 8 + length, data[i + 5]
+            else:  # not a frame start: let the parser resynchronise on the rest
+                keep += data[i:]
+                break
+            if msgid in ids:
+                keep += data[i : i + size]
+            i += size
+        for m in parser.parse_buffer(bytes(keep)) or []:
+            self.observe(m)
 
     def message(self) -> Any:
         self.drawn += 1

@@ -124,8 +124,7 @@ def fuzz_mock(batch_seed: int, n: int, errors: LogErrors) -> dict[str, int]:
             frames += k
         v.step(now)
         for _, _, data in v.outgoing():
-            for m in parser.parse_buffer(data) or []:
-                fz.observe(m)
+            fz.observe_datagram(data, parser)
         now += dt
         pos = np.array(v.position_ned, dtype=float)
         vel = np.array(v.velocity_ned, dtype=float)
@@ -320,3 +319,30 @@ async def test_agent_survives_fuzzed_autopilot_frames_and_sends_only_sane_setpoi
     assert not log_errors.records, [r.getMessage() for r in log_errors.records[:3]]
     assert not error_counts()  # nothing swallowed either (handler/rx/tick error counters)
     print("agent fuzz:", total)
+
+
+def test_observing_a_datagram_skips_only_frames_of_unfuzzed_types() -> None:
+    """observe_datagram (header walk) keeps exactly what decoding everything would: MAVLink 2,
+    signed MAVLink 2 and MAVLink 1 frames of fuzzed and other types in one datagram."""
+    c2 = M.MAVLink(None, srcSystem=1, srcComponent=1)
+    signed = Signing(KEY, wallclock=lambda: 1.7e9).codec(1, 1)
+    c1 = M.MAVLink(None, srcSystem=1, srcComponent=1)
+    c1.WIRE_PROTOCOL_VERSION = "1.0"
+    frames = [
+        c2.heartbeat_encode(2, 12, 0, 0, 4).pack(c2),
+        c2.attitude_encode(1, 0.1, 0.2, 0.3, 0, 0, 0).pack(c2),  # not fuzzed below
+        signed.command_ack_encode(400, 0).pack(signed),
+        c2.sys_status_encode(0, 0, 0, 500, 12000, -1, 90, 0, 0, 0, 0, 0, 0).pack(c2),
+    ]
+    data = b"".join(frames) + M.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(c1)
+    types = _types("HEARTBEAT", "COMMAND_ACK", "SYS_STATUS")
+    full, walked = MessageFuzzer(0, types), MessageFuzzer(0, types)
+    p_full, p_walk = M.MAVLink(None, 250, 1), M.MAVLink(None, 250, 1)
+    p_full.robust_parsing = p_walk.robust_parsing = True
+    for m in p_full.parse_buffer(data) or []:
+        full.observe(m)
+    walked.observe_datagram(data, p_walk)
+    assert sorted(walked.seen) == sorted(full.seen) == sorted(t.id for t in types)
+    assert {k: m.to_dict() for k, m in walked.seen.items()} == {
+        k: m.to_dict() for k, m in full.seen.items()
+    }
