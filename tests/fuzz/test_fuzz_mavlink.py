@@ -108,6 +108,13 @@ def _mock_limits(v: MockVehicle) -> tuple[float, float]:
     return xy, z
 
 
+def _progress(target: str, before: int, after: int) -> None:
+    """make fuzz (long runs) prints a line per ~5 % of the frames; the CI run stays quiet."""
+    step = max(MESSAGES // 20, 1)
+    if MESSAGES > 20_000 and after // step != before // step:
+        print(f"{target} fuzz: {after:,} / {MESSAGES:,} frames", flush=True)
+
+
 def fuzz_mock(batch_seed: int, n: int, errors: LogErrors) -> dict[str, int]:
     cfg = VehicleConfig(sysid=1, params={"COM_RC_IN_MODE": 4}, seed=batch_seed)
     now = 0.0
@@ -151,8 +158,10 @@ def test_mock_survives_well_formed_frames_and_stays_in_its_limits(log_errors):
     @given(st.integers(0, 2**32 - 1))
     def one(batch_seed: int) -> None:
         r = fuzz_mock(batch_seed, min(MOCK_BATCH, MESSAGES), log_errors)
+        before = total["frames"]
         for k in total:
             total[k] += r[k]
+        _progress("mock", before, total["frames"])
 
     one()
     assert total["frames"] >= MESSAGES
@@ -214,8 +223,10 @@ def test_swarm_bus_refuses_and_counts_what_it_does_not_trust():
     @given(st.integers(0, 2**32 - 1))
     def one(batch_seed: int) -> None:
         r = fuzz_swarm(batch_seed, min(SWARM_BATCH, MESSAGES))
+        before = total["frames"]
         for k in total:
             total[k] += r[k]
+        _progress("swarm", before, total["frames"])
 
     one()
     assert total["dispatched"] > 0 and total["refused"] > 0 and total["gated"] > 0, total
