@@ -3,8 +3,9 @@
 Mis-addressed commands are ignored without an ACK; every answer goes to the sender's
 sysid/compid; NaN parameters mean "unset" (MAVSDK sends them) and are never used in
 arithmetic; DO_SET_MODE is ACKed twice (ACCEPTED at once, the verdict ~10 ms later), as
-measured on PX4 SITL. Mission-mode glue (MISSION_START, MISSION_CURRENT, the executor)
-lives here too so ``vehicle.py`` stays about state, control and telemetry.
+measured on PX4 SITL. ``Commands`` holds the parts a command acts on; the handlers are one
+table keyed by MAV_CMD (``_HANDLERS``). The other messages a commander answers (legacy
+SET_MODE, FTP) are here too.
 """
 
 from __future__ import annotations
@@ -12,17 +13,22 @@ from __future__ import annotations
 import logging
 import math
 import struct
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 from companion.dialect import mavlink as mavlink2
 
 from . import input_checks
+from .commander import Commander
 from .encoder import MessageSpec
+from .link import VehicleLink
+from .messages import CAPABILITIES, PX4_VERSION
+from .mission_glue import MissionGlue
 from .modes import FlightMode
-
-if TYPE_CHECKING:
-    from .link import VehicleLink
-    from .vehicle import MockVehicle
+from .reporting import Reporter
+from .state import ParamReader, Vec3, VehicleState
+from .telemetry import Telemetry
 
 log = logging.getLogger(__name__)
 M = mavlink2
@@ -53,93 +59,128 @@ def _finite(x: float) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
 
 
-def handle_command(v: MockVehicle, msg, link: VehicleLink, now: float) -> None:
-    cmd = msg.command
-    ts, tc = msg.target_system, msg.target_component
-    if cmd in (
-        M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-        M.MAV_CMD_REQUEST_PROTOCOL_VERSION,
-    ):
-        if ts not in (0, v.sysid):
+@dataclass
+class Commands:
+    """The parts a command acts on, and the COMMAND_LONG/_INT, SET_MODE and FTP entries."""
+
+    sysid: int
+    compid: int
+    s: VehicleState
+    params: ParamReader
+    commander: Commander
+    reporter: Reporter
+    telemetry: Telemetry
+    mission: MissionGlue
+    links: Mapping[str, VehicleLink]
+    after: Callable[[float, float, Callable[[float], None]], None]
+    begin_reboot: Callable[[float], None]
+
+    def p(self, name: str) -> float:
+        return self.params.p(name)
+
+    def on_command(self, msg: Any, link: VehicleLink, now: float) -> None:
+        """COMMAND_LONG or COMMAND_INT."""
+        cmd = msg.command
+        ts, tc = msg.target_system, msg.target_component
+        if cmd in (
+            M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+            M.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+        ):
+            if ts not in (0, self.sysid):
+                return
+        elif ts != self.sysid:
             return
-    elif ts != v.sysid:
-        return
-    if tc not in (v.compid, 0):
-        return
-    if msg.get_type() == "COMMAND_INT":
-        params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z]
-        frame = msg.frame
-        is_int = True
-    else:
-        params = [
-            msg.param1,
-            msg.param2,
-            msg.param3,
-            msg.param4,
-            msg.param5,
-            msg.param6,
-            msg.param7,
-        ]
-        frame = M.MAV_FRAME_GLOBAL
-        is_int = False
-    handler = _HANDLERS.get(cmd)
-    if handler is None:
-        v.ack(link, msg, cmd, UNSUPPORTED)
-        return
-    if input_checks.deny_command(v, link, msg, params, is_int, now):
-        return
-    result = handler(v, msg, link, now, params, frame, is_int)
-    if result != _NO_ACK:
-        v.ack(link, msg, cmd, result)
+        if tc not in (self.compid, 0):
+            return
+        if msg.get_type() == "COMMAND_INT":
+            params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z]
+            frame = msg.frame
+            is_int = True
+        else:
+            params = [
+                msg.param1,
+                msg.param2,
+                msg.param3,
+                msg.param4,
+                msg.param5,
+                msg.param6,
+                msg.param7,
+            ]
+            frame = M.MAV_FRAME_GLOBAL
+            is_int = False
+        handler = _HANDLERS.get(cmd)
+        if handler is None:
+            self.reporter.ack(link, msg, cmd, UNSUPPORTED)
+            return
+        if input_checks.deny_command(self.reporter, link, msg, params, is_int, now):
+            return
+        result = handler(self, msg, link, now, params, frame, is_int)
+        if result != _NO_ACK:
+            self.reporter.ack(link, msg, cmd, result)
+
+    def on_set_mode(self, msg: Any, link: VehicleLink, now: float) -> None:
+        """Legacy SET_MODE (11): same as DO_SET_MODE without an ACK."""
+        if msg.target_system != self.sysid:
+            return
+        if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return
+        mode = FlightMode.from_custom_mode(msg.custom_mode)
+        if mode is not None:
+            request_mode(self, mode, now)
+
+    def on_ftp(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if msg.target_system in (self.sysid, 0):
+            ftp_nak(msg, link)
+
+
+Handler = Callable[[Commands, Any, VehicleLink, float, list[float], int, bool], int]
 
 
 # ---------------------------------------------------------------------------- arming
-def _arm_disarm(v, msg, link, now, p, frame, is_int) -> int:
+def _arm_disarm(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     p1, p2 = p[0], p[1]
     if not _finite(p1):
         return DENIED
     if p1 >= 0.5:
         # PX4 ignores the force flag when arming over MAVLink: the checks always run.
-        ok, _ = v.arm(now)  # a refusal sends PX4's texts and events itself
+        ok, _ = v.commander.arm(now)  # a refusal sends PX4's texts and events itself
         if not ok:
             return TEMP_REJECTED
-        if v.mode == FlightMode.TAKEOFF:
-            v._start_takeoff(now)
+        if v.s.mode == FlightMode.TAKEOFF:
+            v.commander.start_takeoff(now)
         return ACCEPTED
     if _finite(p2) and int(p2) == KILL_MAGIC:
-        v.disarm(now, "kill switch" if not v.landed else "external command", force=True)
+        v.commander.disarm(now, "kill switch" if not v.s.landed else "external command", force=True)
         return ACCEPTED
-    if not v.armed:
+    if not v.s.armed:
         return ACCEPTED
-    if not v.landed:
-        v.statustext("Disarming denied: not landed", 2, now)
+    if not v.s.landed:
+        v.reporter.statustext("Disarming denied: not landed", 2, now)
         return TEMP_REJECTED
-    v.disarm(now, "external command")
+    v.commander.disarm(now, "external command")
     return ACCEPTED
 
 
-def _terminate(v, msg, link, now, p, frame, is_int) -> int:
+def _terminate(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     if _finite(p[0]) and p[0] > 0.5:
-        v.statustext("Flight termination active", 0, now)
-        v.disarm(now, "flight termination", force=True)
+        v.reporter.statustext("Flight termination active", 0, now)
+        v.commander.disarm(now, "flight termination", force=True)
     return ACCEPTED
 
 
 # ---------------------------------------------------------------------------- modes
-def request_mode(v: MockVehicle, mode: FlightMode, now: float) -> int:
+def request_mode(v: Commands, mode: FlightMode, now: float) -> int:
     """Apply PX4's mode gate; returns the verdict."""
-    if v.armed and not v.can_run(mode, now):
-        if mode == FlightMode.OFFBOARD:
-            v.statustext("Switching to Offboard is currently not available", 2, now)
-        return TEMP_REJECTED
-    v.failsafe = False
-    v.failsafe_reason = ""
-    v.set_mode(mode, now, reason="commanded")
-    v.mode_memory.user_selected(mode)
-    return ACCEPTED
+    return ACCEPTED if v.commander.request_mode(mode, now) else TEMP_REJECTED
 
 
-def _do_set_mode(v, msg, link, now, p, frame, is_int) -> int:
+def _do_set_mode(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     base = p[0]
     if not _finite(base):
         return DENIED
@@ -158,7 +199,7 @@ def _do_set_mode(v, msg, link, now, p, frame, is_int) -> int:
     return ACCEPTED
 
 
-def _second_ack(v, msg, link, now, verdict: int) -> None:
+def _second_ack(v: Commands, msg: Any, link: VehicleLink, now: float, verdict: int) -> None:
     src = (msg.get_srcSystem(), msg.get_srcComponent())
 
     def send(t: float) -> None:
@@ -170,61 +211,62 @@ def _second_ack(v, msg, link, now, verdict: int) -> None:
     v.after(now, MODE_ACK_DELAY_S, send)
 
 
-def set_mode_message(v: MockVehicle, msg, now: float) -> None:
-    """Legacy SET_MODE (11): same as DO_SET_MODE without an ACK."""
-    if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-        return
-    mode = FlightMode.from_custom_mode(msg.custom_mode)
-    if mode is not None:
-        request_mode(v, mode, now)
-
-
-def _takeoff(v, msg, link, now, p, frame, is_int) -> int:
+def _takeoff(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     alt = p[6]
     if is_int and frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
-        alt = alt + v.home.alt_m if _finite(alt) else alt
-    if v.armed and not v.landed and v.mode == FlightMode.TAKEOFF:
-        v._start_takeoff(now, alt if _finite(alt) else None)
+        alt = alt + v.s.home.alt_m if _finite(alt) else alt
+    if v.s.armed and not v.s.landed and v.s.mode == FlightMode.TAKEOFF:
+        v.commander.start_takeoff(now, alt if _finite(alt) else None)
         return ACCEPTED
-    v.failsafe = False
-    v.set_mode(FlightMode.TAKEOFF, now, reason="takeoff command")
-    v._start_takeoff(now, alt if _finite(alt) else None)
+    v.s.failsafe = False
+    v.commander.set_mode(FlightMode.TAKEOFF, now, reason="takeoff command")
+    v.commander.start_takeoff(now, alt if _finite(alt) else None)
     if not _finite(alt):
-        v.events.emit("navigator_takeoff_default_alt", v.p("MIS_TAKEOFF_ALT"), now=now)
-    v.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
+        v.commander.events.emit("navigator_takeoff_default_alt", v.p("MIS_TAKEOFF_ALT"), now=now)
+    v.s.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
     return ACCEPTED
 
 
-def _land(v, msg, link, now, p, frame, is_int) -> int:
+def _land(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     return request_mode(v, FlightMode.LAND, now)
 
 
-def _rtl(v, msg, link, now, p, frame, is_int) -> int:
+def _rtl(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     return request_mode(v, FlightMode.RTL, now)
 
 
-def _mission_start(v, msg, link, now, p, frame, is_int) -> int:
-    if v.mission is None or not v.mission.has_valid_mission:
-        v.statustext("Mission start denied: no valid mission", 2, now)
+def _mission_start(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
+    if not v.mission.has_valid_mission:
+        v.reporter.statustext("Mission start denied: no valid mission", 2, now)
         return DENIED
     first = p[0]
     if _finite(first) and first > 0:
-        v.mission.set_current(int(first))
-    if v.armed and not v.landed:
+        v.mission.server.set_current(int(first))
+    if v.s.armed and not v.s.landed:
         request_mode(v, FlightMode.MISSION, now)
         return ACCEPTED
-    prev = v.mode
-    v.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
-    ok, _ = v.arm(now, reason=5)
-    v.mode = prev
+    prev = v.s.mode
+    v.s.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
+    ok, _ = v.commander.arm(now, reason=5)
+    v.s.mode = prev
     if not ok:
         return TEMP_REJECTED
-    v.set_mode(FlightMode.MISSION, now, reason="mission start")
-    v.mode_memory.user_selected(FlightMode.MISSION)
+    v.commander.set_mode(FlightMode.MISSION, now, reason="mission start")
+    v.commander.mode_memory.user_selected(FlightMode.MISSION)
     return ACCEPTED
 
 
-def _pause_continue(v, msg, link, now, p, frame, is_int) -> int:
+def _pause_continue(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     if not _finite(p[0]):
         return DENIED
     if int(p[0]) == 0:
@@ -236,7 +278,7 @@ def _pause_continue(v, msg, link, now, p, frame, is_int) -> int:
 MAX_ABS_ALT_M = 1.0e6
 
 
-def _target_from_params(v: MockVehicle, p, frame: int, is_int: bool):
+def _target_from_params(v: Commands, p: list[float], frame: int, is_int: bool) -> Vec3 | None:
     """(north, east, down) fleet frame from lat/lon/alt params; NaN components keep the
     current value. None for a place that is not on Earth (the command is then denied)."""
     lat, lon, alt = p[4], p[5], p[6]
@@ -253,73 +295,77 @@ def _target_from_params(v: MockVehicle, p, frame: int, is_int: bool):
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     ):
-        alt = alt + v.home.alt_m
+        alt = alt + v.s.home.alt_m
     if _finite(lat) and _finite(lon):
-        n, e, d = v._proj.to_ned(lat, lon, alt if _finite(alt) else 0.0)
+        n, e, d = v.s.proj.to_ned(lat, lon, alt if _finite(alt) else 0.0)
     else:
-        n, e, d = v.pos[0], v.pos[1], 0.0
+        n, e, d = v.s.pos[0], v.s.pos[1], 0.0
     if not _finite(alt):
-        d = v.pos[2]
+        d = v.s.pos[2]
     return (n, e, d)
 
 
-def _reposition(v, msg, link, now, p, frame, is_int) -> int:
+def _reposition(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     flags = p[1]
     if not _finite(flags) or int(flags) & M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE == 0:
         return UNSUPPORTED
-    if not v.armed:
+    if not v.s.armed:
         return TEMP_REJECTED
     target = _target_from_params(v, p, frame, is_int)
     if target is None:
         return DENIED
     if _finite(p[0]) and p[0] > 0:
-        v.speed_override = float(p[0])
-    v.failsafe = False
-    v.set_mode(FlightMode.HOLD, now, reason="reposition")
-    v.mode_memory.user_selected(FlightMode.HOLD)
-    v.hold_target = (target[0], target[1], min(target[2], -0.5 if v.landed else target[2]))
+        v.s.speed_override = float(p[0])
+    v.s.failsafe = False
+    v.commander.set_mode(FlightMode.HOLD, now, reason="reposition")
+    v.commander.mode_memory.user_selected(FlightMode.HOLD)
+    v.s.hold_target = (target[0], target[1], min(target[2], -0.5 if v.s.landed else target[2]))
     return ACCEPTED
 
 
-def _change_speed(v, msg, link, now, p, frame, is_int) -> int:
+def _change_speed(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     speed = p[1]
     if not _finite(speed):
         return DENIED
-    v.speed_override = None if speed < 0 else float(speed)
+    v.s.speed_override = None if speed < 0 else float(speed)
     return ACCEPTED
 
 
-def _set_home(v, msg, link, now, p, frame, is_int) -> int:
-    from companion.core.geodesy import GeoOrigin
-
+def _set_home(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     if _finite(p[0]) and p[0] >= 0.5:
-        ned = (v.pos[0], v.pos[1], v.pos[2])
+        ned = (v.s.pos[0], v.s.pos[1], v.s.pos[2])
     else:
         ned = _target_from_params(v, p, frame, is_int)
         if ned is None:
             return DENIED
-    v.home_ned = ned
-    lat, lon, alt = v._proj.to_geodetic(*ned)
-    v.home = GeoOrigin(lat, lon, alt)
+    v.s.set_home(ned)
     return ACCEPTED
 
 
-def _set_mission_current(v, msg, link, now, p, frame, is_int) -> int:
-    if v.mission is None or not _finite(p[0]):
+def _set_mission_current(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
+    if not _finite(p[0]):
         return DENIED
-    if not v.mission.set_current(int(p[0])):
+    if not v.mission.server.set_current(int(p[0])):
         return DENIED
     return ACCEPTED  # the executor follows on the next tick (mission_glue.update)
 
 
 # ---------------------------------------------------------------------------- messages
-def autopilot_version(v: MockVehicle) -> M.MAVLink_message:
+def autopilot_version(v: Commands) -> M.MAVLink_message:
     uid = (0x4D4F434B << 16) | v.sysid
     uid2 = list((uid.to_bytes(8, "little") + bytes(10))[:18])
     return M.MAVLink_autopilot_version_message(
-        v_capabilities(),
-        _px4_version(),
-        _px4_version(),
+        CAPABILITIES,
+        PX4_VERSION,
+        PX4_VERSION,
         0x050000FF,
         0x00000001,
         [0x31, 0x2E, 0x31, 0x35, 0, 0, 0, 0],
@@ -332,19 +378,7 @@ def autopilot_version(v: MockVehicle) -> M.MAVLink_message:
     )
 
 
-def v_capabilities() -> int:
-    from .vehicle import CAPABILITIES
-
-    return CAPABILITIES
-
-
-def _px4_version() -> int:
-    from .vehicle import PX4_VERSION
-
-    return PX4_VERSION
-
-
-def _send_requested(v: MockVehicle, link: VehicleLink, msgid: int, now: float) -> bool:
+def _send_requested(v: Commands, link: VehicleLink, msgid: int, now: float) -> bool:
     if msgid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
         link.send_message(autopilot_version(v))
         return True
@@ -353,86 +387,88 @@ def _send_requested(v: MockVehicle, link: VehicleLink, msgid: int, now: float) -
             S_PROTOCOL_VERSION, S_PROTOCOL_VERSION.payload((200, 100, 200, [0] * 8, [0] * 8))
         )
         return True
-    out = v.generate(msgid, now, force=True)
+    out = v.telemetry.generate(msgid, now, force=True)
     if out is None:
         return False
     link.send_payload(*out)
     return True
 
 
-def _request_message(v, msg, link, now, p, frame, is_int) -> int:
+def _request_message(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     if not _finite(p[0]):
         return DENIED
     return ACCEPTED if _send_requested(v, link, int(p[0]), now) else DENIED
 
 
-def _request_capabilities(v, msg, link, now, p, frame, is_int) -> int:
+def _request_capabilities(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     link.send_message(autopilot_version(v))
     return ACCEPTED
 
 
-def _request_protocol(v, msg, link, now, p, frame, is_int) -> int:
+def _request_protocol(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     _send_requested(v, link, S_PROTOCOL_VERSION.msgid, now)
     return ACCEPTED
 
 
-def _get_home(v, msg, link, now, p, frame, is_int) -> int:
+def _get_home(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     _send_requested(v, link, M.MAVLINK_MSG_ID_HOME_POSITION, now)
     return ACCEPTED
 
 
-def _set_message_interval(v, msg, link, now, p, frame, is_int) -> int:
+def _set_message_interval(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     # MESSAGE_INTERVAL reports the interval as an int32 of µs: a longer one cannot be read back
     if not (_finite(p[0]) and _finite(p[1])) or p[1] > 2**31 - 1:
         return DENIED
     msgid = int(p[0])
-    if msgid not in v._generators:
+    if msgid not in v.telemetry.generators:
         return DENIED
     link.streams.set_interval(msgid, float(p[1]), now)
     return ACCEPTED
 
 
-def _get_message_interval(v, msg, link, now, p, frame, is_int) -> int:
+def _get_message_interval(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     # MESSAGE_INTERVAL.message_id is a uint16: an id it cannot carry gets no answer but DENIED
     if not _finite(p[0]) or not 0 <= p[0] <= 65535:
         return DENIED
     msgid = int(p[0])
-    interval = link.streams.interval_us(msgid) if msgid in v._generators else 0
+    interval = link.streams.interval_us(msgid) if msgid in v.telemetry.generators else 0
     link.send_message(M.MAVLink_message_interval_message(msgid, interval))
     return ACCEPTED
 
 
-def _reboot(v, msg, link, now, p, frame, is_int) -> int:
+def _reboot(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
     if not _finite(p[0]) or int(p[0]) not in (1, 3):
         return ACCEPTED if _finite(p[0]) and int(p[0]) == 0 else UNSUPPORTED
-    if v.armed:
+    if v.s.armed:
         return DENIED
-    v.ack(link, msg, msg.command, ACCEPTED)
-    v.reboot_until = now + 2.0
-    v.reboot_flush = set(v.links)  # the ACK leaves before the vehicle goes silent
+    v.reporter.ack(link, msg, msg.command, ACCEPTED)
+    v.begin_reboot(now)  # the ACK leaves before the vehicle goes silent
     return _NO_ACK
 
 
-def finish_reboot(v: MockVehicle, now: float) -> None:
-    """Back after a reboot: same parameters, disarmed, fresh boot time and streams."""
-    v.reboot_until = None
-    v.boot_time = now
-    v.mode = FlightMode.HOLD
-    v.mode_memory.reset()
-    v.offboard_sp = None
-    v.last_setpoint_time = -1e9
-    for lk in v.links.values():
-        lk.discard()
-        lk.streams.__init__(lk.streams.kind, now, lk.streams.sitl_gcs)  # type: ignore[misc]
-
-
-def _prearm(v, msg, link, now, p, frame, is_int) -> int:
-    if v.arming_failure:
-        v.statustext(v.arming_failure, 2, now)
+def _prearm(
+    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
+) -> int:
+    if v.s.arming_failure:
+        v.reporter.statustext(v.s.arming_failure, 2, now)
     return ACCEPTED
 
 
-_HANDLERS = {
+_HANDLERS: dict[int, Handler] = {
     M.MAV_CMD_COMPONENT_ARM_DISARM: _arm_disarm,
     M.MAV_CMD_DO_FLIGHTTERMINATION: _terminate,
     M.MAV_CMD_DO_SET_MODE: _do_set_mode,
@@ -457,7 +493,7 @@ _HANDLERS = {
 
 
 # ---------------------------------------------------------------------------- FTP
-def ftp_nak(v: MockVehicle, msg, link: VehicleLink) -> None:
+def ftp_nak(msg: Any, link: VehicleLink) -> None:
     """MAVLink FTP is advertised (as PX4 does) but no file system is simulated: NAK."""
     payload = bytes(msg.payload)
     if len(payload) < 12:
@@ -483,36 +519,3 @@ def ftp_nak(v: MockVehicle, msg, link: VehicleLink) -> None:
             0, msg.get_srcSystem(), msg.get_srcComponent(), list(reply)
         )
     )
-
-
-# ---------------------------------------------------------------------------- mission
-MISSION_STATE_NO_MISSION = 1
-MISSION_STATE_NOT_STARTED = 2
-MISSION_STATE_ACTIVE = 3
-MISSION_STATE_PAUSED = 4
-MISSION_STATE_COMPLETE = 5
-
-
-def mission_current_payload(v: MockVehicle, force: bool = False):
-    from .vehicle import S_MISSION_CURRENT
-
-    ms = v.mission
-    if ms is None:
-        return None
-    # Streamed with or without a mission: PX4 publishes mission_result from boot, and
-    # reports "no mission" as seq 0 / total 65535 / state NO_MISSION (reference section 9).
-    state = mission_state(v)
-    msg = ms.mission_current_msg(state)
-    return S_MISSION_CURRENT, S_MISSION_CURRENT.payload(
-        (msg.seq, msg.total, msg.mission_state, getattr(msg, "mission_mode", 0))
-    )
-
-
-def mission_state(v: MockVehicle) -> int:
-    ms = v.mission
-    if ms is None or not ms.items(0):
-        return MISSION_STATE_NO_MISSION
-    ex = v.mission_executor
-    if ex is not None:
-        return int(ex.state)
-    return MISSION_STATE_NOT_STARTED

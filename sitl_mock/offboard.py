@@ -4,12 +4,17 @@ SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED (1) or MAV_FRAME_BODY_NED (
 SET_POSITION_TARGET_GLOBAL_INT in the global frames; every field whose type_mask bit is
 set is ignored (NaN here). BODY_NED rotates velocity and acceleration by the current yaw.
 Unsupported frames return None: PX4 drops them, so they do not count as proof of life.
+``OffboardInput`` is the vehicle part that owns the latest setpoint and its age.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+from .link import VehicleLink
+from .state import ParamReader, VehicleState
 
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_LOCAL_NED = 1
@@ -124,3 +129,56 @@ def from_global_int(msg, now: float, to_local, home_alt: float) -> OffboardSetpo
     acc = _vec(mask, (IGNORE_AX, IGNORE_AY, IGNORE_AZ), (msg.afx, msg.afy, msg.afz))
     yaw, yaw_rate = _yaws(mask, msg.yaw, msg.yaw_rate)
     return OffboardSetpoint(pos, vel, acc, yaw, yaw_rate, frame, mask, now)
+
+
+class OffboardInput:
+    """The latest offboard setpoint and when one last arrived (PX4's offboard signal)."""
+
+    def __init__(self, state: VehicleState, params: ParamReader, compid: int) -> None:
+        self._state = state
+        self._params = params
+        self._compid = compid
+        self.sp: OffboardSetpoint | None = None
+        self.last_setpoint_time = -1e9
+
+    def _addressed(self, msg: Any) -> bool:
+        return bool(
+            msg.target_system == self._state.sysid and msg.target_component in (self._compid, 0)
+        )
+
+    def signal_ok(self, now: float) -> bool:
+        return now - self.last_setpoint_time < self._params.p("COM_OF_LOSS_T")
+
+    def reset(self) -> None:
+        self.sp = None
+        self.last_setpoint_time = -1e9
+
+    def _signal(self, sp: OffboardSetpoint, now: float) -> None:
+        self.sp = sp
+        self.last_setpoint_time = now
+
+    def on_local_ned(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        sp = from_local_ned(msg, now, self._state.yaw)
+        if sp is not None:
+            if sp.pos is not None:
+                o = self._state.origin_ned
+                sp.pos = (sp.pos[0] + o[0], sp.pos[1] + o[1], sp.pos[2] + o[2])
+            self._signal(sp, now)
+
+    def on_global_int(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        st = self._state
+        sp = from_global_int(msg, now, st.proj.to_ned, st.home.alt_m)
+        if sp is not None:
+            self._signal(sp, now)
+
+    def on_attitude_target(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        # proof of life only; attitude control is not simulated: hold velocity 0
+        self.last_setpoint_time = now
+        if self.sp is None:
+            self.sp = OffboardSetpoint(None, (0.0, 0.0, 0.0), None, None, None, 1, 0, now)

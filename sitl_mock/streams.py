@@ -89,6 +89,11 @@ class StreamScheduler:
     def __init__(self, kind: str, now: float, sitl_gcs: bool = True) -> None:
         self.kind = kind
         self.sitl_gcs = sitl_gcs
+        self.restart(now)
+
+    def restart(self, now: float) -> None:
+        """Default rates from ``now`` (boot, reboot); the fleet's physics_period is kept."""
+        kind, sitl_gcs = self.kind, self.sitl_gcs
         self.streams: dict[int, Stream] = {}
         for msgid in DEFAULT_RATES:
             hz = default_rate(msgid, kind, sitl_gcs)
