@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import importlib.util
 import logging
 import signal
 import sys
@@ -20,6 +21,8 @@ from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 from .faults import FaultConfig, FaultConfigError
 from .fleet import LAYOUTS, FleetConfig, FleetConfigError, MockFleet
 from .params import ParamError, parse_param_assignment
+
+log = logging.getLogger(__name__)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -83,6 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--duration", type=float, help="stop after this many seconds")
     ap.add_argument("--seed", type=int)
+    ap.add_argument(
+        "--loop",
+        choices=("auto", "uvloop", "asyncio"),
+        default="auto",
+        help="event loop: uvloop when installed (auto, logged), or force one",
+    )
     ap.add_argument("--log-level", default="INFO")
     return ap
 
@@ -188,6 +197,21 @@ def _join_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+class LoopUnavailable(RuntimeError):
+    """--loop uvloop without uvloop installed."""
+
+
+def choose_loop(choice: str) -> str:
+    """The event loop to run on: uvloop (~3x faster UDP, the ``fast`` extra) or asyncio.
+    ``auto`` takes uvloop when it is installed; the choice is always logged."""
+    have_uvloop = importlib.util.find_spec("uvloop") is not None
+    if choice == "uvloop" and not have_uvloop:
+        raise LoopUnavailable("--loop uvloop: uvloop is not installed (pip install '.[fast]')")
+    if choice == "auto":
+        return "uvloop" if have_uvloop else "asyncio"
+    return choice
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(_join_negative_values(argv))
@@ -196,13 +220,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     cfg = config_from_args(args)
     try:
-        import uvloop
-
-        runner = uvloop.run
-    except ImportError:  # pragma: no cover
-        runner = asyncio.run
+        loop = choose_loop(args.loop)
+    except LoopUnavailable as exc:
+        print(f"sitl-mock: {exc}", file=sys.stderr)
+        return 2
+    log.info("sitl-mock: event loop %s", loop)
     try:
-        runner(run(cfg, args.duration))
+        if loop == "uvloop":
+            import uvloop
+
+            uvloop.run(run(cfg, args.duration))
+        else:
+            asyncio.run(run(cfg, args.duration))
     except (FleetConfigError, OSError) as exc:
         print(f"sitl-mock: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2

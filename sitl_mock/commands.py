@@ -338,12 +338,11 @@ def _change_speed(
 def _set_home(
     v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
 ) -> int:
-    if _finite(p[0]) and p[0] >= 0.5:
-        ned = (v.s.pos[0], v.s.pos[1], v.s.pos[2])
-    else:
+    ned: Vec3 | None = v.s.position_ned
+    if not (_finite(p[0]) and p[0] >= 0.5):
         ned = _target_from_params(v, p, frame, is_int)
-        if ned is None:
-            return DENIED
+    if ned is None:
+        return DENIED
     v.s.set_home(ned)
     return ACCEPTED
 

@@ -50,7 +50,7 @@ class EventReporter:
     boot_ms: Callable[[float], int]
     capacity: int = BUFFER_SIZE
     next_sequence: int = 0
-    _ring: deque[M.MAVLink_message] = field(default_factory=deque)
+    _ring: deque[M.MAVLink_event_message] = field(default_factory=deque)
     sent: deque[SentEvent] = field(default_factory=lambda: deque(maxlen=500))
 
     def emit(self, name: str, *args: float | int, now: float, log_levels: int = INFO) -> None:
@@ -79,7 +79,7 @@ class EventReporter:
         return [e.name for e in self.sent]
 
     def handle_request(
-        self, msg: M.MAVLink_message, reply: Callable[[M.MAVLink_message], None]
+        self, msg: M.MAVLink_request_event_message, reply: Callable[[M.MAVLink_message], None]
     ) -> None:
         """REQUEST_EVENT: resend first..last (inclusive, wrapping) from the ring, or say
         which is gone with RESPONSE_EVENT_ERROR and the oldest still available."""

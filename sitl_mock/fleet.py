@@ -15,6 +15,7 @@ incoming datagrams are handled as they arrive and answered at once.
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import math
 import random
@@ -29,7 +30,7 @@ from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 
 from .faults import FaultConfig, FaultState, resolve
 from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file, save_params_file
-from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
+from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, Command, MockVehicle, VehicleConfig
 
 log = logging.getLogger(__name__)
 
@@ -145,7 +146,7 @@ class _LinkProtocol(asyncio.DatagramProtocol):
         self.link = link
         self.transport: asyncio.DatagramTransport | None = None
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
+    def connection_made(self, transport) -> None:
         self.transport = transport
         if hasattr(transport, "max_size"):
             transport.max_size = 2048  # avoid CPython's 256 KiB recvfrom per datagram
@@ -260,7 +261,7 @@ class MockFleet:
             ):
                 try:
                     transport, _ = await loop.create_datagram_endpoint(
-                        lambda i=i, link=link: _LinkProtocol(self, i, link),
+                        functools.partial(_LinkProtocol, self, i, link),
                         local_addr=(c.bind_host, port),
                     )
                 except OSError as exc:
@@ -271,7 +272,7 @@ class MockFleet:
                         f"cannot bind UDP {c.bind_host}:{port} for vehicle {i} ({link} link): "
                         f"{reason}"
                     ) from exc
-                self._transports[(i, link)] = transport  # type: ignore[assignment]
+                self._transports[(i, link)] = transport
         self._task = asyncio.create_task(self._run(), name="sitl-mock-fleet")
         log.info(
             "sitl-mock: %d %s vehicle(s); onboard %d.. -> %d.., gcs %d.. -> %d",
@@ -450,7 +451,9 @@ class MockFleet:
         return key, model
 
     def _physics(self, active: list[tuple[int, MockVehicle]], now: float, dt: float) -> None:
-        groups: dict[object, tuple[object, list[tuple[MockVehicle, object]]]] = {}
+        groups: dict[
+            object, tuple[MulticopterModel | FixedWingModel, list[tuple[MockVehicle, Command]]]
+        ] = {}
         for _, v in active:
             cmd = v.control(now)
             if cmd.frozen:
@@ -469,12 +472,12 @@ class MockFleet:
                 track=np.array([r[4] for r in rows], dtype=float),
                 gamma=np.array([r[5] for r in rows], dtype=float),
             )
-            vel_cmd = np.array([c.vel for _, c in items], dtype=float)  # type: ignore[attr-defined]
+            vel_cmd = np.array([c.vel for _, c in items], dtype=float)
             yaw_cmd = np.array(
-                [math.nan if c.yaw is None else c.yaw for _, c in items]  # type: ignore[attr-defined]
+                [math.nan if c.yaw is None else c.yaw for _, c in items], dtype=float
             )
             yaw_rate = np.array(
-                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items]  # type: ignore[attr-defined]
+                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items], dtype=float
             )
             model.step(state, vel_cmd, dt, yaw_cmd=yaw_cmd, yaw_rate_cmd=yaw_rate)
             pos = state.pos.tolist()

@@ -244,7 +244,9 @@ class MissionServer:
         self.current_seq = seq
         return True
 
-    def mission_current_msg(self, mission_state: int | None = None) -> mavlink2.MAVLink_message:
+    def mission_current_msg(
+        self, mission_state: int | None = None
+    ) -> mavlink2.MAVLink_mission_current_message:
         """MISSION_CURRENT as PX4 streams it: total 65535 and state 1 with no mission."""
         count = len(self._lists[MISSION_TYPE_MISSION])
         if mission_state is None:
@@ -419,7 +421,9 @@ class MissionServer:
     def _request(self, x: _Transfer, now: float) -> None:
         x.last_sent = now
         if self._int_mode:
-            m = self._mav.mission_request_int_encode(*x.partner, x.seq, x.mission_type)
+            m: mavlink2.MAVLink_message = self._mav.mission_request_int_encode(
+                *x.partner, x.seq, x.mission_type
+            )
         else:
             m = self._mav.mission_request_encode(*x.partner, x.seq, x.mission_type)
         self._send(m)

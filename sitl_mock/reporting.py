@@ -69,6 +69,6 @@ class Reporter:
     def mission_send(self, msg: M.MAVLink_message) -> None:
         """The mission server's output: to the link the transfer came in on."""
         link = self.mission_link or self.links[GCS_LINK]
-        if msg.get_type() == "STATUSTEXT":
+        if isinstance(msg, M.MAVLink_statustext_message):
             self.statustexts.append((self._state.now, msg.severity, str(msg.text)))
         link.send_message(msg)

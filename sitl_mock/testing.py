@@ -23,12 +23,21 @@ import threading
 import time
 from collections.abc import AsyncIterator, Callable, Iterator
 from dataclasses import replace
-from typing import Any
+from typing import Any, TypedDict
 
 from .fleet import FleetConfig, MockFleet
 
 
-def fleet_ports(n: int, base_port: int) -> dict[str, int]:
+class FleetPorts(TypedDict):
+    """The FleetConfig port fields of one port block."""
+
+    offboard_peer_base: int
+    offboard_bind_base: int
+    gcs_bind_base: int
+    gcs_peer_port: int
+
+
+def fleet_ports(n: int, base_port: int) -> FleetPorts:
     """The FleetConfig port fields for a block starting at ``base_port`` (see module doc)."""
     return {
         "offboard_peer_base": base_port,
@@ -236,7 +245,8 @@ class VehicleHarness:
     def collect(self) -> None:
         for name in self.vehicle.links:
             for d in self.vehicle.drain(name):
-                msgs = self.parsers[name].parse_buffer(d) or []
+                # pymavlink messages are plain objects: the arrival time is stamped on them
+                msgs: list[Any] = self.parsers[name].parse_buffer(d) or []
                 for m in msgs:
                     m._harness_time = self.now
                     self.inbox[name].append(m)
