@@ -19,7 +19,8 @@ import functools
 import logging
 import math
 import random
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,6 +69,7 @@ class FleetConfig:
     physics_hz: float = 50.0
     sitl_gcs_rates: bool = True
     seed: int | None = None
+    wall_clock: Callable[[], float] = time.time  # Unix time for SYSTEM_TIME, read at boot
 
     def validate(self) -> None:
         if not 1 <= self.vehicles <= 254:
@@ -205,6 +207,7 @@ class MockFleet:
             gcs_peer=(c.peer_host, c.gcs_peer_port),
             sitl_gcs_rates=c.sitl_gcs_rates,
             seed=None if c.seed is None else c.seed * 1000 + i,
+            wall_clock=c.wall_clock,
         )
 
     def _stored_params(self, i: int) -> dict[str, float | int]:

@@ -23,39 +23,40 @@ from __future__ import annotations
 import logging
 import math
 import random
-import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections import deque
+from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
-from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel
-from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
-from companion.core.geometry import wrap_pi
+from companion.core.dynamics import FixedWingModel, MulticopterModel
+from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink as mavlink2
 
 from .battery import Battery
 from .commander import Commander
 from .commands import Commands
+from .config import VehicleConfig, initial_state, mav_type, param_overrides, resolve_airframe
 from .control import Command, Controller
 from .events import EventReporter
 from .failsafe import Failsafes
 from .gcs_link import GcsLinkMonitor
-from .geo import ScalarProjection
-from .health import Facts
+from .geofence import FenceChecker
+from .health import HealthChecks
 from .link import Address, VehicleLink
 from .messages import CAPABILITIES, PX4_VERSION, S_MISSION_CURRENT, param_value_payload
+from .mission_executor import MissionExecutor
 from .mission_glue import MISSION_MESSAGE_IDS, MissionGlue
+from .mission_server import MissionServer
+from .mode_memory import ModeAfterDisarm
 from .modes import FlightMode
-from .offboard import OffboardInput
+from .offboard import OffboardInput, OffboardSetpoint
 from .param_protocol import ParamProtocol
-from .params import MULTICOPTER_DEFAULTS, ParamStore
+from .params import ParamStore
+from .physics import step_alone
 from .reporting import Reporter
+from .services import LinkServices
 from .state import (
     FIXED_WING,
     GCS_LINK,
-    LANDED_IN_AIR,
     MULTICOPTER,
     ONBOARD_LINK,
     SEV_INFO,
@@ -63,10 +64,9 @@ from .state import (
     StateField,
     TimeBase,
     Vec3,
-    VehicleState,
 )
 from .streams import NORMAL, ONBOARD
-from .telemetry import Out, Telemetry
+from .telemetry import Telemetry
 
 __all__ = [
     "CAPABILITIES",
@@ -88,91 +88,39 @@ M = mavlink2
 MessageHandler = Callable[[Any, VehicleLink, float], None]
 
 
-@dataclass
-class VehicleConfig:
-    """How one mock vehicle is set up (the fleet fills this in per vehicle)."""
-
-    sysid: int = 1
-    compid: int = 1
-    airframe: str = MULTICOPTER
-    frame_origin: GeoOrigin = DEFAULT_HOME
-    start_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    start_yaw: float = 0.0
-    params: Mapping[str, float | int | str] = field(default_factory=dict)
-    onboard_peer: Address = ("127.0.0.1", 14540)
-    gcs_peer: Address = ("127.0.0.1", 14550)
-    sitl_gcs_rates: bool = True
-    seed: int | None = None
-    mission_max_items: int = 500
-    # Unix time in seconds, read once at boot for SYSTEM_TIME / PING (lockstep: a constant)
-    wall_clock: Callable[[], float] = time.time
-
-
-def _airframe(name: str) -> str:
-    if name in ("fixed_wing", "fixedwing", "fw", "plane"):
-        return FIXED_WING
-    if name in ("multicopter", "quadrotor", "mc"):
-        return MULTICOPTER
-    raise ValueError(f"unknown airframe {name!r} (multicopter or fixed_wing)")
-
-
 class MockVehicle:
     """One PX4-like vehicle with an "onboard" and a "gcs" MAVLink link."""
 
     # state that lives in ``self.state`` (read and set by the fleet, tests and launchers)
     pos = StateField[list[float]]()
     vel = StateField[list[float]]()
-    acc = StateField[list[float]]()
     yaw = StateField[float]()
-    yaw_rate = StateField[float]()
-    airspeed = StateField[float]()
-    track = StateField[float]()
-    gamma = StateField[float]()
-    roll = StateField[float]()
-    pitch = StateField[float]()
     armed = StateField[bool]()
     mode = StateField[FlightMode]()
     landed = StateField[bool]()
     landed_state = StateField[int]()
     failsafe = StateField[bool]()
-    failsafe_reason = StateField[str]()
-    arming_failure = StateField["str | None"]()
-    armed_at = StateField[float]()
-    landed_at = StateField[float]()
-    took_off_since_arming = StateField[bool]()
-    speed_override = StateField["float | None"]()
     hold_target = StateField[Vec3]()
-    takeoff_target = StateField["Vec3 | None"]()
-    takeoff_yaw = StateField["float | None"]()
-    takeoff_started = StateField[float]()
     rtl_phase = StateField[str]()
-    rtl_phase_since = StateField[float]()
-    rtl_return_z = StateField[float]()
-    land_xy = StateField["tuple[float, float]"]()
-    position_target = StateField["Vec3 | None"]()
-    velocity_target = StateField[Vec3]()
-    gps_offset = StateField[list[float]]()
     gps_noise_std = StateField[float]()
     home_ned = StateField[Vec3]()
     home = StateField[GeoOrigin]()
-    origin_ned = StateField[Vec3]()
-    origin = StateField[GeoOrigin]()
     frame_origin = StateField[GeoOrigin]()
 
     def __init__(self, config: VehicleConfig, now: float) -> None:
-        airframe = _airframe(config.airframe)
+        airframe = resolve_airframe(config.airframe)
         if not 1 <= config.sysid <= 254:
             raise ValueError(f"sysid must be 1..254, got {config.sysid}")
         self.config = config
         self.sysid = config.sysid
         self.compid = config.compid
         self.airframe = airframe
-        self.mav_type = M.MAV_TYPE_FIXED_WING if airframe == FIXED_WING else M.MAV_TYPE_QUADROTOR
-        self.params = ParamStore(self._param_overrides(config, airframe))
+        self.mav_type = mav_type(airframe)
+        self.params = ParamStore(param_overrides(config, airframe))
         self._reader = ParamReader(self.params)
         self.time = TimeBase.at_boot(now, config.wall_clock)
         self.rng = random.Random(config.seed if config.seed is not None else config.sysid)
-        self.state = self._initial_state(config, airframe, now)
+        self.state = initial_state(config, airframe, self.params, now)
         self._proj = self.state.proj
         self.model: MulticopterModel | FixedWingModel = self._make_model()
 
@@ -207,61 +155,6 @@ class MockVehicle:
         self._handlers = self._handler_table()
 
     # ------------------------------------------------------------------ construction
-    @staticmethod
-    def _param_overrides(config: VehicleConfig, airframe: str) -> dict[str, float | int | str]:
-        overrides = dict(config.params)
-        overrides.setdefault("MAV_SYS_ID", config.sysid)
-        overrides["MAV_TYPE"] = (
-            M.MAV_TYPE_FIXED_WING if airframe == FIXED_WING else M.MAV_TYPE_QUADROTOR
-        )
-        if airframe == FIXED_WING:
-            overrides.setdefault("SYS_AUTOSTART", 2100)
-            overrides.setdefault("CA_AIRFRAME", 1)
-        else:
-            for name, value in MULTICOPTER_DEFAULTS.items():
-                overrides.setdefault(name, value)
-        return overrides
-
-    def _initial_state(self, config: VehicleConfig, airframe: str, now: float) -> VehicleState:
-        proj = ScalarProjection(config.frame_origin)
-        sx, sy, sz = (float(c) for c in config.start_ned)
-        origin_ned = (sx, sy, 0.0)  # EKF origin: spawn point on the ground
-        lat, lon, alt = proj.to_geodetic(sx, sy, 0.0)
-        origin = GeoOrigin(lat, lon, alt)
-        yaw = float(wrap_pi(config.start_yaw))
-        pos = [sx, sy, min(sz, 0.0)]
-        st = VehicleState(
-            sysid=config.sysid,
-            airframe=airframe,
-            frame_origin=config.frame_origin,
-            proj=proj,
-            origin_ned=origin_ned,
-            origin=origin,
-            home_ned=origin_ned,
-            home=origin,
-            pos=pos,
-            yaw=yaw,
-            now=now,
-            track=yaw,
-            landed_at=now,
-            hold_target=(pos[0], pos[1], pos[2]),
-            takeoff_started=now,
-            rtl_phase_since=now,
-            rtl_climb_xy=(sx, sy),
-            land_xy=(sx, sy),
-        )
-        if sz < -0.5:  # spawned in the air: armed and holding there
-            st.armed = True
-            st.landed = False
-            st.landed_state = LANDED_IN_AIR
-            st.took_off_since_arming = True
-            st.hold_target = (sx, sy, sz)
-            if airframe == FIXED_WING:
-                trim = float(self.params["FW_AIRSPD_TRIM"])
-                st.airspeed = trim
-                st.vel = [trim * math.cos(yaw), trim * math.sin(yaw), 0.0]
-        return st
-
     def _build_parts(self, config: VehicleConfig) -> None:
         st, rd = self.state, self._reader
         self.reporter = Reporter(self.sysid, self.links, st)
@@ -314,6 +207,15 @@ class MockVehicle:
             self.commander.can_arm_in_mode,
             self.mission_glue.current_payload,
         )
+        self.services = LinkServices(
+            self.sysid,
+            self.compid,
+            self.links,
+            self.time,
+            self.events,
+            self.gcs_link,
+            self.failsafes.datalink_regained,
+        )
         self.commands = Commands(
             self.sysid,
             self.compid,
@@ -324,15 +226,16 @@ class MockVehicle:
             self.telemetry,
             self.mission_glue,
             self.links,
-            self.after,
+            self._after,
             self._begin_reboot,
         )
 
     def _handler_table(self) -> dict[int, MessageHandler]:
         """Which part handles each incoming message id (anything else is ignored)."""
+        sv = self.services
         table: dict[int, MessageHandler] = {
-            M.MAVLINK_MSG_ID_HEARTBEAT: self._on_heartbeat,
-            M.MAVLINK_MSG_ID_REQUEST_EVENT: self._on_request_event,
+            M.MAVLINK_MSG_ID_HEARTBEAT: sv.on_heartbeat,
+            M.MAVLINK_MSG_ID_REQUEST_EVENT: sv.on_request_event,
             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: self.offboard.on_local_ned,
             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: self.offboard.on_global_int,
             M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: self.offboard.on_attitude_target,
@@ -343,9 +246,9 @@ class MockVehicle:
             M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: self.param_protocol.on_request_list,
             M.MAVLINK_MSG_ID_PARAM_REQUEST_READ: self.param_protocol.on_request_read,
             M.MAVLINK_MSG_ID_PARAM_SET: self.param_protocol.on_set,
-            M.MAVLINK_MSG_ID_PING: self._on_ping,
-            M.MAVLINK_MSG_ID_TIMESYNC: self._on_timesync,
-            M.MAVLINK_MSG_ID_SETUP_SIGNING: self._on_setup_signing,
+            M.MAVLINK_MSG_ID_PING: sv.on_ping,
+            M.MAVLINK_MSG_ID_TIMESYNC: sv.on_timesync,
+            M.MAVLINK_MSG_ID_SETUP_SIGNING: sv.on_setup_signing,
         }
         for msgid in MISSION_MESSAGE_IDS:
             table[msgid] = self.mission_glue.on_message
@@ -375,32 +278,32 @@ class MockVehicle:
 
     # ------------------------------------------------------------------ parts' state
     @property
-    def statustexts(self) -> Any:
+    def statustexts(self) -> deque[tuple[float, int, str]]:
         return self.reporter.statustexts
 
     @property
-    def health(self) -> Any:
+    def health(self) -> HealthChecks:
         return self.commander.health
 
     @property
-    def mode_memory(self) -> Any:
+    def mode_memory(self) -> ModeAfterDisarm:
         return self.commander.mode_memory
 
     @property
-    def mission(self) -> Any:
+    def mission(self) -> MissionServer:
         """The mission server (uploads, downloads, current item)."""
         return self.mission_glue.server
 
     @property
-    def mission_executor(self) -> Any:
+    def mission_executor(self) -> MissionExecutor | None:
         return self.mission_glue.executor
 
     @property
-    def fence(self) -> Any:
+    def fence(self) -> FenceChecker | None:
         return self.mission_glue.fence
 
     @property
-    def offboard_sp(self) -> Any:
+    def offboard_sp(self) -> OffboardSetpoint | None:
         return self.offboard.sp
 
     @property
@@ -410,14 +313,6 @@ class MockVehicle:
     @last_setpoint_time.setter
     def last_setpoint_time(self, t: float) -> None:
         self.offboard.last_setpoint_time = t
-
-    @property
-    def battery_warning(self) -> int:
-        return self.failsafes.battery_warning
-
-    @property
-    def boot_time(self) -> float:
-        return self.time.boot_time
 
     # ------------------------------------------------------------------ public state
     @property
@@ -443,10 +338,6 @@ class MockVehicle:
     @property
     def in_air(self) -> bool:
         return not self.state.landed
-
-    @property
-    def geodetic(self) -> tuple[float, float, float]:
-        return self._proj.to_geodetic(*self.state.pos)
 
     def destination(self, link: str) -> Address:
         return self.links[link].destination
@@ -489,12 +380,7 @@ class MockVehicle:
     def statustext(self, text: str, severity: int = SEV_INFO, now: float | None = None) -> None:
         self.reporter.statustext(text, severity, now)
 
-    def ack(
-        self, link: VehicleLink, msg: Any, command: int, result: int, progress: int = 0
-    ) -> None:
-        self.reporter.ack(link, msg, command, result, progress)
-
-    def after(self, now: float, delay: float, fn: Callable[[float], None]) -> None:
+    def _after(self, now: float, delay: float, fn: Callable[[float], None]) -> None:
         self._timers.append((now + delay, fn))
 
     def arm(self, now: float, reason: int = 4) -> tuple[bool, str]:
@@ -506,26 +392,8 @@ class MockVehicle:
     def set_mode(self, mode: FlightMode, now: float, reason: str = "") -> None:
         self.commander.set_mode(mode, now, reason)
 
-    def can_run(self, mode: FlightMode, now: float) -> bool:
-        return self.commander.can_run(mode, now)
-
-    def facts(self, now: float) -> Facts:
-        return self.commander.facts(now)
-
-    def can_arm_in_mode(self) -> bool:
-        return self.commander.can_arm_in_mode()
-
-    def offboard_signal_ok(self, now: float) -> bool:
-        return self.offboard.signal_ok(now)
-
     def system_status(self) -> int:
         return self.telemetry.system_status()
-
-    def can_generate(self, msgid: int) -> bool:
-        return self.telemetry.can_generate(msgid)
-
-    def generate(self, msgid: int, now: float, force: bool = False) -> Out:
-        return self.telemetry.generate(msgid, now, force)
 
     def control(self, now: float) -> Command:
         """Velocity command for the dynamics model for the current mode and state."""
@@ -549,38 +417,6 @@ class MockVehicle:
                 self.handler_errors += 1
                 log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
 
-    def _addressed(self, msg: Any) -> bool:
-        return bool(msg.target_system == self.sysid and msg.target_component in (self.compid, 0))
-
-    def _on_heartbeat(self, msg: Any, link: VehicleLink, now: float) -> None:
-        if msg.type == M.MAV_TYPE_GCS and self.gcs_link.heartbeat(now):
-            self.failsafes.datalink_regained(now)
-
-    def _on_request_event(self, msg: Any, link: VehicleLink, now: float) -> None:
-        if self._addressed(msg):
-            self.events.handle_request(msg, link.send_message)
-
-    def _on_ping(self, msg: Any, link: VehicleLink, now: float) -> None:
-        if msg.target_system == 0 and msg.target_component == 0:
-            link.send_message(
-                M.MAVLink_ping_message(
-                    msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()
-                )
-            )
-
-    def _on_timesync(self, msg: Any, link: VehicleLink, now: float) -> None:
-        if msg.tc1 == 0:
-            self.telemetry.answer_timesync(link, msg.ts1, now)
-
-    def _on_setup_signing(self, msg: Any, link: VehicleLink, now: float) -> None:
-        if not self._addressed(msg):
-            return
-        key = bytes(msg.secret_key)
-        for i, lk in enumerate(self.links.values()):
-            lk.set_signing(key, msg.initial_timestamp, link_id=i)
-        state = "enabled" if any(key) else "disabled"
-        log.info("vehicle %d: MAVLink signing %s", self.sysid, state)
-
     # ------------------------------------------------------------------ reboot
     def _begin_reboot(self, now: float) -> None:
         self.reboot_until = now + 2.0
@@ -598,17 +434,6 @@ class MockVehicle:
             lk.streams.restart(now)
 
     # ------------------------------------------------------------------ physics
-    def set_kinematics(self, ks: KinematicState, row: int = 0) -> None:
-        """Copy one row of a batch state back into the vehicle (fleet batch stepping)."""
-        st = self.state
-        st.pos = ks.pos[row].tolist()
-        st.vel = ks.vel[row].tolist()
-        st.acc = ks.acc[row].tolist()
-        st.yaw = float(ks.yaw[row])
-        st.airspeed = float(ks.airspeed[row])
-        st.track = float(ks.track[row])
-        st.gamma = float(ks.gamma[row])
-
     def apply_kinematics(
         self,
         pos: list[float],
@@ -632,38 +457,9 @@ class MockVehicle:
 
     def step(self, now: float) -> None:
         """Advance everything to ``now`` on its own (no fleet): control, physics, logic."""
-        st = self.state
-        dt = now - st.now
+        dt = now - self.state.now
         if dt > 0:
-            cmd = self.control(now)
-            if cmd.frozen:
-                st.freeze()
-            else:
-                ks = KinematicState(
-                    pos=np.array([st.pos]),
-                    vel=np.array([st.vel]),
-                    yaw=np.array([st.yaw]),
-                    airspeed=np.array([st.airspeed]),
-                    track=np.array([st.track]),
-                    gamma=np.array([st.gamma]),
-                )
-                self.model.step(
-                    ks,
-                    np.array([cmd.vel]),
-                    dt,
-                    yaw_cmd=None if cmd.yaw is None else np.array([cmd.yaw]),
-                    yaw_rate_cmd=None if cmd.yaw_rate is None else np.array([cmd.yaw_rate]),
-                )
-                st.apply_kinematics(
-                    ks.pos[0].tolist(),
-                    ks.vel[0].tolist(),
-                    ks.acc[0].tolist(),
-                    float(ks.yaw[0]),
-                    float(ks.airspeed[0]),
-                    float(ks.track[0]),
-                    float(ks.gamma[0]),
-                    dt,
-                )
+            step_alone(self.state, self.model, self.control(now), dt)
         self.update(now)
 
     # ------------------------------------------------------------------ logic & streams

@@ -94,6 +94,13 @@ class LinkFaults:
         heapq.heappush(queue, (at, self._count, data))
 
 
+LOCKSTEP_EPOCH_S = 1_700_000_000.0  # the mocks' Unix time at t = 0: no wall clock in lockstep
+
+
+def _lockstep_wall_clock() -> float:
+    return LOCKSTEP_EPOCH_S
+
+
 class LockstepVehicle:
     """A mock PX4 vehicle on the far end of an in-memory link, stepped explicitly."""
 
@@ -190,6 +197,7 @@ class LockstepFleet:
                 start_ned=(n, e, min(d, 0.0)),
                 params=dict(params or {}),
                 seed=seed * 1000 + vid,
+                wall_clock=_lockstep_wall_clock,
             )
             mock = MockVehicle(cfg, 0.0)
             mock.gps_noise_std = gps_noise_m

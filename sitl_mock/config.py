@@ -1,0 +1,112 @@
+"""How a mock vehicle is set up: ``VehicleConfig``, its parameters and its state at boot.
+
+Pure construction (no parts, no links): the airframe name resolved, PX4's airframe
+defaults applied under the caller's parameters, and the ``VehicleState`` of a vehicle on
+the ground at its spawn point (or armed and holding when spawned in the air).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
+from companion.core.geometry import wrap_pi
+from companion.dialect import mavlink as M
+
+from .geo import ScalarProjection
+from .link import Address
+from .params import MULTICOPTER_DEFAULTS, ParamStore
+from .state import FIXED_WING, LANDED_IN_AIR, MULTICOPTER, VehicleState
+
+
+@dataclass
+class VehicleConfig:
+    """How one mock vehicle is set up (the fleet fills this in per vehicle)."""
+
+    sysid: int = 1
+    compid: int = 1
+    airframe: str = MULTICOPTER
+    frame_origin: GeoOrigin = DEFAULT_HOME
+    start_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start_yaw: float = 0.0
+    params: Mapping[str, float | int | str] = field(default_factory=dict)
+    onboard_peer: Address = ("127.0.0.1", 14540)
+    gcs_peer: Address = ("127.0.0.1", 14550)
+    sitl_gcs_rates: bool = True
+    seed: int | None = None
+    mission_max_items: int = 500
+    # Unix time in seconds, read once at boot for SYSTEM_TIME / PING (lockstep: a constant)
+    wall_clock: Callable[[], float] = time.time
+
+
+def resolve_airframe(name: str) -> str:
+    if name in ("fixed_wing", "fixedwing", "fw", "plane"):
+        return FIXED_WING
+    if name in ("multicopter", "quadrotor", "mc"):
+        return MULTICOPTER
+    raise ValueError(f"unknown airframe {name!r} (multicopter or fixed_wing)")
+
+
+def mav_type(airframe: str) -> int:
+    return M.MAV_TYPE_FIXED_WING if airframe == FIXED_WING else M.MAV_TYPE_QUADROTOR
+
+
+def param_overrides(config: VehicleConfig, airframe: str) -> dict[str, float | int | str]:
+    """The caller's parameters over the airframe's defaults (PX4's rc.*_defaults)."""
+    overrides = dict(config.params)
+    overrides.setdefault("MAV_SYS_ID", config.sysid)
+    overrides["MAV_TYPE"] = mav_type(airframe)
+    if airframe == FIXED_WING:
+        overrides.setdefault("SYS_AUTOSTART", 2100)
+        overrides.setdefault("CA_AIRFRAME", 1)
+    else:
+        for name, value in MULTICOPTER_DEFAULTS.items():
+            overrides.setdefault(name, value)
+    return overrides
+
+
+def initial_state(
+    config: VehicleConfig, airframe: str, params: ParamStore, now: float
+) -> VehicleState:
+    """The state at boot: EKF origin and home at the spawn point on the ground."""
+    proj = ScalarProjection(config.frame_origin)
+    sx, sy, sz = (float(c) for c in config.start_ned)
+    origin_ned = (sx, sy, 0.0)
+    lat, lon, alt = proj.to_geodetic(sx, sy, 0.0)
+    origin = GeoOrigin(lat, lon, alt)
+    yaw = float(wrap_pi(config.start_yaw))
+    pos = [sx, sy, min(sz, 0.0)]
+    st = VehicleState(
+        sysid=config.sysid,
+        airframe=airframe,
+        frame_origin=config.frame_origin,
+        proj=proj,
+        origin_ned=origin_ned,
+        origin=origin,
+        home_ned=origin_ned,
+        home=origin,
+        pos=pos,
+        yaw=yaw,
+        now=now,
+        track=yaw,
+        landed_at=now,
+        hold_target=(pos[0], pos[1], pos[2]),
+        takeoff_started=now,
+        rtl_phase_since=now,
+        rtl_climb_xy=(sx, sy),
+        land_xy=(sx, sy),
+    )
+    if sz < -0.5:  # spawned in the air: armed and holding there
+        st.armed = True
+        st.landed = False
+        st.landed_state = LANDED_IN_AIR
+        st.took_off_since_arming = True
+        st.hold_target = (sx, sy, sz)
+        if airframe == FIXED_WING:
+            trim = float(params["FW_AIRSPD_TRIM"])
+            st.airspeed = trim
+            st.vel = [trim * math.cos(yaw), trim * math.sin(yaw), 0.0]
+    return st
