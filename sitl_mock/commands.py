@@ -5,25 +5,22 @@ sysid/compid; NaN parameters mean "unset" (MAVSDK sends them) and are never used
 arithmetic; DO_SET_MODE is ACKed twice (ACCEPTED at once, the verdict ~10 ms later), as
 measured on PX4 SITL. ``Commands`` holds the parts a command acts on; the handlers are one
 table keyed by MAV_CMD (``_HANDLERS``). The other messages a commander answers (legacy
-SET_MODE, FTP) are here too.
+SET_MODE, FTP) are here too; the requests answered with a message are in ``replies``.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import struct
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from companion.dialect import mavlink as mavlink2
 
-from . import input_checks
+from . import input_checks, replies
 from .commander import Commander
-from .encoder import MessageSpec
 from .link import VehicleLink
-from .messages import CAPABILITIES, PX4_VERSION
 from .mission_glue import MissionGlue
 from .modes import FlightMode
 from .reporting import Reporter
@@ -41,18 +38,7 @@ FAILED = M.MAV_RESULT_FAILED
 
 KILL_MAGIC = 21196
 MODE_ACK_DELAY_S = 0.01
-
-# PROTOCOL_VERSION (300) is not in pymavlink's common dialect; layout from common.xml.
-S_PROTOCOL_VERSION = MessageSpec(
-    msgid=300,
-    name="PROTOCOL_VERSION",
-    packer=struct.Struct("<HHH8B8B"),
-    crc_extra_byte=bytes((217,)),
-    order=(0, 1, 2, 3, 4),
-    flatten=(False, False, False, True, True),
-)
-
-_NO_ACK = -1
+_NO_ACK = -1  # the handler sent its ACK itself
 
 
 def _finite(x: float) -> bool:
@@ -130,7 +116,7 @@ class Commands:
 
     def on_ftp(self, msg: Any, link: VehicleLink, now: float) -> None:
         if msg.target_system in (self.sysid, 0):
-            ftp_nak(msg, link)
+            replies.ftp_nak(msg, link)
 
 
 Handler = Callable[[Commands, Any, VehicleLink, float, list[float], int, bool], int]
@@ -357,96 +343,6 @@ def _set_mission_current(
     return ACCEPTED  # the executor follows on the next tick (mission_glue.update)
 
 
-# ---------------------------------------------------------------------------- messages
-def autopilot_version(v: Commands) -> M.MAVLink_message:
-    uid = (0x4D4F434B << 16) | v.sysid
-    uid2 = list((uid.to_bytes(8, "little") + bytes(10))[:18])
-    return M.MAVLink_autopilot_version_message(
-        CAPABILITIES,
-        PX4_VERSION,
-        PX4_VERSION,
-        0x050000FF,
-        0x00000001,
-        [0x31, 0x2E, 0x31, 0x35, 0, 0, 0, 0],
-        [0] * 8,
-        [0] * 8,
-        0x26AC,
-        0x0011,
-        uid,
-        uid2,
-    )
-
-
-def _send_requested(v: Commands, link: VehicleLink, msgid: int, now: float) -> bool:
-    if msgid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-        link.send_message(autopilot_version(v))
-        return True
-    if msgid == S_PROTOCOL_VERSION.msgid:
-        link.send_payload(
-            S_PROTOCOL_VERSION, S_PROTOCOL_VERSION.payload((200, 100, 200, [0] * 8, [0] * 8))
-        )
-        return True
-    out = v.telemetry.generate(msgid, now, force=True)
-    if out is None:
-        return False
-    link.send_payload(*out)
-    return True
-
-
-def _request_message(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    if not _finite(p[0]):
-        return DENIED
-    return ACCEPTED if _send_requested(v, link, int(p[0]), now) else DENIED
-
-
-def _request_capabilities(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    link.send_message(autopilot_version(v))
-    return ACCEPTED
-
-
-def _request_protocol(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    _send_requested(v, link, S_PROTOCOL_VERSION.msgid, now)
-    return ACCEPTED
-
-
-def _get_home(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    _send_requested(v, link, M.MAVLINK_MSG_ID_HOME_POSITION, now)
-    return ACCEPTED
-
-
-def _set_message_interval(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    # MESSAGE_INTERVAL reports the interval as an int32 of µs: a longer one cannot be read back
-    if not (_finite(p[0]) and _finite(p[1])) or p[1] > 2**31 - 1:
-        return DENIED
-    msgid = int(p[0])
-    if msgid not in v.telemetry.generators:
-        return DENIED
-    link.streams.set_interval(msgid, float(p[1]), now)
-    return ACCEPTED
-
-
-def _get_message_interval(
-    v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
-) -> int:
-    # MESSAGE_INTERVAL.message_id is a uint16: an id it cannot carry gets no answer but DENIED
-    if not _finite(p[0]) or not 0 <= p[0] <= 65535:
-        return DENIED
-    msgid = int(p[0])
-    interval = link.streams.interval_us(msgid) if msgid in v.telemetry.generators else 0
-    link.send_message(M.MAVLink_message_interval_message(msgid, interval))
-    return ACCEPTED
-
-
 def _reboot(
     v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
 ) -> int:
@@ -480,41 +376,12 @@ _HANDLERS: dict[int, Handler] = {
     M.MAV_CMD_DO_CHANGE_SPEED: _change_speed,
     M.MAV_CMD_DO_SET_HOME: _set_home,
     M.MAV_CMD_DO_SET_MISSION_CURRENT: _set_mission_current,
-    M.MAV_CMD_REQUEST_MESSAGE: _request_message,
-    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: _request_capabilities,
-    M.MAV_CMD_REQUEST_PROTOCOL_VERSION: _request_protocol,
-    M.MAV_CMD_GET_HOME_POSITION: _get_home,
-    M.MAV_CMD_SET_MESSAGE_INTERVAL: _set_message_interval,
-    M.MAV_CMD_GET_MESSAGE_INTERVAL: _get_message_interval,
+    M.MAV_CMD_REQUEST_MESSAGE: replies.request_message,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: replies.request_capabilities,
+    M.MAV_CMD_REQUEST_PROTOCOL_VERSION: replies.request_protocol,
+    M.MAV_CMD_GET_HOME_POSITION: replies.get_home,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL: replies.set_message_interval,
+    M.MAV_CMD_GET_MESSAGE_INTERVAL: replies.get_message_interval,
     M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: _reboot,
     M.MAV_CMD_RUN_PREARM_CHECKS: _prearm,
 }
-
-
-# ---------------------------------------------------------------------------- FTP
-def ftp_nak(msg: Any, link: VehicleLink) -> None:
-    """MAVLink FTP is advertised (as PX4 does) but no file system is simulated: NAK."""
-    payload = bytes(msg.payload)
-    if len(payload) < 12:
-        return
-    seq = int.from_bytes(payload[0:2], "little")
-    opcode = payload[3]
-    # header: seq(2) session(1) opcode(1) size(1) req_opcode(1) burst(1) pad(1) offset(4)
-    reply = bytearray(251)
-    reply[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
-    reply[2] = payload[2]
-    reply[3] = 129  # NAK
-    reply[4] = 1
-    reply[5] = opcode
-    reply[12] = (
-        10 if opcode in (3, 4, 5, 6, 7, 8, 9, 10, 13, 14, 15, 16) else 9
-    )  # FileNotFound/UnknownCommand
-    if opcode in (0, 1):  # terminate session / reset sessions: ACK
-        reply[3] = 128
-        reply[4] = 0
-        reply[12] = 0
-    link.send_message(
-        M.MAVLink_file_transfer_protocol_message(
-            0, msg.get_srcSystem(), msg.get_srcComponent(), list(reply)
-        )
-    )

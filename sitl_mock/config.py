@@ -1,4 +1,5 @@
-"""How a mock vehicle is set up: ``VehicleConfig``, its parameters and its state at boot.
+"""How a mock vehicle is set up: ``VehicleConfig``, its parameters, links, battery, dynamics
+model and its state at boot.
 
 Pure construction (no parts, no links): the airframe name resolved, PX4's airframe
 defaults applied under the caller's parameters, and the ``VehicleState`` of a vehicle on
@@ -12,14 +13,17 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from companion.core.dynamics import FixedWingModel, MulticopterModel
 from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 from companion.core.geometry import wrap_pi
 from companion.dialect import mavlink as M
 
+from .battery import Battery
 from .geo import ScalarProjection
-from .link import Address
+from .link import Address, VehicleLink
 from .params import MULTICOPTER_DEFAULTS, ParamStore
-from .state import FIXED_WING, LANDED_IN_AIR, MULTICOPTER, VehicleState
+from .state import FIXED_WING, GCS_LINK, LANDED_IN_AIR, MULTICOPTER, ONBOARD_LINK, VehicleState
+from .streams import NORMAL, ONBOARD
 
 
 @dataclass
@@ -110,3 +114,40 @@ def initial_state(
             st.airspeed = trim
             st.vel = [trim * math.cos(yaw), trim * math.sin(yaw), 0.0]
     return st
+
+
+def make_links(config: VehicleConfig, sysid: int, now: float) -> dict[str, VehicleLink]:
+    """The onboard link (offboard API, onboard rates) and the GCS link (normal rates)."""
+    return {
+        ONBOARD_LINK: VehicleLink(
+            ONBOARD_LINK, ONBOARD, sysid, config.compid, config.onboard_peer, now
+        ),
+        GCS_LINK: VehicleLink(
+            GCS_LINK,
+            NORMAL,
+            sysid,
+            config.compid,
+            config.gcs_peer,
+            now,
+            sitl_gcs_rates=config.sitl_gcs_rates,
+        ),
+    }
+
+
+def make_battery(params: ParamStore) -> Battery:
+    return Battery(
+        capacity_mah=float(params["BAT1_CAPACITY"]),
+        cells=int(params["BAT1_N_CELLS"]),
+        v_empty=float(params["BAT1_V_EMPTY"]),
+        v_charged=float(params["BAT1_V_CHARGED"]),
+    )
+
+
+def make_model(airframe: str, params: ParamStore) -> MulticopterModel | FixedWingModel:
+    if airframe == FIXED_WING:
+        return FixedWingModel(
+            v_min=float(params["FW_AIRSPD_MIN"]), v_max=float(params["FW_AIRSPD_MAX"])
+        )
+    # The vehicle applies PX4's MPC_* limits itself (they are per-vehicle parameters);
+    # the model's own limits are the airframe's physical ones.
+    return MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)

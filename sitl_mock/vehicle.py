@@ -31,10 +31,18 @@ from companion.core.dynamics import FixedWingModel, MulticopterModel
 from companion.core.geodesy import GeoOrigin
 from companion.dialect import mavlink as mavlink2
 
-from .battery import Battery
 from .commander import Commander
 from .commands import Commands
-from .config import VehicleConfig, initial_state, mav_type, param_overrides, resolve_airframe
+from .config import (
+    VehicleConfig,
+    initial_state,
+    make_battery,
+    make_links,
+    make_model,
+    mav_type,
+    param_overrides,
+    resolve_airframe,
+)
 from .control import Command, Controller
 from .events import EventReporter
 from .failsafe import Failsafes
@@ -42,13 +50,14 @@ from .gcs_link import GcsLinkMonitor
 from .geofence import FenceChecker
 from .health import HealthChecks
 from .link import Address, VehicleLink
-from .messages import CAPABILITIES, PX4_VERSION, S_MISSION_CURRENT, param_value_payload
+from .messages import param_value_payload
 from .mission_executor import MissionExecutor
 from .mission_glue import MISSION_MESSAGE_IDS, MissionGlue
 from .mission_server import MissionServer
 from .mode_memory import ModeAfterDisarm
 from .modes import FlightMode
 from .offboard import OffboardInput, OffboardSetpoint
+from .outbox import Outbox
 from .param_protocol import ParamProtocol
 from .params import ParamStore
 from .physics import step_alone
@@ -65,17 +74,13 @@ from .state import (
     TimeBase,
     Vec3,
 )
-from .streams import NORMAL, ONBOARD
 from .telemetry import Telemetry
 
 __all__ = [
-    "CAPABILITIES",
     "FIXED_WING",
     "GCS_LINK",
     "MULTICOPTER",
     "ONBOARD_LINK",
-    "PX4_VERSION",
-    "S_MISSION_CURRENT",
     "Command",
     "MockVehicle",
     "VehicleConfig",
@@ -122,33 +127,12 @@ class MockVehicle:
         self.rng = random.Random(config.seed if config.seed is not None else config.sysid)
         self.state = initial_state(config, airframe, self.params, now)
         self._proj = self.state.proj
-        self.model: MulticopterModel | FixedWingModel = self._make_model()
-
+        self.model: MulticopterModel | FixedWingModel = make_model(airframe, self.params)
         self.gcs_link = GcsLinkMonitor()
-        self.battery = Battery(
-            capacity_mah=float(self.params["BAT1_CAPACITY"]),
-            cells=int(self.params["BAT1_N_CELLS"]),
-            v_empty=float(self.params["BAT1_V_EMPTY"]),
-            v_charged=float(self.params["BAT1_V_CHARGED"]),
-        )
-        self.links: dict[str, VehicleLink] = {
-            ONBOARD_LINK: VehicleLink(
-                ONBOARD_LINK, ONBOARD, self.sysid, self.compid, config.onboard_peer, now
-            ),
-            GCS_LINK: VehicleLink(
-                GCS_LINK,
-                NORMAL,
-                self.sysid,
-                self.compid,
-                config.gcs_peer,
-                now,
-                sitl_gcs_rates=config.sitl_gcs_rates,
-            ),
-        }
+        self.battery = make_battery(self.params)
+        self.links = make_links(config, self.sysid, now)
+        self.outbox = Outbox(self.links)
         self._timers: list[tuple[float, Callable[[float], None]]] = []
-        self.silent = False  # freeze fault: the vehicle sends nothing
-        self.reboot_until: float | None = None
-        self.reboot_flush: set[str] = set()  # links still to send what was queued before reboot
         self.handler_errors = 0  # messages whose handler raised (logged; tests require 0)
         self.unhandled_messages = 0  # messages of an id no part handles (ignored, as PX4 does)
         self._build_parts(config)
@@ -227,7 +211,7 @@ class MockVehicle:
             self.mission_glue,
             self.links,
             self._after,
-            self._begin_reboot,
+            self.outbox.begin_reboot,
         )
 
     def _handler_table(self) -> dict[int, MessageHandler]:
@@ -254,19 +238,9 @@ class MockVehicle:
             table[msgid] = self.mission_glue.on_message
         return table
 
-    def _make_model(self) -> MulticopterModel | FixedWingModel:
-        if self.airframe == FIXED_WING:
-            return FixedWingModel(
-                v_min=float(self.params["FW_AIRSPD_MIN"]),
-                v_max=float(self.params["FW_AIRSPD_MAX"]),
-            )
-        # The vehicle applies PX4's MPC_* limits itself (they are per-vehicle parameters);
-        # the model's own limits are the airframe's physical ones.
-        return MulticopterModel(max_xy_speed=25.0, max_up_speed=10.0, max_down_speed=15.0)
-
     def _param_changed(self, name: str) -> None:
         if name.startswith("FW_AIRSPD") and self.airframe == FIXED_WING:
-            self.model = self._make_model()
+            self.model = make_model(self.airframe, self.params)
         if name in ("BAT1_CAPACITY", "BAT_CAPACITY"):
             self.battery.capacity_mah = self.p(name)
 
@@ -344,22 +318,23 @@ class MockVehicle:
 
     def drain(self, link: str) -> list[bytes]:
         """Datagrams waiting on ``link`` (empty while frozen/rebooting)."""
-        lk = self.links[link]
-        if self.reboot_until is not None and link in self.reboot_flush:
-            # the reboot command's ACK (queued before the reboot began) still goes out
-            self.reboot_flush.discard(link)
-            return [] if self.silent else lk.drain()
-        if self.silent or self.reboot_until is not None:
-            lk.discard()
-            return []
-        return lk.drain()
+        return self.outbox.drain(link)
 
     def outgoing(self) -> list[tuple[str, Address, bytes]]:
-        out = []
-        for name, lk in self.links.items():
-            for d in self.drain(name):
-                out.append((name, lk.destination, d))
-        return out
+        return self.outbox.outgoing()
+
+    @property
+    def silent(self) -> bool:
+        """Freeze fault: the vehicle flies and listens but sends nothing."""
+        return self.outbox.silent
+
+    @silent.setter
+    def silent(self, on: bool) -> None:
+        self.outbox.silent = on
+
+    @property
+    def reboot_until(self) -> float | None:
+        return self.outbox.reboot_until
 
     def fail_arming_check(
         self, text: str | None = "Preflight Fail: simulated sensor failure"
@@ -403,7 +378,7 @@ class MockVehicle:
     def receive(self, data: bytes, link_id: str, addr: Address | None, now: float) -> None:
         """Handle one datagram that arrived on ``link_id`` from ``addr``. Never raises."""
         link = self.links[link_id]
-        if self.reboot_until is not None:
+        if self.outbox.reboot_until is not None:
             return
         for msg in link.parse(data, addr):
             handler = self._handlers.get(msg.get_msgId())
@@ -418,13 +393,9 @@ class MockVehicle:
                 log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
 
     # ------------------------------------------------------------------ reboot
-    def _begin_reboot(self, now: float) -> None:
-        self.reboot_until = now + 2.0
-        self.reboot_flush = set(self.links)  # the ACK leaves before the vehicle goes silent
-
     def _finish_reboot(self, now: float) -> None:
         """Back after a reboot: same parameters, disarmed, fresh boot time and streams."""
-        self.reboot_until = None
+        self.outbox.reboot_until = None
         self.time.boot_time = now
         self.state.mode = FlightMode.HOLD
         self.commander.mode_memory.reset()
@@ -469,8 +440,9 @@ class MockVehicle:
         dt = max(0.0, now - st.now)
         st.now = now
         self.telemetry.tick()
-        if self.reboot_until is not None:
-            if now < self.reboot_until:
+        reboot_until = self.outbox.reboot_until
+        if reboot_until is not None:
+            if now < reboot_until:
                 return
             self._finish_reboot(now)
         if self._timers:
@@ -494,5 +466,5 @@ class MockVehicle:
                     0.0, st.gps_noise_std
                 ) * math.sqrt(max(0.0, 1 - a * a))
         self.mission_glue.update(now)
-        if not self.silent:
+        if not self.outbox.silent:
             self.telemetry.emit_streams(now)
