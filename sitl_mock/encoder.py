@@ -56,25 +56,24 @@ class MessageSpec:
         return trimmed if trimmed else raw[:1]
 
 
-_SPECS: dict[type, MessageSpec] = {}
+_SPECS: dict[type[mavlink2.MAVLink_message], MessageSpec] = {}
 _MSGID_BYTES: dict[int, bytes] = {}
 
 
-def spec_for(cls: type) -> MessageSpec:
+def spec_for(cls: type[mavlink2.MAVLink_message]) -> MessageSpec:
     spec = _SPECS.get(cls)
     if spec is None:
-        fieldnames = list(cls.fieldnames)  # type: ignore[attr-defined]
-        order = tuple(fieldnames.index(n) for n in cls.ordered_fieldnames)  # type: ignore[attr-defined]
+        fieldnames = list(cls.fieldnames)
+        order = tuple(fieldnames.index(n) for n in cls.ordered_fieldnames)
         # array_lengths is in wire order, fieldtypes in constructor order
         flatten = tuple(
-            cls.array_lengths[j] > 0 and cls.fieldtypes[i] != "char"  # type: ignore[attr-defined]
-            for j, i in enumerate(order)
+            cls.array_lengths[j] > 0 and cls.fieldtypes[i] != "char" for j, i in enumerate(order)
         )
         spec = MessageSpec(
-            msgid=cls.id,  # type: ignore[attr-defined]
-            name=cls.msgname,  # type: ignore[attr-defined]
-            packer=cls.unpacker,  # type: ignore[attr-defined]
-            crc_extra_byte=bytes((cls.crc_extra,)),  # type: ignore[attr-defined]
+            msgid=cls.id,
+            name=cls.msgname,
+            packer=cls.unpacker,
+            crc_extra_byte=bytes((cls.crc_extra,)),
             order=order,
             flatten=flatten,
         )

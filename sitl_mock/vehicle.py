@@ -381,16 +381,20 @@ class MockVehicle:
         if self.outbox.reboot_until is not None:
             return
         for msg in link.parse(data, addr):
-            handler = self._handlers.get(msg.get_msgId())
-            if handler is None:
-                self.unhandled_messages += 1
-                continue
             try:
-                handler(msg, link, now)
+                self._dispatch(msg, link, now)
             except Exception:  # a handler bug must not take the vehicle down
                 link.stats.rx_bad += 1
                 self.handler_errors += 1
                 log.exception("vehicle %d: error handling %s", self.sysid, msg.get_type())
+
+    def _dispatch(self, msg: Any, link: VehicleLink, now: float) -> None:
+        """Route ``msg`` to its part by message id; an id no part handles is counted."""
+        handler = self._handlers.get(msg.get_msgId())
+        if handler is None:
+            self.unhandled_messages += 1
+            return
+        handler(msg, link, now)
 
     # ------------------------------------------------------------------ reboot
     def _finish_reboot(self, now: float) -> None:
