@@ -1,4 +1,5 @@
-"""sitl-mock's command line: negative start coordinates need no '=' form."""
+"""sitl-mock's command line: negative start coordinates need no '=' form; the event loop is
+chosen explicitly (auto: uvloop when installed, logged)."""
 
 from __future__ import annotations
 
@@ -11,3 +12,21 @@ def test_negative_start_positions_parse():
     assert args.start == ["-6,6", "0,-3,-10"]
     assert args.home == "-33.9,151.2,20"
     assert args.vehicles == 2
+
+
+def test_event_loop_choice_is_explicit(monkeypatch):
+    import importlib.util
+
+    import pytest
+
+    from sitl_mock import cli
+
+    assert build_parser().parse_args([]).loop == "auto"
+    assert cli.choose_loop("asyncio") == "asyncio"
+    have = importlib.util.find_spec("uvloop") is not None
+    assert cli.choose_loop("auto") == ("uvloop" if have else "asyncio")
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)  # uvloop not installed
+    assert cli.choose_loop("auto") == "asyncio"
+    with pytest.raises(cli.LoopUnavailable, match="uvloop is not installed"):
+        cli.choose_loop("uvloop")
+    assert cli.main(["--loop", "uvloop"]) == 2  # a clear error, not a silent fallback
