@@ -46,13 +46,16 @@ T = TypeVar("T")
 
 
 class StateField(Generic[T]):
-    """An attribute of an owner that lives in its ``state`` (a ``VehicleState``): lets the
-    vehicle keep its public attributes (``v.armed``, ``v.pos``) while the parts share state."""
+    """An attribute that lives in one of its owner's parts (by default ``state``, the shared
+    ``VehicleState``): the vehicle keeps its public attributes (``v.armed``, ``v.pos``,
+    ``v.statustexts``) while the parts own the values."""
 
-    name = ""
+    def __init__(self, part: str = "state", name: str = "") -> None:
+        self.part = part
+        self.name = name
 
     def __set_name__(self, owner: type, name: str) -> None:
-        self.name = name
+        self.name = self.name or name
 
     @overload
     def __get__(self, obj: None, objtype: type | None = None) -> StateField[T]: ...
@@ -63,10 +66,10 @@ class StateField(Generic[T]):
     def __get__(self, obj: Any, objtype: type | None = None) -> Any:
         if obj is None:
             return self
-        return getattr(obj.state, self.name)
+        return getattr(getattr(obj, self.part), self.name)
 
     def __set__(self, obj: Any, value: T) -> None:
-        setattr(obj.state, self.name, value)
+        setattr(getattr(obj, self.part), self.name, value)
 
 
 class ParamReader:

@@ -96,7 +96,7 @@ MessageHandler = Callable[[Any, VehicleLink, float], None]
 class MockVehicle:
     """One PX4-like vehicle with an "onboard" and a "gcs" MAVLink link."""
 
-    # state that lives in ``self.state`` (read and set by the fleet, tests and launchers)
+    # attributes the parts own (read and set by the fleet, tests and launchers)
     pos = StateField[list[float]]()
     vel = StateField[list[float]]()
     yaw = StateField[float]()
@@ -111,6 +111,20 @@ class MockVehicle:
     home_ned = StateField[Vec3]()
     home = StateField[GeoOrigin]()
     frame_origin = StateField[GeoOrigin]()
+    position_ned = StateField[Vec3]()  # fleet frame (NED about the fleet's home), read-only
+    velocity_ned = StateField[Vec3]()  # read-only
+    altitude = StateField[float]()  # metres above the ground (home level), read-only
+    # what the parts own
+    statustexts = StateField[deque[tuple[float, int, str]]]("reporter")
+    health = StateField[HealthChecks]("commander")
+    mode_memory = StateField[ModeAfterDisarm]("commander")
+    mission = StateField[MissionServer]("mission_glue", "server")  # uploads, current item
+    mission_executor = StateField[MissionExecutor | None]("mission_glue", "executor")
+    fence = StateField[FenceChecker | None]("mission_glue")
+    offboard_sp = StateField[OffboardSetpoint | None]("offboard", "sp")
+    last_setpoint_time = StateField[float]("offboard")
+    silent = StateField[bool]("outbox")  # freeze fault: flies and listens, sends nothing
+    reboot_until = StateField[float | None]("outbox")
 
     def __init__(self, config: VehicleConfig, now: float) -> None:
         airframe = resolve_airframe(config.airframe)
@@ -250,64 +264,12 @@ class MockVehicle:
             self.telemetry.generate(M.MAVLINK_MSG_ID_HOME_POSITION, now, force=True)
         )
 
-    # ------------------------------------------------------------------ parts' state
-    @property
-    def statustexts(self) -> deque[tuple[float, int, str]]:
-        return self.reporter.statustexts
-
-    @property
-    def health(self) -> HealthChecks:
-        return self.commander.health
-
-    @property
-    def mode_memory(self) -> ModeAfterDisarm:
-        return self.commander.mode_memory
-
-    @property
-    def mission(self) -> MissionServer:
-        """The mission server (uploads, downloads, current item)."""
-        return self.mission_glue.server
-
-    @property
-    def mission_executor(self) -> MissionExecutor | None:
-        return self.mission_glue.executor
-
-    @property
-    def fence(self) -> FenceChecker | None:
-        return self.mission_glue.fence
-
-    @property
-    def offboard_sp(self) -> OffboardSetpoint | None:
-        return self.offboard.sp
-
-    @property
-    def last_setpoint_time(self) -> float:
-        return self.offboard.last_setpoint_time
-
-    @last_setpoint_time.setter
-    def last_setpoint_time(self, t: float) -> None:
-        self.offboard.last_setpoint_time = t
-
     # ------------------------------------------------------------------ public state
-    @property
-    def position_ned(self) -> Vec3:
-        """Position in the fleet frame (NED about the fleet's home)."""
-        return self.state.position_ned
-
     @property
     def local_position_ned(self) -> Vec3:
         """Position as LOCAL_POSITION_NED reports it (about this vehicle's EKF origin)."""
         p, o = self.state.pos, self.state.origin_ned
         return (p[0] - o[0], p[1] - o[1], p[2] - o[2])
-
-    @property
-    def velocity_ned(self) -> Vec3:
-        return self.state.velocity_ned
-
-    @property
-    def altitude(self) -> float:
-        """Metres above the ground (home level)."""
-        return self.state.altitude
 
     @property
     def in_air(self) -> bool:
@@ -322,19 +284,6 @@ class MockVehicle:
 
     def outgoing(self) -> list[tuple[str, Address, bytes]]:
         return self.outbox.outgoing()
-
-    @property
-    def silent(self) -> bool:
-        """Freeze fault: the vehicle flies and listens but sends nothing."""
-        return self.outbox.silent
-
-    @silent.setter
-    def silent(self, on: bool) -> None:
-        self.outbox.silent = on
-
-    @property
-    def reboot_until(self) -> float | None:
-        return self.outbox.reboot_until
 
     def fail_arming_check(
         self, text: str | None = "Preflight Fail: simulated sensor failure"
