@@ -32,7 +32,7 @@ from .mission_server import MissionServer
 from .modes import FlightMode
 from .params import ParamStore
 from .reporting import Reporter
-from .state import Vec3, VehicleState
+from .state import GCS_LINK, Vec3, VehicleState
 
 log = logging.getLogger("sitl_mock.vehicle")
 
@@ -141,7 +141,8 @@ class MissionGlue:
     def update(self, now: float) -> None:
         """Per-tick mission work: server timeouts, executor step, MISSION_* messages, fence."""
         st, ms = self._state, self.server
-        self._reporter.mission_link = self._reporter.mission_link or self._reporter.links["gcs"]
+        rep = self._reporter
+        rep.mission_link = rep.mission_link or rep.links[GCS_LINK]
         ms.poll(now)
         self._refresh_fence()
         version = ms.version_of(0)

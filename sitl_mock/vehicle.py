@@ -140,7 +140,6 @@ class MockVehicle:
         self.time = TimeBase.at_boot(now, config.wall_clock)
         self.rng = random.Random(config.seed if config.seed is not None else config.sysid)
         self.state = initial_state(config, airframe, self.params, now)
-        self._proj = self.state.proj
         self.model: MulticopterModel | FixedWingModel = make_model(airframe, self.params)
         self.gcs_link = GcsLinkMonitor()
         self.battery = make_battery(self.params)
