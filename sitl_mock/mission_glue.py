@@ -141,8 +141,8 @@ class MissionGlue:
     def update(self, now: float) -> None:
         """Per-tick mission work: server timeouts, executor step, MISSION_* messages, fence."""
         st, ms = self._state, self.server
-        rep = self._reporter
-        rep.mission_link = rep.mission_link or rep.links[GCS_LINK]
+        reporter = self._reporter
+        reporter.mission_link = reporter.mission_link or reporter.links[GCS_LINK]
         ms.poll(now)
         self._refresh_fence()
         version = ms.version_of(0)
