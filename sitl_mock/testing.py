@@ -25,7 +25,10 @@ from collections.abc import AsyncIterator, Callable, Iterator
 from dataclasses import replace
 from typing import Any, TypedDict
 
+from companion.dialect import mavlink as mavlink2
+
 from .fleet import FleetConfig, MockFleet
+from .vehicle import MockVehicle, VehicleConfig
 
 
 class FleetPorts(TypedDict):
@@ -209,10 +212,6 @@ class VehicleHarness:
     def __init__(
         self, dt: float = 0.02, client_sysid: int = 255, client_compid: int = 190, **cfg: Any
     ):
-        from companion.dialect import mavlink as mavlink2
-
-        from .vehicle import MockVehicle, VehicleConfig
-
         self.M = mavlink2
         self.now = 0.0
         self.dt = dt
@@ -227,7 +226,7 @@ class VehicleHarness:
         self.inbox: dict[str, list[Any]] = {name: [] for name in self.vehicle.links}
 
     @property
-    def v(self):
+    def v(self) -> MockVehicle:
         return self.vehicle
 
     def pack(self, msg) -> bytes:
