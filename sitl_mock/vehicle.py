@@ -166,7 +166,7 @@ class MockVehicle:
             self.reporter,
             self.compid,
             config.mission_max_items,
-            set_mode=lambda mode, now, reason: self.commander.set_mode(mode, now, reason),
+            set_mode=self.set_mode,
             publish_home=self._publish_home,
         )
         self.controller = Controller(st, rd, self.offboard, self.mission_glue, self.reporter)
