@@ -205,3 +205,23 @@ def test_the_wall_clock_is_read_once_at_boot_only() -> None:
     h.advance(1.0)
     assert len(reads) == 1
     assert h.messages("SYSTEM_TIME") and h.messages("PING")
+
+
+def test_lockstep_mocks_take_no_wall_clock() -> None:
+    """companion.launch.lockstep gives its mocks a fixed epoch, not the machine's clock: two
+    fleets built at different moments encode the same SYSTEM_TIME."""
+    from pathlib import Path
+
+    from companion.launch.lockstep import LOCKSTEP_EPOCH_S, LockstepFleet
+    from companion.mission.loader import load_mission
+
+    mission = load_mission(Path(__file__).parents[1] / "agent" / "quick_line.yaml")
+    payloads = []
+    for _ in range(2):
+        fleet = LockstepFleet(mission)
+        mocks = [fleet.mock(vid) for vid in fleet.ids]
+        assert all(m.time.unix_offset == LOCKSTEP_EPOCH_S for m in mocks)
+        payloads.append(
+            [m.telemetry.generate(M.MAVLINK_MSG_ID_SYSTEM_TIME, 2.5, force=True) for m in mocks]
+        )
+    assert payloads[0] == payloads[1]
