@@ -21,7 +21,7 @@ import numpy as np
 
 from companion.core.geodesy import GeoOrigin
 from companion.core.mission_item import MISSION_TYPE_MISSION, MissionItem
-from sitl_mock.mission_server import (
+from sitl_mock.mission_rules import (
     CMD_DELAY,
     CMD_DO_CHANGE_SPEED,
     CMD_DO_JUMP,
