@@ -51,7 +51,7 @@ class Commands:
 
     sysid: int
     compid: int
-    s: VehicleState
+    state: VehicleState
     params: ParamReader
     commander: Commander
     reporter: Reporter
@@ -134,15 +134,17 @@ def _arm_disarm(
         ok, _ = v.commander.arm(now)  # a refusal sends PX4's texts and events itself
         if not ok:
             return TEMP_REJECTED
-        if v.s.mode == FlightMode.TAKEOFF:
+        if v.state.mode == FlightMode.TAKEOFF:
             v.commander.start_takeoff(now)
         return ACCEPTED
     if _finite(p2) and int(p2) == KILL_MAGIC:
-        v.commander.disarm(now, "kill switch" if not v.s.landed else "external command", force=True)
+        v.commander.disarm(
+            now, "kill switch" if not v.state.landed else "external command", force=True
+        )
         return ACCEPTED
-    if not v.s.armed:
+    if not v.state.armed:
         return ACCEPTED
-    if not v.s.landed:
+    if not v.state.landed:
         v.reporter.statustext("Disarming denied: not landed", 2, now)
         return TEMP_REJECTED
     v.commander.disarm(now, "external command")
@@ -202,16 +204,16 @@ def _takeoff(
 ) -> int:
     alt = p[6]
     if is_int and frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
-        alt = alt + v.s.home.alt_m if _finite(alt) else alt
-    if v.s.armed and not v.s.landed and v.s.mode == FlightMode.TAKEOFF:
+        alt = alt + v.state.home.alt_m if _finite(alt) else alt
+    if v.state.armed and not v.state.landed and v.state.mode == FlightMode.TAKEOFF:
         v.commander.start_takeoff(now, alt if _finite(alt) else None)
         return ACCEPTED
-    v.s.failsafe = False
+    v.state.failsafe = False
     v.commander.set_mode(FlightMode.TAKEOFF, now, reason="takeoff command")
     v.commander.start_takeoff(now, alt if _finite(alt) else None)
     if not _finite(alt):
         v.commander.events.emit("navigator_takeoff_default_alt", v.p("MIS_TAKEOFF_ALT"), now=now)
-    v.s.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
+    v.state.takeoff_yaw = math.radians(p[3]) if _finite(p[3]) else None  # p4: yaw, degrees
     return ACCEPTED
 
 
@@ -236,13 +238,13 @@ def _mission_start(
     first = p[0]
     if _finite(first) and first > 0:
         v.mission.server.set_current(int(first))
-    if v.s.armed and not v.s.landed:
+    if v.state.armed and not v.state.landed:
         request_mode(v, FlightMode.MISSION, now)
         return ACCEPTED
-    prev = v.s.mode
-    v.s.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
+    prev = v.state.mode
+    v.state.mode = FlightMode.MISSION  # the arming checks judge the mode we are going to
     ok, _ = v.commander.arm(now, reason=5)
-    v.s.mode = prev
+    v.state.mode = prev
     if not ok:
         return TEMP_REJECTED
     v.commander.set_mode(FlightMode.MISSION, now, reason="mission start")
@@ -281,13 +283,13 @@ def _target_from_params(v: Commands, p: list[float], frame: int, is_int: bool) -
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     ):
-        alt = alt + v.s.home.alt_m
+        alt = alt + v.state.home.alt_m
     if _finite(lat) and _finite(lon):
-        n, e, d = v.s.proj.to_ned(lat, lon, alt if _finite(alt) else 0.0)
+        n, e, d = v.state.proj.to_ned(lat, lon, alt if _finite(alt) else 0.0)
     else:
-        n, e, d = v.s.pos[0], v.s.pos[1], 0.0
+        n, e, d = v.state.pos[0], v.state.pos[1], 0.0
     if not _finite(alt):
-        d = v.s.pos[2]
+        d = v.state.pos[2]
     return (n, e, d)
 
 
@@ -297,17 +299,21 @@ def _reposition(
     flags = p[1]
     if not _finite(flags) or int(flags) & M.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE == 0:
         return UNSUPPORTED
-    if not v.s.armed:
+    if not v.state.armed:
         return TEMP_REJECTED
     target = _target_from_params(v, p, frame, is_int)
     if target is None:
         return DENIED
     if _finite(p[0]) and p[0] > 0:
-        v.s.speed_override = float(p[0])
-    v.s.failsafe = False
+        v.state.speed_override = float(p[0])
+    v.state.failsafe = False
     v.commander.set_mode(FlightMode.HOLD, now, reason="reposition")
     v.commander.mode_memory.user_selected(FlightMode.HOLD)
-    v.s.hold_target = (target[0], target[1], min(target[2], -0.5 if v.s.landed else target[2]))
+    v.state.hold_target = (
+        target[0],
+        target[1],
+        min(target[2], -0.5 if v.state.landed else target[2]),
+    )
     return ACCEPTED
 
 
@@ -317,19 +323,19 @@ def _change_speed(
     speed = p[1]
     if not _finite(speed):
         return DENIED
-    v.s.speed_override = None if speed < 0 else float(speed)
+    v.state.speed_override = None if speed < 0 else float(speed)
     return ACCEPTED
 
 
 def _set_home(
     v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
 ) -> int:
-    ned: Vec3 | None = v.s.position_ned
+    ned: Vec3 | None = v.state.position_ned
     if not (_finite(p[0]) and p[0] >= 0.5):
         ned = _target_from_params(v, p, frame, is_int)
     if ned is None:
         return DENIED
-    v.s.set_home(ned)
+    v.state.set_home(ned)
     return ACCEPTED
 
 
@@ -348,7 +354,7 @@ def _reboot(
 ) -> int:
     if not _finite(p[0]) or int(p[0]) not in (1, 3):
         return ACCEPTED if _finite(p[0]) and int(p[0]) == 0 else UNSUPPORTED
-    if v.s.armed:
+    if v.state.armed:
         return DENIED
     v.reporter.ack(link, msg, msg.command, ACCEPTED)
     v.begin_reboot(now)  # the ACK leaves before the vehicle goes silent
@@ -358,8 +364,8 @@ def _reboot(
 def _prearm(
     v: Commands, msg: Any, link: VehicleLink, now: float, p: list[float], frame: int, is_int: bool
 ) -> int:
-    if v.s.arming_failure:
-        v.reporter.statustext(v.s.arming_failure, 2, now)
+    if v.state.arming_failure:
+        v.reporter.statustext(v.state.arming_failure, 2, now)
     return ACCEPTED
 
 
