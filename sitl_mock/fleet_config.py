@@ -92,7 +92,7 @@ class FleetConfig:
         return layout_position(self.layout, i, self.vehicles, self.spacing)
 
 
-def _check_param(name: str, value, where: str) -> None:
+def _check_param(name: str, value: float | int | str, where: str) -> None:
     if name not in PX4_DEFAULTS:
         raise FleetConfigError(f"{where}: unknown PX4 parameter {name!r}")
     try:

@@ -10,11 +10,12 @@ Unsupported frames return None: PX4 drops them, so they do not count as proof of
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from .link import VehicleLink
-from .state import ParamReader, VehicleState
+from .state import ParamReader, Vec3, VehicleState
 
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_LOCAL_NED = 1
@@ -68,14 +69,18 @@ class OffboardSetpoint:
         return "none"
 
 
-def _vec(mask: int, bits: tuple[int, int, int], vals: tuple[float, float, float]):
-    comps = tuple(NAN if mask & b else float(v) for b, v in zip(bits, vals, strict=True))
+def _vec(mask: int, bits: tuple[int, int, int], vals: tuple[float, float, float]) -> Vec3 | None:
+    comps = (
+        NAN if mask & bits[0] else float(vals[0]),
+        NAN if mask & bits[1] else float(vals[1]),
+        NAN if mask & bits[2] else float(vals[2]),
+    )
     if all(math.isnan(c) for c in comps):
         return None
     return comps
 
 
-def _rotate(v: tuple[float, float, float] | None, yaw: float):
+def _rotate(v: Vec3 | None, yaw: float) -> Vec3 | None:
     if v is None:
         return None
     c, s = math.cos(yaw), math.sin(yaw)
@@ -90,7 +95,7 @@ def _yaws(mask: int, yaw: float, yaw_rate: float) -> tuple[float | None, float |
     return y, r
 
 
-def from_local_ned(msg, now: float, current_yaw: float) -> OffboardSetpoint | None:
+def from_local_ned(msg: Any, now: float, current_yaw: float) -> OffboardSetpoint | None:
     """Decode SET_POSITION_TARGET_LOCAL_NED; None for an unsupported frame."""
     frame = msg.coordinate_frame
     if frame not in LOCAL_FRAMES:
@@ -106,7 +111,9 @@ def from_local_ned(msg, now: float, current_yaw: float) -> OffboardSetpoint | No
     return OffboardSetpoint(pos, vel, acc, yaw, yaw_rate, frame, mask, now)
 
 
-def from_global_int(msg, now: float, to_local, home_alt: float) -> OffboardSetpoint | None:
+def from_global_int(
+    msg: Any, now: float, to_local: Callable[[float, float, float], Vec3], home_alt: float
+) -> OffboardSetpoint | None:
     """Decode SET_POSITION_TARGET_GLOBAL_INT; ``to_local(lat, lon, alt_amsl)`` -> NED."""
     frame = msg.coordinate_frame
     if frame not in GLOBAL_FRAMES:
