@@ -22,7 +22,7 @@ from companion.guidance.formation import body_to_world, min_slot_separation, top
 from companion.link.url import ConnectionStringError, parse_url
 
 from .loader import MissionError, load_mission
-from .problems import LineIndex, Loc, Problem, loc_to_field
+from .problems import LineIndex, Loc, Problem, Severity, loc_to_field
 from .runtime import INF_TOP, obstacles_ned, offsets_for
 from .schema import Cylinder, Mission, PolygonObstacle, Sphere, neu_to_ned
 from .slots import SlotPlan, arrival_times, route_start_heading, route_start_ned, slot_plan
@@ -40,12 +40,12 @@ class _Report:
         self.items: list[Problem] = []
         self._seen: set[tuple[str, str]] = set()
 
-    def add(self, loc: Loc, message: str, severity: str = "error") -> None:
+    def add(self, loc: Loc, message: str, severity: Severity = "error") -> None:
         field = loc_to_field(loc)
         if (field, message) in self._seen:
             return
         self._seen.add((field, message))
-        self.items.append(Problem(self.path, self.lines.line(loc), field, message, severity))  # type: ignore[arg-type]
+        self.items.append(Problem(self.path, self.lines.line(loc), field, message, severity))
 
     def warn(self, loc: Loc, message: str) -> None:
         self.add(loc, message, "warning")
@@ -135,11 +135,11 @@ class _Checker:
                         f"{p.who} is outside the geofence by {d_in[k, z]:.1f} m "
                         f"(nearest inclusion zone: {name})",
                     )
-                for z in np.flatnonzero(d_ex[k] < 0.0) if d_ex.shape[1] else []:
-                    name = lab_ex[z].format(kind="exclusion")
+                for zx in np.flatnonzero(d_ex[k] < 0.0) if d_ex.shape[1] else []:
+                    name = lab_ex[zx].format(kind="exclusion")
                     self.r.add(
                         p.loc,
-                        f"{p.who} is inside the no-fly zone {name} by {-d_ex[k, z]:.1f} m",
+                        f"{p.who} is inside the no-fly zone {name} by {-d_ex[k, zx]:.1f} m",
                     )
         if self.obstacles.count:
             dist, _, _ = self.obstacles.nearest(ned)
@@ -294,9 +294,9 @@ class _Checker:
             if vid == leader:
                 continue
             for j in range(len(wps)):
-                for arr, ph in ((True, plan.phase_arriving[j]), (False, plan.phase_leaving[j])):
+                for arr, k_ph in ((True, plan.phase_arriving[j]), (False, plan.phase_leaving[j])):
                     pos = plan.arriving[vi, j] if arr else plan.leaving[vi, j]
-                    label = plan.phases[ph].label
+                    label = plan.phases[k_ph].label
                     pts.append(
                         _Point(
                             ("route", "waypoints", j, "pos"),
