@@ -15,127 +15,29 @@ incoming datagrams are handled as they arrive and answered at once.
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import math
 import random
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel
-from companion.core.geodesy import DEFAULT_HOME, GeoOrigin
 
 from .faults import FaultConfig, FaultState, resolve
-from .params import PX4_DEFAULTS, ParamError, coerce, load_params_file, save_params_file
-from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
+from .fleet_config import LAYOUTS as LAYOUTS
+from .fleet_config import FleetConfig, FleetConfigError
+from .fleet_config import layout_position as layout_position
+from .params import ParamError, load_params_file, save_params_file
+from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, Command, MockVehicle, VehicleConfig
 
 log = logging.getLogger(__name__)
-
-LAYOUTS = ("line", "grid", "circle")
-
-
-class FleetConfigError(ValueError):
-    pass
 
 
 class FleetBindError(OSError):
     """A fleet socket could not be bound (port in use, bad address)."""
-
-
-@dataclass
-class FleetConfig:
-    vehicles: int = 1
-    offboard_bind_base: int = 14580
-    offboard_peer_base: int = 14540
-    gcs_bind_base: int = 18570
-    gcs_peer_port: int = 14550
-    bind_host: str = "127.0.0.1"
-    peer_host: str = "127.0.0.1"
-    airframe: str = "multicopter"
-    home: GeoOrigin = DEFAULT_HOME
-    spacing: float = 5.0
-    layout: str = "line"
-    start_positions: Sequence[Sequence[float]] | None = None  # fleet-frame NED per vehicle
-    start_yaw: float = 0.0
-    params: Mapping[str, float | int | str] = field(default_factory=dict)
-    vehicle_params: Mapping[int, Mapping[str, float | int | str]] = field(default_factory=dict)
-    param_file: str | Path | None = None
-    param_store: str | Path | None = None  # loaded at start if present, saved at stop
-    faults: FaultConfig | Mapping[int, FaultConfig] | None = None
-    physics_hz: float = 50.0
-    sitl_gcs_rates: bool = True
-    seed: int | None = None
-
-    def validate(self) -> None:
-        if not 1 <= self.vehicles <= 254:
-            raise FleetConfigError(f"vehicles must be 1..254 (8-bit sysids), got {self.vehicles}")
-        if self.layout not in LAYOUTS:
-            raise FleetConfigError(f"layout must be one of {LAYOUTS}, got {self.layout!r}")
-        if not self.spacing > 0 or not math.isfinite(self.spacing):
-            raise FleetConfigError(f"spacing must be > 0 m, got {self.spacing}")
-        if not 10.0 <= self.physics_hz <= 1000.0:
-            raise FleetConfigError(f"physics_hz must be 10..1000, got {self.physics_hz}")
-        n = self.vehicles
-        for name in ("offboard_bind_base", "offboard_peer_base", "gcs_bind_base"):
-            base = getattr(self, name)
-            if not 1 <= base and base + n - 1 <= 65535:
-                raise FleetConfigError(f"{name}={base}: ports {base}..{base + n - 1} out of range")
-            if base + n - 1 > 65535 or base < 1:
-                raise FleetConfigError(f"{name}={base}: ports {base}..{base + n - 1} out of range")
-        if not 1 <= self.gcs_peer_port <= 65535:
-            raise FleetConfigError(f"gcs_peer_port {self.gcs_peer_port} out of range")
-        ob = set(range(self.offboard_bind_base, self.offboard_bind_base + n))
-        gb = set(range(self.gcs_bind_base, self.gcs_bind_base + n))
-        if ob & gb:
-            raise FleetConfigError("offboard and GCS bind port ranges overlap")
-        if self.start_positions is not None:
-            if len(self.start_positions) != n:
-                raise FleetConfigError(
-                    f"start_positions has {len(self.start_positions)} entries for {n} vehicles"
-                )
-            for i, p in enumerate(self.start_positions):
-                if len(p) not in (2, 3) or not all(math.isfinite(float(c)) for c in p):
-                    raise FleetConfigError(f"start_positions[{i}] must be (north, east[, down])")
-        for name, value in self.params.items():
-            _check_param(name, value, "params")
-        for idx, values in self.vehicle_params.items():
-            if not 0 <= idx < n:
-                raise FleetConfigError(f"vehicle_params for index {idx}, fleet has {n}")
-            for name, value in values.items():
-                _check_param(name, value, f"vehicle_params[{idx}]")
-
-    def start_ned(self, i: int) -> tuple[float, float, float]:
-        if self.start_positions is not None:
-            p = [float(c) for c in self.start_positions[i]]
-            return (p[0], p[1], p[2] if len(p) == 3 else 0.0)
-        return layout_position(self.layout, i, self.vehicles, self.spacing)
-
-
-def _check_param(name: str, value, where: str) -> None:
-    if name not in PX4_DEFAULTS:
-        raise FleetConfigError(f"{where}: unknown PX4 parameter {name!r}")
-    try:
-        coerce(name, PX4_DEFAULTS[name][0], value)
-    except ParamError as exc:
-        raise FleetConfigError(f"{where}: {exc}") from None
-
-
-def layout_position(layout: str, i: int, n: int, spacing: float) -> tuple[float, float, float]:
-    """Start position (fleet-frame NED, on the ground) of vehicle i of n."""
-    if layout == "line":
-        return (0.0, i * spacing, 0.0)
-    if layout == "grid":
-        cols = max(1, math.ceil(math.sqrt(n)))
-        return ((i // cols) * spacing, (i % cols) * spacing, 0.0)
-    if layout == "circle":
-        if n == 1:
-            return (0.0, 0.0, 0.0)
-        radius = spacing / (2.0 * math.sin(math.pi / n))
-        a = 2.0 * math.pi * i / n
-        return (radius * math.cos(a), radius * math.sin(a), 0.0)
-    raise FleetConfigError(f"layout must be one of {LAYOUTS}, got {layout!r}")
 
 
 class _LinkProtocol(asyncio.DatagramProtocol):
@@ -145,7 +47,7 @@ class _LinkProtocol(asyncio.DatagramProtocol):
         self.link = link
         self.transport: asyncio.DatagramTransport | None = None
 
-    def connection_made(self, transport) -> None:  # type: ignore[override]
+    def connection_made(self, transport) -> None:
         self.transport = transport
         if hasattr(transport, "max_size"):
             transport.max_size = 2048  # avoid CPython's 256 KiB recvfrom per datagram
@@ -204,6 +106,7 @@ class MockFleet:
             gcs_peer=(c.peer_host, c.gcs_peer_port),
             sitl_gcs_rates=c.sitl_gcs_rates,
             seed=None if c.seed is None else c.seed * 1000 + i,
+            wall_clock=c.wall_clock,
         )
 
     def _stored_params(self, i: int) -> dict[str, float | int]:
@@ -260,7 +163,7 @@ class MockFleet:
             ):
                 try:
                     transport, _ = await loop.create_datagram_endpoint(
-                        lambda i=i, link=link: _LinkProtocol(self, i, link),
+                        functools.partial(_LinkProtocol, self, i, link),
                         local_addr=(c.bind_host, port),
                     )
                 except OSError as exc:
@@ -271,7 +174,7 @@ class MockFleet:
                         f"cannot bind UDP {c.bind_host}:{port} for vehicle {i} ({link} link): "
                         f"{reason}"
                     ) from exc
-                self._transports[(i, link)] = transport  # type: ignore[assignment]
+                self._transports[(i, link)] = transport
         self._task = asyncio.create_task(self._run(), name="sitl-mock-fleet")
         log.info(
             "sitl-mock: %d %s vehicle(s); onboard %d.. -> %d.., gcs %d.. -> %d",
@@ -450,7 +353,9 @@ class MockFleet:
         return key, model
 
     def _physics(self, active: list[tuple[int, MockVehicle]], now: float, dt: float) -> None:
-        groups: dict[object, tuple[object, list[tuple[MockVehicle, object]]]] = {}
+        groups: dict[
+            object, tuple[MulticopterModel | FixedWingModel, list[tuple[MockVehicle, Command]]]
+        ] = {}
         for _, v in active:
             cmd = v.control(now)
             if cmd.frozen:
@@ -469,12 +374,12 @@ class MockFleet:
                 track=np.array([r[4] for r in rows], dtype=float),
                 gamma=np.array([r[5] for r in rows], dtype=float),
             )
-            vel_cmd = np.array([c.vel for _, c in items], dtype=float)  # type: ignore[attr-defined]
+            vel_cmd = np.array([c.vel for _, c in items], dtype=float)
             yaw_cmd = np.array(
-                [math.nan if c.yaw is None else c.yaw for _, c in items]  # type: ignore[attr-defined]
+                [math.nan if c.yaw is None else c.yaw for _, c in items], dtype=float
             )
             yaw_rate = np.array(
-                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items]  # type: ignore[attr-defined]
+                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items], dtype=float
             )
             model.step(state, vel_cmd, dt, yaw_cmd=yaw_cmd, yaw_rate_cmd=yaw_rate)
             pos = state.pos.tolist()

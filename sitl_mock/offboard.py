@@ -4,12 +4,18 @@ SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED (1) or MAV_FRAME_BODY_NED (
 SET_POSITION_TARGET_GLOBAL_INT in the global frames; every field whose type_mask bit is
 set is ignored (NaN here). BODY_NED rotates velocity and acceleration by the current yaw.
 Unsupported frames return None: PX4 drops them, so they do not count as proof of life.
+``OffboardInput`` is the vehicle part that owns the latest setpoint and its age.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
+
+from .link import VehicleLink
+from .state import ParamReader, Vec3, VehicleState
 
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_LOCAL_NED = 1
@@ -63,14 +69,18 @@ class OffboardSetpoint:
         return "none"
 
 
-def _vec(mask: int, bits: tuple[int, int, int], vals: tuple[float, float, float]):
-    comps = tuple(NAN if mask & b else float(v) for b, v in zip(bits, vals, strict=True))
+def _vec(mask: int, bits: tuple[int, int, int], vals: tuple[float, float, float]) -> Vec3 | None:
+    comps = (
+        NAN if mask & bits[0] else float(vals[0]),
+        NAN if mask & bits[1] else float(vals[1]),
+        NAN if mask & bits[2] else float(vals[2]),
+    )
     if all(math.isnan(c) for c in comps):
         return None
     return comps
 
 
-def _rotate(v: tuple[float, float, float] | None, yaw: float):
+def _rotate(v: Vec3 | None, yaw: float) -> Vec3 | None:
     if v is None:
         return None
     c, s = math.cos(yaw), math.sin(yaw)
@@ -85,7 +95,7 @@ def _yaws(mask: int, yaw: float, yaw_rate: float) -> tuple[float | None, float |
     return y, r
 
 
-def from_local_ned(msg, now: float, current_yaw: float) -> OffboardSetpoint | None:
+def from_local_ned(msg: Any, now: float, current_yaw: float) -> OffboardSetpoint | None:
     """Decode SET_POSITION_TARGET_LOCAL_NED; None for an unsupported frame."""
     frame = msg.coordinate_frame
     if frame not in LOCAL_FRAMES:
@@ -101,7 +111,9 @@ def from_local_ned(msg, now: float, current_yaw: float) -> OffboardSetpoint | No
     return OffboardSetpoint(pos, vel, acc, yaw, yaw_rate, frame, mask, now)
 
 
-def from_global_int(msg, now: float, to_local, home_alt: float) -> OffboardSetpoint | None:
+def from_global_int(
+    msg: Any, now: float, to_local: Callable[[float, float, float], Vec3], home_alt: float
+) -> OffboardSetpoint | None:
     """Decode SET_POSITION_TARGET_GLOBAL_INT; ``to_local(lat, lon, alt_amsl)`` -> NED."""
     frame = msg.coordinate_frame
     if frame not in GLOBAL_FRAMES:
@@ -124,3 +136,56 @@ def from_global_int(msg, now: float, to_local, home_alt: float) -> OffboardSetpo
     acc = _vec(mask, (IGNORE_AX, IGNORE_AY, IGNORE_AZ), (msg.afx, msg.afy, msg.afz))
     yaw, yaw_rate = _yaws(mask, msg.yaw, msg.yaw_rate)
     return OffboardSetpoint(pos, vel, acc, yaw, yaw_rate, frame, mask, now)
+
+
+class OffboardInput:
+    """The latest offboard setpoint and when one last arrived (PX4's offboard signal)."""
+
+    def __init__(self, state: VehicleState, params: ParamReader, compid: int) -> None:
+        self._state = state
+        self._params = params
+        self._compid = compid
+        self.sp: OffboardSetpoint | None = None
+        self.last_setpoint_time = -1e9
+
+    def _addressed(self, msg: Any) -> bool:
+        return bool(
+            msg.target_system == self._state.sysid and msg.target_component in (self._compid, 0)
+        )
+
+    def signal_ok(self, now: float) -> bool:
+        return now - self.last_setpoint_time < self._params.p("COM_OF_LOSS_T")
+
+    def reset(self) -> None:
+        self.sp = None
+        self.last_setpoint_time = -1e9
+
+    def _signal(self, sp: OffboardSetpoint, now: float) -> None:
+        self.sp = sp
+        self.last_setpoint_time = now
+
+    def on_local_ned(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        sp = from_local_ned(msg, now, self._state.yaw)
+        if sp is not None:
+            if sp.pos is not None:
+                o = self._state.origin_ned
+                sp.pos = (sp.pos[0] + o[0], sp.pos[1] + o[1], sp.pos[2] + o[2])
+            self._signal(sp, now)
+
+    def on_global_int(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        st = self._state
+        sp = from_global_int(msg, now, st.proj.to_ned, st.home.alt_m)
+        if sp is not None:
+            self._signal(sp, now)
+
+    def on_attitude_target(self, msg: Any, link: VehicleLink, now: float) -> None:
+        if not self._addressed(msg):
+            return
+        # proof of life only; attitude control is not simulated: hold velocity 0
+        self.last_setpoint_time = now
+        if self.sp is None:
+            self.sp = OffboardSetpoint(None, (0.0, 0.0, 0.0), None, None, None, 1, 0, now)
