@@ -29,9 +29,12 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m companion.demo $(if $(WATCH),--watch) $(DEMO_ARGS)
 
+# ruff, the import contracts (layers, launchers, purity, no cycles; pyproject.toml) and mypy
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 format: $(STAMP)
 	$(BIN)/ruff format .

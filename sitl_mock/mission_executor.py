@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.core.geodesy import GeoOrigin
+from companion.core.geometry import wrap_pi
 from companion.core.mission_item import MISSION_TYPE_MISSION, MissionItem
 from sitl_mock.mission_rules import (
     CMD_DELAY,
@@ -115,7 +116,7 @@ def validate_mission(items: Sequence[MissionItem]) -> list[str]:
 def _yaw_rad(deg: float) -> float:
     if not math.isfinite(deg):
         return math.nan
-    return (math.radians(deg) + math.pi) % (2.0 * math.pi) - math.pi
+    return float(wrap_pi(math.radians(deg)))
 
 
 class MissionExecutor:
