@@ -66,11 +66,17 @@ def default_rate(msgid: int, kind: str, sitl_gcs: bool = True) -> float:
     return rates[1]
 
 
+# PX4's mavlink main loop never runs faster than MAVLINK_MIN_INTERVAL (1500 µs, mavlink_main),
+# and a stream sends at most once per loop: no stream outruns ~667 Hz, whatever was asked.
+MIN_INTERVAL_S = 0.0015
+
+
 @dataclass(slots=True)
 class Stream:
     msgid: int
-    interval: float  # s; <= 0 means off
+    interval: float  # s between messages sent; <= 0 means off
     next_due: float = 0.0
+    requested: float | None = None  # s asked by SET_MESSAGE_INTERVAL (reported back), if set
 
 
 class StreamScheduler:
@@ -110,7 +116,7 @@ class StreamScheduler:
         s = self.streams.get(msgid)
         if s is None or s.interval <= 0:
             return -1
-        return int(round(s.interval * 1e6))
+        return int(round((s.requested or s.interval) * 1e6))
 
     def set_interval(self, msgid: int, interval_us: float, now: float) -> None:
         """SET_MESSAGE_INTERVAL semantics: <0 stop, 0 default, >0 interval in µs."""
@@ -121,12 +127,14 @@ class StreamScheduler:
             interval = 1.0 / hz if hz > 0 else 0.0
         else:
             interval = interval_us * 1e-6
+        requested = interval if interval > 0 else None
+        interval = max(interval, MIN_INTERVAL_S) if interval > 0 else 0.0
         s = self.streams.get(msgid)
         if s is None:
-            s = Stream(msgid, interval, now)
+            s = Stream(msgid, interval, now, requested)
             self.streams[msgid] = s
         else:
-            s.interval = interval
+            s.interval, s.requested = interval, requested
             s.next_due = now
         self._refresh()
 

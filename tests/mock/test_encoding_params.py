@@ -215,6 +215,20 @@ def test_stream_scheduler_rates_and_interval_semantics():
     assert s.interval_us(M.MAVLINK_MSG_ID_ATTITUDE) == 10000
 
 
+def test_a_stream_never_outruns_px4s_mavlink_loop():
+    """SET_MESSAGE_INTERVAL 1 µs (a fuzzer found it: 20000 HEARTBEATs per physics tick froze
+    the mock) is accepted and read back as asked, but sent at most once per PX4 mavlink loop
+    (MAVLINK_MIN_INTERVAL 1.5 ms): ~667 Hz."""
+    s = StreamScheduler("onboard", 0.0)
+    s.set_interval(M.MAVLINK_MSG_ID_HEARTBEAT, 1, 0.0)
+    assert s.interval_us(M.MAVLINK_MSG_ID_HEARTBEAT) == 1
+    sent, t = 0, 0.0
+    for _ in range(50):  # 1 s at 50 Hz
+        t += 0.02
+        sent += sum(n for msgid, n in s.due(t) if msgid == M.MAVLINK_MSG_ID_HEARTBEAT)
+    assert 600 <= sent <= 700, sent
+
+
 def test_scalar_projection_matches_geodesy():
     from companion.core.geodesy import DEFAULT_HOME
 
