@@ -177,11 +177,11 @@ def _separation_dense(t, pos, ids, rc, rw, out, interpolate: bool = True) -> dic
         prev_c, prev_w = bc[-1], bw[-1]
         if first_coll is None and bc.any():
             row = int(np.flatnonzero(bc.any(axis=1))[0])
-            cols = np.flatnonzero(bc[row])
+            hit = np.flatnonzero(bc[row])  # the pairs colliding first (not ``cols``: every pair)
             if use_int:
                 # entry into the collision sphere within the interval: |r0 + s dr| = rc
-                c0 = (r0[row, cols] ** 2).sum(axis=1) - rc * rc
-                aa, bb = a[row, cols], b[row, cols]
+                c0 = (r0[row, hit] ** 2).sum(axis=1) - rc * rc
+                aa, bb = a[row, hit], b[row, hit]
                 disc = np.sqrt(np.maximum(bb * bb - aa * c0, 0.0))
                 s_in = np.where(
                     c0 <= 0, 0.0, np.divide(-bb - disc, aa, out=np.zeros_like(aa), where=aa > 0)

@@ -216,3 +216,24 @@ def test_bad_arrays_are_named(bad, match) -> None:
     args.update(bad)
     with pytest.raises(ValueError, match=match):
         compute_metrics(args["times"], args["positions"], args["velocities"], args["ids"], None)
+
+
+def test_a_collision_in_an_early_chunk_keeps_every_pairs_minimum() -> None:
+    """A first collision in one chunk of samples must not change which pairs the next chunks
+    score (the colliding pairs' indices once replaced the all-pairs index: an IndexError with
+    more than one colliding pair, silently wrong per-pair minima with one)."""
+    n_t = metrics.CHUNK * 3
+    t = np.arange(n_t) * 0.05
+    pos = np.zeros((n_t, 4, 3))
+    pos[:, 1, 0] = 10.0  # 1-2 far apart, then 3-4 collide early, all drift apart later
+    pos[:, 2, 1] = 20.0
+    pos[:, 3, 1] = np.where(t < 2.0, 20.3, 60.0)
+    pos[:, 0, 1] = np.where(t < 2.0, 0.0, -5.0 + 0.0 * t)
+    pos[-1, 0, 0] = 9.0  # the 1-2 pair's closest moment: the last sample, in the last chunk
+    out = metrics.separation_metrics(t, pos, [1, 2, 3, 4], 1.0, 3.0)
+    assert out["collisions"] == 1 and out["min_separation_m"] == pytest.approx(0.3)
+    want = float(np.linalg.norm(pos[:, 0] - pos[:, 1], axis=1).min())
+    assert out["per_pair"]["1-2"]["min_m"] == pytest.approx(want, abs=1e-6)
+    # two pairs colliding at once in an early chunk: used to raise IndexError
+    pos[:, 1, :] = pos[:, 0, :] + np.where(t < 2.0, 0.2, 30.0)[:, None] * np.array([1, 0, 0])
+    assert metrics.separation_metrics(t, pos, [1, 2, 3, 4], 1.0, 3.0)["collisions"] == 2
