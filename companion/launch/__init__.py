@@ -1,4 +1,4 @@
-"""Launchers: the only place the product starts mock vehicles (``sitl_mock``).
+"""Launchers: the only place the product starts mock vehicles (``sitl_mock``, through ``mock``).
 
 ``fly`` runs a whole mission (one agent per vehicle, one process; mock fleet over UDP unless
 ``--no-mock``), ``fly_cli`` is ``companion fly`` (with the embedded live view), ``lockstep``

@@ -219,7 +219,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
     signed = sign_key is not None
     if o.start_fleet:
         _check_ids(mission)
-        from sitl_mock.fleet import FleetConfig, MockFleet
+        from companion.launch.mock import FleetConfig, MockFleet
 
         starts = [tuple(float(c) for c in mission.start_ned()[mission.ids.index(i)]) for i in ids]
         starts = [(n, e, min(d, 0.0)) for n, e, d in starts]  # the mock starts on the ground

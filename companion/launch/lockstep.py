@@ -111,7 +111,7 @@ class LockstepVehicle:
         clock: ManualClock,
         faults: LinkFaults | None = None,
     ) -> None:
-        from sitl_mock.vehicle import ONBOARD_LINK
+        from companion.launch.mock import ONBOARD_LINK
 
         self.mock, self.clock, self._link = mock, clock, ONBOARD_LINK
         self.attach(transport, faults)
@@ -185,7 +185,7 @@ class LockstepFleet:
         seed: int = 0,
         gps_noise_m: float = 0.0,  # every mock's GPS noise, m
     ) -> None:
-        from sitl_mock.vehicle import MockVehicle, VehicleConfig
+        from companion.launch.mock import MockVehicle, VehicleConfig
 
         self.clock = ManualClock(0.0)
         self.ids = sorted(mission.ids)
