@@ -107,6 +107,7 @@ class StreamScheduler:
                 self.streams[msgid] = Stream(msgid, 1.0 / hz, now)
         self._active: list[Stream] = list(self.streams.values())
         self.late = 0  # messages not sent because a tick came late
+        self.late_by: dict[int, int] = {}  # the same, per msgid
 
     def _refresh(self) -> None:
         self._active = [s for s in self.streams.values() if s.interval > 0]
@@ -149,6 +150,7 @@ class StreamScheduler:
             n = int((now - s.next_due) / interval + 1e-6) + 1
             if n > max(1, math.ceil(self.physics_period / interval - 1e-6)):
                 self.late += n - 1  # late tick: one fresh sample, the rest are counted lost
+                self.late_by[s.msgid] = self.late_by.get(s.msgid, 0) + n - 1
                 n = 1
                 s.next_due = now + interval
             else:

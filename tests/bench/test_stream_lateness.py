@@ -35,6 +35,8 @@ def test_a_late_tick_sends_one_fresh_sample_and_counts_the_rest():
     d = _due(s, 0.12)  # 100 ms late: 5 GPI slots and 10 ATTITUDE slots went by
     assert d[GPI] == 1 and d[ATT] == 1
     assert s.late >= 4 + 9
+    assert s.late_by[GPI] == 4 and s.late_by[ATT] == 9  # per stream, for rate checks
+    assert sum(s.late_by.values()) == s.late
 
 
 def test_physics_at_10_hz_cannot_pass_for_50_hz_streams():

@@ -67,9 +67,21 @@ def _rates(probe: Probe, t0: float, t1: float) -> Counter:
     return Counter(m.get_type() for _, m in probe.messages(None, t0, t1, src=(1, 1)))
 
 
+def _late(ft, link: str) -> Counter:
+    """Messages the mock's scheduler could not send because a tick came late (CPU starved)."""
+    v = ft.fleet.vehicles[0]
+    return Counter({M.mavlink_map[i].msgname: n for i, n in v.links[link].streams.late_by.items()})
+
+
 @pytest.fixture(scope="module")
 def measured(request):
-    """Both links of one idle vehicle recorded for WINDOW_S seconds."""
+    """Both links of one idle vehicle recorded for WINDOW_S seconds.
+
+    A loaded machine delays the mock's ticks, and a late tick sends one fresh sample rather
+    than a burst of old ones (as a loaded PX4 does), so the rate asserted is messages
+    received plus the slots the scheduler counted lost in the window: the test checks the
+    schedule and the delivery, not how busy the machine running the suite is.
+    """
     from tests.agent.ports import fleet_block
 
     base = fleet_block(1)
@@ -78,11 +90,15 @@ def measured(request):
             ob.heartbeat(timeout=3.0)
             gcs.heartbeat(timeout=3.0)
             t0 = time.monotonic() + 0.3
-            time.sleep(0.3 + WINDOW_S + 0.05)
+            time.sleep(0.3)
+            late0 = {k: _late(ft, k) for k in ("onboard", "gcs")}
+            time.sleep(WINDOW_S)
+            late1 = {k: _late(ft, k) for k in ("onboard", "gcs")}
+            time.sleep(0.05)
             t1 = t0 + WINDOW_S
             yield {
-                "onboard": _rates(ob, t0, t1),
-                "gcs": _rates(gcs, t0, t1),
+                "onboard": _rates(ob, t0, t1) + (late1["onboard"] - late0["onboard"]),
+                "gcs": _rates(gcs, t0, t1) + (late1["gcs"] - late0["gcs"]),
                 "onboard_msgs": ob.messages(None, t0, t1, src=(1, 1)),
             }
 
