@@ -246,6 +246,9 @@ class Telemetry:
         )
 
     def _g_estimator(self, now: float) -> Out:
+        """ESTIMATOR_STATUS; the horizontal accuracy is the simulated GPS error's 1-std per
+        axis (``--gps-noise``), at least 0.1 m (a modelling choice, not a PX4 figure)."""
+        acc = max(0.1, self.s.gps_noise_std)
         flags = (
             M.ESTIMATOR_ATTITUDE
             | M.ESTIMATOR_VELOCITY_HORIZ
@@ -257,7 +260,7 @@ class Telemetry:
             | M.ESTIMATOR_PRED_POS_HORIZ_ABS
         )
         return S_ESTIMATOR, S_ESTIMATOR.payload(
-            (self.time.boot_us(now), flags, 0.05, 0.05, 0.05, 0.05, 0.0, 0.0, 0.5, 0.8)
+            (self.time.boot_us(now), flags, 0.05, 0.05, 0.05, 0.05, 0.0, 0.0, acc, 0.8)
         )
 
     def _g_timesync(self, now: float) -> Out:

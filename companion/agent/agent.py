@@ -55,6 +55,7 @@ from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 _ZERO3 = np.zeros(3)
+ACCURACY_FRESH_S = 5.0  # s: an older ESTIMATOR_STATUS accuracy is not used (PX4 sends 1 Hz)
 # modes the agent itself puts the vehicle in before the formation (anything else: hands off)
 _OWN_MODES = frozenset(
     {FlightMode.TAKEOFF, FlightMode.HOLD, FlightMode.READY, FlightMode.OFFBOARD, FlightMode.UNKNOWN}
@@ -210,6 +211,14 @@ class Agent:
         vel = np.array([x if x == x else 0.0 for x in v])  # NaN (not yet known) -> 0
         return pos, vel, age
 
+    def position_accuracy(self) -> float:
+        """The vehicle's reported 1-std position accuracy (m; NaN when none in the last
+        ACCURACY_FRESH_S): it sizes this vehicle's margin in every separation filter."""
+        t = self.vehicle.telemetry
+        if self.clock.now() - t.t_estimator > ACCURACY_FRESH_S:
+            return math.nan
+        return t.position_accuracy_m
+
     def _publish(self, pos: np.ndarray, vel: np.ndarray, force: bool = False) -> None:
         if self.swarm is not None and math.isfinite(pos[0] + pos[1] + pos[2]):
             self.swarm.publish(
@@ -221,6 +230,7 @@ class Agent:
                     self.priority,
                     self.health,
                     int(self.phase),
+                    self.position_accuracy(),
                 ),
                 force=force,
             )
@@ -415,7 +425,7 @@ class Agent:
         guard_pos: list[np.ndarray] = []
         guard_r: list[float] = []
         ages: dict[int, float] = {}
-        nb_rows: list[tuple[np.ndarray, np.ndarray, float, bool]] = []
+        nb_rows: list[tuple[np.ndarray, np.ndarray, float, bool, float]] = []
         if self.swarm is not None:
             widened = self.fs.widen_factor * self.mission.safety.min_separation
             normal = self.limits.guard_radius_m
@@ -439,15 +449,17 @@ class Agent:
                 rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
                 guard_pos.append(n.pos)
                 guard_r.append(widened if a > keep_s else normal)
-                # cooperative: flying its law with the same filter on fresh data; any other
-                # stays in the filter at its last state with a growing uncertainty
+                # cooperative: flying its law with the same filter on fresh data the
+                # plausibility gate has not refused lately; any other stays in the filter at
+                # its last state with a growing uncertainty, and this vehicle avoids it alone
                 coop = (
                     a <= stale_s
                     and n.phase == Phase.FORMATION
                     and n.health > 0
                     and sid in self._filters_too
+                    and now - n.t_refused > stale_s
                 )
-                nb_rows.append((n.pos, n.vel, a, coop))
+                nb_rows.append((n.pos, n.vel, a, coop, n.accuracy))
         if self.leader_id is not None and self.leader_id != self.vid and self.leader_id not in ages:
             return Verdict(Action.HOLD, f"leader {self.leader_id} not heard on the swarm bus")
         if len(rows) == len(self._mission_order):
@@ -479,7 +491,9 @@ class Agent:
                 y = float(np.asarray(out.yaw, dtype=float).reshape(-1)[0])
                 yaw = y if math.isfinite(y) else None
             if self.filter is not None:
-                cmd = self.filter.filter(pos, vel, cmd, _neighbours(nb_rows), now).velocity
+                cmd = self.filter.filter(
+                    pos, vel, cmd, _neighbours(nb_rows), now, self.position_accuracy()
+                ).velocity
             cmd, rep = self.limits.apply(
                 now,
                 pos,
@@ -606,7 +620,7 @@ class Agent:
             self._csv.close()
 
 
-def _neighbours(rows: list[tuple[np.ndarray, np.ndarray, float, bool]]) -> Neighbours:
+def _neighbours(rows: list[tuple[np.ndarray, np.ndarray, float, bool, float]]) -> Neighbours:
     if not rows:
         return Neighbours.none()
     return Neighbours(
@@ -614,4 +628,5 @@ def _neighbours(rows: list[tuple[np.ndarray, np.ndarray, float, bool]]) -> Neigh
         np.array([r[1] for r in rows], dtype=float),
         np.array([r[2] for r in rows], dtype=float),
         np.array([r[3] for r in rows], dtype=bool),
+        np.array([r[4] for r in rows], dtype=float),
     )

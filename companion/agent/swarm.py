@@ -5,8 +5,10 @@ QGroundControl listening on the same UDP port shows every agent as a component o
 - HEARTBEAT (MAV_TYPE_ONBOARD_CONTROLLER) at 1 Hz,
 - GLOBAL_POSITION_INT at ``rate_hz`` (position and velocity; frame-independent, so agents
   whose vehicles have different EKF origins still agree),
-- NAMED_VALUE_FLOAT ``SW_PRIO`` / ``SW_HLTH`` and NAMED_VALUE_INT ``SW_ROLE`` / ``SW_PHASE``
-  at 2 Hz (role 1 = leader, 0 = follower; phase: see ``Phase``).
+- NAMED_VALUE_FLOAT ``SW_PRIO`` / ``SW_HLTH`` / ``SW_PACC`` and NAMED_VALUE_INT ``SW_ROLE`` /
+  ``SW_PHASE`` at 2 Hz (role 1 = leader, 0 = follower; phase: see ``Phase``; ``SW_PACC``: the
+  vehicle's reported 1-std position accuracy in m, sent once known, which sizes the
+  neighbours' separation-filter margin for it).
 
 Receivers convert positions into the mission's NED frame and keep a neighbour table with
 ages; staleness is decided by the reader (``stale_after_s``), never by deleting entries.
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -56,6 +58,7 @@ class SwarmState:
     priority: float = 0.0
     health: float = 1.0
     phase: int = 0
+    accuracy: float = math.nan  # m, 1-std position accuracy (ESTIMATOR_STATUS); NaN: unknown
 
 
 @dataclass
@@ -67,9 +70,11 @@ class Neighbour:
     priority: float = 0.0
     health: float = 1.0
     phase: int = 0
+    accuracy: float = math.nan  # m, its reported position accuracy (NaN: none heard)
     t_pos: float = -math.inf  # clock time of the last trusted position
     t_seen: float = -math.inf  # clock time of the last message of any kind
     refused: int = 0  # position reports refused by the plausibility gate
+    t_refused: float = -math.inf  # clock time of the latest refusal (not cooperative after)
     phase_filter: PhaseFilter = field(default_factory=PhaseFilter, repr=False)
 
     def age(self, now: float) -> float:
@@ -205,6 +210,8 @@ class SwarmBus:
             self.link.send(c.named_value_float_encode(ms, b"SW_HLTH", float(s.health)))
             self.link.send(c.named_value_int_encode(ms, b"SW_ROLE", int(s.role)))
             self.link.send(c.named_value_int_encode(ms, b"SW_PHASE", int(s.phase)))
+            if math.isfinite(s.accuracy):
+                self.link.send(c.named_value_float_encode(ms, b"SW_PACC", float(s.accuracy)))
 
     # --- receive -------------------------------------------------------------------------
     def _on_message(self, m: Any) -> None:
@@ -221,6 +228,7 @@ class SwarmBus:
             vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
             if self.gate is not None and not self.gate.neighbour(sid, pos, vel, now):
                 n.refused += 1  # keep the last trusted state; it ages like a stale one
+                n.t_refused = now
                 return
             n.pos, n.vel, n.t_pos = pos, vel, now
             self.received += 1
@@ -233,20 +241,37 @@ class SwarmBus:
             value = float(m.value)
             if self.gate is not None and not self.gate.value(sid, name, value):
                 return
-            if name == "SW_PRIO":
-                n.priority = value
-            elif name == "SW_HLTH":
-                n.health = value
-            elif name == "SW_ROLE":
-                n.role = int(value)
-            elif name == "SW_PHASE":
-                n.phase = n.phase_filter.report(n.phase, int(value), now)
+            store = _NAMED.get(name)
+            if store is not None:
+                store(n, value, now)
 
     def ages(self, now: float) -> dict[int, float]:
         return _ages(self.neighbours, now)
 
     def fresh(self, now: float) -> list[Neighbour]:
         return [n for n in self.neighbours.values() if n.age(now) <= self.stale_after_s]
+
+
+def _set_phase(n: Neighbour, v: float, now: float) -> None:
+    n.phase = n.phase_filter.report(n.phase, int(v), now)
+
+
+def _set_accuracy(n: Neighbour, v: float, now: float) -> None:
+    n.accuracy = v if 0.0 <= v <= 1000.0 else math.nan  # also without a gate: never negative
+
+
+def _set_attr(name: str, cast: Callable[[float], Any] = float) -> Callable[..., None]:
+    return lambda n, v, now: setattr(n, name, cast(v))
+
+
+# a neighbour's named values (already range-checked by the gate) -> where they go
+_NAMED: dict[str, Callable[[Neighbour, float, float], None]] = {
+    "SW_PRIO": _set_attr("priority"),
+    "SW_HLTH": _set_attr("health"),
+    "SW_PACC": _set_accuracy,
+    "SW_ROLE": _set_attr("role", int),
+    "SW_PHASE": _set_phase,
+}
 
 
 class LocalSwarm:
@@ -268,6 +293,7 @@ class LocalSwarm:
             n = self.hub[s.sysid] = Neighbour(s.sysid)
         n.pos, n.vel = np.asarray(s.pos, dtype=float).copy(), np.asarray(s.vel, dtype=float).copy()
         n.role, n.priority, n.health, n.phase = s.role, s.priority, s.health, s.phase
+        n.accuracy = s.accuracy
         n.t_pos = n.t_seen = now
 
     def ages(self, now: float) -> dict[int, float]:

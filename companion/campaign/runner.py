@@ -215,6 +215,7 @@ def run_scenario(sc: Scenario, mission: Mission | None = None) -> dict[str, Any]
                 "min_geofence_margin_m": _num(m.get("min_geofence_margin_m")),
                 "fence_clipped_samples": int(m.get("fence_clipped_samples") or 0),
                 "formation_error_rms_m": _num(m.get("formation_error_rms_m")),
+                "final_slot_error_m": _num(m.get("formation_error_final_worst_m")),
                 "total_path_length_m": _num(m.get("total_path_length_m")),
                 "finite": rec["finite"],
                 "route_done": rec["route_done"],

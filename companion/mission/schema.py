@@ -243,7 +243,17 @@ class SafetyFilter(Strict):
     uncertainty_max: float = Field(
         5.0, ge=0, le=100, description="m: cap on a silent neighbour's growing uncertainty"
     )
-    position_noise: float = Field(0.25, ge=0, le=20, description="m position uncertainty per state")
+    position_noise: float = Field(
+        0.25,
+        ge=0,
+        le=20,
+        description="m position uncertainty per state (the floor under a reported accuracy)",
+    )
+    reported_accuracy: bool = Field(
+        True,
+        description="widen each vehicle's margin to its reported 1-std position accuracy "
+        "(ESTIMATOR_STATUS, shared on the swarm bus), capped at uncertainty_max",
+    )
     fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
 
     @model_validator(mode="before")

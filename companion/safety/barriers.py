@@ -63,8 +63,12 @@ def neighbour_rows(
     vel: np.ndarray,
     age: np.ndarray,
     cooperative: np.ndarray,
+    noise: np.ndarray | float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Keep-out rows for K neighbours (last trusted states ``pos``, ``vel`` of age ``age``).
+
+    ``noise`` (K,) or scalar, m: the position uncertainty of this vehicle plus each
+    neighbour's (their reported 1-std accuracies); None is both at ``position_noise``.
 
     Each neighbour is dead-reckoned to now (``pos + vel * age``, at most ``dead_reckon_s``)
     and surrounded by its reach uncertainty (at most ``uncertainty_max``: a neighbour silent
@@ -86,7 +90,8 @@ def neighbour_rows(
     n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)
     nv_j = (n * vel).sum(axis=1)
     closing = np.maximum(0.0, nv_j - n @ v)  # -n.(v_i - v_j)
-    h = d - s.keep_out - 2.0 * s.position_noise - unc - s.lag_s * closing
+    pair_noise = 2.0 * s.position_noise if noise is None else noise
+    h = d - s.keep_out - pair_noise - unc - s.lag_s * closing
     beta = approach_bound(h, s.alpha, s.accel_max)
     b = np.where(coop, 0.5 * beta, beta - nv_j)
     keep = b < s.speed_bound

@@ -63,7 +63,8 @@ class FilterConfig:
     neighbour_speed_max: float = 12.0  # m/s bound on a neighbour's speed while its data ages
     dead_reckon_s: float = 1.0  # s: a neighbour's last velocity is extrapolated this long at most
     uncertainty_max: float = 5.0  # m: its reach uncertainty stops growing here
-    position_noise: float = 0.25  # m, position uncertainty of each state (GNSS)
+    position_noise: float = 0.25  # m, position uncertainty of each state (GNSS): the floor
+    reported_accuracy: bool = True  # a vehicle's reported accuracy widens its own margin
     fence_margin: float = 1.0  # m kept inside the fence and outside obstacles
     max_speed_xy: float = 12.0
     max_speed_up: float = 3.0
@@ -111,6 +112,7 @@ class Neighbours:
     vel: np.ndarray  # (K, 3) NED m/s
     age: np.ndarray  # (K,) s since that state was measured
     cooperative: np.ndarray  # (K,) bool: runs this filter, fresh and trusted
+    accuracy: np.ndarray | None = None  # (K,) m, reported 1-std position accuracy; NaN unknown
 
     @classmethod
     def none(cls) -> Neighbours:
@@ -161,6 +163,7 @@ class SeparationFilter:
             dead_reckon_s=f.dead_reckon_s,
             uncertainty_max=f.uncertainty_max,
             position_noise=f.position_noise,
+            reported_accuracy=f.reported_accuracy,
             fence_margin=f.fence_margin,
             max_speed_xy=s.max_speed_xy or 12.0,
             max_speed_up=s.max_speed_up or 3.0,
@@ -177,10 +180,13 @@ class SeparationFilter:
         u_law: np.ndarray,
         neighbours: Neighbours | None = None,
         now: float = 0.0,
+        accuracy: float | None = None,
     ) -> FilterResult:
         """The safe velocity closest to ``u_law`` for a vehicle at ``pos`` flying ``vel``.
 
-        ``now`` (s) only rate-limits the log. Raises FilterInputError on non-finite input.
+        ``accuracy`` (m) is this vehicle's reported 1-std position accuracy (None or NaN:
+        unknown). ``now`` (s) only rate-limits the log. Raises FilterInputError on non-finite
+        input.
         """
         p = _finite("position", pos, (3,))
         v = _finite("velocity", vel, (3,))
@@ -194,8 +200,9 @@ class SeparationFilter:
             raise FilterInputError(f"safety filter: neighbour ages must be >= 0, got {nb_age}")
         nb_age = np.minimum(nb_age, _BIG)  # inf: unknown for ever; a huge finite bubble
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
+        noise = self.pair_noise(accuracy, nb.accuracy, k)
         try:
-            a_rows, b_rows = self.rows(p, v, nb_pos, nb_vel, nb_age, coop)
+            a_rows, b_rows = self.rows(p, v, nb_pos, nb_vel, nb_age, coop, noise)
             target = _keep_right(want, v, a_rows[: self._n_nb], b_rows[: self._n_nb])
             x, status = self._solve(target, a_rows, b_rows)
         except Exception:  # numerics must never reach the control loop: brake
@@ -214,9 +221,32 @@ class SeparationFilter:
             self._log(now, f"safety filter: boxed in (barriers violated by {slack:.2f} m/s)")
         return FilterResult(out, intervened, infeasible, slack, len(b_rows))
 
-    def rows(self, p, v, nb_pos, nb_vel, nb_age, coop) -> tuple[np.ndarray, np.ndarray]:
+    def margin(self, accuracy: np.ndarray | float | None) -> np.ndarray:
+        """Each vehicle's position margin, m: its reported accuracy, never below the
+        configured ``position_noise`` (a report of 0 is not believed) nor above
+        ``uncertainty_max``; unknown (None, NaN) or ``reported_accuracy`` off: the floor."""
+        c = self.config
+        acc = np.atleast_1d(np.asarray(np.nan if accuracy is None else accuracy, dtype=float))
+        if (acc < 0).any():
+            raise FilterInputError(f"safety filter: accuracies must be >= 0, got {acc.tolist()}")
+        if not c.reported_accuracy:
+            return np.full(acc.shape, c.position_noise)
+        acc = np.where(np.isfinite(acc), acc, c.position_noise)
+        return np.clip(acc, c.position_noise, max(c.position_noise, c.uncertainty_max))
+
+    def pair_noise(self, own: float | None, nb: np.ndarray | None, k: int) -> np.ndarray | None:
+        """This vehicle's margin plus each neighbour's (K,); None when nothing was reported
+        (both at the floor: the rows' own default)."""
+        if own is None and nb is None:
+            return None
+        theirs = self.margin(np.full(k, np.nan) if nb is None else np.reshape(nb, k))
+        return self.margin(own)[0] + theirs
+
+    def rows(
+        self, p, v, nb_pos, nb_vel, nb_age, coop, noise: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         s = self._shape
-        a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop)
+        a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop, noise)
         self._n_nb = len(b_n)
         extra = []
         if self.fence is not None:
@@ -319,12 +349,19 @@ class FleetFilter:
         )
 
     def apply(
-        self, t: float, pos: np.ndarray, vel: np.ndarray, cmd: np.ndarray, active: np.ndarray
+        self,
+        t: float,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        cmd: np.ndarray,
+        active: np.ndarray,
+        accuracy: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Filtered commands (N, 3), and which rows were changed / boxed in (N,) each.
 
         ``active`` (N,) marks vehicles flying their law (a stalled one is not: it is nobody's
-        cooperative partner and its command is left alone).
+        cooperative partner and its command is left alone). ``accuracy`` (N,) m: each
+        vehicle's reported 1-std position accuracy (the simulator's drawn GPS noise).
         """
         n = len(pos)
         out = np.array(cmd, dtype=float, copy=True)
@@ -337,8 +374,10 @@ class FleetFilter:
             if f is None or not active[i]:
                 continue
             others = np.arange(n) != i
-            nb = Neighbours(pos[others], vel[others], age, coop[others])
-            r = f.filter(pos[i], vel[i], out[i], nb, t)
+            acc = None if accuracy is None else accuracy[others]
+            own = None if accuracy is None else float(accuracy[i])
+            nb = Neighbours(pos[others], vel[others], age, coop[others], acc)
+            r = f.filter(pos[i], vel[i], out[i], nb, t, own)
             out[i] = r.velocity
             changed[i], boxed[i] = r.intervened, r.infeasible
         return out, changed, boxed

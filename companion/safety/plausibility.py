@@ -185,10 +185,12 @@ class PlausibilityGate:
         return True
 
     def value(self, sysid: int, name: str, value: float) -> bool:
-        """A neighbour's named value (SW_PRIO/SW_HLTH/SW_ROLE/SW_PHASE) within its range."""
+        """A neighbour's named value (SW_PRIO/SW_HLTH/SW_PACC/SW_ROLE/SW_PHASE) within its
+        range (an accuracy above 1 km is no figure: the filter caps margins far below that)."""
         ok = math.isfinite(value) and {
             "SW_PRIO": lambda x: abs(x) <= 1e6,
             "SW_HLTH": lambda x: 0.0 <= x <= 1.0,
+            "SW_PACC": lambda x: 0.0 <= x <= 1000.0,
             "SW_ROLE": lambda x: x in (0, 1),
             "SW_PHASE": lambda x: x in PHASES,
         }.get(name, lambda x: False)(value)

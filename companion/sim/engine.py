@@ -230,7 +230,9 @@ def simulate(
     limiter = CommandLimiter.from_mission(mission)
     use_filter = mission.safety.filter.enabled if safety_filter is None else bool(safety_filter)
     fleet_filter = FleetFilter.from_mission(mission) if use_filter else None
+    # what each simulated vehicle reports of its position's accuracy: the noise drawn for it
     n = len(pos)
+    accuracy = np.full(n, pos_noise_std) if pos_noise_std > 0 else None
     ids = runtime.ids
     stall_t = np.array(
         [v.stalled_at if v.stalled_at is not None else math.inf for v in mission.vehicles]
@@ -301,7 +303,7 @@ def simulate(
                 cmd[stalled & ~fw_rows] = 0.0
                 cmd[stalled & fw_rows] = vel[stalled & fw_rows]
             if fleet_filter is not None:
-                cmd, rec_filt[k], boxed = fleet_filter.apply(t, seen, vel, cmd, ~stalled)
+                cmd, rec_filt[k], boxed = fleet_filter.apply(t, seen, vel, cmd, ~stalled, accuracy)
                 boxed_in += int(boxed.sum())
             cmd, clipped = limiter.apply(pos, cmd)
             rec_cmd[k] = cmd

@@ -396,6 +396,7 @@ def formation_metrics(
         "formation_error_steady_m": None,
         "formation_error_max_m": None,
         "formation_error_final_m": None,
+        "formation_error_final_worst_m": None,  # the farthest counted vehicle at the end
         "formation_tolerance_m": _f(tolerance_m),
         "convergence_time_s": None,
         "manoeuvres": [],
@@ -423,6 +424,7 @@ def formation_metrics(
         else None,
         formation_error_max_m=_f(worst_t.max()),
         formation_error_final_m=_f(rms_t[-1]),
+        formation_error_final_worst_m=_f(worst_t[-1]) if cnt[-1] > 0 else None,
         formation_error_series_m=rms_t,
     )
     # segments: start .. first change .. next change .. end

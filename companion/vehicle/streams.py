@@ -24,7 +24,8 @@ PROFILES = ("lean", "px4")
 
 # message id -> Hz the agent asks for (0 stops the stream). The agent's position comes from
 # GLOBAL_POSITION_INT and its velocity from LOCAL_POSITION_NED, both left at PX4's onboard
-# rates (50 / 30 Hz, well above a 20 Hz control loop); ATTITUDE is only logged.
+# rates (50 / 30 Hz, well above a 20 Hz control loop); ATTITUDE is only logged;
+# ESTIMATOR_STATUS (its position accuracy sizes the separation filter's margin) stays at 1 Hz.
 LEAN_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_ATTITUDE: 5.0,
     M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.0,
@@ -33,7 +34,7 @@ LEAN_RATES: dict[int, float] = {
     M.MAVLINK_MSG_ID_ALTITUDE: 0.0,
     M.MAVLINK_MSG_ID_VFR_HUD: 0.0,
     M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.0,
-    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 0.0,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,
     M.MAVLINK_MSG_ID_TIMESYNC: 0.0,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 0.0,
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 0.0,

@@ -100,6 +100,10 @@ class Telemetry:
     home_ned: tuple[float, float, float] = (math.nan, math.nan, math.nan)
     t_home: float = NEVER
     health: Health = field(default_factory=Health)
+    # ESTIMATOR_STATUS: the EKF's 1-std horizontal position accuracy, m (NaN: none yet or
+    # not believable); the separation filter widens this vehicle's margin to it
+    position_accuracy_m: float = math.nan
+    t_estimator: float = NEVER
     # mission progress (MISSION_CURRENT / MISSION_ITEM_REACHED)
     mission_seq: int = -1
     mission_total: int = 0
@@ -160,6 +164,15 @@ def _update_ext(t: Telemetry, m: Any, now: float) -> None:
     t.t_landed = now
 
 
+ACCURACY_MAX_M = 1000.0  # a larger (or negative, NaN) report is no figure: kept unknown
+
+
+def _update_estimator(t: Telemetry, m: Any, now: float) -> None:
+    acc = float(m.pos_horiz_accuracy)
+    t.position_accuracy_m = acc if 0.0 <= acc <= ACCURACY_MAX_M else math.nan
+    t.t_estimator = now
+
+
 def _update_sys_status(t: Telemetry, m: Any, now: float) -> None:
     ok = m.onboard_control_sensors_health
     h = t.health
@@ -212,6 +225,7 @@ UPDATERS = {
     mavlink.MAVLINK_MSG_ID_ATTITUDE: _update_attitude,
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: _update_ext,
     mavlink.MAVLINK_MSG_ID_SYS_STATUS: _update_sys_status,
+    mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: _update_estimator,
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: _update_battery,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: _update_home,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: _update_mission_current,

@@ -68,3 +68,26 @@ async def test_a_cancelled_agent_step_does_not_outlive_the_agent() -> None:
     with pytest.raises(asyncio.CancelledError):
         await step
     assert gate.cancelled()  # the step went with the agent
+
+
+async def test_reported_accuracy_reaches_every_agents_filter(monkeypatch) -> None:
+    """Each mock reports its GPS error (ESTIMATOR_STATUS), its agent passes it to its own
+    filter and shares it on the swarm bus (SW_PACC), so every neighbour's filter sizes the
+    margin for that vehicle from it too."""
+    from companion.safety.filter import SeparationFilter
+
+    seen: list[tuple[float, tuple[float, ...]]] = []
+    real = SeparationFilter.filter
+
+    def spy(self, pos, vel, u_law, neighbours=None, now=0.0, accuracy=None):
+        acc = () if neighbours is None or neighbours.accuracy is None else neighbours.accuracy
+        seen.append((accuracy, tuple(float(x) for x in acc)))
+        return real(self, pos, vel, u_law, neighbours, now, accuracy)
+
+    monkeypatch.setattr(SeparationFilter, "filter", spy)
+    mission = load_mission(MISSION)
+    await fly_lockstep(mission, max_time_s=25.0, gps_noise_m=0.6)
+    assert seen, "the filter never ran"
+    own, theirs = seen[-1]
+    assert own == pytest.approx(0.6, abs=1e-6)
+    assert len(theirs) == 2 and theirs == pytest.approx((0.6, 0.6), abs=1e-6)

@@ -38,7 +38,8 @@ async def test_two_agents_exchange_state_and_ground_station_sees_it() -> None:
     ).start()
     try:
         a.publish(SwarmState(1, np.array([10.0, -5.0, -12.0]), np.array([1.0, 2.0, -0.5]),
-                             role=ROLE_LEADER, priority=3.0, health=0.8, phase=5))  # fmt: skip
+                             role=ROLE_LEADER, priority=3.0, health=0.8, phase=5,
+                             accuracy=0.8))  # fmt: skip
         b.publish(SwarmState(2, np.array([0.0, 0.0, -10.0]), np.zeros(3)))
         for _ in range(100):
             if 1 in b.neighbours and b.neighbours[1].phase == 5 and 2 in a.neighbours:
@@ -48,7 +49,9 @@ async def test_two_agents_exchange_state_and_ground_station_sees_it() -> None:
         assert n.pos == pytest.approx([10.0, -5.0, -12.0], abs=0.03)
         assert n.vel == pytest.approx([1.0, 2.0, -0.5], abs=0.01)
         assert (n.role, n.priority, n.health, n.phase) == (ROLE_LEADER, 3.0, pytest.approx(0.8), 5)
+        assert n.accuracy == pytest.approx(0.8)  # SW_PACC: sizes b's filter margin for 1
         assert a.neighbours[2].pos == pytest.approx([0.0, 0.0, -10.0], abs=0.03)
+        assert np.isnan(a.neighbours[2].accuracy)  # 2 reported none: the filter's floor
         now = b.clock.now()
         assert 0 <= b.ages(now)[1] < 1.0 and [x.sysid for x in b.fresh(now)] == [1]
         assert b.fresh(now + 5.0) == []  # stale after stale_after_s, but still in the table

@@ -48,6 +48,8 @@ def test_neighbour_gate_refuses_each_kind_and_counts_it() -> None:
     assert g.value(1, "SW_PHASE", 5.0) and not g.value(1, "SW_PHASE", 99.0)
     assert not g.value(1, "SW_HLTH", math.nan) and not g.value(1, "SW_ROLE", 7.0)
     assert not g.value(1, "SW_EVIL", 1.0)
+    assert g.value(1, "SW_PACC", 0.5) and g.value(1, "SW_PACC", 0.0)
+    assert not g.value(1, "SW_PACC", -0.1) and not g.value(1, "SW_PACC", 5000.0)
     assert uncertainty_m(2.0, g.cfg) > uncertainty_m(1.0, g.cfg) > 0 == uncertainty_m(0.0, g.cfg)
     with pytest.raises(ValueError, match="pos_margin_m"):
         GateConfig(pos_margin_m=math.nan)
