@@ -36,6 +36,7 @@ def _json_entry(e: dict, claims: dict) -> dict:
         "errors": e["errors"],
         "runs": e["runs"],
         "beside": e.get("beside", {}),
+        "filtered": e.get("filtered", {}),
         "sweep": e.get("sweep"),
     }
 

@@ -180,6 +180,68 @@ def _beside(w, e: dict) -> None:
             _plan_table(w, r)
 
 
+FILTER_ROWS = [
+    ("min separation (m)", "min_separation_m"),
+    ("collisions (pair-events)", "collisions"),
+    ("warning-zone intrusions", "warning_intrusions"),
+    ("obstacle / geofence violations", "_violations"),
+    ("formation error RMS (m)", "formation_error_rms_m"),
+    ("formation error final (m)", "formation_error_final_m"),
+    ("convergence time (s)", "convergence_time_s"),
+    ("total path length (m)", "total_path_length_m"),
+    ("filter interventions (vehicle-ticks)", "filter_interventions"),
+    ("filter boxed in (vehicle-ticks)", "filter_infeasible"),
+]
+
+
+def _filtered(w, e: dict) -> None:
+    """Each judged run beside the same run with the safety filter under the law."""
+    m = e["mission"]
+    if not any(v.airframe == "multicopter" for v in m.vehicles):
+        w("**With the safety filter**: not flown: every vehicle is fixed-wing, and the filter's")
+        w("braking barriers assume a vehicle that can stop (docs/safety-filter.md).")
+        w("")
+        return
+    pairs = [(e["runs"][k], f) for k, f in e["filtered"].items() if k in e["runs"]]
+    if not pairs:
+        return
+    keep = m.safety.filter.keep_out or m.safety.warning_radius
+    w(f"**With the safety filter** (the same runs, filter on, keep-out {fmt(keep)} m; shown, not")
+    w("judged: the claims above are the law's own)")
+    w("")
+    heads = [h for r, _ in pairs for h in (r["run_label"], "+ filter")]
+    w("| metric | " + " | ".join(heads) + " |")
+    w("|---|" + "---|" * len(heads))
+    for label, key in FILTER_ROWS:
+        cells = [c for r, f in pairs for c in (_cell(r, key, 4), _cell(f, key, 4))]
+        w(f"| {label} | " + " | ".join(cells) + " |")
+    w("")
+
+
+def filter_summary_rows(entries: list[dict]) -> list[str]:
+    """One line per experiment: the closest approach and collisions without and with the filter."""
+    out = []
+    for e in entries:
+        m, runs, filt = e.get("mission"), e.get("runs", {}), e.get("filtered", {})
+        if m is None or not runs:
+            continue
+        title = e["experiment"].title
+        if not filt:
+            out.append(f"| {title} | fixed-wing: not filtered | | | |")
+            continue
+        for k, f in filt.items():
+            r = runs.get(k)
+            if r is None:
+                continue
+            out.append(
+                f"| {title}: {r['run_label']} | {_cell(r, 'min_separation_m', 3)} / "
+                f"{_cell(f, 'min_separation_m', 3)} | {_cell(r, 'collisions')} / "
+                f"{_cell(f, 'collisions')} | {_cell(r, 'formation_error_rms_m', 3)} / "
+                f"{_cell(f, 'formation_error_rms_m', 3)} | {_cell(f, 'filter_interventions')} |"
+            )
+    return out
+
+
 def _sweep(w, e: dict) -> None:
     sw = e["experiment"].sweep
     w(
@@ -260,6 +322,8 @@ def _section(w, e: dict, img_dir: Path, law_docs: Path, missions: dict) -> None:
                 _plan_table(w, r)
     if e.get("beside"):
         _beside(w, e)
+    if e["runs"]:
+        _filtered(w, e)
     if e.get("sweep"):
         _sweep(w, e)
     if e.get("compare_plot"):
@@ -330,6 +394,21 @@ def write_report(
     w("|---|---|---|---|---|---|---|")
     for e in entries:
         w(_summary_row(e))
+    w("")
+    w("### The same runs with the safety filter")
+    w("")
+    w(
+        "Every judged run is flown a second time with the separation filter under the law "
+        "(`safety_filter=True`, the mission's `safety.filter` settings, keep-out = its warning "
+        "radius; docs/safety-filter.md). These runs are shown, never judged: the verdicts above "
+        "are the law's own. Per experiment, the full table is under its section."
+    )
+    w("")
+    w("| run | min separation (m): law / + filter | collisions: law / + filter | "
+      "formation error RMS (m): law / + filter | filter interventions |")  # fmt: skip
+    w("|---|---|---|---|---|")
+    for row in filter_summary_rows(entries):
+        w(row)
     w("")
     w("## Simulator conventions that matter for every experiment")
     w("")

@@ -78,8 +78,9 @@ class Flights:
             self.missions[stem] = load_mission(path)
         return self.missions[stem]
 
-    def fly(self, run: Run, stem: str) -> tuple[dict, Any]:
-        """(summary, SimResult or None when cached) for one run; raises on failure."""
+    def fly(self, run: Run, stem: str, filtered: bool = False) -> tuple[dict, Any]:
+        """(summary, SimResult or None when cached) for one run; raises on failure.
+        ``filtered``: the same run with the safety filter under the law (shown beside it)."""
         from .. import cli
         from ..engine import simulate
 
@@ -87,7 +88,7 @@ class Flights:
         law = run.law or base.guidance.law
         params = resolve_params(base, law, run.params)
         key = json.dumps(
-            [run.mission or stem, law, run.avoidance, params, run.dynamics, run.rate_hz],
+            [run.mission or stem, law, run.avoidance, params, run.dynamics, run.rate_hz, filtered],
             sort_keys=True,
             default=str,
         )
@@ -102,13 +103,13 @@ class Flights:
                 update={"guidance": m.guidance.model_copy(update={"rate_hz": run.rate_hz})}
             )
         t0 = time.perf_counter()
-        res = simulate(  # the paper's law as printed: no safety filter under it
+        res = simulate(  # judged: the paper's law as it flies, no safety filter under it
             m,
             law=run.law,
             params=params or None,
             avoidance=run.avoidance,
             duration=self.duration,
-            safety_filter=False,
+            safety_filter=filtered,
         )
         res.source = f"missions/{run.mission or stem}.yaml"
         summary = cli.json_ready(res.summary())
@@ -125,11 +126,13 @@ class Flights:
         return summary, res
 
 
-def _attempt(flights: Flights, run: Run, exp: Experiment, errors: list[str]):
+def _attempt(
+    flights: Flights, run: Run, exp: Experiment, errors: list[str], filtered: bool = False
+):
     from companion.mission.loader import MissionError
 
     try:
-        return flights.fly(run, exp.mission)
+        return flights.fly(run, exp.mission, filtered)
     except MissionError as exc:
         errors.append(f"{run.label}: rejected: " + "; ".join(exc.problems))
     except Exception as exc:  # noqa: BLE001 - the report must list a broken run, not die
@@ -200,6 +203,12 @@ def run_experiment(exp: Experiment, flights: Flights) -> dict[str, Any]:
         summary, _ = _attempt(flights, run, exp, entry["errors"])
         if summary is not None:
             entry["beside"][run.slug] = {**summary, "run_label": run.label}
+    entry["filtered"] = {}
+    if any(v.airframe == "multicopter" for v in entry["mission"].vehicles):
+        for run in exp.runs:  # each judged run again with the filter under it, never judged
+            summary, _ = _attempt(flights, run, exp, entry["errors"], filtered=True)
+            if summary is not None:
+                entry["filtered"][run.slug] = {**summary, "run_label": run.label}
     if exp.sweep is not None:
         entry["sweep"] = _sweep(flights, exp, entry["errors"])
     if flights.plots and len(results) >= 2 and all(r is not None for _, r in results):
