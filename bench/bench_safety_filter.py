@@ -11,7 +11,9 @@ Solver comparison on the same QPs (rows taken from the filter): DAQP (dual activ
 dense) against OSQP (ADMM, sparse; set up per tick because the rows change every tick, with
 its default tolerances and with tight ones): time per solve, and the answer's worst barrier
 violation and distance to DAQP's optimum. The machine is shared: compare ratios.
-``python -m bench safety_filter``.
+Both neighbour formulations (``cbf`` barrier rows, ``orca`` half-spaces) are timed; the
+figures go to bench/results.json (``python -m bench safety_filter``), README's table and
+docs/benchmarks.md (``python -m bench.readme``).
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ import time
 import daqp
 import numpy as np
 
-from companion.safety.filter import FilterConfig, Neighbours, SeparationFilter
+from bench import results
+from companion.safety.filter import FORMULATIONS, FilterConfig, Neighbours, SeparationFilter
 
 SIZES = (10, 100)
 TARGET_US = {10: 200.0, 100: 1000.0}
@@ -96,13 +99,15 @@ def solve_osqp(h, f, a, hi, lo, tight: bool):
     return np.asarray(r.x), r.info.status_val == 1, int(r.info.iter)
 
 
-def compare(problems: list, label: str) -> None:
+def compare(problems: list, label: str) -> dict[str, float]:
+    """Median microseconds per solve of each solver on the same QPs (printed with accuracy)."""
     ref = [solve_daqp(*q)[0] for q in problems]
     solvers = {
         "DAQP": solve_daqp,
         "OSQP (default eps)": lambda *q: solve_osqp(*q, tight=False),
         "OSQP (eps 1e-7)": lambda *q: solve_osqp(*q, tight=True),
     }
+    medians = {}
     for name, solve in solvers.items():
         costs, viol, dist, iters, ok = [], [], [], [], 0
         for q, x_ref in zip(problems, ref, strict=True):
@@ -114,32 +119,60 @@ def compare(problems: list, label: str) -> None:
             h, f, a, hi, lo = q
             viol.append(violation(x, a, hi, lo) if good else math.inf)
             dist.append(float(np.linalg.norm(x[:3] - x_ref[:3])) if good else math.inf)
+        medians[name] = statistics.median(costs)
         print(
-            f"  {label:<14} {name:<19} {statistics.median(costs):8.1f} us  "
+            f"  {label:<14} {name:<19} {medians[name]:8.1f} us  "
             f"iter {statistics.median(iters):6.0f}  solved {ok}/{len(problems)}  "
             f"max violation {max(viol):.1e} m/s  max |u - u_daqp| {max(dist):.1e}"
         )
+    return medians
+
+
+SCENE = "one vehicle at 8 m/s, every neighbour in range 4-15 m away, half cooperative"
 
 
 def main() -> None:
+    rec = results.recorder(__name__)
     print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
     logging.getLogger("companion.safety.filter").setLevel(logging.ERROR)  # boxed-in warnings
-    f = SeparationFilter(FilterConfig())
-    f.filter(*scene(10, 0)[:3])  # warm-up
-    print("filter() per agent tick (rows + QP), median / p95:")
-    for k in SIZES:
-        scenes = [scene(k, s) for s in range(20)]
-        med, p95, rows = time_filter(f, scenes)
-        verdict = "meets" if med <= TARGET_US[k] else "MISSES"
-        print(
-            f"  {k:>3} neighbours in range: {med:7.1f} us / {p95:7.1f} us  "
-            f"({rows:.0f} barrier rows; median against the {TARGET_US[k]:.0f} us target: {verdict})"
+    for form in FORMULATIONS:
+        f = SeparationFilter(FilterConfig(formulation=form))
+        f.filter(*scene(10, 0)[:3])  # warm-up
+        print(f"filter() per agent tick (rows + QP), formulation {form}, median / p95:")
+        for k in SIZES:
+            scenes = [scene(k, s) for s in range(20)]
+            med, p95, rows = time_filter(f, scenes)
+            print(f"  {k:>3} neighbours in range: {med:7.1f} us / {p95:7.1f} us ({rows:.0f} rows)")
+            rec.record(
+                f"filter_{form}_{k}",
+                f"safety filter ({form}) per agent tick, median",
+                med,
+                "us",
+                f"{SCENE}, {k} neighbours, rows + DAQP",
+                target=("<=", TARGET_US[k]),
+                readme=form == "cbf",
+            )
+        med, p95, rows = time_filter(f, [boxed()])
+        print(f"  boxed in (6 on a 2.5 m ring): {med:7.1f} us / {p95:7.1f} us")
+        rec.record(
+            f"filter_{form}_boxed",
+            f"safety filter ({form}) per agent tick, boxed in, median",
+            med,
+            "us",
+            "six stationary neighbours on a 2.5 m ring, keep-out 3 m",
         )
-    med, p95, rows = time_filter(f, [boxed()])
-    print(f"  boxed in (6 on a 2.5 m ring): {med:7.1f} us / {p95:7.1f} us")
+    f = SeparationFilter(FilterConfig())
     print("the same QPs, solver against solver (median per solve):")
     for k in SIZES:
-        compare(qps(f, [scene(k, s) for s in range(50)]), f"{k} neighbours")
+        med = compare(qps(f, [scene(k, s) for s in range(50)]), f"{k} neighbours")
+        for name, key in (("DAQP", "daqp"), ("OSQP (default eps)", "osqp")):
+            rec.record(
+                f"solver_{key}_{k}",
+                f"filter QP solve, {name}, median",
+                med[name],
+                "us",
+                f"the filter's QPs with {k} neighbours in range (cbf rows)",
+            )
     compare(qps(f, [boxed()] * 20), "boxed in")
 
 

@@ -41,6 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:8786)")
     r.add_argument("--filter", type=_on_off, help="override the SPEC's filter: on or off")
     r.add_argument("--engine", choices=("sim", "agent"), help="override the SPEC's engine")
+    r.add_argument(
+        "--formulation", choices=("cbf", "orca"), help="override the filter's formulation"
+    )
     r.add_argument("--scenarios", type=int, help="override the SPEC's scenario count")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true", help="results only, no summary/plots")
@@ -55,6 +58,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--section", default="report", help="marker name: <!-- campaign-SECTION:begin -->"
     )
+    cmp = sub.add_parser("compare", help="two or more result directories side by side")
+    cmp.add_argument("dirs", nargs="+", help="LABEL=DIR (or DIR: labelled by its name)")
+    cmp.add_argument("--docs", help="Markdown page to put the table into (between markers)")
+    cmp.add_argument("--section", default="compare", help="marker: <!-- campaign-SECTION:begin -->")
     for verb in ("show", "replay"):
         s = sub.add_parser(verb, help=f"{verb} one scenario of a SPEC")
         s.add_argument("spec", help="the SPEC (replay: or a --export-failures file, no ID)")
@@ -70,6 +77,8 @@ def _spec(args) -> CampaignSpec:
         update["filter"] = args.filter
     if getattr(args, "engine", None) is not None:
         update["engine"] = args.engine
+    if getattr(args, "formulation", None) is not None:
+        update["formulation"] = args.formulation
     if getattr(args, "scenarios", None) is not None:
         if args.scenarios < 1:
             raise CampaignError("--scenarios", [f"--scenarios: must be >= 1, got {args.scenarios}"])
@@ -190,7 +199,29 @@ def _replay(args) -> int:
     return 0
 
 
-VERBS = {"run": _run, "report": _report, "show": _show, "replay": _replay}
+def _compare(args) -> int:
+    from .compare import compare_markdown
+    from .execute import read_rows
+    from .report import splice
+
+    runs = []
+    for item in args.dirs:
+        label, _, d = item.rpartition("=")
+        path = Path(d)
+        if not (path / "results.jsonl").exists():
+            raise CampaignError(d, [f"{d}: no results.jsonl (not a campaign --out directory)"])
+        runs.append((label or path.name, read_rows(path)))
+    text = compare_markdown(runs)
+    print(text)
+    if args.docs:
+        try:
+            splice(args.docs, text, ".", args.section)
+        except ValueError as exc:
+            raise CampaignError(args.docs, [str(exc)]) from None
+    return 0
+
+
+VERBS = {"run": _run, "report": _report, "show": _show, "replay": _replay, "compare": _compare}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -71,6 +71,13 @@ def _group_table(rows: list[dict[str, Any]], key, title: str) -> list[str]:
     return lines
 
 
+def _filter_words(row: dict[str, Any]) -> str:
+    if not row.get("filter"):
+        return "off"
+    form = row.get("formulation") or "cbf"
+    return "on" if form == "cbf" else f"on ({form} formulation)"
+
+
 def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str:
     """The summary page: what ran, outcomes, tables per law, fault level and fault kind."""
     if not rows:
@@ -82,7 +89,7 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
     first = rows[0]
     lines = [
         f"Campaign `{first.get('campaign')}`: {len(rows)} scenarios, engine `{first.get('engine')}`, "
-        f"filter {'on' if first.get('filter') else 'off'}.",
+        f"filter {_filter_words(first)}.",
         "",
         "| outcome | scenarios |",
         "|---|---|",

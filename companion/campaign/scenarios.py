@@ -88,6 +88,7 @@ class Scenario:
     filter: bool
     waypoints: tuple[tuple[float, float], ...]
     faults: dict[str, dict[str, Any]] = field(default_factory=dict)
+    formulation: str = "cbf"  # the filter's neighbour rows: cbf or orca
 
     def as_row(self) -> dict[str, Any]:
         """The drawn parameters as flat JSON columns (faults as 'fault_<kind>_<param>')."""
@@ -189,6 +190,7 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
         duration_s=dur,
         fence_radius_m=spec.fence_radius_m,
         filter=spec.filter,
+        formulation=spec.formulation,
         waypoints=wps,
         faults=faults,
     )
@@ -236,6 +238,8 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
     }
     if filter_supported():
         safety["filter"] = "on" if sc.filter else "off"
+        if sc.filter and sc.formulation != "cbf":
+            safety["filter"] = {"enabled": True, "formulation": sc.formulation}
     dead = sc.faults.get("dead_neighbour")
     vehicles = []
     for vid in ids:

@@ -120,6 +120,9 @@ class CampaignSpec(_Strict):
     scenarios: int = Field(1000, ge=1, description="how many scenarios")
     engine: Literal["sim", "agent"] = Field("sim", description="which lockstep engine flies them")
     filter: bool = Field(True, description="the mission's safety.filter (on/off)")
+    formulation: Literal["cbf", "orca"] = Field(
+        "cbf", description="the filter's neighbour constraints (safety.filter.formulation)"
+    )
     laws: list[str] = Field(default_factory=lambda: list(law_names()), min_length=1)
     shapes: list[str] = Field(default_factory=lambda: list(SHAPES), min_length=1)
     templates: list[str] = Field(default_factory=lambda: list(TEMPLATES), min_length=1)

@@ -255,6 +255,12 @@ class SafetyFilter(Strict):
         "(ESTIMATOR_STATUS, shared on the swarm bus), capped at uncertainty_max",
     )
     fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
+    formulation: Literal["cbf", "orca"] = Field(
+        "cbf",
+        description="neighbour constraints: control barrier functions (cbf) or ORCA half-spaces "
+        "(docs/safety-filter.md, 'CBF or ORCA')",
+    )
+    orca_horizon_s: float = Field(3.0, gt=0, le=30, description="s: ORCA's time horizon")
 
     @model_validator(mode="before")
     @classmethod

@@ -36,6 +36,7 @@ from companion.safety.barriers import (
     obstacle_rows,
 )
 from companion.safety.fence import FenceZones
+from companion.safety.orca import orca_rows
 
 log = logging.getLogger(__name__)
 
@@ -44,6 +45,8 @@ _SLACK_WEIGHT = 1e8  # per (m/s)^2: a violated barrier costs far more than any l
 _INFEASIBLE_SLACK = 1e-3  # m/s of violation above which the tick counts as boxed in
 _BIG = 1e6
 _H = np.diag([2.0, 2.0, 2.0, 2.0 * _SLACK_WEIGHT])  # |u - u_law|^2 + w s^2
+FORMULATIONS = ("cbf", "orca")
+ORCA_DT = 0.1  # s: ORCA's horizon for a pair already inside the keep-out (push apart now)
 _EXIT = {-1: "infeasible", -2: "cycling", -3: "unbounded", -4: "iteration limit", -5: "nonconvex"}
 
 
@@ -65,13 +68,26 @@ class FilterConfig:
     uncertainty_max: float = 5.0  # m: its reach uncertainty stops growing here
     position_noise: float = 0.25  # m, position uncertainty of each state (GNSS): the floor
     reported_accuracy: bool = True  # a vehicle's reported accuracy widens its own margin
+    formulation: str = "cbf"  # neighbour rows: "cbf" (barriers) or "orca" (safety/orca.py)
+    orca_horizon_s: float = 3.0  # s: ORCA's time horizon (formulation "orca" only)
     fence_margin: float = 1.0  # m kept inside the fence and outside obstacles
     max_speed_xy: float = 12.0
     max_speed_up: float = 3.0
     max_speed_down: float = 1.5
 
     def __post_init__(self) -> None:
-        positive = ("keep_out", "alpha", "accel_max", "neighbour_accel_max", "max_speed_xy")
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(
+                f"safety.filter.formulation must be one of {FORMULATIONS}, got {self.formulation!r}"
+            )
+        positive = (
+            "keep_out",
+            "alpha",
+            "accel_max",
+            "neighbour_accel_max",
+            "max_speed_xy",
+            "orca_horizon_s",
+        )
         for name in positive + ("max_speed_up", "max_speed_down"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -164,6 +180,8 @@ class SeparationFilter:
             uncertainty_max=f.uncertainty_max,
             position_noise=f.position_noise,
             reported_accuracy=f.reported_accuracy,
+            formulation=f.formulation,
+            orca_horizon_s=f.orca_horizon_s,
             fence_margin=f.fence_margin,
             max_speed_xy=s.max_speed_xy or 12.0,
             max_speed_up=s.max_speed_up or 3.0,
@@ -246,7 +264,12 @@ class SeparationFilter:
         self, p, v, nb_pos, nb_vel, nb_age, coop, noise: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         s = self._shape
-        a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop, noise)
+        if self.config.formulation == "orca":
+            a_n, b_n = orca_rows(
+                s, p, v, nb_pos, nb_vel, nb_age, coop, noise, self.config.orca_horizon_s, ORCA_DT
+            )
+        else:
+            a_n, b_n = neighbour_rows(s, p, v, nb_pos, nb_vel, nb_age, coop, noise)
         self._n_nb = len(b_n)
         extra = []
         if self.fence is not None:

@@ -292,3 +292,30 @@ def test_apf_laws_fly_the_route_at_the_drawn_speed(law):
     row = run_scenario(sc)
     assert row["outcome"] == "ok", row
     assert row["route_done"] and row["route_done_time_s"] < 25.0
+
+
+def test_orca_formulation_reaches_the_mission_and_compare_sets_runs_side_by_side(tmp_path, capsys):
+    spec = _tiny(filter=True, formulation="orca", scenarios=2)
+    sc = draw(spec, 0)
+    assert sc.formulation == "orca"
+    assert build_mission(sc).safety.filter.formulation == "orca"
+    assert build_mission(draw(_tiny(filter=True), 0)).safety.filter.formulation == "cbf"
+    for name, form in (("cbf", "cbf"), ("orca", "orca")):
+        rows = run_campaign(generate(_tiny(filter=True, formulation=form, scenarios=2)),
+                            tmp_path / name, executor="serial", progress=False)  # fmt: skip
+        assert {r["formulation"] for r in rows} == {form}
+    # a third run that finished only scenario 0: the comparison counts the shared ids only
+    part = tmp_path / "part"
+    part.mkdir()
+    first = (tmp_path / "cbf" / "results.jsonl").read_text().splitlines()[0]
+    (part / "results.jsonl").write_text(first + "\n")
+    doc = tmp_path / "doc.md"
+    doc.write_text("a\n<!-- campaign-cmp:begin -->\n<!-- campaign-cmp:end -->\nb\n")
+    args = ["compare", f"CBF={tmp_path / 'cbf'}", str(tmp_path / "orca"), str(part)]
+    assert main([*args, "--docs", str(doc), "--section", "cmp"]) == 0
+    out = capsys.readouterr().out
+    assert "1 scenarios flown by every run" in out and "| | CBF | orca | part |" in out
+    assert "| errors | 0 | 0 | 0 |" in out
+    assert "| | CBF | orca | part |" in doc.read_text()
+    assert main(["compare", str(tmp_path)]) == 2  # not a campaign directory: named
+    assert "no results.jsonl" in capsys.readouterr().err
