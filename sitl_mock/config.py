@@ -40,6 +40,9 @@ class VehicleConfig:
     onboard_peer: Address = ("127.0.0.1", 14540)
     gcs_peer: Address = ("127.0.0.1", 14550)
     sitl_gcs_rates: bool = True
+    # False: the GCS link sends no periodic streams (lockstep: no GCS listens there, and
+    # ~200 messages/s per vehicle were encoded for no one); its replies and texts still go out
+    gcs_streams: bool = True
     seed: int | None = None
     mission_max_items: int = 500
     # Unix time in seconds, read once at boot for SYSTEM_TIME / PING (lockstep: a constant)
@@ -130,6 +133,7 @@ def make_links(config: VehicleConfig, sysid: int, now: float) -> dict[str, Vehic
             config.gcs_peer,
             now,
             sitl_gcs_rates=config.sitl_gcs_rates,
+            streaming=config.gcs_streams,
         ),
     }
 

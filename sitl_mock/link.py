@@ -50,6 +50,7 @@ class VehicleLink:
         now: float,
         mtu: int = 1400,
         sitl_gcs_rates: bool = True,
+        streaming: bool = True,
     ) -> None:
         self.name = name
         self.kind = kind
@@ -60,6 +61,7 @@ class VehicleLink:
         self.mav.robust_parsing = True
         self.framer = Framer(self.mav)
         self.streams = StreamScheduler(kind, now, sitl_gcs_rates)
+        self.streaming = streaming  # False: no periodic streams on this link (nobody listens)
         self.stats = LinkStats()
         self._frames: list[bytes] = []
         self._size = 0

@@ -126,6 +126,8 @@ class Telemetry:
 
     def emit_streams(self, now: float) -> None:
         for lk in self.links.values():
+            if not lk.streaming:
+                continue
             for msgid, count in lk.streams.due(now):
                 if count == 1:
                     out = self.generate(msgid, now)

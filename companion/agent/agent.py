@@ -256,10 +256,17 @@ class Agent:
     async def _run(self) -> AgentResult:
         v = self.vehicle
         self._enter(Phase.CONNECT)
+        # streams first, at the first HEARTBEAT: the health wait then decodes only what is read
+        await self._interruptible(v.wait_connected(self.config.ready_timeout_s))
+        if self._stop_reason:
+            return await self._stopped_early()
+        streams = request_streams(v, self.config.streams, self.vid)
+        self.stream_refusals = await self._interruptible(streams) or []
+        if self._stop_reason:
+            return await self._stopped_early()
         await self._interruptible(v.wait_ready(self.config.ready_timeout_s))
         if self._stop_reason:
             return await self._stopped_early()
-        self.stream_refusals = await request_streams(v, self.config.streams, self.vid)
         if self.config.upload:
             self._enter(Phase.UPLOAD)
             await self._interruptible(self._upload())

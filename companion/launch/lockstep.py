@@ -111,9 +111,9 @@ class LockstepVehicle:
         clock: ManualClock,
         faults: LinkFaults | None = None,
     ) -> None:
-        from companion.launch.mock import ONBOARD_LINK
+        from companion.launch.mock import GCS_LINK, ONBOARD_LINK
 
-        self.mock, self.clock, self._link = mock, clock, ONBOARD_LINK
+        self.mock, self.clock, self._link, self._gcs = mock, clock, ONBOARD_LINK, GCS_LINK
         self.attach(transport, faults)
 
     def attach(self, transport: MemoryTransport, faults: LinkFaults | None = None) -> None:
@@ -151,6 +151,7 @@ class LockstepVehicle:
         f = self.faults
         if f is None:
             self.mock.step(self.clock.now())
+            self.mock.drain(self._gcs)  # no GCS listens: its replies and texts are dropped
             for d in self.mock.drain(self._link):
                 self.transport.send(d)
             return
@@ -158,6 +159,7 @@ class LockstepVehicle:
         self._release(self._up, lambda d: self._receive(d, None))
         self.mock.silent = f.frozen(now)
         self.mock.step(now)
+        self.mock.drain(self._gcs)
         for d in self.mock.drain(self._link):
             for at in f.arrivals(now):
                 f.push(self._down, at, d)
@@ -201,6 +203,7 @@ class LockstepFleet:
                 params=dict(params or {}),
                 seed=seed * 1000 + vid,
                 wall_clock=_lockstep_wall_clock,
+                gcs_streams=False,  # no GCS in lockstep: nothing would read them
             )
             mock = MockVehicle(cfg, 0.0)
             mock.gps_noise_std = gps_noise_m

@@ -15,7 +15,7 @@ import logging
 from typing import Protocol
 
 from companion.dialect import mavlink
-from companion.vehicle.errors import VehicleError
+from companion.vehicle.errors import CommandTimeout, VehicleError
 
 log = logging.getLogger(__name__)
 
@@ -25,19 +25,19 @@ PROFILES = ("lean", "px4")
 # message id -> Hz the agent asks for (0 stops the stream). The agent's position comes from
 # GLOBAL_POSITION_INT and its velocity from LOCAL_POSITION_NED, both left at PX4's onboard
 # rates (50 / 30 Hz, well above a 20 Hz control loop); ATTITUDE is only logged.
-LEAN_RATES: dict[int, float] = {
+LEAN_RATES: dict[int, float] = {  # asked in this order: the heaviest streams stop first
     M.MAVLINK_MSG_ID_ATTITUDE: 5.0,
     M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 0.0,
-    M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
     M.MAVLINK_MSG_ID_HIGHRES_IMU: 0.0,
+    M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
     M.MAVLINK_MSG_ID_ALTITUDE: 0.0,
     M.MAVLINK_MSG_ID_VFR_HUD: 0.0,
-    M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.0,
-    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 0.0,
     M.MAVLINK_MSG_ID_TIMESYNC: 0.0,
     M.MAVLINK_MSG_ID_ATTITUDE_TARGET: 0.0,
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 0.0,
     M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: 0.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 0.0,
+    M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 0.0,
 }
 
 
@@ -47,17 +47,27 @@ class RateSetter(Protocol):
 
 async def request_streams(vehicle: RateSetter, profile: str, sysid: int) -> list[str]:
     """Apply ``profile``; returns the streams PX4 refused (the flight goes on with its
-    defaults for those: more CPU, nothing unsafe). Unknown profiles are a ValueError."""
+    defaults for those: more CPU, nothing unsafe). Unknown profiles are a ValueError.
+
+    One request at a time (a COMMAND_ACK names only the command, so two in flight could not
+    be told apart), each with the vehicle's ACK timeout and retries. A request that no ACK
+    answers ends the set-up: a vehicle (or a router) that does not answer
+    SET_MESSAGE_INTERVAL would otherwise hold the agent for timeout x retries per stream."""
     if profile not in PROFILES:
         raise ValueError(f"telemetry streams: unknown profile {profile!r}; known: {PROFILES}")
     if profile == "px4":
         return []
     refused: list[str] = []
-    for msg_id, hz in LEAN_RATES.items():
+    todo = list(LEAN_RATES.items())
+    for k, (msg_id, hz) in enumerate(todo):
         name = M.mavlink_map[msg_id].msgname
         try:
             await vehicle.set_message_rate(msg_id, hz)
-        except VehicleError as exc:  # denied or unanswered: named and logged
+        except CommandTimeout as exc:  # unanswered: the rest would be too
+            refused.append(f"{name}: {exc}")
+            refused += [f"{M.mavlink_map[m].msgname}: not asked" for m, _ in todo[k + 1 :]]
+            break
+        except VehicleError as exc:  # denied: named and logged, the next is asked
             refused.append(f"{name}: {exc}")
     if refused:
         log.warning(

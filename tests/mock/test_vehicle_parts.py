@@ -16,6 +16,7 @@ import pytest
 from companion.dialect import mavlink as M
 from sitl_mock.mission_glue import MISSION_MESSAGE_IDS
 from sitl_mock.modes import FlightMode
+from sitl_mock.streams import DEFAULT_RATES
 from sitl_mock.testing import VehicleHarness
 
 NAN = float("nan")
@@ -225,3 +226,18 @@ def test_lockstep_mocks_take_no_wall_clock() -> None:
             [m.telemetry.generate(M.MAVLINK_MSG_ID_SYSTEM_TIME, 2.5, force=True) for m in mocks]
         )
     assert payloads[0] == payloads[1]
+
+
+def test_a_gcs_link_without_streams_still_answers_and_leaves_onboard_alone() -> None:
+    """``gcs_streams=False`` (lockstep: no GCS listens) stops the GCS link's periodic
+    streams only: commands there are still ACKed and the onboard link streams as before."""
+    quiet, normal = VehicleHarness(gcs_streams=False), VehicleHarness()
+    for h in (quiet, normal):
+        h.advance(2.0)
+    streamed = [m for m in quiet.inbox["gcs"] if m.get_msgId() in DEFAULT_RATES]
+    assert streamed == [] and len(normal.inbox["gcs"]) > 100
+    on = [m.get_type() for m in quiet.inbox["onboard"]]
+    assert on == [m.get_type() for m in normal.inbox["onboard"]]
+    acks = quiet.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION, link="gcs")
+    assert [a.result for a in acks] == [M.MAV_RESULT_ACCEPTED]
+    assert quiet.messages("HOME_POSITION", link="gcs")

@@ -9,7 +9,7 @@ from collections import Counter
 import pytest
 
 from companion.dialect import mavlink as M
-from companion.vehicle import CommandDenied
+from companion.vehicle import CommandDenied, CommandTimeout
 from companion.vehicle.streams import LEAN_RATES, request_streams
 
 from .test_vehicle_on_mock import mock  # noqa: F401  (the lockstep mock fixture)
@@ -69,3 +69,22 @@ async def test_refusals_are_named_and_the_rest_applied() -> None:
 async def test_unknown_profile_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown profile 'fast'"):
         await request_streams(_Refusing(), "fast", 1)
+
+
+class _Silent:
+    """A vehicle (or a router in between) that never ACKs SET_MESSAGE_INTERVAL."""
+
+    def __init__(self) -> None:
+        self.asked: list[int] = []
+
+    async def set_message_rate(self, msg_id: int | str, rate_hz: float) -> None:
+        self.asked.append(int(msg_id))
+        raise CommandTimeout(M.MAV_CMD_SET_MESSAGE_INTERVAL, 1, 6, 0.5)
+
+
+async def test_an_unanswered_request_ends_the_set_up_without_an_error() -> None:
+    v = _Silent()
+    refused = await request_streams(v, "lean", 1)
+    assert v.asked == [next(iter(LEAN_RATES))]  # one request's retries, not one per stream
+    assert len(refused) == len(LEAN_RATES)
+    assert "no COMMAND_ACK" in refused[0] and refused[-1].endswith("not asked")
