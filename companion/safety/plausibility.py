@@ -17,6 +17,7 @@ Every refusal is counted by reason and claimed source in ``rejections``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -60,11 +61,11 @@ class GateConfig:
         down = max(s.max_speed_down or 1.5, 10.0 if fixed_wing else 0.0)
         return cls(max_speed_xy=xy, max_speed_up=up, max_speed_down=down, **overrides)
 
-    @property
+    @functools.cached_property  # read per telemetry sample; the config is frozen
     def xy_limit(self) -> float:
         return self.max_speed_xy * self.speed_factor + self.speed_margin
 
-    @property
+    @functools.cached_property
     def z_limit(self) -> float:
         return max(self.max_speed_up, self.max_speed_down) * self.speed_factor + self.speed_margin
 
@@ -76,7 +77,7 @@ def uncertainty_m(age_s: float, cfg: GateConfig) -> float:
 
 @dataclass
 class Track:
-    pos: np.ndarray
+    pos: tuple[float, float, float]
     t: float
 
 
@@ -122,7 +123,7 @@ class PlausibilityGate:
             return "not_in_roster"
         return None
 
-    def _outside(self, p: np.ndarray, key: Any = None) -> bool:
+    def _outside(self, p: tuple[float, float, float], key: Any = None) -> bool:
         c, f = self.cfg, self.fence
         if f is not None and (f.inclusion_polys or f.inclusion_circles):
             if self._outside_fence(f, p, key):
@@ -134,7 +135,7 @@ class PlausibilityGate:
         bottom = f.min_alt if f is not None and f.min_alt is not None else -c.max_height_m
         return not (bottom - c.pos_margin_m <= up <= top + c.pos_margin_m)
 
-    def _outside_fence(self, f: FenceZones, p: np.ndarray, key: Any) -> bool:
+    def _outside_fence(self, f: FenceZones, p: tuple[float, float, float], key: Any) -> bool:
         """Beyond the fence by more than pos_margin_m. The fence margin is a signed distance
         (1-Lipschitz in position), so a report closer to the source's last exactly checked
         one than that check's slack has the same verdict: the polygon distance (the costly
@@ -142,33 +143,40 @@ class PlausibilityGate:
         memo = self._fence_memo.get(key)
         if memo is not None and math.hypot(p[0] - memo[0], p[1] - memo[1]) < abs(memo[2]):
             return memo[2] < 0.0
-        margin, _ = f.horizontal_margin(p)
+        margin, _ = f.horizontal_margin(np.array(p))
         slack = float(margin[0]) + self.cfg.pos_margin_m  # < 0: outside
         if len(self._fence_memo) > 4096:
             self._fence_memo.clear()
-        self._fence_memo[key] = (float(p[0]), float(p[1]), slack)
+        self._fence_memo[key] = (p[0], p[1], slack)
         return slack < 0.0
 
     def state(
-        self, key: Any, pos: np.ndarray, vel: np.ndarray, now: float, *, in_frame: bool = True
+        self, key: Any, pos: Any, vel: Any, now: float, *, in_frame: bool = True
     ) -> str | None:
-        """Refusal reason for one state report, else None (and the report becomes trusted)."""
+        """Refusal reason for one state report (3 numbers each), else None (and the report
+        becomes trusted). Scalar math: it runs per telemetry sample, where numpy's per-call
+        overhead cost several times the arithmetic."""
         c = self.cfg
-        p = np.asarray(pos, dtype=float).reshape(3)
-        v = np.asarray(vel, dtype=float).reshape(3)
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and math.isfinite(now)):
+        px, py, pz = (float(x) for x in np.ravel(pos)) if isinstance(pos, np.ndarray) else pos
+        vx, vy, vz = (float(x) for x in np.ravel(vel)) if isinstance(vel, np.ndarray) else vel
+        isfinite = math.isfinite
+        if not (
+            isfinite(px) and isfinite(py) and isfinite(pz)
+            and isfinite(vx) and isfinite(vy) and isfinite(vz) and isfinite(now)
+        ):  # fmt: skip
             return "non_finite"
-        if math.hypot(v[0], v[1]) > c.xy_limit or abs(v[2]) > c.z_limit:
+        if math.hypot(vx, vy) > c.xy_limit or abs(vz) > c.z_limit:
             return "too_fast"
+        p = (px, py, pz)
         if in_frame and self._outside(p, key):
             return "outside_fence"
         tr = self.tracks.get(key)
         if tr is not None:
             dt = max(0.0, now - tr.t)
-            d = p - tr.pos
+            tx, ty, tz = tr.pos
             if (
-                math.hypot(d[0], d[1]) > c.jump_margin_m + c.xy_limit * dt
-                or abs(d[2]) > c.jump_margin_m + c.z_limit * dt
+                math.hypot(px - tx, py - ty) > c.jump_margin_m + c.xy_limit * dt
+                or abs(pz - tz) > c.jump_margin_m + c.z_limit * dt
             ):
                 return "impossible_jump"
             tr.pos, tr.t = p, now
@@ -282,11 +290,11 @@ class OwnTelemetryGate:
         lat, lon = m.lat * 1e-7, m.lon * 1e-7
         if not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
             return "outside_fence"
-        pos = np.array(self.to_ned(lat, lon, m.alt * 1e-3), dtype=float)
-        vel = np.array([m.vx, m.vy, m.vz], dtype=float) * 0.01
+        pos = self.to_ned(lat, lon, m.alt * 1e-3)
+        vel = (m.vx * 0.01, m.vy * 0.01, m.vz * 0.01)
         return self.gate.state("global", pos, vel, now)
 
     def _local(self, m: Any, now: float) -> str | None:
-        pos = np.array([m.x, m.y, m.z], dtype=float)
-        vel = np.array([m.vx, m.vy, m.vz], dtype=float)
+        pos = (float(m.x), float(m.y), float(m.z))
+        vel = (float(m.vx), float(m.vy), float(m.vz))
         return self.gate.state("local", pos, vel, now, in_frame=False)
