@@ -17,21 +17,19 @@ from __future__ import annotations
 import asyncio
 import functools
 import logging
-import math
 import random
 from collections.abc import Mapping
 from pathlib import Path
 
-import numpy as np
-
-from companion.core.dynamics import FixedWingModel, KinematicState, MulticopterModel
+from companion.core.dynamics import FixedWingModel, MulticopterModel
 
 from .faults import FaultConfig, FaultState, resolve
 from .fleet_config import LAYOUTS as LAYOUTS
 from .fleet_config import FleetConfig, FleetConfigError
 from .fleet_config import layout_position as layout_position
 from .params import ParamError, load_params_file, save_params_file
-from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, Command, MockVehicle, VehicleConfig
+from .physics import step_batch
+from .vehicle import FIXED_WING, GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
 
 log = logging.getLogger(__name__)
 
@@ -353,46 +351,7 @@ class MockFleet:
         return key, model
 
     def _physics(self, active: list[tuple[int, MockVehicle]], now: float, dt: float) -> None:
-        groups: dict[
-            object, tuple[MulticopterModel | FixedWingModel, list[tuple[MockVehicle, Command]]]
-        ] = {}
-        for _, v in active:
-            cmd = v.control(now)
-            if cmd.frozen:
-                v.freeze()
-                continue
-            key, model = self._model_for(v)
-            groups.setdefault(key, (model, []))[1].append((v, cmd))
-        for model, items in groups.values():
-            n = len(items)
-            rows = [v.state_row() for v, _ in items]
-            state = KinematicState(
-                pos=np.array([r[0] for r in rows], dtype=float),
-                vel=np.array([r[1] for r in rows], dtype=float),
-                yaw=np.array([r[2] for r in rows], dtype=float),
-                airspeed=np.array([r[3] for r in rows], dtype=float),
-                track=np.array([r[4] for r in rows], dtype=float),
-                gamma=np.array([r[5] for r in rows], dtype=float),
-            )
-            vel_cmd = np.array([c.vel for _, c in items], dtype=float)
-            yaw_cmd = np.array(
-                [math.nan if c.yaw is None else c.yaw for _, c in items], dtype=float
-            )
-            yaw_rate = np.array(
-                [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in items], dtype=float
-            )
-            model.step(state, vel_cmd, dt, yaw_cmd=yaw_cmd, yaw_rate_cmd=yaw_rate)
-            pos = state.pos.tolist()
-            vel = state.vel.tolist()
-            acc = state.acc.tolist()
-            yaw = state.yaw.tolist()
-            airspeed = state.airspeed.tolist()
-            track = state.track.tolist()
-            gamma = state.gamma.tolist()
-            for k in range(n):
-                items[k][0].apply_kinematics(
-                    pos[k], vel[k], acc[k], yaw[k], airspeed[k], track[k], gamma[k], dt
-                )
+        step_batch([(v.state, self._model_for(v)[1], v.control(now)) for _, v in active], dt)
 
 
 def _send_if_open(transport: asyncio.DatagramTransport, data: bytes, dest) -> None:

@@ -60,7 +60,7 @@ from .offboard import OffboardInput, OffboardSetpoint
 from .outbox import Outbox
 from .param_protocol import ParamProtocol
 from .params import ParamStore
-from .physics import step_alone
+from .physics import step_physics
 from .reporting import Reporter
 from .services import LinkServices
 from .state import (
@@ -374,15 +374,9 @@ class MockVehicle:
     def freeze(self) -> None:
         self.state.freeze()
 
-    def state_row(self) -> tuple[list[float], list[float], float, float, float, float]:
-        st = self.state
-        return st.pos, st.vel, st.yaw, st.airspeed, st.track, st.gamma
-
     def step(self, now: float) -> None:
         """Advance everything to ``now`` on its own (no fleet): control, physics, logic."""
-        dt = now - self.state.now
-        if dt > 0:
-            step_alone(self.state, self.model, self.control(now), dt)
+        step_physics([self], now)
         self.update(now)
 
     # ------------------------------------------------------------------ logic & streams

@@ -148,22 +148,47 @@ class LockstepVehicle:
             self.setpoints.append(tuple(sp.vel))
 
     def step(self) -> None:
+        step_all([self])
+
+    def _before_physics(self) -> None:
+        """Datagrams from the agent due by now; the freeze fault's state."""
+        f = self.faults
+        if f is not None:
+            self._release(self._up, lambda d: self._receive(d, None))
+            self.mock.silent = f.frozen(self.clock.now())
+
+    def _after_physics(self) -> None:
+        """The vehicle's logic and streams; its datagrams onto the link (or its faults)."""
+        now = self.clock.now()
+        self.mock.update(now)
+        self.mock.drain(self._gcs)  # no GCS listens: its replies and texts are dropped
         f = self.faults
         if f is None:
-            self.mock.step(self.clock.now())
-            self.mock.drain(self._gcs)  # no GCS listens: its replies and texts are dropped
             for d in self.mock.drain(self._link):
                 self.transport.send(d)
             return
-        now = self.clock.now()
-        self._release(self._up, lambda d: self._receive(d, None))
-        self.mock.silent = f.frozen(now)
-        self.mock.step(now)
-        self.mock.drain(self._gcs)
         for d in self.mock.drain(self._link):
             for at in f.arrivals(now):
                 f.push(self._down, at, d)
         self._release(self._down, self.transport.send)
+
+
+def step_all(
+    sims: list[LockstepVehicle], after: Callable[[int, LockstepVehicle], None] | None = None
+) -> None:
+    """``MockVehicle.step`` for every vehicle, their physics in one numpy batch (the same
+    numbers as one by one); ``after(k, sim)`` right after vehicle k's datagrams are sent."""
+    from companion.launch.mock import step_physics
+
+    if not sims:
+        return
+    for s in sims:
+        s._before_physics()
+    step_physics([s.mock for s in sims], sims[0].clock.now())
+    for k, s in enumerate(sims):
+        s._after_physics()
+        if after is not None:
+            after(k, s)
 
 
 @dataclass
@@ -217,8 +242,7 @@ class LockstepFleet:
         """Step the vehicles with no agent connected (they land, disarm, sit)."""
         end = self.clock.now() + seconds
         while self.clock.now() < end:
-            for s in self.sims.values():
-                s.step()
+            step_all(list(self.sims.values()))
             await self.clock.advance(dt)
 
 
@@ -231,8 +255,7 @@ async def _wind_down(tasks: list, sims: list[LockstepVehicle], clock: ManualCloc
     ``max_time_s`` ends a flight with agents still running). Past the grace, cancel again."""
     end = clock.now() + STOP_GRACE_S
     while not all(t.done() for t in tasks) and clock.now() < end:
-        for s in sims:
-            s.step()
+        step_all(sims)
         for _ in range(4):
             await asyncio.sleep(0)
         await clock.advance(dt)
@@ -333,16 +356,17 @@ async def fly_lockstep(
     times: list[float] = []
     pos: list[np.ndarray] = []
 
+    def injected(k: int, s: LockstepVehicle) -> None:
+        for d in inject(ids[k], clock.now()) if inject is not None else ():
+            s.transport.send(d)
+
     try:
         while not all(t.done() for t in tasks) and clock.now() < t_end:
             for k, at in list(kills.items()):
                 if clock.now() >= at:
                     tasks[k].cancel()
                     del kills[k]
-            for vid, s in zip(ids, sims, strict=True):
-                s.step()
-                for d in inject(vid, clock.now()) if inject is not None else ():
-                    s.transport.send(d)
+            step_all(sims, injected)
             for _ in range(4):  # deliver (call_soon) and let the agents react
                 await asyncio.sleep(0)
             times.append(clock.now())

@@ -9,6 +9,15 @@ lazily by the launchers, so ``companion run`` on a real vehicle never loads the 
 from __future__ import annotations
 
 from sitl_mock.fleet import FleetConfig, MockFleet
+from sitl_mock.physics import step_physics
 from sitl_mock.vehicle import GCS_LINK, ONBOARD_LINK, MockVehicle, VehicleConfig
 
-__all__ = ["GCS_LINK", "ONBOARD_LINK", "FleetConfig", "MockFleet", "MockVehicle", "VehicleConfig"]
+__all__ = [
+    "GCS_LINK",
+    "ONBOARD_LINK",
+    "FleetConfig",
+    "MockFleet",
+    "MockVehicle",
+    "VehicleConfig",
+    "step_physics",
+]
