@@ -90,6 +90,8 @@ class MissionRuntime:
     ) -> None:
         self.mission = mission
         self.ids = np.array(mission.ids, dtype=int)
+        # id -> row (the first, as np.flatnonzero did), looked up per agent tick
+        self._row = {int(i): k for k, i in reversed(list(enumerate(mission.ids)))}
         name = law or mission.guidance.law
         p = dict(mission.guidance.params) if law is None or law == mission.guidance.law else {}
         if params:
@@ -252,7 +254,7 @@ class MissionRuntime:
             rows = np.arange(len(self.ids))
         else:
             ids = np.asarray(ids, dtype=int)
-            rows = np.array([int(np.flatnonzero(self.ids == i)[0]) for i in ids], dtype=int)
+            rows = np.array([self._row[int(i)] for i in ids], dtype=int)
         self._apply_changes(t)
         leader_rows: np.ndarray | list[int] = (
             np.flatnonzero(ids == self.leader_id) if self.leader_id is not None else []
