@@ -68,3 +68,27 @@ async def test_a_cancelled_agent_step_does_not_outlive_the_agent() -> None:
     with pytest.raises(asyncio.CancelledError):
         await step
     assert gate.cancelled()  # the step went with the agent
+
+
+@pytest.mark.parametrize("answer", ["denied", "silent"])
+async def test_a_vehicle_that_refuses_stream_rates_still_flies(monkeypatch, answer) -> None:
+    """SET_MESSAGE_INTERVAL DENIED (or never ACKed, as behind a router that drops it): the
+    agents log it, keep PX4's default streams and fly the mission; a silent vehicle costs
+    one request's retries, not one per stream."""
+    from companion.dialect import mavlink as M
+    from sitl_mock import commands
+
+    asked: list[float] = []
+
+    def refuse(v, msg, link, now, p, frame, is_int) -> int:
+        asked.append(p[0])
+        return M.MAV_RESULT_DENIED if answer == "denied" else commands._NO_ACK
+
+    monkeypatch.setitem(commands._HANDLERS, M.MAV_CMD_SET_MESSAGE_INTERVAL, refuse)
+    r = await fly_lockstep(load_mission(MISSION), max_time_s=120.0)
+    assert [x.outcome for x in r.results] == ["completed"] * 3
+    streams = {int(k) for k in asked}
+    if answer == "silent":  # 6 attempts of the first request per agent, nothing more
+        assert len(streams) == 1 and len(asked) == 3 * 6
+    else:
+        assert len(streams) > 5

@@ -41,6 +41,8 @@ async def test_lean_stops_what_the_agent_never_reads(mock) -> None:  # noqa: F81
     assert all(after[k] == 0 for k in stopped)
     for k in USED:  # position and velocity keep their rates
         assert after[k] >= 0.9 * before[k] > 0
+    hz = LEAN_RATES[M.MAVLINK_MSG_ID_ATTITUDE]  # lowered, to the rate asked
+    assert 0.8 * hz * 2.0 <= after[M.MAVLINK_MSG_ID_ATTITUDE] <= 1.2 * hz * 2.0 + 1
     assert sum(after.values()) < 0.5 * sum(before.values())
 
 
