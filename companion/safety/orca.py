@@ -14,7 +14,9 @@ closest point of its boundary and n the boundary's outward normal there, ORCA ke
 f = 1 otherwise. R is the keep-out plus both position margins plus the neighbour's reach
 uncertainty, as in the barrier rows, so the comparison is of the formulations, not the
 margins. A pair already inside R uses the control period as its horizon (push apart now).
-Pure numpy: no I/O, no clock.
+The authors' library (RVO2-3D, PyPI jt-pyrvo23d) solves its own small LP and exposes no
+half-spaces, so it cannot share the QP; tests/safety/test_orca.py checks these rows against
+it (the same velocity for two agents, to its single precision). Pure numpy: no I/O, no clock.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import daqp
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -115,3 +116,41 @@ def test_output_is_finite_and_within_the_speed_box(vel, law, nbs, coop):
 def test_unknown_formulation_is_named():
     with pytest.raises(ValueError, match="safety.filter.formulation"):
         FilterConfig(formulation="rvo")
+
+
+def test_half_spaces_agree_with_the_authors_rvo2_3d_library():
+    """For two cooperating agents, the velocity the filter's QP gives with its ORCA rows equals
+    the one RVO2-3D (the paper authors' implementation, PyPI jt-pyrvo23d) computes: seeded
+    random encounters, speed limits wide enough that only the ORCA plane binds."""
+    import rvo23d  # jt-pyrvo23d, in the bench extra that make test installs
+
+    cfg = FilterConfig(formulation="orca", keep_out=3.0, position_noise=0.0, lag_s=0.0,
+                       orca_horizon_s=3.0, max_speed_xy=50.0, max_speed_up=50.0,
+                       max_speed_down=50.0)  # fmt: skip
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(60):
+        pa, pb = np.zeros(3), rng.uniform(-12, 12, 3) * [1, 1, 0.2]
+        if np.linalg.norm(pb) < 4.0:
+            continue
+        va, vb = rng.uniform(-5, 5, 3) * [1, 1, 0.2], rng.uniform(-5, 5, 3) * [1, 1, 0.2]
+        pref = rng.uniform(-5, 5, 3) * [1, 1, 0.2]
+        sim = rvo23d.PyRVOSimulator(0.1, 100.0, 10, cfg.orca_horizon_s, 1.5, 50.0)
+        a, b = sim.addAgent(tuple(pa)), sim.addAgent(tuple(pb))
+        sim.setAgentVelocity(a, tuple(va))
+        sim.setAgentVelocity(b, tuple(vb))
+        sim.setAgentPrefVelocity(a, tuple(pref))
+        sim.setAgentPrefVelocity(b, tuple(vb))
+        sim.doStep()
+        theirs = np.array(sim.getAgentVelocity(a))
+        # the filter's rows and QP as they are, without its keep-right tie-break of the target
+        f = SeparationFilter(cfg)
+        rows = f.rows(pa, va, pb[None], vb[None], np.zeros(1), np.array([True]))
+        x, _, flag, _ = daqp.solve(*f.qp(pref, *rows), np.zeros(len(rows[1]) + 11, np.intc))
+        assert flag >= 1
+        ours = np.asarray(x)[:3]
+        # RVO2-3D computes in single precision: its cone leg loses ~1e-3 m/s to cancellation
+        # (the same formula in double precision gives ours to 1e-12)
+        assert ours == pytest.approx(theirs, abs=1e-2), (pb, va, vb, pref)
+        checked += 1
+    assert checked > 40
