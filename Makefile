@@ -19,7 +19,7 @@ FUZZ_LONG ?= 2000
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[test,bench,campaign]'
 	@touch $(STAMP)
 
 venv: $(STAMP)

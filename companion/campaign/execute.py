@@ -8,13 +8,16 @@ a local process pool; ``serial`` runs in this process (tests, debugging). Every 
 the same ``run_scenario``, so the rows agree whichever runs them.
 
 Rows are appended to ``results.jsonl`` as they arrive (flushed per row: an interrupted run
-leaves every finished row readable), then rewritten in id order with a CSV beside it.
+leaves every finished row readable), then rewritten in id order with a CSV and a Parquet file
+(the ``campaign`` extra's pyarrow; without it a warning says the Parquet file is missing).
 """
 
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
+import logging
 import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -25,6 +28,7 @@ from .runner import run_scenario
 from .scenarios import Scenario
 
 RESULTS = "results.jsonl"
+log = logging.getLogger(__name__)
 
 
 def _serial(scenarios: list[Scenario], workers: int, scheduler: str | None) -> Iterator[dict]:
@@ -148,7 +152,8 @@ def run_campaign(
 
 
 def write_rows(rows: list[dict[str, Any]], out: Path) -> None:
-    """``results.jsonl`` in id order and ``results.csv`` with the union of the columns."""
+    """``results.jsonl`` in id order, ``results.csv`` with the union of the columns and
+    ``results.parquet`` (the same columns, tracebacks included) when pyarrow is installed."""
     with (out / RESULTS).open("w") as fh:
         for r in rows:
             fh.write(json.dumps(r, sort_keys=True) + "\n")
@@ -157,6 +162,34 @@ def write_rows(rows: list[dict[str, Any]], out: Path) -> None:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
+    if parquet_available():
+        write_parquet(rows, out / "results.parquet")
+    else:
+        log.warning(
+            "results.parquet not written: pyarrow is not installed "
+            "(pip install 'formation-companion[campaign]'); results.jsonl and .csv are complete"
+        )
+
+
+def parquet_available() -> bool:
+    return importlib.util.find_spec("pyarrow") is not None
+
+
+def write_parquet(rows: list[dict[str, Any]], path: Path) -> None:
+    """One Parquet column per key of any row (missing: null). A column whose values mix
+    kinds pyarrow cannot unify (text and numbers) is written as text."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = sorted({k for r in rows for k in r})
+    arrays = {}
+    for c in cols:
+        values = [r.get(c) for r in rows]
+        try:
+            arrays[c] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            arrays[c] = pa.array([None if v is None else str(v) for v in values])
+    pq.write_table(pa.table(arrays), path)
 
 
 def read_rows(path: str | Path) -> list[dict[str, Any]]:

@@ -168,6 +168,26 @@ def test_torn_results_file_keeps_whole_rows(tmp_path):
     assert read_rows(p) == [{"id": 0}]
 
 
+def test_results_are_also_parquet_with_every_column(tmp_path):
+    import pyarrow.parquet as pq
+
+    from companion.campaign.execute import write_rows
+
+    rows = run_campaign(generate(_tiny(scenarios=2)), tmp_path, executor="serial")
+    # a row with an extra column and a column mixing text and numbers
+    rows.append({**rows[0], "id": 99, "traceback": "Traceback ...", "outcome": "error"})
+    rows[0] = {**rows[0], "min_separation_pair": 3}
+    write_rows(rows, tmp_path)
+    table = pq.read_table(tmp_path / "results.parquet")
+    assert table.num_rows == 3
+    assert set(table.column_names) == {k for r in rows for k in r}
+    got = table.to_pylist()
+    assert [r["id"] for r in got] == [0, 1, 99]
+    assert got[2]["traceback"] == "Traceback ..." and got[0]["traceback"] is None
+    assert got[0]["min_separation_pair"] == "3"  # mixed kinds: written as text
+    assert got[1]["min_separation_m"] == pytest.approx(rows[1]["min_separation_m"])
+
+
 def test_cli_run_report_and_rejection(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(
