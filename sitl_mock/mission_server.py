@@ -218,14 +218,19 @@ class MissionServer:
         x = self._xfer
         if x is not None:
             if x.kind == GETLIST and src == x.partner and x.seq == 0:
-                # Our first MISSION_REQUEST was lost (or the client restarted before sending
-                # anything): start over with this COUNT, which re-requests item 0.
-                self._xfer = x = None
+                # PX4: "looks like our MISSION_REQUEST was lost, try again": item 0 of the
+                # transfer under way is requested again (this COUNT's count and type are not
+                # looked at: a late duplicate of an earlier COUNT must not restart it)
+                x.last_recv = now
+                self._request(x, now)
+                return
             elif x.kind == GETLIST and src == x.partner:
-                # The sender restarted: refuse, and drop the old half-received list.
+                # PX4 (mavlink_mission.cpp): busy, already receiving: refuse this COUNT and
+                # go on with the transfer (a late duplicate of the sender's own COUNT must not
+                # end it; a sender that really restarted meets the 5 s timeout).
+                x.last_recv = now
                 self._statustext("WPM: REJ. CMD: Busy\t")
                 self._ack(src, ERROR, x.mission_type)
-                self._xfer = None
                 return
             else:
                 self._ack(src, ERROR, mission_type)
@@ -268,9 +273,9 @@ class MissionServer:
             self._statustext("REJ. MIS ITEM: partner id mismatch\t")
             return
         if mission_type != x.mission_type:
-            self._fail(
-                x, ERROR, f"item of mission type {mission_type} in a type {x.mission_type} upload"
-            )
+            # PX4: "WPM: Unexpected mission type": ERROR, and the transfer goes on
+            log.info("item of mission type %d in a type %d upload", mission_type, x.mission_type)
+            self._ack(src, ERROR, mission_type)
             return
         x.last_recv = now
         if msg.seq != x.seq:

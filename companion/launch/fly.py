@@ -40,37 +40,9 @@ from companion.safety.failsafe import FailsafeConfig
 from companion.safety.plausibility import PlausibilityGate
 from companion.vehicle.vehicle import Vehicle
 
+from .start_gate import StartGate
+
 log = logging.getLogger(__name__)
-
-
-class StartGate:
-    """All agents start the formation together; an agent that fails early withdraws."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-        self.arrived: set[int] = set()
-        self.withdrawn: set[int] = set()
-        self.event = asyncio.Event()
-
-    def _check(self) -> None:
-        if len(self.arrived) + len(self.withdrawn) >= self.n:
-            self.event.set()
-
-    def waiter(self, vid: int):
-        """The start_gate callable for agent ``vid``."""
-
-        async def wait() -> None:
-            self.arrived.add(vid)
-            self._check()
-            await self.event.wait()
-
-        return wait
-
-    def withdraw(self, vid: int) -> None:
-        """An agent that ended before reaching the gate must not block the others."""
-        if vid not in self.arrived:
-            self.withdrawn.add(vid)
-            self._check()
 
 
 @dataclass
@@ -244,7 +216,7 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
     rec_task: asyncio.Task[None] | None = None
     rejected: dict[str, Any] = {}
     try:
-        gate = StartGate(len(ids))
+        gate = StartGate(ids, clock)
         local = LocalSwarm.group(ids, clock) if o.swarm == "local" else None
         for k, vid in enumerate(ids):
             if fleet is None:

@@ -34,6 +34,8 @@ from companion.mission.schema import Mission
 from companion.safety.failsafe import FailsafeConfig
 from companion.vehicle.vehicle import Vehicle
 
+from .start_gate import DEFAULT_TIMEOUT_S, StartGate
+
 
 @dataclass
 class LinkFaults:
@@ -280,6 +282,7 @@ async def fly_lockstep(
     safety_filter: bool | None = None,
     inject: Callable[[int, float], Iterable[bytes]] | None = None,
     raw_hook: RawHook | None = None,
+    start_timeout_s: float = DEFAULT_TIMEOUT_S,
 ) -> LockstepReport:
     """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
     ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
@@ -287,7 +290,8 @@ async def fly_lockstep(
     ``safety_filter`` False turns the separation filter off (None: the mission's setting).
     ``inject(vid, now)``: extra datagrams delivered to agent ``vid`` each tick from its
     autopilot's side of the link (forgeries, fuzzing); ``raw_hook``: every packet in and out
-    of every agent's link (``MavLink.add_raw_hook``)."""
+    of every agent's link (``MavLink.add_raw_hook``). ``start_timeout_s``: the start gate
+    opens this long after the first agent arrived even if a member never did (StartGate)."""
     if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
         raise ValueError(
             "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
@@ -328,22 +332,17 @@ async def fly_lockstep(
                 clock=clock,
             )
         )
-    arrived: set[int] = set()
-    go = asyncio.Event()
-
-    def gate_for(vid: int):
-        async def gate() -> None:  # start the formation together (finished agents count)
-            arrived.add(vid)
-            finished = {a.vid for a in agents if a.result is not None}
-            if arrived | finished >= set(ids):
-                go.set()
-            await go.wait()
-
-        return gate
-
+    gate = StartGate(ids, clock, start_timeout_s)
     for a in agents:
-        a.start_gate = gate_for(a.vid)
-    tasks = [asyncio.ensure_future(a.run()) for a in agents]
+        a.start_gate = gate.waiter(a.vid)
+
+    async def run(a: Agent) -> AgentResult:
+        try:
+            return await a.run()
+        finally:  # ended, failed or killed: it no longer holds the others at the gate
+            gate.withdraw(a.vid)
+
+    tasks = [asyncio.ensure_future(run(a)) for a in agents]
     kills = (
         {
             k: f.kill_at

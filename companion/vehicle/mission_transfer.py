@@ -34,6 +34,8 @@ from companion.vehicle.waiting import wait_future
 Progress = Callable[[int, int], None]
 
 MISSION_TYPE_NAMES = {0: "mission", 1: "geofence", 2: "rally"}
+_REQUEST_IDS = {mavlink.MAVLINK_MSG_ID_MISSION_REQUEST, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT}
+CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
 _IDS = {
     mavlink.MAVLINK_MSG_ID_MISSION_REQUEST,
     mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT,
@@ -95,6 +97,7 @@ class _Session:
         self.compid = compid
         self.clock: Clock = link.clock
         self.queue: asyncio.Queue[Any] = asyncio.Queue()
+        self.other_requests: set[int] = set()  # mission types the vehicle asked items of
         self._remove = link.add_handler(self._on_message, sysid)
         if isinstance(target, MavLink):
             self.reasons, self._remove_reasons = attach(link, sysid)
@@ -120,6 +123,8 @@ class _Session:
                 return None
             if getattr(m, "mission_type", 0) == mission_type:
                 return m
+            if m.get_msgId() in _REQUEST_IDS:
+                self.other_requests.add(int(getattr(m, "mission_type", 0)))
 
     def send(self, msg: Any) -> None:
         self.link.send(msg)
@@ -194,8 +199,27 @@ async def upload(
         highest = -1
         budget = retries
         busy_left = 3
+        pending: Any = None  # a generic ERROR ACK mid-upload, held until the vehicle goes quiet
         while True:
             m = await s.next(timeout_s, mission_type)
+            if m is None and s.other_requests and highest < 0 and budget > 0:
+                # The vehicle is receiving a list of another type that nobody sends: a late
+                # duplicate COUNT of an upload that had already finished started it, and PX4
+                # answers our COUNT with that list's item 0 request. Cancel it, ask again.
+                for t in sorted(s.other_requests):
+                    s.send(s.link.codec.mission_ack_encode(s.sysid, s.compid, CANCELLED, t))
+                s.other_requests.clear()
+                s.send(count_msg)
+                last_sent, pending = None, None
+                budget -= 1
+                continue
+            if m is None and pending is not None:
+                raise MissionTransferError(
+                    f"{what} upload to sysid {s.sysid} rejected at item {last_sent}",
+                    code=pending.type,
+                    seq=last_sent,
+                    said=await s.said_around_now(),
+                )
             if m is None:
                 budget -= 1
                 if budget < 0:
@@ -224,6 +248,7 @@ async def upload(
             ):
                 if not 0 <= m.seq < n:
                     continue  # stale request from an earlier transfer
+                pending = None  # the vehicle is still receiving: that ERROR was not the end
                 s.send(_item_msg(s, items[m.seq]))
                 last_sent = m.seq
                 if m.seq > highest:
@@ -247,6 +272,12 @@ async def upload(
                         s.send(s.link.codec.mission_ack_encode(s.sysid, s.compid, 0, t))
                     await s.clock.sleep(0.3)
                     s.send(count_msg)
+                    continue
+                if m.type == mavlink.MAV_MISSION_ERROR and last_sent is not None:
+                    # PX4 answers a late duplicate of our own COUNT with ERROR ('Busy') and
+                    # goes on receiving: the ERROR ends the upload only if no request follows
+                    # within one window (a real abort leaves the vehicle silent)
+                    pending = m
                     continue
                 raise MissionTransferError(
                     f"{what} upload to sysid {s.sysid} rejected at item {last_sent}",

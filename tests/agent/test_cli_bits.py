@@ -7,8 +7,9 @@ import asyncio
 import pytest
 
 from companion.agent.options import parse_peers
-from companion.launch.fly import StartGate
+from companion.clock import ManualClock, MonotonicClock
 from companion.launch.fly_cli import _params
+from companion.launch.start_gate import StartGate
 
 
 def test_parse_peers() -> None:
@@ -33,7 +34,7 @@ def test_param_overrides() -> None:
 
 
 async def test_start_gate_opens_when_all_arrived_or_withdrew() -> None:
-    gate = StartGate(3)
+    gate = StartGate({1, 2, 3}, MonotonicClock())
     w1 = asyncio.ensure_future(gate.waiter(1)())
     w2 = asyncio.ensure_future(gate.waiter(2)())
     await asyncio.sleep(0)
@@ -42,3 +43,25 @@ async def test_start_gate_opens_when_all_arrived_or_withdrew() -> None:
     await asyncio.wait_for(asyncio.gather(w1, w2), 1.0)
     gate.withdraw(1)  # finishing after arriving changes nothing
     assert gate.withdrawn == {3}
+
+
+async def test_start_gate_opens_after_its_timeout_naming_who_never_came(caplog) -> None:
+    """A member that neither arrives nor ends (hung in set-up) holds the others only for the
+    timeout, counted on the injected clock from the first arrival."""
+    clock = ManualClock(0.0)
+    gate = StartGate({1, 2, 3}, clock, timeout_s=5.0)
+    w1 = asyncio.ensure_future(gate.waiter(1)())
+    await asyncio.sleep(0)  # vehicle 1 arrives at t = 0
+    await clock.advance(2.0)
+    w2 = asyncio.ensure_future(gate.waiter(2)())
+    await asyncio.sleep(0)
+    await clock.advance(2.9)
+    assert not w1.done() and not w2.done() and not gate.is_open
+    with caplog.at_level("WARNING", logger="companion.launch.start_gate"):
+        for _ in range(3):
+            await clock.advance(0.1)
+        await asyncio.wait_for(asyncio.gather(w1, w2), 1.0)
+    assert gate.missing_at_start == {3}
+    assert "vehicle(s) [3]" in caplog.text
+    with pytest.raises(ValueError, match="timeout"):
+        StartGate({1}, clock, timeout_s=0.0)

@@ -115,3 +115,16 @@ async def test_a_vehicle_that_refuses_stream_rates_still_flies(monkeypatch, answ
         assert len(streams) == 1 and len(asked) == 3 * 6
     else:
         assert len(streams) > 5
+
+
+async def test_an_agent_killed_before_the_start_gate_does_not_hold_the_others() -> None:
+    """Campaign finding: a vehicle whose agent died during set-up held every other agent at
+    the start gate until the lockstep time ran out (29 of the first 46 incomplete agent-engine
+    scenarios). The dead agent withdraws; the others fly the formation and complete."""
+    from companion.launch.lockstep import LinkFaults
+
+    mission = load_mission(MISSION)
+    rep = await fly_lockstep(mission, max_time_s=90.0, link_faults={3: LinkFaults(kill_at=3.0)})
+    by_vid = {r.vehicle_id: r.outcome for r in rep.results}
+    assert by_vid == {1: "completed", 2: "completed"}
+    assert rep.unfinished == [3]

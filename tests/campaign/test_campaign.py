@@ -292,9 +292,13 @@ def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles(no_logged_errors
     row = run_scenario(faulty)
     assert row["outcome"] != "error", row.get("traceback")
     outcomes = dict(x.split(":") for x in row["agent_outcomes"].split(","))
-    assert outcomes["2"] == "cancelled"  # vehicle 2's agent died mid-flight
-    assert outcomes["1"] != "completed"  # vehicle 1's agent lost its own telemetry
-    assert row["agents_completed"] == 0 and row["outcome"] == "incomplete"
+    assert outcomes["2"] == "cancelled"  # vehicle 2's agent died in its set-up
+    # vehicle 1 waited out its 30 s without telemetry, then flew (the dead agent no longer
+    # holds it at the start gate) and completed: the scenario counts as done without the
+    # killed agent
+    kill_only = run_scenario(dataclasses.replace(sc, faults={"agent_killed": faulty.faults["agent_killed"]}))  # fmt: skip
+    assert outcomes["1"] == "completed" and row["outcome"] == "ok"
+    assert row["sim_seconds"] > kill_only["sim_seconds"] + 20.0
     # the only errors are the ones these faults cause (the suite fails on any other)
     for r in no_logged_errors:
         assert r.name == "companion.agent.agent", r.getMessage()

@@ -253,7 +253,9 @@ def test_too_many_items_no_space():
     assert ack.type == ms.NO_SPACE and w.srv.state == ms.IDLE
 
 
-def test_new_count_mid_transfer_is_error_and_nothing_half_applied():
+def test_new_count_mid_transfer_is_error_and_the_transfer_goes_on_like_px4():
+    """PX4's handle_mission_count in GETLIST past item 0: 'WPM: REJ. CMD: Busy', ACK ERROR,
+    and the transfer continues (a late duplicate of the sender's own COUNT must not end it)."""
     w = Wire()
     items = mission(4)
     assert w.upload(items) == ms.ACCEPTED
@@ -263,10 +265,13 @@ def test_new_count_mid_transfer_is_error_and_nothing_half_applied():
     assert w.one("MISSION_REQUEST_INT").seq == 1
     w.count(3)
     assert w.one("MISSION_ACK").type == ms.ERROR
-    assert w.srv.state == ms.IDLE
-    assert all(a.same_as(b) for a, b in zip(w.srv.items(), items, strict=True))
-    # and the client can start over at once
-    assert w.upload([wp(0), wp(1)]) == ms.ACCEPTED
+    assert w.srv.state != ms.IDLE
+    assert all(a.same_as(b) for a, b in zip(w.srv.items(), items, strict=True))  # nothing half
+    w.item(wp(1, alt=51.0))
+    assert w.one("MISSION_REQUEST_INT").seq == 2
+    w.item(wp(2, alt=52.0))
+    assert w.one("MISSION_ACK").type == ms.ACCEPTED
+    assert [i.z for i in w.srv.items()] == [50.0, 51.0, 52.0]
 
 
 def test_count_from_another_client_mid_transfer_is_error_and_first_transfer_goes_on():
@@ -318,13 +323,18 @@ def test_duplicate_last_item_after_lost_ack_is_acked_again():
     assert w.srv.version == 1
 
 
-def test_wrong_mission_type_item_aborts():
+def test_wrong_mission_type_item_is_error_and_the_transfer_goes_on_like_px4():
+    """PX4 (handle_mission_item_both): 'Unexpected mission type': ERROR, nothing else changes."""
     w = Wire()
     w.count(2, MISSION_TYPE_MISSION)
     w.take()
     w.item(wp(0, mission_type=MISSION_TYPE_RALLY, command=5100))
     assert w.one("MISSION_ACK").type == ms.ERROR
-    assert w.srv.state == ms.IDLE
+    assert w.srv.state != ms.IDLE
+    w.item(wp(0))
+    assert w.one("MISSION_REQUEST_INT").seq == 1
+    w.item(wp(1))
+    assert w.one("MISSION_ACK").type == ms.ACCEPTED
 
 
 def test_misaddressed_and_foreign_messages_not_consumed():
@@ -369,10 +379,16 @@ def test_repeated_count_before_first_item_re_requests_item_zero():
     w.take()
     w.count(2)  # our request was lost, the client repeats its COUNT
     assert w.one("MISSION_REQUEST_INT").seq == 0
-    w.count(3)  # or restarts with another list before sending anything: the new count holds
-    assert w.one("MISSION_REQUEST_INT").seq == 0
-    assert w.upload([wp(0), wp(1), wp(2)]) == ms.ACCEPTED
-    assert len(w.srv.items()) == 3
+    # PX4 looks at neither the count nor the type of a COUNT before item 0: a late duplicate
+    # of an earlier COUNT (or another list) re-requests item 0 of the transfer under way
+    w.count(3, MISSION_TYPE_FENCE)
+    r = w.one("MISSION_REQUEST_INT")
+    assert (r.seq, r.mission_type) == (0, MISSION_TYPE_MISSION)
+    w.item(wp(0))
+    assert w.one("MISSION_REQUEST_INT").seq == 1
+    w.item(wp(1))
+    assert w.one("MISSION_ACK").type == ms.ACCEPTED
+    assert len(w.srv.items()) == 2
 
 
 def test_upload_aborts_after_5s_silence_and_keeps_old_mission():
