@@ -36,6 +36,12 @@ from companion.vehicle.waiting import wait_future
 log = logging.getLogger(__name__)
 
 NAN = math.nan
+# Over the worst links the campaign draws (30 % loss each way, 300 ms latency, 100 ms jitter) a
+# parameter round trip succeeds about half the time: 11 attempts fail together about once in
+# 1500 reads, 6 (MAVSDK's count) once in 60. A state PX4 reports at 1 Hz (armed, the mode) is
+# awaited 6 s: four HEARTBEATs lost in a row are not rare there.
+PARAM_RETRIES = 10
+CONFIRM_S = 6.0
 FORCE_MAGIC = 21196.0
 
 # SET_POSITION_TARGET_LOCAL_NED type masks (the values MAVSDK sends)
@@ -370,7 +376,7 @@ class Vehicle:
         await self._command_or_effect(
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + (NAN,) * 6, lambda t: t.armed, "armed"
         )
-        await self.wait_until(lambda t: t.armed, 4.0, "armed")
+        await self.wait_until(lambda t: t.armed, CONFIRM_S, "armed")
 
     async def disarm(self) -> None:
         await self._command_or_effect(
@@ -421,7 +427,9 @@ class Vehicle:
     async def hold(self) -> None:
         await self.set_mode(FlightMode.HOLD)
 
-    async def set_mode(self, mode: FlightMode | str, *, confirm_timeout_s: float = 4.0) -> None:
+    async def set_mode(
+        self, mode: FlightMode | str, *, confirm_timeout_s: float = CONFIRM_S
+    ) -> None:
         """DO_SET_MODE with PX4's custom mode; last ACK wins; confirmed from HEARTBEAT."""
         mode = parse_mode(mode)
         main, sub = main_sub(mode)
@@ -606,7 +614,7 @@ class Vehicle:
 
     # --- parameters ----------------------------------------------------------------------
     async def get_param(
-        self, name: str, *, timeout_s: float = 0.5, retries: int = 5
+        self, name: str, *, timeout_s: float = 0.5, retries: int = PARAM_RETRIES
     ) -> int | float:
         """PARAM_REQUEST_READ by name; INT32 values decoded byte-wise."""
         pid = name.encode()[:16]
@@ -634,7 +642,7 @@ class Vehicle:
         *,
         param_type: int | None = None,
         timeout_s: float = 0.5,
-        retries: int = 5,
+        retries: int = PARAM_RETRIES,
     ) -> None:
         """PARAM_SET; succeeds when PX4 echoes the same type and value."""
         if param_type is None:
