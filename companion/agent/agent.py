@@ -285,6 +285,13 @@ class Agent:
         airborne = v.telemetry.armed and v.telemetry.in_air  # e.g. the agent was restarted
         try:
             if not airborne:
+                # the take-off altitude is set before arming: PX4 disarms COM_DISARM_PRFLT
+                # (10 s) after arming without a take-off, and over a lossy link the parameter
+                # round trips alone can take that long (a campaign finding)
+                alt = float(self.mission.takeoff_altitude)
+                await self._interruptible(v.set_param("MIS_TAKEOFF_ALT", alt))
+                if self._stop_reason:
+                    return await self._stopped_early()
                 self._enter(Phase.ARM)
                 # from whatever state it was left in; TEMPORARILY_REJECTED is retried
                 await self._interruptible(arm_when_ready(v, self.config.ready_timeout_s))
@@ -362,7 +369,7 @@ class Agent:
     async def _takeoff(self) -> None:
         alt = float(self.mission.takeoff_altitude)
         v = self.vehicle
-        await v.takeoff(alt)
+        await v.takeoff()  # MIS_TAKEOFF_ALT was set before arming
         deadline = self.clock.now() + self.config.takeoff_timeout_s
         while True:
             t = v.telemetry
