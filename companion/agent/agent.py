@@ -220,6 +220,13 @@ class Agent:
         return t.position_accuracy_m
 
     def _publish(self, pos: np.ndarray, vel: np.ndarray, force: bool = False) -> None:
+        # Never share a stale position as a fresh one: a receiver ages a neighbour by when it
+        # heard it, so an agent whose own telemetry froze would otherwise keep announcing where
+        # its vehicle was, as new, while the vehicle moves on (campaign finding: a pair came to
+        # 1.4 m during a 3 s freeze). Silent instead, it ages on every neighbour's bus and
+        # their filters widen its bubble and take the avoidance on themselves.
+        if self.clock.now() - self.vehicle.telemetry.t_global > self.fs.telemetry_stale_s:
+            return
         if self.swarm is not None and math.isfinite(pos[0] + pos[1] + pos[2]):
             self.swarm.publish(
                 SwarmState(
