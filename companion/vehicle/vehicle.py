@@ -1,6 +1,7 @@
 """Async control of one PX4 vehicle over a MavLink, in the spirit of MAVSDK's Action/Offboard API.
 
-Every command waits for its COMMAND_ACK with a timeout and retries (0.5 s x 3, as MAVSDK),
+Every command waits for its COMMAND_ACK with a timeout and retries (0.5 s x 10: more than
+MAVSDK's 3, for the lossy links the fault campaign flies),
 and any result other than ACCEPTED raises ``CommandDenied`` naming the result. Mode changes
 take the LAST ACK (PX4 ACKs DO_SET_MODE twice: ACCEPTED, then the verdict) and are confirmed
 from HEARTBEAT. Telemetry is the always-current ``vehicle.telemetry``.
@@ -42,6 +43,8 @@ NAN = math.nan
 # awaited 6 s: four HEARTBEATs lost in a row are not rare there.
 PARAM_RETRIES = 10
 CONFIRM_S = 6.0
+# commands likewise: 10 attempts of 0.5 s (6 failed an ARM about once in 300 scenarios there)
+COMMAND_RETRIES = 9
 FORCE_MAGIC = 21196.0
 
 # SET_POSITION_TARGET_LOCAL_NED type masks (the values MAVSDK sends)
@@ -116,7 +119,7 @@ class Vehicle:
         *,
         clock: Clock | None = None,
         command_timeout_s: float = 0.5,
-        command_retries: int = 5,
+        command_retries: int = COMMAND_RETRIES,
     ) -> None:
         self.link, self.sysid, self.compid = link, sysid, compid
         self.clock: Clock = clock or link.clock

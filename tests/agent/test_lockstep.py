@@ -11,6 +11,7 @@ import pytest
 
 from companion.launch.lockstep import fly_lockstep
 from companion.mission.loader import load_mission
+from companion.vehicle.vehicle import COMMAND_RETRIES
 
 MISSION = Path(__file__).with_name("quick_line.yaml")
 
@@ -111,8 +112,8 @@ async def test_a_vehicle_that_refuses_stream_rates_still_flies(monkeypatch, answ
     r = await fly_lockstep(load_mission(MISSION), max_time_s=120.0)
     assert [x.outcome for x in r.results] == ["completed"] * 3
     streams = {int(k) for k in asked}
-    if answer == "silent":  # 6 attempts of the first request per agent, nothing more
-        assert len(streams) == 1 and len(asked) == 3 * 6
+    if answer == "silent":  # the attempts of the first request per agent, nothing more
+        assert len(streams) == 1 and len(asked) == 3 * (COMMAND_RETRIES + 1)
     else:
         assert len(streams) > 5
 

@@ -11,7 +11,7 @@ from companion.dialect import mavlink
 from companion.link import MavLink
 from companion.vehicle import CommandDenied, CommandTimeout, FlightMode, ParamError, Vehicle
 from companion.vehicle.modes import decode_custom_mode, encode_custom_mode, parse_mode
-from companion.vehicle.vehicle import int32_to_param_float, param_float_to_int32
+from companion.vehicle.vehicle import COMMAND_RETRIES, int32_to_param_float, param_float_to_int32
 from tests.agent.ports import free_port
 from tests.vehicle.fake_px4 import FakePx4
 
@@ -103,9 +103,9 @@ async def test_command_timeout_after_retries(px4) -> None:
     fake, v = px4
     fake.silent_commands.add(mavlink.MAV_CMD_NAV_LAND)
     v.command_timeout_s = 0.1
-    with pytest.raises(CommandTimeout, match="6 attempts"):
+    with pytest.raises(CommandTimeout, match=f"{COMMAND_RETRIES + 1} attempts"):
         await v.land()
-    assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == 6
+    assert fake.commands.count(mavlink.MAV_CMD_NAV_LAND) == COMMAND_RETRIES + 1
 
 
 async def test_lost_acks_but_effect_seen_counts_as_success(px4) -> None:
