@@ -55,6 +55,7 @@ from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 _ZERO3 = np.zeros(3)
+BRAKE_S, BRAKED_MPS = 4.0, 0.3  # at the end of the formation: brake to this, this long at most
 ACCURACY_FRESH_S = 5.0  # s: an older ESTIMATOR_STATUS accuracy is not used (PX4 sends 1 Hz)
 # modes the agent itself puts the vehicle in before the formation (anything else: hands off)
 _OWN_MODES = frozenset(
@@ -554,6 +555,7 @@ class Agent:
     async def _finish(self, verdict: Verdict) -> AgentResult:
         if verdict.action is Action.CONTINUE:  # normal end of the formation phase
             self._enter(Phase.ENDING)
+            await self._brake()
             await self._end_action()
             self._enter(Phase.DONE)
             return self._result("completed", verdict.reason)
@@ -572,6 +574,20 @@ class Agent:
         return self._result(
             "signal", f"stop requested ({self._stop_reason}) in phase {self.phase.name}"
         )
+
+    async def _brake(self) -> None:
+        """Stop under offboard before handing over: the setpoint stream would otherwise keep
+        flying the last (filtered) velocity until PX4 takes the end mode, and PX4's own
+        braking is outside the separation filter (campaign finding: a vehicle still closing
+        at 2.5 m/s when the route ended stopped 2.9 m from its neighbour, inside keep-out)."""
+        v = self.vehicle
+        v.set_velocity_ned(0.0, 0.0, 0.0)
+        deadline = self.clock.now() + BRAKE_S
+        while self.clock.now() < deadline:
+            vel = v.telemetry.velocity_ned
+            if math.isfinite(vel[0]) and math.hypot(vel[0], vel[1]) < BRAKED_MPS:
+                return
+            await self.clock.sleep(self.period)
 
     async def _end_action(self) -> None:
         v = self.vehicle

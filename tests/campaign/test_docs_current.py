@@ -27,6 +27,7 @@ SECTIONS: dict[tuple[str, str], str | list[tuple[str, str]]] = {
     ("campaign.md", "sample-sim"): "campaign/sample-sim",
     ("campaign.md", "sample-agent"): "campaign/sample-agent",
     ("campaign.md", "default-filter-on"): "campaign/default-filter-on",
+    ("campaign.md", "agent-filter-on"): "campaign/agent-filter-on",
     ("campaign.md", "report"): "campaign/short",
     ("safety-filter.md", "cbf-vs-orca"): [
         ("CBF", "campaign/cbf-vs-orca/cbf"),
