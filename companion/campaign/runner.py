@@ -114,12 +114,12 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     m = compute_metrics(t, pos, vel, sorted(mission.ids), mission)
     outcomes = Counter(r.outcome for r in rep.results)
     by_vid = {r.vehicle_id: r for r in rep.results}
-    killed = {f["vehicle"] for k, f in sc.faults.items() if k == "agent_killed"}
+    killed = sc.faults.get("agent_killed", {}).get("vehicle")
     return {
         "finite": bool(np.isfinite(pos).all()),
         # done: every agent the faults did not kill completed (a killed one cannot)
         "route_done": all(
-            vid in killed or (vid in by_vid and by_vid[vid].outcome == "completed")
+            vid == killed or (vid in by_vid and by_vid[vid].outcome == "completed")
             for vid in mission.ids
         ),
         "route_done_time_s": None,

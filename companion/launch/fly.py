@@ -40,6 +40,7 @@ from companion.safety.failsafe import FailsafeConfig
 from companion.safety.plausibility import PlausibilityGate
 from companion.vehicle.vehicle import Vehicle
 
+from .simulator import backend
 from .start_gate import StartGate
 
 log = logging.getLogger(__name__)
@@ -191,7 +192,8 @@ async def fly(mission: Mission | str | Path, options: FlyOptions | None = None) 
     signed = sign_key is not None
     if o.start_fleet:
         _check_ids(mission)
-        from companion.launch.mock import FleetConfig, MockFleet
+        sim = backend()
+        FleetConfig, MockFleet = sim.FleetConfig, sim.MockFleet
 
         starts = [tuple(float(c) for c in mission.start_ned()[mission.ids.index(i)]) for i in ids]
         starts = [(n, e, min(d, 0.0)) for n, e, d in starts]  # the mock starts on the ground

@@ -34,6 +34,7 @@ from companion.mission.schema import Mission
 from companion.safety.failsafe import FailsafeConfig
 from companion.vehicle.vehicle import Vehicle
 
+from .simulator import backend
 from .start_gate import DEFAULT_TIMEOUT_S, StartGate
 
 
@@ -113,9 +114,8 @@ class LockstepVehicle:
         clock: ManualClock,
         faults: LinkFaults | None = None,
     ) -> None:
-        from companion.launch.mock import GCS_LINK, ONBOARD_LINK
-
-        self.mock, self.clock, self._link, self._gcs = mock, clock, ONBOARD_LINK, GCS_LINK
+        sim = backend()
+        self.mock, self.clock, self._link, self._gcs = mock, clock, sim.ONBOARD_LINK, sim.GCS_LINK
         self.attach(transport, faults)
 
     def attach(self, transport: MemoryTransport, faults: LinkFaults | None = None) -> None:
@@ -180,13 +180,11 @@ def step_all(
 ) -> None:
     """``MockVehicle.step`` for every vehicle, their physics in one numpy batch (the same
     numbers as one by one); ``after(k, sim)`` right after vehicle k's datagrams are sent."""
-    from companion.launch.mock import step_physics
-
     if not sims:
         return
     for s in sims:
         s._before_physics()
-    step_physics([s.mock for s in sims], sims[0].clock.now())
+    backend().step_physics([s.mock for s in sims], sims[0].clock.now())
     for k, s in enumerate(sims):
         s._after_physics()
         if after is not None:
@@ -214,7 +212,8 @@ class LockstepFleet:
         seed: int = 0,
         gps_noise_m: float = 0.0,  # every mock's GPS noise, m
     ) -> None:
-        from companion.launch.mock import MockVehicle, VehicleConfig
+        sim = backend()
+        MockVehicle, VehicleConfig = sim.MockVehicle, sim.VehicleConfig
 
         self.clock = ManualClock(0.0)
         self.ids = sorted(mission.ids)

@@ -55,6 +55,23 @@ def reach_uncertainty(t: np.ndarray, speed: np.ndarray, accel: float, vmax: floa
     return np.minimum(0.5 * accel * t * t, (speed + vmax) * t)
 
 
+def neighbour_uncertainty(
+    s: BarrierShape, vel: np.ndarray, age: np.ndarray, coop: np.ndarray
+) -> np.ndarray:
+    """Each neighbour's reach uncertainty (K,), capped at ``uncertainty_max``; a
+    non-cooperative one's also covers this vehicle's lag (it will not react meanwhile)."""
+    t_unc = np.where(coop, age, age + s.lag_s)
+    unc = reach_uncertainty(
+        t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
+    )
+    return np.minimum(unc, s.uncertainty_max)
+
+
+def dead_reckoned(s: BarrierShape, pos: np.ndarray, vel: np.ndarray, age: np.ndarray):
+    """Neighbour positions extrapolated to now, for at most ``dead_reckon_s``."""
+    return pos + vel * np.minimum(age, s.dead_reckon_s)[:, None]
+
+
 def neighbour_rows(
     s: BarrierShape,
     p: np.ndarray,
@@ -79,12 +96,8 @@ def neighbour_rows(
     all and also absorbs the neighbour's own approach velocity.
     """
     coop = cooperative.astype(bool)
-    t_unc = np.where(coop, age, age + s.lag_s)
-    unc = reach_uncertainty(
-        t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
-    )
-    unc = np.minimum(unc, s.uncertainty_max)
-    diff = p[None, :] - (pos + vel * np.minimum(age, s.dead_reckon_s)[:, None])
+    unc = neighbour_uncertainty(s, vel, age, coop)
+    diff = p[None, :] - dead_reckoned(s, pos, vel, age)
     d = np.linalg.norm(diff, axis=1)
     n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
     n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.safety.barriers import BarrierShape, reach_uncertainty
+from companion.safety.barriers import BarrierShape, dead_reckoned, neighbour_uncertainty
 
 
 def orca_rows(
@@ -40,14 +40,9 @@ def orca_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """ORCA rows for K neighbours (last trusted states ``pos``, ``vel`` of age ``age``)."""
     coop = cooperative.astype(bool)
-    t_unc = np.where(coop, age, age + s.lag_s)
-    unc = reach_uncertainty(
-        t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
-    )
-    unc = np.minimum(unc, s.uncertainty_max)
     pair_noise = 2.0 * s.position_noise if noise is None else noise
-    radius = s.keep_out + pair_noise + unc
-    rel = (pos + vel * np.minimum(age, s.dead_reckon_s)[:, None]) - p[None, :]
+    radius = s.keep_out + pair_noise + neighbour_uncertainty(s, vel, age, coop)
+    rel = dead_reckoned(s, pos, vel, age) - p[None, :]
     x = v[None, :] - vel  # relative velocity, self minus neighbour
     d = np.linalg.norm(rel, axis=1)
     inside = d <= radius

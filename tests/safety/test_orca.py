@@ -68,9 +68,8 @@ def test_closing_head_on_excludes_the_current_velocity_and_allows_braking():
 
 def test_a_neighbour_moving_away_allows_the_current_velocity_with_room():
     a, b = _rows([0.0, 0, 0], [20.0, 0, 0], [5.0, 0, 0])
-    assert len(b) <= 1
-    if len(b):  # ORCA keeps a loose half-space: hovering and following at 5 m/s stay allowed
-        assert a[0] @ np.zeros(3) < b[0] and a[0] @ np.array([5.0, 0, 0]) <= b[0]
+    assert len(b) == 1  # ORCA keeps a loose half-space: hovering and following stay allowed
+    assert a[0] @ np.zeros(3) < b[0] and a[0] @ np.array([5.0, 0, 0]) <= b[0]
 
 
 def test_non_cooperative_neighbour_takes_the_whole_correction():

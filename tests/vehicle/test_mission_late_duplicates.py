@@ -28,6 +28,8 @@ DEMO = Path(__file__).resolve().parents[2] / "missions" / "demo.yaml"
 
 @pytest.mark.parametrize("seed", range(12))
 async def test_mission_and_fence_upload_over_late_duplicating_links(seed):
+    """Both uploads complete over loss, latency, reordering jitter and duplicates (these seeds
+    also passed before the fix: the failing sequence is the ghost transfer below)."""
     items = vehicle_items(load_mission(DEMO), 2)
     faults = LinkFaults(loss=0.2, latency_s=0.3, jitter_s=0.1, duplicate=0.1, seed=seed)
     v, sim, clock = await _vehicle(faults)
