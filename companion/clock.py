@@ -75,11 +75,14 @@ class ManualClock:
             nxt = self.next_deadline()
             if nxt is None or nxt > target:
                 break
-            _, _, fut = heapq.heappop(self._sleepers)
             self._now = max(self._now, nxt)
-            if not fut.done():
-                fut.set_result(None)
-            # let the woken task run until it blocks again
+            # every sleeper due at this instant wakes (in the order they slept), then they run
+            # until they block again: one set of loop turns per instant, not one per sleeper
+            # (a lockstep fleet's agents tick at the same instants)
+            while self._sleepers and self._sleepers[0][0] <= nxt:
+                _, _, fut = heapq.heappop(self._sleepers)
+                if not fut.done():
+                    fut.set_result(None)
             for _ in range(3):
                 await asyncio.sleep(0)
         self._now = max(self._now, target)

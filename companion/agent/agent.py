@@ -278,7 +278,7 @@ class Agent:
         await self._interruptible(v.wait_connected(self.config.ready_timeout_s))
         if self._stop_reason:
             return await self._stopped_early()
-        streams = request_streams(v, self.config.streams, self.vid)
+        streams = request_streams(v, self.config.streams, self.vid, self.rate_hz)
         self.stream_refusals = await self._interruptible(streams) or []
         if self._stop_reason:
             return await self._stopped_early()

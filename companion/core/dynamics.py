@@ -146,9 +146,9 @@ class MulticopterModel:
         # drift, a gust or a change of wind a transient one.
         loop_vel = state.vel - state.wind_residual
         acc = (target - loop_vel) / max(self.tau, dt)
-        norm = np.linalg.norm(acc, axis=1)
+        norm = np.sqrt((acc * acc).sum(axis=1))
         over = norm > self.max_acc
-        if np.any(over):
+        if over.any():
             acc[over] *= (self.max_acc / norm[over])[:, None]
         state.acc = acc
         loop_vel = loop_vel + acc * dt
@@ -159,12 +159,12 @@ class MulticopterModel:
         state.vel = loop_vel + state.wind_residual
         state.pos = state.pos + state.vel * dt
         below = state.pos[:, 2] > self.ground_down
-        if np.any(below):
+        if below.any():
             state.pos[below, 2] = self.ground_down
             state.vel[below, 2] = np.minimum(state.vel[below, 2], 0.0)
         _step_yaw(state, yaw_cmd, yaw_rate_cmd, dt, self.max_yaw_rate, self.yaw_gain)
         h = np.hypot(state.vel[:, 0], state.vel[:, 1])
-        state.airspeed = np.linalg.norm(state.vel, axis=1)
+        state.airspeed = np.sqrt((state.vel * state.vel).sum(axis=1))
         state.track = np.where(h > 0.05, np.arctan2(state.vel[:, 1], state.vel[:, 0]), state.yaw)
         state.gamma = np.where(
             state.airspeed > 0.05, np.arctan2(-state.vel[:, 2], np.maximum(h, 1e-9)), 0.0
@@ -264,7 +264,7 @@ class FixedWingModel:
         ground_vel = new_vel if wind is None else new_vel + np.asarray(wind).reshape(-1, 3)
         state.pos = state.pos + ground_vel * dt
         below = state.pos[:, 2] > self.ground_down
-        if np.any(below):
+        if below.any():
             state.pos[below, 2] = self.ground_down
             state.gamma[below] = np.maximum(state.gamma[below], 0.0)
         state.yaw = state.track.copy()

@@ -78,7 +78,7 @@ class Polygon:
         ap = p[:, None, :] - self.a[None, :, :]  # (N, V, 2)
         t = np.clip(np.einsum("nvk,vk->nv", ap, self.ab) / self.ab2, 0.0, 1.0)
         diff = ap - t[..., None] * self.ab[None]
-        dn = np.linalg.norm(diff, axis=2)
+        dn = np.sqrt((diff * diff).sum(axis=2))
         k = np.argmin(dn, axis=1)
         rows = np.arange(len(p))
         d = dn[rows, k]

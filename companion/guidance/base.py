@@ -78,6 +78,14 @@ class Obstacles:
     def count(self) -> int:
         return len(self.sphere_radii) + len(self.cyl_radii) + len(self.prisms)
 
+    def prism_polygons(self) -> list[Polygon]:
+        """``prisms`` as prepared polygons, built once per list (the laws ask every tick)."""
+        cached = self.__dict__.get("_polygons")
+        if cached is None or cached[0] is not self.prisms or len(cached[1]) != len(self.prisms):
+            cached = (self.prisms, [Polygon.of(p) for p in self.prisms])
+            self.__dict__["_polygons"] = cached
+        return cached[1]
+
     def nearest(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Distance from each position to each obstacle surface.
 
@@ -105,8 +113,8 @@ class Obstacles:
             dists.append(d)
             aways.append(away)
             vels.append(np.zeros((len(self.cyl_radii), 3)))
-        for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
-            d, away3 = distance_to_prism(pos, Polygon.of(poly), top)
+        for poly, top in zip(self.prism_polygons(), self.prism_top_down, strict=True):
+            d, away3 = distance_to_prism(pos, poly, top)
             dists.append(d[:, None])
             aways.append(away3[:, None, :])
             vels.append(np.zeros((1, 3)))
@@ -133,14 +141,13 @@ class Obstacles:
             round_only = dataclasses.replace(self, prisms=[], prism_top_down=[])
             ok &= (round_only.nearest(pos)[0] >= clearance).all(axis=1)
         margin = clearance + 1e-6 * max(1.0, abs(clearance))  # rounding-safe side of the box test
-        for poly, top in zip(self.prisms, self.prism_top_down, strict=True):
-            a = np.asarray(poly, dtype=float)
-            lo, hi = a.min(axis=0), a.max(axis=0)
+        for pg, top in zip(self.prism_polygons(), self.prism_top_down, strict=True):
+            lo, hi = pg.a.min(axis=0), pg.a.max(axis=0)
             gap = np.maximum(np.maximum(lo - pos[:, :2], pos[:, :2] - hi), 0.0)
             near = np.flatnonzero(ok & (np.sqrt((gap * gap).sum(1)) < margin))
             if len(near) == 0:
                 continue
-            ok[near] = distance_to_prism(pos[near], Polygon.of(a), top)[0] >= clearance
+            ok[near] = distance_to_prism(pos[near], pg, top)[0] >= clearance
         return ok
 
 

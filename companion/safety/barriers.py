@@ -61,9 +61,8 @@ def neighbour_uncertainty(
     """Each neighbour's reach uncertainty (K,), capped at ``uncertainty_max``; a
     non-cooperative one's also covers this vehicle's lag (it will not react meanwhile)."""
     t_unc = np.where(coop, age, age + s.lag_s)
-    unc = reach_uncertainty(
-        t_unc, np.linalg.norm(vel, axis=1), s.neighbour_accel_max, s.neighbour_speed_max
-    )
+    speed = np.sqrt((vel * vel).sum(axis=1))
+    unc = reach_uncertainty(t_unc, speed, s.neighbour_accel_max, s.neighbour_speed_max)
     return np.minimum(unc, s.uncertainty_max)
 
 
@@ -98,9 +97,11 @@ def neighbour_rows(
     coop = cooperative.astype(bool)
     unc = neighbour_uncertainty(s, vel, age, coop)
     diff = p[None, :] - dead_reckoned(s, pos, vel, age)
-    d = np.linalg.norm(diff, axis=1)
+    d = np.sqrt((diff * diff).sum(axis=1))
     n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
-    n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)
+    coincident = d < 1e-9
+    if coincident.any():
+        n[coincident] = (1.0, 0.0, 0.0)  # any fixed direction (never NaN)
     nv_j = (n * vel).sum(axis=1)
     closing = np.maximum(0.0, nv_j - n @ v)  # -n.(v_i - v_j)
     pair_noise = 2.0 * s.position_noise if noise is None else noise

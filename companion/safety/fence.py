@@ -76,10 +76,13 @@ class FenceZones:
             inc_n.append(away)
         for c, r in self.inclusion_circles:
             diff = p - c
-            dn = np.linalg.norm(diff, axis=1)
+            dn = np.sqrt((diff * diff).sum(axis=1))
             inc_m.append(r - dn)
             inc_n.append(diff / np.maximum(dn, 1e-9)[:, None])
-        if inc_m:
+        if len(inc_m) == 1:  # one zone (the usual fence): no choice to make
+            margins.append(inc_m[0])
+            normals.append(inc_n[0])
+        elif inc_m:
             m = np.stack(inc_m)
             k = np.argmax(m, axis=0)
             margins.append(m[k, np.arange(n)])
@@ -90,11 +93,13 @@ class FenceZones:
             normals.append(-away)  # out of the allowed region = into the exclusion zone
         for c, r in self.exclusion_circles:
             diff = p - c
-            dn = np.linalg.norm(diff, axis=1)
+            dn = np.sqrt((diff * diff).sum(axis=1))
             margins.append(dn - r)
             normals.append(-diff / np.maximum(dn, 1e-9)[:, None])
         if not margins:
             return np.full(n, np.inf), np.zeros((n, 2))
+        if len(margins) == 1:
+            return margins[0], normals[0]
         m = np.stack(margins)
         k = np.argmin(m, axis=0)
         return m[k, np.arange(n)], np.stack(normals)[k, np.arange(n)]

@@ -158,6 +158,9 @@ class SeparationFilter:
     _last_log: float = field(default=-math.inf, repr=False)
 
     _n_nb: int = field(default=0, init=False, repr=False)  # neighbour rows come first
+    _templates: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(
+        default_factory=dict, init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         self._shape = self.config.shape()
@@ -214,7 +217,7 @@ class SeparationFilter:
         nb_pos = _finite("neighbour positions", nb.pos, (k, 3))
         nb_vel = _finite("neighbour velocities", nb.vel, (k, 3))
         nb_age = np.asarray(nb.age, dtype=float).reshape(k)
-        if np.isnan(nb_age).any() or (nb_age < 0).any():
+        if not (nb_age >= 0).all():  # NaN fails the comparison too
             raise FilterInputError(f"safety filter: neighbour ages must be >= 0, got {nb_age}")
         nb_age = np.minimum(nb_age, _BIG)  # inf: unknown for ever; a huge finite bubble
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
@@ -226,13 +229,14 @@ class SeparationFilter:
         except Exception:  # numerics must never reach the control loop: brake
             log.exception("safety filter failed; braking")
             x, status = None, "exception"
-        if x is None or not np.all(np.isfinite(x)):
+        if x is None or not np.isfinite(x).all():
             self.failures += 1
             self._log(now, f"safety filter: solver {status}; braking")
             return FilterResult(np.zeros(3), True, True, 0.0, 0)
         out, slack = x[:3].copy(), max(0.0, float(x[3]))
         infeasible = slack > _INFEASIBLE_SLACK
-        intervened = bool(np.linalg.norm(out - want) > 0.01)
+        dx, dy, dz = out - want
+        intervened = math.sqrt(dx * dx + dy * dy + dz * dz) > 0.01
         self.interventions += intervened
         if infeasible:
             self.infeasible_events += 1
@@ -257,8 +261,20 @@ class SeparationFilter:
         (both at the floor: the rows' own default)."""
         if own is None and nb is None:
             return None
-        theirs = self.margin(np.full(k, np.nan) if nb is None else np.reshape(nb, k))
-        return self.margin(own)[0] + theirs
+        mine = self._margin_one(own)
+        if nb is None:  # theirs unknown: each at the floor
+            return np.full(k, mine + self.config.position_noise)
+        return mine + self.margin(np.reshape(nb, k))
+
+    def _margin_one(self, accuracy: float | None) -> float:
+        """``margin`` of one vehicle's report, without the array round trip (every tick)."""
+        c = self.config
+        acc = math.nan if accuracy is None else float(accuracy)
+        if acc < 0:
+            raise FilterInputError(f"safety filter: accuracies must be >= 0, got {[acc]}")
+        if not c.reported_accuracy or not math.isfinite(acc):
+            return c.position_noise
+        return min(max(acc, c.position_noise), max(c.position_noise, c.uncertainty_max))
 
     def rows(
         self, p, v, nb_pos, nb_vel, nb_age, coop, noise: np.ndarray | None = None
@@ -289,23 +305,35 @@ class SeparationFilter:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The QP in DAQP's form (H, f, A, upper, lower) over x = (u, s):
         min |u - want|^2 + w s^2  s.t.  a_k . u - s <= b_k, s >= 0, u in the speed box."""
-        c = self.config
         k = len(b_rows)
-        a = np.zeros((k + 11, 4))
+        a0, hi0, lo0 = self._qp_template(k)
+        a, lo = a0.copy(), lo0.copy()  # copies: the solver gets buffers it may write
         a[:k, :3] = a_rows
-        a[:k, 3] = -1.0
-        a[k : k + 8, :2] = _OCTAGON  # horizontal speed: an octagon inside the circle
-        a[k + 8, 2] = 1.0
-        a[k + 9, 3] = 1.0
-        hi = np.empty(k + 11)
-        lo = np.full(k + 11, -_BIG)
+        hi = hi0.copy()
         hi[:k] = np.clip(b_rows, -_BIG, _BIG)
-        hi[k : k + 8] = c.max_speed_xy * math.cos(math.pi / 8)
-        hi[k + 8], lo[k + 8] = c.max_speed_down, -c.max_speed_up
-        hi[k + 9], lo[k + 9] = _BIG, 0.0
-        hi[k + 10] = _BIG  # spare row (all zero): keeps the shape fixed
-        f = np.concatenate([-2.0 * np.clip(want, -_BIG, _BIG), [0.0]])
+        f = np.zeros(4)
+        f[:3] = -2.0 * np.clip(want, -_BIG, _BIG)
         return _H, f, a, hi, lo
+
+    def _qp_template(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows that do not change between ticks (speed box, slack), built once per row
+        count: the QP is rebuilt every tick, only its first ``k`` rows move."""
+        t = self._templates.get(k)
+        if t is None:
+            c = self.config
+            a = np.zeros((k + 11, 4))
+            a[:k, 3] = -1.0
+            a[k : k + 8, :2] = _OCTAGON  # horizontal speed: an octagon inside the circle
+            a[k + 8, 2] = 1.0
+            a[k + 9, 3] = 1.0
+            hi = np.empty(k + 11)
+            lo = np.full(k + 11, -_BIG)
+            hi[k : k + 8] = c.max_speed_xy * math.cos(math.pi / 8)
+            hi[k + 8], lo[k + 8] = c.max_speed_down, -c.max_speed_up
+            hi[k + 9], lo[k + 9] = _BIG, 0.0
+            hi[k + 10] = _BIG  # spare row (all zero): keeps the shape fixed
+            t = self._templates[k] = (a, hi, lo)
+        return t
 
     def _solve(
         self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray
@@ -327,10 +355,12 @@ def _keep_right(want: np.ndarray, v: np.ndarray, a_nb: np.ndarray, b_nb: np.ndar
     a neighbour whose barrier binds and has already all but stopped the vehicle, aim the QP a
     little to the right of it (both sides do, so they pass right to right). Only the QP's
     target moves: the barriers are unchanged."""
-    speed = float(np.linalg.norm(want[:2]))
+    speed = math.hypot(want[0], want[1])
     if len(b_nb) == 0 or speed < 0.1:
         return want
     toward = a_nb @ want  # approach speed toward each neighbour
+    if not (toward > b_nb).any():  # no barrier binds: no deadlock (the usual tick)
+        return want
     horizontal = np.hypot(a_nb[:, 0], a_nb[:, 1])
     lateral = np.sqrt(np.maximum(0.0, want @ want - toward**2))
     head_on = (toward > b_nb) & (toward > 0.5 * speed) & (lateral < 0.1 * speed)
@@ -349,7 +379,7 @@ def _finite(what: str, value, shape: tuple[int, ...]) -> np.ndarray:
         raise FilterInputError(
             f"safety filter: {what} must be numbers of shape {shape}, got {value!r}"
         ) from None
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise FilterInputError(f"safety filter: non-finite {what}: {arr.tolist()}")
     return arr
 

@@ -38,15 +38,19 @@ class CommandLimiter:
     def apply(self, pos: np.ndarray, vel_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Limited commands (N, 3) and which rows (N,) were changed by the fence clip."""
         v = np.array(vel_cmd, dtype=float, copy=True).reshape(-1, 3)
-        v[~np.isfinite(v)] = 0.0  # a NaN from a law must never reach the dynamics
+        finite = np.isfinite(v)
+        if not finite.all():
+            v[~finite] = 0.0  # a NaN from a law must never reach the dynamics
         if self.max_speed_xy is not None:
             h = np.hypot(v[:, 0], v[:, 1])
-            scale = np.where(h > self.max_speed_xy, self.max_speed_xy / np.maximum(h, 1e-12), 1.0)
-            v[:, :2] *= scale[:, None]
+            fast = h > self.max_speed_xy
+            if fast.any():
+                v[fast, :2] *= (self.max_speed_xy / h[fast])[:, None]
+        vz = v[:, 2]  # a view: clipped in place
         if self.max_speed_up is not None:
-            v[:, 2] = np.maximum(v[:, 2], -self.max_speed_up)
+            np.maximum(vz, -self.max_speed_up, out=vz)
         if self.max_speed_down is not None:
-            v[:, 2] = np.minimum(v[:, 2], self.max_speed_down)
+            np.minimum(vz, self.max_speed_down, out=vz)
         clipped = np.zeros(len(v), dtype=bool)
         f = self.fence
         if f is None:
@@ -56,18 +60,21 @@ class CommandLimiter:
             allowed = margin / self.lookahead_s
             v_out = (v[:, :2] * normal).sum(axis=1)
             over = v_out > allowed
-            if np.any(over):
+            if over.any():
                 v[over, :2] -= ((v_out - allowed)[over])[:, None] * normal[over]
                 clipped |= over
-        alt = -np.asarray(pos, dtype=float).reshape(-1, 3)[:, 2]
-        if f.max_alt is not None:
-            max_climb = (f.max_alt - alt) / self.lookahead_s
-            over = -v[:, 2] > max_climb
-            v[over, 2] = -max_climb[over]
-            clipped |= over
-        if f.min_alt is not None:
-            max_sink = (alt - f.min_alt) / self.lookahead_s
-            over = v[:, 2] > max_sink
-            v[over, 2] = max_sink[over]
-            clipped |= over
+        if f.max_alt is not None or f.min_alt is not None:
+            alt = -np.asarray(pos, dtype=float).reshape(-1, 3)[:, 2]
+            if f.max_alt is not None:
+                max_climb = (f.max_alt - alt) / self.lookahead_s
+                over = -vz > max_climb
+                if over.any():
+                    vz[over] = -max_climb[over]
+                    clipped |= over
+            if f.min_alt is not None:
+                max_sink = (alt - f.min_alt) / self.lookahead_s
+                over = vz > max_sink
+                if over.any():
+                    vz[over] = max_sink[over]
+                    clipped |= over
         return v, clipped

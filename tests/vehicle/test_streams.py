@@ -10,7 +10,7 @@ import pytest
 
 from companion.dialect import mavlink as M
 from companion.vehicle import CommandDenied, CommandTimeout
-from companion.vehicle.streams import LEAN_RATES, request_streams
+from companion.vehicle.streams import LEAN_RATES, POSITION_RATES, lean_rates, request_streams
 
 from .test_vehicle_on_mock import mock  # noqa: F401  (the lockstep mock fixture)
 
@@ -44,6 +44,28 @@ async def test_lean_stops_what_the_agent_never_reads(mock) -> None:  # noqa: F81
     hz = LEAN_RATES[M.MAVLINK_MSG_ID_ATTITUDE]  # lowered, to the rate asked
     assert 0.8 * hz * 2.0 <= after[M.MAVLINK_MSG_ID_ATTITUDE] <= 1.2 * hz * 2.0 + 1
     assert sum(after.values()) < 0.5 * sum(before.values())
+
+
+async def test_position_streams_follow_the_control_rate(mock) -> None:  # noqa: F811
+    sim, v, clock = mock
+    await v.wait_ready(timeout=10.0)
+    before = await _count(v, clock, 2.0)
+    assert await request_streams(v, "lean", 1, control_hz=20.0) == []
+    after = await _count(v, clock, 2.0)
+    for k in USED:  # PX4's 50 / 30 Hz asked down to one sample per 20 Hz tick
+        assert before[k] >= 1.4 * 20.0 * 2.0
+        assert 0.9 * 20.0 * 2.0 <= after[k] <= 1.1 * 20.0 * 2.0 + 1, M.mavlink_map[k].msgname
+
+
+def test_a_control_rate_never_asks_more_than_px4_sends() -> None:
+    fast = lean_rates(100.0)
+    assert all(k not in fast for k in POSITION_RATES)  # left at PX4's rates, not asked
+    slow = lean_rates(10.0)
+    assert all(slow[k] == 10.0 for k in POSITION_RATES)
+    assert M.MAVLINK_MSG_ID_LOCAL_POSITION_NED not in lean_rates(40.0)  # 30 Hz < 40
+    assert lean_rates(40.0)[M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT] == 40.0
+    with pytest.raises(ValueError, match="control rate"):
+        lean_rates(0.0)
 
 
 async def test_px4_profile_changes_nothing(mock) -> None:  # noqa: F811
