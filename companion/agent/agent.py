@@ -579,11 +579,16 @@ class Agent:
         """Stop under offboard before handing over: the setpoint stream would otherwise keep
         flying the last (filtered) velocity until PX4 takes the end mode, and PX4's own
         braking is outside the separation filter (campaign finding: a vehicle still closing
-        at 2.5 m/s when the route ended stopped 2.9 m from its neighbour, inside keep-out)."""
+        at 2.5 m/s when the route ended stopped 2.9 m from its neighbour, inside keep-out).
+        The zero setpoint is streamed every tick: a gap longer than COM_OF_LOSS_T is PX4's
+        offboard loss, whose failsafe (RTL: a climb to the return altitude) is outside the
+        filter too (campaign finding: two vehicles stacked 3 m apart climbed into each other)."""
         v = self.vehicle
-        v.set_velocity_ned(0.0, 0.0, 0.0)
         deadline = self.clock.now() + BRAKE_S
-        while self.clock.now() < deadline:
+        while True:
+            v.set_velocity_ned(0.0, 0.0, 0.0)
+            if self.clock.now() >= deadline:
+                return
             vel = v.telemetry.velocity_ned
             if math.isfinite(vel[0]) and math.hypot(vel[0], vel[1]) < BRAKED_MPS:
                 return

@@ -44,6 +44,8 @@ _OCTAGON = np.array([[math.cos(a), math.sin(a)] for a in np.arange(8) * (math.pi
 _SLACK_WEIGHT = 1e8  # per (m/s)^2: a violated barrier costs far more than any law deviation
 _INFEASIBLE_SLACK = 1e-3  # m/s of violation above which the tick counts as boxed in
 _BIG = 1e6
+# standard deviations of a pair's relative position error its margin covers (one-sided 99.9 %)
+ACCURACY_SIGMAS = 3.0
 _H = np.diag([2.0, 2.0, 2.0, 2.0 * _SLACK_WEIGHT])  # |u - u_law|^2 + w s^2
 FORMULATIONS = ("cbf", "orca")
 ORCA_DT = 0.1  # s: ORCA's horizon for a pair already inside the keep-out (push apart now)
@@ -243,38 +245,45 @@ class SeparationFilter:
             self._log(now, f"safety filter: boxed in (barriers violated by {slack:.2f} m/s)")
         return FilterResult(out, intervened, infeasible, slack, len(b_rows))
 
-    def margin(self, accuracy: np.ndarray | float | None) -> np.ndarray:
-        """Each vehicle's position margin, m: its reported accuracy, never below the
-        configured ``position_noise`` (a report of 0 is not believed) nor above
-        ``uncertainty_max``; unknown (None, NaN) or ``reported_accuracy`` off: the floor."""
+    def sigma(self, accuracy: np.ndarray | float | None) -> np.ndarray:
+        """Each vehicle's reported 1-std position accuracy, m, as the filter believes it:
+        unknown (None, NaN) or ``reported_accuracy`` off is 0 (the floor alone covers it),
+        never above ``uncertainty_max``."""
         c = self.config
         acc = np.atleast_1d(np.asarray(np.nan if accuracy is None else accuracy, dtype=float))
         if (acc < 0).any():
             raise FilterInputError(f"safety filter: accuracies must be >= 0, got {acc.tolist()}")
         if not c.reported_accuracy:
-            return np.full(acc.shape, c.position_noise)
-        acc = np.where(np.isfinite(acc), acc, c.position_noise)
-        return np.clip(acc, c.position_noise, max(c.position_noise, c.uncertainty_max))
+            return np.zeros(acc.shape)
+        return np.minimum(np.where(np.isfinite(acc), acc, 0.0), c.uncertainty_max)
 
     def pair_noise(self, own: float | None, nb: np.ndarray | None, k: int) -> np.ndarray | None:
-        """This vehicle's margin plus each neighbour's (K,); None when nothing was reported
-        (both at the floor: the rows' own default)."""
+        """The position margin of this vehicle and each neighbour (K,), m: ``ACCURACY_SIGMAS``
+        standard deviations of their relative position error (independent errors: the root
+        sum of squares of the two reported accuracies), never below both vehicles'
+        ``position_noise``. None when nothing was reported (the rows' own default, the floor).
+
+        One standard deviation is no bound: with 0.32 m GPS noise on two vehicles a 1-std
+        margin (the sum, 0.64 m) is 1.4 std of their relative error, exceeded about 8 % of the
+        time; a pair of the agent campaign came 3 cm inside keep-out that way (scenario 495).
+        """
         if own is None and nb is None:
             return None
-        mine = self._margin_one(own)
-        if nb is None:  # theirs unknown: each at the floor
-            return np.full(k, mine + self.config.position_noise)
-        return mine + self.margin(np.reshape(nb, k))
+        c = self.config
+        mine = self._sigma_one(own)
+        theirs = np.zeros(k) if nb is None else self.sigma(np.reshape(nb, k))
+        rss = np.sqrt(mine * mine + theirs * theirs)
+        return np.maximum(2.0 * c.position_noise, ACCURACY_SIGMAS * rss)
 
-    def _margin_one(self, accuracy: float | None) -> float:
-        """``margin`` of one vehicle's report, without the array round trip (every tick)."""
+    def _sigma_one(self, accuracy: float | None) -> float:
+        """``sigma`` of one vehicle's report, without the array round trip (every tick)."""
         c = self.config
         acc = math.nan if accuracy is None else float(accuracy)
         if acc < 0:
             raise FilterInputError(f"safety filter: accuracies must be >= 0, got {[acc]}")
         if not c.reported_accuracy or not math.isfinite(acc):
-            return c.position_noise
-        return min(max(acc, c.position_noise), max(c.position_noise, c.uncertainty_max))
+            return 0.0
+        return min(acc, c.uncertainty_max)
 
     def rows(
         self, p, v, nb_pos, nb_vel, nb_age, coop, noise: np.ndarray | None = None

@@ -213,6 +213,14 @@ async def upload(
                 last_sent, pending = None, None
                 budget -= 1
                 continue
+            if m is None and pending is not None and highest == n - 1:
+                # Every item went out: the ERROR may answer a late duplicate item that reached
+                # the vehicle after it had stored the list (PX4: "No transfer"), with the ACCEPTED
+                # lost. The stored count decides, as for a lost final ACK.
+                if await _read_count(s, mission_type, timeout_s, 3) == n:
+                    if progress:
+                        progress(n, n)
+                    return
             if m is None and pending is not None:
                 raise MissionTransferError(
                     f"{what} upload to sysid {s.sysid} rejected at item {last_sent}",
@@ -248,6 +256,11 @@ async def upload(
             ):
                 if not 0 <= m.seq < n:
                     continue  # stale request from an earlier transfer
+                if m.seq < highest:
+                    # stale: PX4 re-requested it before our copy arrived and has asked for a
+                    # later item since (it never goes back); another copy would only reach it
+                    # after the list is stored, and be refused there
+                    continue
                 pending = None  # the vehicle is still receiving: that ERROR was not the end
                 s.send(_item_msg(s, items[m.seq]))
                 last_sent = m.seq

@@ -43,6 +43,7 @@ NAN = math.nan
 # awaited 6 s: four HEARTBEATs lost in a row are not rare there.
 PARAM_RETRIES = 10
 CONFIRM_S = 6.0
+HEARTBEAT_PERIOD_S = 1.0  # PX4's HEARTBEAT rate on every link
 # commands likewise: 10 attempts of 0.5 s (6 failed an ARM about once in 300 scenarios there)
 COMMAND_RETRIES = 9
 FORCE_MAGIC = 21196.0
@@ -379,7 +380,29 @@ class Vehicle:
         await self._command_or_effect(
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,) + (NAN,) * 6, lambda t: t.armed, "armed"
         )
-        await self.wait_until(lambda t: t.armed, CONFIRM_S, "armed")
+        await self._confirm(lambda t: t.armed, CONFIRM_S, "armed")
+
+    async def _confirm(
+        self, effect: Callable[[Telemetry], bool], timeout: float, what: str
+    ) -> None:
+        """Wait for an ACCEPTED command's ``effect`` in the HEARTBEAT. A window in which no
+        HEARTBEAT arrived after the first second (one sent before PX4 acted may still be on
+        its way) is a link gap, not a refusal: nothing contradicts PX4's ACCEPTED, so it
+        stands (logged). Campaign finding: 7 HEARTBEATs in a row lost after an ACCEPTED ARM
+        on a 20 % loss link; waiting longer meets PX4's auto-disarm instead.
+        TimeoutError when later HEARTBEATs came and showed otherwise."""
+        t0 = self.clock.now()
+        try:
+            await self.wait_until(effect, timeout, what)
+        except TimeoutError:
+            if self.telemetry.t_heartbeat >= t0 + HEARTBEAT_PERIOD_S:
+                raise
+            log.warning(
+                "sysid %d: no HEARTBEAT for %.1f s after PX4 ACCEPTED it: taken as %s",
+                self.sysid,
+                self.clock.now() - t0,
+                what,
+            )
 
     async def disarm(self) -> None:
         await self._command_or_effect(
@@ -452,9 +475,7 @@ class Vehicle:
                 raise exc from None
             return
         try:
-            await self.wait_until(
-                lambda t: t.flight_mode is mode, confirm_timeout_s, f"mode {mode}"
-            )
+            await self._confirm(lambda t: t.flight_mode is mode, confirm_timeout_s, f"mode {mode}")
         except TimeoutError:
             raise ModeChangeFailed(
                 self.sysid,
