@@ -251,8 +251,9 @@ class SafetyFilter(Strict):
     )
     reported_accuracy: bool = Field(
         True,
-        description="widen each vehicle's margin to its reported 1-std position accuracy "
-        "(ESTIMATOR_STATUS, shared on the swarm bus), capped at uncertainty_max",
+        description="size each pair's margin from the vehicles' reported 1-std position "
+        "accuracies (ESTIMATOR_STATUS, shared on the swarm bus): 3 std of their relative "
+        "error, each capped at uncertainty_max",
     )
     fence_margin: float = Field(1.0, ge=0, le=50, description="m kept inside fence, off obstacles")
     formulation: Literal["cbf", "orca"] = Field(
