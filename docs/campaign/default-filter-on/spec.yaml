@@ -3,6 +3,7 @@ seed: 2026
 scenarios: 1000
 engine: sim
 filter: true
+formulation: cbf
 laws:
 - apf
 - hvk
