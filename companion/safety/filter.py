@@ -269,21 +269,14 @@ class SeparationFilter:
         """
         if own is None and nb is None:
             return None
-        c = self.config
-        mine = self._sigma_one(own)
-        theirs = np.zeros(k) if nb is None else self.sigma(np.reshape(nb, k))
-        rss = np.sqrt(mine * mine + theirs * theirs)
-        return np.maximum(2.0 * c.position_noise, ACCURACY_SIGMAS * rss)
-
-    def _sigma_one(self, accuracy: float | None) -> float:
-        """``sigma`` of one vehicle's report, without the array round trip (every tick)."""
-        c = self.config
-        acc = math.nan if accuracy is None else float(accuracy)
-        if acc < 0:
-            raise FilterInputError(f"safety filter: accuracies must be >= 0, got {[acc]}")
-        if not c.reported_accuracy or not math.isfinite(acc):
-            return 0.0
-        return min(acc, c.uncertainty_max)
+        acc = np.full(k + 1, np.nan)  # this vehicle's, then each neighbour's
+        if own is not None:
+            acc[0] = own
+        if nb is not None:
+            acc[1:] = np.reshape(nb, k)
+        sig = self.sigma(acc)
+        rss = np.sqrt(sig[0] * sig[0] + sig[1:] * sig[1:])
+        return np.maximum(2.0 * self.config.position_noise, ACCURACY_SIGMAS * rss)
 
     def rows(
         self, p, v, nb_pos, nb_vel, nb_age, coop, noise: np.ndarray | None = None
