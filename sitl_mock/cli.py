@@ -80,6 +80,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--freeze-for", type=float, help="s the freeze lasts (default: forever)")
     ap.add_argument("--dropout-at", type=float, help="s after start: vehicles vanish")
     ap.add_argument(
+        "--stall-at", type=float, help="s after start: vehicles hover where they are, deaf"
+    )
+    ap.add_argument("--wind", default="0,0", help="steady wind NORTH,EAST m/s (default 0,0)")
+    ap.add_argument(
         "--fault-vehicles",
         default="",
         help="comma-separated vehicle indices (0-based) the faults apply to; default all",
@@ -126,6 +130,8 @@ def config_from_args(args: argparse.Namespace) -> FleetConfig:
             freeze_at=args.freeze_at,
             freeze_for=args.freeze_for,
             dropout_at=args.dropout_at,
+            stall_at=args.stall_at,
+            wind=tuple(_floats(args.wind, (2,), "--wind")),  # type: ignore[arg-type]
         )
     except FaultConfigError as exc:
         raise SystemExit(f"sitl-mock: {exc}") from None

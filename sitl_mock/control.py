@@ -66,6 +66,8 @@ class Controller:
             return Command((0.0, 0.0, 15.0))  # motors off in the air: it falls
         if self.s.landed and not self.wants_to_fly(now):
             return Command((0.0, 0.0, 0.0), frozen=True)
+        if self.s.stall_at is not None and now >= self.s.stall_at and not self.s.landed:
+            return Command((0.0, 0.0, 0.0))  # stalled mid-air (a fault): hovers, deaf to commands
         cmd = self._control_fw(now) if self.s.fixed_wing else self._control_mc(now)
         self.s.velocity_target = cmd.vel  # for POSITION_TARGET_* streams
         return cmd

@@ -5,11 +5,15 @@ directions at the fleet's socket layer, so the vehicle core stays deterministic.
 GPS noise perturbs the reported position (a slow random walk on GLOBAL_POSITION_INT /
 LOCAL_POSITION_NED plus white noise on GPS_RAW_INT). ``freeze`` makes a vehicle stop
 sending while it keeps flying (a hung MAVLink task); ``dropout`` removes it entirely
-(no receive, no send, no physics), like a vehicle that lost power.
+(no receive, no send, no physics), like a vehicle that lost power. ``stall_at`` makes it hover
+where it is from then on, deaf to every command while it keeps talking (a stuck controller:
+its neighbours must go round it); ``wind`` is a steady horizontal wind its velocity loop
+has to learn (the lockstep launcher can give a gusting wind as a function of time).
 """
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,6 +33,8 @@ class FaultConfig:
     freeze_at: float | None = None  # s after fleet start: vehicle stops sending
     freeze_for: float | None = None  # s; None = until unfrozen by the API
     dropout_at: float | None = None  # s after fleet start: vehicle gone for good
+    stall_at: float | None = None  # s after fleet start: hovers where it is, ignores commands
+    wind: tuple[float, float] = (0.0, 0.0)  # steady wind (north, east) m/s
 
     def __post_init__(self) -> None:
         for name in ("loss", "duplicate"):
@@ -41,7 +47,9 @@ class FaultConfig:
                 raise FaultConfigError(f"fault {name} must be >= 0, got {v}")
         if self.jitter_ms > self.latency_ms and self.latency_ms > 0:
             pass  # allowed: negative delays are clipped to 0
-        for name in ("freeze_at", "freeze_for", "dropout_at"):
+        if not all(math.isfinite(w) and abs(w) <= 30.0 for w in self.wind):
+            raise FaultConfigError(f"fault wind must be finite and at most 30 m/s, got {self.wind}")
+        for name in ("freeze_at", "freeze_for", "dropout_at", "stall_at"):
             v = getattr(self, name)
             if v is not None and v < 0:
                 raise FaultConfigError(f"fault {name} must be >= 0 seconds, got {v}")

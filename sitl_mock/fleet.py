@@ -153,7 +153,7 @@ class MockFleet:
             FaultState(cfg, random.Random(base_seed * 7919 + i)) for i, cfg in enumerate(fault_cfgs)
         ]
         for v, fs in zip(self.vehicles, self.faults, strict=True):
-            v.gps_noise_std = fs.config.gps_noise_m
+            self._apply_vehicle_faults(v, fs.config)
         for i in range(c.vehicles):
             for link, port in (
                 (ONBOARD_LINK, c.offboard_bind_base + i),
@@ -233,7 +233,14 @@ class MockFleet:
     # fault API --------------------------------------------------------------------
     def set_faults(self, i: int, config: FaultConfig) -> None:
         self.faults[i].config = config
-        self.vehicles[i].gps_noise_std = config.gps_noise_m
+        self._apply_vehicle_faults(self.vehicles[i], config)
+
+    def _apply_vehicle_faults(self, v: MockVehicle, config: FaultConfig) -> None:
+        """The faults the vehicle itself models: GPS noise, wind, the mid-air stall."""
+        v.gps_noise_std = config.gps_noise_m
+        v.state.wind = (config.wind[0], config.wind[1], 0.0)
+        at = config.stall_at
+        v.state.stall_at = None if at is None else self.started_at + at
 
     def freeze(self, i: int, frozen: bool = True) -> None:
         """Vehicle i stops (or resumes) sending; it keeps flying and listening."""

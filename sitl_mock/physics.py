@@ -21,6 +21,7 @@ from .control import Command
 from .state import VehicleState
 
 Model = MulticopterModel | FixedWingModel
+_CALM = (0.0, 0.0, 0.0)
 
 
 def step_batch(items: Sequence[tuple[VehicleState, Model, Command]], dt: float) -> None:
@@ -72,13 +73,21 @@ def _step_group(model: Model, rows: list[tuple[VehicleState, Command]], dt: floa
     # NaN: no yaw (rate) command for that vehicle (the models skip non-finite rows)
     yaw = [math.nan if c.yaw is None else c.yaw for _, c in rows]
     yaw_rate = [math.nan if c.yaw_rate is None else c.yaw_rate for _, c in rows]
+    windy = any(st.wind != _CALM or any(st.wind_est) for st, _ in rows)
+    if windy:  # only then: a calm fleet steps exactly as it did before wind existed
+        ks.wind_est = np.array([st.wind_est for st, _ in rows], dtype=float)
+        ks.wind_residual = np.array([st.wind_residual for st, _ in rows], dtype=float)
     model.step(
         ks,
         np.array([c.vel for _, c in rows], dtype=float),
         dt,
         yaw_cmd=np.array(yaw, dtype=float),
         yaw_rate_cmd=np.array(yaw_rate, dtype=float),
+        wind=np.array([st.wind for st, _ in rows], dtype=float) if windy else None,
     )
+    if windy:
+        for k, (st, _) in enumerate(rows):
+            st.wind_est, st.wind_residual = ks.wind_est[k].tolist(), ks.wind_residual[k].tolist()
     pos, vel, acc = ks.pos.tolist(), ks.vel.tolist(), ks.acc.tolist()
     yaws, airspeed = ks.yaw.tolist(), ks.airspeed.tolist()
     track, gamma = ks.track.tolist(), ks.gamma.tolist()

@@ -159,6 +159,13 @@ class VehicleState:
     # faults
     gps_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     gps_noise_std: float = 0.0
+    # environment and airframe faults (the campaign's wind and mid-air stall): the air's
+    # velocity now (NED m/s), what the velocity loop has learnt of it and not yet; the time
+    # from which the vehicle hovers where it is whatever it is told (a stuck controller)
+    wind: Vec3 = (0.0, 0.0, 0.0)
+    wind_est: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    wind_residual: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    stall_at: float | None = None
 
     @property
     def fixed_wing(self) -> bool:

@@ -78,6 +78,27 @@ def _filter_words(row: dict[str, Any]) -> str:
     return "on" if form == "cbf" else f"on ({form} formulation)"
 
 
+def _filter_effect(rows: list[dict[str, Any]]) -> list[str]:
+    """What the separation filter changed: how often it moved the law's command, how often it
+    was boxed in, and the path flown (the on/off comparison puts the path lengths side by side)."""
+    got = [r for r in rows if r.get("filter_interventions") is not None]
+    paths = [r["total_path_length_m"] for r in rows if r.get("total_path_length_m") is not None]
+    if not got:
+        return []
+    inter = [int(r["filter_interventions"]) for r in got]
+    boxed = [int(r.get("filter_infeasible") or 0) for r in got]
+    words = (
+        f"Filter: it changed the law's command in {sum(inter)} vehicle-ticks over the "
+        f"{len(got)} scenarios ({sum(i > 0 for i in inter)} scenarios with at least one "
+        f"change, {np.mean(inter):.0f} per scenario on average); boxed in (no safe velocity, "
+        f"braked toward the most clearance) in {sum(boxed)} vehicle-ticks in "
+        f"{sum(b > 0 for b in boxed)} scenarios."
+    )
+    if paths:
+        words += f" Path flown: {np.mean(paths):.0f} m per scenario (all vehicles)."
+    return [words, ""]
+
+
 def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str:
     """The summary page: what ran, outcomes, tables per law, fault level and fault kind."""
     if not rows:
@@ -104,6 +125,7 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         f"{1000 * np.mean(wall) / 120:.0f} min at this run's wall time per scenario "
         "(a shared machine).",
         "",
+        *(_filter_effect(rows) if first.get("filter") else []),
         "### Per law",
         "",
         *_group_table(rows, lambda r: [r["law"]], "law"),
@@ -111,6 +133,10 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         "### Per law and fault level",
         "",
         *_group_table(rows, lambda r: [f"{r['law']}, {_fault_level(r)}"], "law, faults"),
+        "",
+        "### Per mission template",
+        "",
+        *_group_table(rows, lambda r: [r.get("template") or "?"], "template"),
         "",
         "### Per fault kind (a scenario counts under each of its faults)",
         "",

@@ -100,6 +100,8 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     from companion.sim.metrics import compute_metrics
 
     gps = sc.faults.get("gps_noise")
+    wind = sc.faults.get("wind")
+    dead = sc.faults.get("dead_neighbour")
     rep = asyncio.run(
         fly_lockstep(
             mission,
@@ -107,6 +109,9 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
             seed=sc.seed % (2**31),
             link_faults=_link_faults(sc),
             gps_noise_m=float(gps["std_m"]) if gps else 0.0,
+            wind=wind_function(wind) if wind else None,
+            # on the fleet clock, as the link faults: the SPEC's at_s range keeps it airborne
+            stalls={int(dead["vehicle"]): float(dead["at_s"])} if dead else None,
         )
     )
     t, pos = rep.times, rep.positions
@@ -115,11 +120,12 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     outcomes = Counter(r.outcome for r in rep.results)
     by_vid = {r.vehicle_id: r for r in rep.results}
     killed = sc.faults.get("agent_killed", {}).get("vehicle")
+    stalled = dead["vehicle"] if dead else None
     return {
         "finite": bool(np.isfinite(pos).all()),
-        # done: every agent the faults did not kill completed (a killed one cannot)
+        # done: every agent the faults did not kill or stall completed (those cannot)
         "route_done": all(
-            vid == killed or (vid in by_vid and by_vid[vid].outcome == "completed")
+            vid in (killed, stalled) or (vid in by_vid and by_vid[vid].outcome == "completed")
             for vid in mission.ids
         ),
         "route_done_time_s": None,
@@ -129,6 +135,9 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
             "agents_completed": outcomes.get("completed", 0),
             "agents_failsafe": outcomes.get("failsafe", 0),
             "agents_error": outcomes.get("error", 0),
+            # the agents' separation filters (a killed agent's counts die with it)
+            "filter_interventions": sum(r.filter_interventions for r in rep.results),
+            "filter_infeasible": sum(r.filter_infeasible for r in rep.results),
             # per vehicle: its agent's outcome, 'cancelled' when it had none (killed by the
             # fault, or still running when the lockstep time ran out)
             "agent_outcomes": ",".join(
@@ -170,6 +179,7 @@ def drawn_fields(sc: Scenario) -> dict[str, Any]:
     """The scenario's drawn fields as plain YAML/JSON values (an exported failure keeps them)."""
     d = asdict(sc)
     d["waypoints"] = [list(w) for w in sc.waypoints]
+    d["changes"] = [list(c) for c in sc.changes]
     return d
 
 
@@ -190,6 +200,7 @@ def run_exported(path: str | Path) -> dict[str, Any]:
         )
     drawn = dict(doc["drawn"])
     drawn["waypoints"] = tuple(tuple(w) for w in drawn.get("waypoints", ()))
+    drawn["changes"] = tuple(tuple(c) for c in drawn.get("changes", ()))
     try:
         sc = Scenario(**drawn)
         mission = Mission.model_validate(doc["mission"])

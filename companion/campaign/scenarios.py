@@ -8,7 +8,14 @@ schema: the campaign flies missions, not a private format.
 Templates (all multicopter, virtual leader, inside a circular fence):
 - ``route``: the formation flies 2-4 random waypoints inside the fence;
 - ``crossing``: the formation flies one straight leg through the fence centre and back (a
-  head-on swap of its own slots at the turn).
+  head-on swap of its own slots at the turn);
+- ``head_on``: two groups, one row ahead of the leader and one behind, fly a route; at a
+  drawn time they swap rows, every vehicle straight at the one facing it (planner laws fly to
+  the swapped slots at the route's end: their straight paths cross the same way);
+- ``formation_change``: a route whose waypoints switch the shape (and stretch the spacing)
+  once or twice on the way.
+Template draws come after the shared ones and only in their own branch, so adding a template
+never moves the scenarios of a SPEC that does not list it.
 """
 
 from __future__ import annotations
@@ -89,10 +96,15 @@ class Scenario:
     waypoints: tuple[tuple[float, float], ...]
     faults: dict[str, dict[str, Any]] = field(default_factory=dict)
     formulation: str = "cbf"  # the filter's neighbour rows: cbf or orca
+    # formation changes: (at_waypoint index, shape, spacing m); head_on: (-1, "swap", gap m)
+    # with swap_at_s the swap's time after the formation starts
+    changes: tuple[tuple[int, str, float], ...] = ()
+    swap_at_s: float | None = None
 
     def as_row(self) -> dict[str, Any]:
         """The drawn parameters as flat JSON columns (faults as 'fault_<kind>_<param>')."""
-        row = {k: v for k, v in asdict(self).items() if k not in ("faults", "waypoints")}
+        row = {k: v for k, v in asdict(self).items() if k not in ("faults", "waypoints", "changes")}
+        row["changes"] = ";".join(f"{i}:{sh}:{sp:g}" for i, sh, sp in self.changes) or None
         row["fault_kinds"] = ",".join(sorted(self.faults)) or "none"
         for kind, params in sorted(self.faults.items()):
             for name, value in sorted(params.items()):
@@ -176,6 +188,21 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
     wps = _fit_route(wps, template, ROUTE_SHARE * speed * dur)
     wps = tuple((round(x, 2), round(y, 2)) for x, y in wps)
     faults = _faults(spec, rng, n, dur)
+    changes: tuple[tuple[int, str, float], ...] = ()
+    swap_at = None
+    if template == "head_on":
+        shape = "two_rows"
+        changes = ((-1, "swap", round(spacing * float(rng.uniform(2.0, 4.0)), 2)),)
+        swap_at = round(float(rng.uniform(0.15, 0.45)) * dur, 1)
+    elif template == "formation_change":
+        shapes = [x for x in spec.shapes if x != shape] or [shape]
+        count = min(len(wps), int(rng.integers(1, 3)))
+        picks = rng.integers(len(shapes), size=count)
+        stretch = rng.uniform(1.0, 1.5, size=count)
+        changes = tuple(
+            (i, shapes[int(j)], round(spacing * float(f), 2))
+            for i, (j, f) in enumerate(zip(picks, stretch, strict=True))
+        )
     return Scenario(
         id=k,
         seed=seed,
@@ -193,6 +220,8 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
         formulation=spec.formulation,
         waypoints=wps,
         faults=faults,
+        changes=changes,
+        swap_at_s=swap_at,
     )
 
 
@@ -252,7 +281,7 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
         "description": f"campaign {sc.campaign!r} scenario {sc.id}: {sc.law}, {sc.shape}, "
         f"{sc.template}, faults {sorted(sc.faults) or 'none'}",
         "vehicles": vehicles,
-        "formation": {"leader": "virtual", "shape": sc.shape, "spacing": sc.spacing_m},
+        "formation": _formation(sc),
         "route": {
             "speed": sc.speed,
             "start": [start[0], start[1], ALTITUDE_M],
@@ -273,6 +302,42 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
     return doc
 
 
+def two_rows(n: int, spacing: float, gap: float) -> dict[int, list[float]]:
+    """head_on's slots: ids 1..ceil(n/2) in a row ``gap/2`` ahead of the leader, the rest a
+    row as far behind, each behind-row vehicle right behind one ahead (same lateral place)."""
+    front = (n + 1) // 2
+    out: dict[int, list[float]] = {}
+    for vid in range(1, n + 1):
+        i = vid - 1 if vid <= front else vid - 1 - front
+        fwd = gap / 2 if vid <= front else -gap / 2
+        out[vid] = [fwd, round((i - (front - 1) / 2) * spacing, 3), 0.0]
+    return out
+
+
+def _formation(sc: Scenario) -> dict[str, Any]:
+    base: dict[str, Any] = {"leader": "virtual", "shape": sc.shape, "spacing": sc.spacing_m}
+    if sc.template == "head_on":
+        gap = sc.changes[0][2]
+        rows = two_rows(sc.vehicles, sc.spacing_m, gap)
+        swapped = {vid: [-f, r, u] for vid, (f, r, u) in rows.items()}
+        base.update(shape="custom", offsets=rows)
+        base["changes"] = [{"at_time": sc.swap_at_s, "shape": "custom", "offsets": swapped}]
+    elif sc.changes:
+        base["changes"] = [
+            {"at_waypoint": i, "shape": shape, "spacing": spacing}
+            for i, shape, spacing in sc.changes
+        ]
+    return base
+
+
+def _final_formation(doc: dict[str, Any]) -> dict[str, Any]:
+    """The formation after its last change, with no changes (where planner laws fly to)."""
+    f = dict(doc["formation"])
+    for ch in f.pop("changes", []):
+        f.update({k: v for k, v in ch.items() if k in ("shape", "spacing", "offsets")})
+    return f
+
+
 def build_mission(sc: Scenario):
     """The scenario's ``Mission``, vehicles starting in their slots at the route start: in the
     air for the ``sim`` engine (no take-off phase), below them on the ground for ``agent``."""
@@ -283,13 +348,15 @@ def build_mission(sc: Scenario):
     mission = Mission.model_validate(doc)
     start = mission.start_ned()
     slots = MissionRuntime(mission).formation_state(0.0, 0.05, start, np.zeros_like(start)).slot_pos
+    final = Mission.model_validate({**doc, "formation": _final_formation(doc)})
+    ends = MissionRuntime(final).formation_state(0.0, 0.05, start, np.zeros_like(start)).slot_pos
     # goals (planners fly to them): each vehicle's slot with the leader at the last waypoint
     end = np.array([*doc["route"]["waypoints"][-1]["pos"][:2], -ALTITUDE_M])
     shift = end - np.array([doc["route"]["start"][0], doc["route"]["start"][1], -ALTITUDE_M])
-    for v, p in zip(doc["vehicles"], slots, strict=True):
+    for v, p, q in zip(doc["vehicles"], slots, ends, strict=True):
         up = 0.0 if sc.engine == "agent" else round(float(-p[2]), 3)  # agents take off
         v["start"] = [round(float(p[0]), 3), round(float(p[1]), 3), up]
         v["start_heading"] = doc["route"]["start_heading"]
-        g = p + shift
+        g = q + shift
         v["goal"] = [round(float(g[0]), 3), round(float(g[1]), 3), round(float(-g[2]), 3)]
     return Mission.model_validate(doc)

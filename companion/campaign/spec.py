@@ -19,7 +19,7 @@ from companion.guidance import law_names
 
 Range = tuple[float, float]
 SHAPES = ("line_abreast", "line_astern", "wedge", "column", "circle", "grid")
-TEMPLATES = ("route", "crossing")
+TEMPLATES = ("route", "crossing", "head_on", "formation_change")
 
 
 class CampaignError(ValueError):
@@ -109,7 +109,16 @@ class Faults(_Strict):
 ENGINE_FAULTS: dict[str, frozenset[str]] = {
     "sim": frozenset({"gps_noise", "wind", "dead_neighbour"}),
     "agent": frozenset(
-        {"gps_noise", "packet_loss", "latency", "duplicates", "telemetry_freeze", "agent_killed"}
+        {
+            "gps_noise",
+            "wind",
+            "dead_neighbour",
+            "packet_loss",
+            "latency",
+            "duplicates",
+            "telemetry_freeze",
+            "agent_killed",
+        }
     ),
 }
 

@@ -282,6 +282,8 @@ async def fly_lockstep(
     inject: Callable[[int, float], Iterable[bytes]] | None = None,
     raw_hook: RawHook | None = None,
     start_timeout_s: float = DEFAULT_TIMEOUT_S,
+    wind: Callable[[float], np.ndarray] | None = None,
+    stalls: dict[int, float] | None = None,
 ) -> LockstepReport:
     """Fly every mission vehicle with its own agent against lockstep mock vehicles (those of
     ``fleet`` when given: a next sortie on the same vehicles, with new agents; ``max_time_s``
@@ -290,7 +292,10 @@ async def fly_lockstep(
     ``inject(vid, now)``: extra datagrams delivered to agent ``vid`` each tick from its
     autopilot's side of the link (forgeries, fuzzing); ``raw_hook``: every packet in and out
     of every agent's link (``MavLink.add_raw_hook``). ``start_timeout_s``: the start gate
-    opens this long after the first agent arrived even if a member never did (StartGate)."""
+    opens this long after the first agent arrived even if a member never did (StartGate).
+    ``wind(t)``: the air's NED velocity (m/s) every mock flies in; ``stalls``: vehicle id ->
+    fleet-clock time from which that vehicle hovers where it is, deaf to its agent (a stuck
+    controller; its telemetry and swarm state go on)."""
     if fleet is not None and (params is not None or seed != 0 or gps_noise_m != 0.0):
         raise ValueError(
             "fly_lockstep: params, seed and gps_noise_m belong to the LockstepFleet given"
@@ -300,6 +305,8 @@ async def fly_lockstep(
     fleet = fleet or LockstepFleet(mission, params=params, seed=seed, gps_noise_m=gps_noise_m)
     clock = fleet.clock
     t_end = clock.now() + max_time_s
+    for vid, at in (stalls or {}).items():
+        fleet.mock(vid).state.stall_at = at
     ids = sorted(mission.ids)
     swarms = LocalSwarm.group(ids, clock)
     sims: list[LockstepVehicle] = []
@@ -364,6 +371,10 @@ async def fly_lockstep(
                 if clock.now() >= at:
                     tasks[k].cancel()
                     del kills[k]
+            if wind is not None:
+                w = wind(clock.now())
+                for sv in sims:
+                    sv.mock.state.wind = (float(w[0]), float(w[1]), float(w[2]))
             step_all(sims, injected)
             for _ in range(4):  # deliver (call_soon) and let the agents react
                 await asyncio.sleep(0)

@@ -30,3 +30,25 @@ def test_event_loop_choice_is_explicit(monkeypatch):
     with pytest.raises(cli.LoopUnavailable, match="uvloop is not installed"):
         cli.choose_loop("uvloop")
     assert cli.main(["--loop", "uvloop"]) == 2  # a clear error, not a silent fallback
+
+
+def test_wind_and_stall_flags_reach_the_vehicles():
+    """--wind and --stall-at become the faulted vehicles' own state (index 1 only here); the
+    stall time counts from the fleet's start, as every other scheduled fault does."""
+    import pytest
+
+    from sitl_mock.cli import config_from_args
+    from sitl_mock.fleet import MockFleet
+    from sitl_mock.testing import VehicleHarness
+
+    argv = ["-n", "2", "--wind", "1.5,-2", "--stall-at", "30", "--fault-vehicles", "1"]
+    cfg = config_from_args(build_parser().parse_args(_join_negative_values(argv)))
+    faults = cfg.faults
+    assert isinstance(faults, dict) and set(faults) == {1}
+    fleet = MockFleet(cfg)
+    fleet.started_at = 100.0
+    v = VehicleHarness().v
+    fleet._apply_vehicle_faults(v, faults[1])
+    assert v.state.wind == (1.5, -2.0, 0.0) and v.state.stall_at == 130.0
+    with pytest.raises(SystemExit, match="--wind"):
+        config_from_args(build_parser().parse_args(["--wind", "1,2,3"]))

@@ -3,6 +3,7 @@ seed: 7
 scenarios: 6
 engine: sim
 filter: true
+formulation: cbf
 laws:
 - apf
 - hvk
@@ -20,6 +21,8 @@ shapes:
 templates:
 - route
 - crossing
+- head_on
+- formation_change
 vehicles:
 - 3
 - 4
