@@ -46,6 +46,7 @@ from companion.safety.failsafe import (
 from companion.safety.filter import Neighbours, SeparationFilter
 from companion.safety.limits import SetpointLimits
 from companion.safety.plausibility import OwnTelemetryGate
+from companion.safety.tracking import TrackingMonitor
 from companion.vehicle import mission_transfer
 from companion.vehicle.arming import arm_when_ready
 from companion.vehicle.errors import VehicleError
@@ -115,6 +116,7 @@ class AgentResult:
     filter_infeasible: int = 0  # ticks it was boxed in (flew the most-clearance velocity)
     fault_holds: int = 0  # brief data faults hovered through (failsafe.FaultHold)
     rejoins: int = 0  # ... of which the vehicle rejoined the formation afterwards
+    not_tracking: int = 0  # times the vehicle was found deaf to its setpoints (TrackingMonitor)
 
 
 class Agent:
@@ -172,6 +174,9 @@ class Agent:
         self.role = ROLE_LEADER if self.leader_id == self.vid else ROLE_FOLLOWER
         self.priority = float(self.mv.priority)
         self.health = float(self.mv.health)
+        self.tracking = TrackingMonitor()
+        self._sent = np.zeros(3)  # the velocity setpoint of the last tick (flown or hold)
+        self._deaf_events = 0
         self.last_cmd = np.zeros(3)
         self.last_slot = np.full(3, np.nan)
         # bounded: hours of flight must not grow memory (the last ~80 min at 20 Hz are kept)
@@ -441,6 +446,7 @@ class Agent:
         if v.stop or refused:  # never fly on a stale or refused sample: hover, then rejoin
             why = v.reason if v.stop else "own telemetry refused by the plausibility gate"
             return self._hold_through(now, self.fault_hold.update(now, why), why, None)
+        self._check_tracking(now, vel)
         lost: str | None = None  # a lost leader (or, with "hold", neighbour): hover, rejoin
         # neighbours: rows in mission order so a complete table needs no id lookup
         rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
@@ -527,6 +533,7 @@ class Agent:
             act = Action.HOLD if self.fs.law_error_action == "hold" else Action.LAND
             return Verdict(act, f"guidance failed: {type(exc).__name__}: {exc}")
         self.vehicle.set_velocity_ned(float(cmd[0]), float(cmd[1]), float(cmd[2]), yaw)
+        self._sent = cmd
         self.setpoint_times.append(now)
         self.last_cmd = cmd
         self.last_slot = state.slot_pos[me]
@@ -547,9 +554,28 @@ class Agent:
             held = now - since if since is not None else 0.0
             return Verdict(Action.HOLD, f"{why} (held {held:.1f} s)")
         self.vehicle.set_velocity_ned(0.0, 0.0, 0.0)
+        self._sent = _ZERO3
         if publish is not None:
             self._publish(*publish)
         return None
+
+    def _check_tracking(self, now: float, vel: np.ndarray) -> None:
+        """A vehicle deaf to its setpoints is nobody's cooperating partner: health 0 on the
+        swarm bus while it is (TrackingMonitor), its mission health once it follows again."""
+        if not self.tracking.update(now, self._sent, vel):
+            return
+        if self.tracking.tracking:
+            self.health = float(self.mv.health)
+            log.warning("vehicle %d: follows its setpoints again", self.vid)
+        else:
+            self.health = 0.0
+            self._deaf_events += 1
+            log.warning(
+                "vehicle %d: not following its setpoints for %.0f s: health 0 on the swarm bus "
+                "(its neighbours avoid it alone)",
+                self.vid,
+                self.tracking.for_s,
+            )
 
     # --- endings -----------------------------------------------------------------------------
     async def _finish(self, verdict: Verdict) -> AgentResult:
@@ -640,6 +666,7 @@ class Agent:
             filter_infeasible=self.filter.infeasible_events if self.filter is not None else 0,
             fault_holds=self.fault_hold.holds,
             rejoins=self.fault_hold.rejoins,
+            not_tracking=self._deaf_events,
         )
 
     # --- logs ----------------------------------------------------------------------------------

@@ -138,6 +138,8 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
             # the agents' separation filters (a killed agent's counts die with it)
             "filter_interventions": sum(r.filter_interventions for r in rep.results),
             "filter_infeasible": sum(r.filter_infeasible for r in rep.results),
+            # agents that found their vehicle deaf to its setpoints (a stall; else a false alarm)
+            "not_tracking_events": sum(r.not_tracking for r in rep.results),
             # per vehicle: its agent's outcome, 'cancelled' when it had none (killed by the
             # fault, or still running when the lockstep time ran out)
             "agent_outcomes": ",".join(

@@ -106,15 +106,19 @@ def test_head_on_swap_on_the_agent_engine_keeps_out_with_the_filter_only():
     assert on["filter_interventions"] > 0 and off["filter_interventions"] == 0
 
 
-def test_stall_and_wind_on_the_agent_engine():
+def test_stall_and_wind_on_the_agent_engine(caplog):
     """A vehicle stalls mid-air (hovers, deaf) in a gusting wind: it stays where it stalled,
-    the others go round it and finish; the scenario counts as done without it."""
+    its agent notices and announces health 0 (its neighbours then avoid it alone), the others
+    go round it and finish; the scenario counts as done without it."""
     import asyncio
+    import logging
+
+    caplog.set_level(logging.WARNING, logger="companion.agent.agent")
 
     from companion.campaign.runner import wind_function
     from companion.launch.lockstep import fly_lockstep
 
-    spec = parse_spec({**AGENT, "templates": ["route"], "vehicles": [3, 3]})
+    spec = parse_spec({**AGENT, "templates": ["route"], "vehicles": [3, 3], "speed": [3.5, 3.5]})
     gusts = {"speed": 2.0, "gust": 1.0, "gust_period_s": 6.0, "direction_deg": 45.0}
     sc = dataclasses.replace(
         draw(spec, 0), faults={"dead_neighbour": {"at_s": 14.0, "vehicle": 2}, "wind": gusts}
@@ -123,6 +127,11 @@ def test_stall_and_wind_on_the_agent_engine():
     assert row["outcome"] == "ok", (row.get("traceback"), row.get("agent_reasons"))
     outcomes = dict(x.split(":") for x in row["agent_outcomes"].split(","))
     assert outcomes["1"] == outcomes["3"] == "completed"
+    deaf = [
+        r.getMessage() for r in caplog.records if "not following its setpoints" in r.getMessage()
+    ]
+    assert deaf and all(m.startswith("vehicle 2:") for m in deaf), deaf
+    assert row["not_tracking_events"] == len(deaf)
     rep = asyncio.run(
         fly_lockstep(
             build_mission(sc), max_time_s=70.0, wind=wind_function(gusts), stalls={2: 14.0}
