@@ -67,10 +67,20 @@ class Controller:
         if self.s.landed and not self.wants_to_fly(now):
             return Command((0.0, 0.0, 0.0), frozen=True)
         if self.s.stall_at is not None and now >= self.s.stall_at and not self.s.landed:
-            return Command((0.0, 0.0, 0.0))  # stalled mid-air (a fault): hovers, deaf to commands
+            return self._stalled()
         cmd = self._control_fw(now) if self.s.fixed_wing else self._control_mc(now)
         self.s.velocity_target = cmd.vel  # for POSITION_TARGET_* streams
         return cmd
+
+    def _stalled(self) -> Command:
+        """The stall fault: deaf to every command, it holds the point where it stalled, as
+        PX4's position controller would (gusts push it off and it comes back)."""
+        if self.s.stall_point is None:
+            self.s.stall_point = (self.s.pos[0], self.s.pos[1], self.s.pos[2])
+        up, down = self.p("MPC_Z_V_AUTO_UP"), self.p("MPC_Z_V_AUTO_DN")
+        return Command(
+            self._limit_mc(self._goto_velocity(self.s.stall_point, self._cruise(), up, down))
+        )
 
     def wants_to_fly(self, now: float) -> bool:
         mode = self.s.mode

@@ -161,11 +161,12 @@ class VehicleState:
     gps_noise_std: float = 0.0
     # environment and airframe faults (the campaign's wind and mid-air stall): the air's
     # velocity now (NED m/s), what the velocity loop has learnt of it and not yet; the time
-    # from which the vehicle hovers where it is whatever it is told (a stuck controller)
+    # from which the vehicle holds where it is whatever it is told (a stuck controller)
     wind: Vec3 = (0.0, 0.0, 0.0)
     wind_est: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     wind_residual: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     stall_at: float | None = None
+    stall_point: Vec3 | None = None  # where it stalled (it holds there)
 
     @property
     def fixed_wing(self) -> bool:

@@ -435,7 +435,10 @@ class Agent:
             act = Action.HOLD if self.fs.on_signal == "hold" else Action.LAND
             return Verdict(act, f"stop requested ({self._stop_reason})")
         tel = self.vehicle.telemetry
-        if tel.flight_mode is not FlightMode.OFFBOARD:
+        # a mode seen only in a HEARTBEAT from before offboard was confirmed is no evidence of
+        # a takeover: with every HEARTBEAT lost after PX4 ACCEPTED offboard (Vehicle._confirm),
+        # the last one still says the old mode (campaign finding: 6 s without one, 20 % loss)
+        if tel.flight_mode is not FlightMode.OFFBOARD and tel.t_heartbeat >= self._t0:
             return Verdict(Action.YIELD, f"mode changed to {tel.flight_mode.value} by operator/PX4")
         pos, vel, age = self.own_state()
         if -pos[2] > self.max_altitude:

@@ -37,7 +37,7 @@ class KinematicState:
     gamma: np.ndarray  # (N,) flight-path angle, rad, climb positive
     acc: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) last acceleration
     # multicopter velocity loop under wind (MulticopterModel.step): the wind its integrator has
-    # learnt, and the part of the last step's wind it had not (ground = loop velocity + that)
+    # learnt, and the part of the last step's wind it had not (it drags the vehicle)
     wind_est: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) m/s
     wind_residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) m/s
 
@@ -118,8 +118,13 @@ class MulticopterModel:
     yaw_gain: float = 2.5
     ground_down: float = 0.0  # NED z of the ground
     # s: how fast the velocity loop's integral action learns a steady wind (PX4's velocity
-    # PID tracks the EKF's velocity over ground; a wind is a disturbance it rejects)
+    # PID tracks the EKF's velocity over ground; a wind is a disturbance it rejects). About
+    # PX4's MPC_XY_VEL_P_ACC / MPC_XY_VEL_I_ACC (1.8 / 0.4).
     wind_tau: float = 4.0
+    # s: mass over linear drag of a small quadrotor (1.5 kg, ~0.5 N per m/s of air speed):
+    # the wind the integrator has not learnt yet pushes with (w - w_est) / drag_tau, an
+    # acceleration the loop's proportional part fights like any other disturbance
+    drag_tau: float = 3.0
 
     def limit_velocity(self, vel_cmd: np.ndarray) -> np.ndarray:
         v = np.array(vel_cmd, dtype=float, copy=True).reshape(-1, 3)
@@ -140,23 +145,24 @@ class MulticopterModel:
         wind: np.ndarray | None = None,
     ) -> None:
         target = self.limit_velocity(vel_cmd)
-        # ``state.vel`` is over ground; the loop's own velocity is that minus the wind it has
-        # not rejected yet. The loop tracks the command over ground (first order, accel
-        # limited) and its integrator learns the wind (``wind_tau``): a steady wind leaves no
-        # drift, a gust or a change of wind a transient one.
-        loop_vel = state.vel - state.wind_residual
-        acc = (target - loop_vel) / max(self.tau, dt)
+        # ``state.vel`` is over ground, and so is the loop: it tracks the command over ground
+        # (first order, accel limited). Wind is a force: the part the integrator has not
+        # learnt (``wind_tau``) drags the vehicle with (w - w_est) / drag_tau, and the loop's
+        # proportional part sees the velocity error that makes and fights it. A steady wind
+        # leaves no drift; a gust, a change of wind or a take-off into wind a transient one
+        # of about tau / drag_tau of the unlearnt wind (PX4's velocity PID over EKF velocity).
+        acc = (target - state.vel) / max(self.tau, dt)
         norm = np.sqrt((acc * acc).sum(axis=1))
         over = norm > self.max_acc
         if over.any():
             acc[over] *= (self.max_acc / norm[over])[:, None]
-        state.acc = acc
-        loop_vel = loop_vel + acc * dt
         if wind is not None or state.wind_est.any():
             w = np.zeros(3) if wind is None else np.asarray(wind, dtype=float).reshape(-1, 3)
             state.wind_residual = w - state.wind_est
             state.wind_est = state.wind_est + state.wind_residual * min(1.0, dt / self.wind_tau)
-        state.vel = loop_vel + state.wind_residual
+            acc = acc + state.wind_residual / self.drag_tau
+        state.acc = acc
+        state.vel = state.vel + acc * dt
         state.pos = state.pos + state.vel * dt
         below = state.pos[:, 2] > self.ground_down
         if below.any():

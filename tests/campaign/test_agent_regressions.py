@@ -21,6 +21,20 @@ exported failures and flown again as written on the real stack.
   item went out is checked against the stored count.
 - 00896 (20 % loss): 7 HEARTBEATs lost in a row after an ACCEPTED ARM ("armed not reached");
   a window without any HEARTBEAT no longer overrules PX4's ACCEPTED.
+
+From the first run with every template and fault kind (wind and the mid-air stall on the
+agent engine too; a partial run of 267 scenarios):
+- 00146 and 00243 (gusts up to 6 m/s at take-off; 2.55 m and 1.58 m): the shared multicopter
+  model let the wind its integrator had not learnt bypass the velocity loop, so a vehicle
+  lifting off into wind was blown metres off at nearly the wind's speed, in PX4's take-off,
+  outside the filter. Wind is a force now (drag, fought by the loop's proportional part).
+- 00200 (vehicle 5 stalls at 14 m during the take-off of the others, 300 ms latency, gusts;
+  1.29 m): the stalled mock vehicle flew a zero velocity and drifted with the gusts into a
+  neighbour still climbing; a stalled vehicle now holds its point as PX4 would.
+- 00227 (19 % loss): every HEARTBEAT for 6 s after PX4 ACCEPTED offboard was lost; the agent
+  took the ACCEPTED, and its next tick read the old mode from the last HEARTBEAT as an
+  operator's takeover. A mode seen only in a HEARTBEAT from before offboard was confirmed no
+  longer counts.
 """
 
 from __future__ import annotations
@@ -44,6 +58,9 @@ DATA = Path(__file__).parent / "data"
         # the killed agent's last hold command gets no ACK: logged, on purpose
         pytest.param("agent_intrusion_00201", marks=pytest.mark.logged_errors),
         "agent_intrusion_00495",
+        "agent_gust_intrusion_00146",
+        "agent_gust_intrusion_00243",
+        "agent_stall_intrusion_00200",
     ],
 )
 def test_exported_agent_intrusion_keeps_out(name):
@@ -59,7 +76,9 @@ def test_exported_agent_intrusion_keeps_out(name):
     assert row["outcome"] == "ok", row.get("agent_reasons")
 
 
-@pytest.mark.parametrize("name", ["agent_incomplete_00200", "agent_incomplete_00896"])
+@pytest.mark.parametrize(
+    "name", ["agent_incomplete_00200", "agent_incomplete_00896", "agent_gap_incomplete_00227"]
+)
 def test_exported_agent_incomplete_completes(name):
     path = DATA / f"{name}.yaml"
     doc = yaml.safe_load(path.read_text())

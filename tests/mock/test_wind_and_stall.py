@@ -27,9 +27,12 @@ def test_steady_wind_drifts_the_vehicle_then_its_loop_learns_it():
     h.v.state.wind = (0.0, 3.0, 0.0)  # a 3 m/s wind from the west comes up
     stream_until(h, 1.0, lambda: _velocity_setpoint(h, 0.0, 0.0, 0.0))
     drift = h.v.velocity_ned[1]
-    assert drift > 1.0  # blown east before the loop has learnt the wind
+    # blown east before the loop has learnt the wind, by about tau / drag_tau of it (the
+    # loop fights the push), never at the wind's own speed
+    m = h.v.model
+    assert 0.5 * 3.0 * m.tau / m.drag_tau < drift < 1.5 * 3.0 * m.tau / m.drag_tau
     stream_until(h, 25.0, lambda: _velocity_setpoint(h, 0.0, 0.0, 0.0))
-    assert abs(h.v.velocity_ned[1]) < 0.1  # learnt: holds over ground again
+    assert abs(h.v.velocity_ned[1]) < 0.05  # learnt: holds over ground again
     assert h.v.state.wind_est[1] == pytest.approx(3.0, abs=0.1)
 
 
@@ -46,6 +49,11 @@ def test_stalled_vehicle_hovers_deaf_to_setpoints_and_keeps_reporting():
     stream_until(h, 5.0, lambda: _velocity_setpoint(h, 2.0, 0.0, -1.0))
     assert math.dist(h.v.position_ned, here) < 0.05  # told 2 m/s north and up: goes nowhere
     assert math.hypot(*h.v.velocity_ned) < 0.05
+    h.v.state.wind = (2.0, 0.0, 0.0)  # a gust front: pushed off, it comes back to its point
+    stream_until(h, 2.0, lambda: _velocity_setpoint(h, 2.0, 0.0, -1.0))
+    assert math.dist(h.v.position_ned, here) > 0.05
+    stream_until(h, 20.0, lambda: _velocity_setpoint(h, 2.0, 0.0, -1.0))
+    assert math.dist(h.v.position_ned, here) < 0.05
     assert h.v.armed and h.v.in_air  # still flying, in its mode, not failed safe
     assert h.v.mode == FlightMode.OFFBOARD
     assert h.messages("LOCAL_POSITION_NED", since=t0)  # still talking
