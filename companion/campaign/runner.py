@@ -225,7 +225,10 @@ def run_scenario(sc: Scenario, mission: Mission | None = None) -> dict[str, Any]
             {
                 "min_separation_m": _num(m.get("min_separation_m")),
                 "min_separation_time_s": _num(m.get("min_separation_time_s")),
-                "min_separation_pair": "-".join(str(i) for i in pair) if pair else None,
+                # compute_metrics names it "1-2" already (pair_key)
+                "min_separation_pair": pair
+                if isinstance(pair, str) or not pair
+                else "-".join(map(str, pair)),
                 "collisions": int(m.get("collisions") or 0),
                 "warning_intrusions": int(m.get("warning_intrusions") or 0),
                 "geofence_violations": int(m.get("geofence_violations") or 0),

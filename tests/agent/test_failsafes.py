@@ -188,13 +188,30 @@ def test_law_failure_stops_and_holds(bad: str) -> None:
 async def test_operator_mode_change_wins() -> None:
     mission, clock, swarms, v, agent = make()
     fly_ready(mission, clock, swarms, v)
+    agent._t0 = clock.now()  # offboard confirmed, the formation loop started
     assert agent._tick(0.0) is None
-    v.telemetry.flight_mode = FlightMode.LAND  # a ground station switched to Land
+    v.telemetry.flight_mode = FlightMode.LAND  # a ground station switched to Land:
+    v.telemetry.t_heartbeat = clock.now()  # the HEARTBEAT that says so
     verdict = agent._tick(0.05)
     assert verdict is not None and verdict.action is Action.YIELD
     res = await agent._finish(verdict)
     assert res.outcome == "operator"
     assert v.commands == [] and len(v.setpoints) == 1  # stood down, commanded nothing
+
+
+def test_a_mode_from_before_offboard_was_confirmed_is_no_takeover() -> None:
+    """Every HEARTBEAT after PX4 ACCEPTED offboard was lost (Vehicle._confirm took the
+    ACCEPTED): the last one still says HOLD. That is no operator's takeover: the agent flies;
+    the first newer HEARTBEAT that still says HOLD is one, and it stands down."""
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    v.telemetry.flight_mode = FlightMode.HOLD
+    v.telemetry.t_heartbeat = clock.now() - 6.0
+    agent._t0 = clock.now()
+    assert agent._tick(0.0) is None and len(v.setpoints) == 1
+    v.telemetry.t_heartbeat = agent._t0 + 0.01
+    verdict = agent._tick(0.05)
+    assert verdict is not None and verdict.action is Action.YIELD
 
 
 @pytest.mark.parametrize("safety_filter", [False, True])

@@ -116,6 +116,8 @@ def test_rows_are_deterministic_and_real():
         assert r["outcome"] in OUTCOMES and r["outcome"] != "error", r.get("traceback")
         assert r["finite"] is True
         assert 0.0 < r["min_separation_m"] < 100.0
+        a, b = (int(x) for x in r["min_separation_pair"].split("-"))  # "1-2", the two ids
+        assert 1 <= a < b <= 3
         assert r["sim_seconds"] == pytest.approx(6.0, abs=0.1)
 
 
