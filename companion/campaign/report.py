@@ -15,16 +15,7 @@ from typing import Any
 
 import numpy as np
 
-FAULT_KINDS = (
-    "gps_noise",
-    "wind",
-    "dead_neighbour",
-    "packet_loss",
-    "latency",
-    "duplicates",
-    "telemetry_freeze",
-    "agent_killed",
-)
+from .spec import FAULT_KINDS
 
 
 def _kinds(row: dict[str, Any]) -> list[str]:

@@ -106,20 +106,10 @@ class Faults(_Strict):
 # What each engine can model. 'sim' is companion.sim.simulate (the law, the limiter and the
 # mock's dynamics, no links); 'agent' is companion.launch.lockstep.fly_lockstep (agents, swarm
 # bus, mock vehicles, links).
+FAULT_KINDS: tuple[str, ...] = tuple(Faults.model_fields)  # in the SPEC's order
 ENGINE_FAULTS: dict[str, frozenset[str]] = {
     "sim": frozenset({"gps_noise", "wind", "dead_neighbour"}),
-    "agent": frozenset(
-        {
-            "gps_noise",
-            "wind",
-            "dead_neighbour",
-            "packet_loss",
-            "latency",
-            "duplicates",
-            "telemetry_freeze",
-            "agent_killed",
-        }
-    ),
+    "agent": frozenset(FAULT_KINDS),  # every kind: links, GPS, wind, stall, freeze, kill
 }
 
 
