@@ -24,7 +24,7 @@ fleet:
   on_signal: hold                     # what the agent commands on SIGINT/SIGTERM: hold | land
   failsafes:
     offboard_loss_timeout: 1.0        # COM_OF_LOSS_T, s
-    offboard_loss_action: return      # COM_OBL_RC_ACT: position|altitude|manual|return|land|hold|terminate|disarm
+    # offboard_loss_action: hold      # COM_OBL_RC_ACT; default: the mission's safety.offboard_loss_action
     datalink_loss_action: return      # NAV_DLL_ACT: disabled|hold|return|land|terminate
     datalink_loss_timeout: 10         # COM_DL_LOSS_T, s
     geofence_action: return           # GF_ACTION: none|warning|hold|return|terminate|land

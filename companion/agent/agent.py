@@ -51,6 +51,7 @@ from companion.vehicle import mission_transfer
 from companion.vehicle.arming import arm_when_ready
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.modes import FlightMode
+from companion.vehicle.px4_actions import OFFBOARD_LOSS_ACTIONS
 from companion.vehicle.streams import request_streams
 from companion.vehicle.vehicle import Vehicle
 
@@ -303,6 +304,12 @@ class Agent:
                 # round trips alone can take that long (a campaign finding)
                 alt = float(self.mission.takeoff_altitude)
                 await self._interruptible(v.set_param("MIS_TAKEOFF_ALT", alt))
+                obl = self.mission.safety.offboard_loss_action
+                if obl != "keep" and not self._stop_reason:
+                    # if this agent dies, PX4 acts without it: hold keeps the vehicle where
+                    # the swarm last saw it (an unseen RTL flew through a formation: 00961)
+                    code = OFFBOARD_LOSS_ACTIONS[obl]
+                    await self._interruptible(v.set_param("COM_OBL_RC_ACT", code))
                 if self._stop_reason:
                     return await self._stopped_early()
                 self._enter(Phase.ARM)
@@ -467,8 +474,11 @@ class Agent:
             )
             known = self._mission_id_set
             for sid, n in self.swarm.neighbours.items():
+                if sid not in known:
+                    continue
                 a = now - n.t_pos
-                if a > forget_s or sid not in known:
+                if a > forget_s:  # gone from the law, never from the filter: it may be there
+                    nb_rows.append((n.pos, n.vel, a, False, n.accuracy))
                     continue
                 ages[sid] = a
                 if sid == self.leader_id:

@@ -19,6 +19,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from companion.mission.bounded import BoundError, Limits, load, read_bounded
+from companion.vehicle.px4_actions import DatalinkLossAction, GeofenceAction, OffboardLossAction
 
 from . import fields
 
@@ -38,38 +39,6 @@ PX4_BAUD_RATES = (
     2000000,
     3000000,
 )
-
-# COM_OBL_RC_ACT / NAV_DLL_ACT / GF_ACTION values by name (PX4 parameter reference).
-OffboardLossAction = Literal[
-    "position", "altitude", "manual", "return", "land", "hold", "terminate", "disarm"
-]
-DatalinkLossAction = Literal["disabled", "hold", "return", "land", "terminate"]
-GeofenceAction = Literal["none", "warning", "hold", "return", "terminate", "land"]
-OFFBOARD_LOSS_ACTIONS: dict[OffboardLossAction, int] = {
-    "position": 0,
-    "altitude": 1,
-    "manual": 2,
-    "return": 3,
-    "land": 4,
-    "hold": 5,
-    "terminate": 6,
-    "disarm": 7,
-}
-DATALINK_LOSS_ACTIONS: dict[DatalinkLossAction, int] = {
-    "disabled": 0,
-    "hold": 1,
-    "return": 2,
-    "land": 3,
-    "terminate": 5,
-}
-GEOFENCE_ACTIONS: dict[GeofenceAction, int] = {
-    "none": 0,
-    "warning": 1,
-    "hold": 2,
-    "return": 3,
-    "terminate": 4,
-    "land": 5,
-}
 
 # Target platforms a fleet wheelhouse can be built for (manylinux wheels on PyPI).
 PLATFORMS = ("x86_64", "aarch64")
@@ -117,7 +86,11 @@ class WatchStation(_Strict):
 
 class Failsafes(_Strict):
     offboard_loss_timeout: float = Field(1.0, gt=0, le=60, description="COM_OF_LOSS_T, s")
-    offboard_loss_action: OffboardLossAction = "return"
+    offboard_loss_action: OffboardLossAction | None = Field(
+        None,
+        description="COM_OBL_RC_ACT; None: the mission's safety.offboard_loss_action, which the "
+        "agent also sets before arming (the two may not disagree)",
+    )
     datalink_loss_action: DatalinkLossAction = "return"
     datalink_loss_timeout: int = Field(10, ge=5, le=300, description="COM_DL_LOSS_T, s")
     geofence_action: GeofenceAction = "return"
@@ -391,6 +364,13 @@ def _mission_problems(fleet: Fleet, fleet_path: Path) -> list[str]:
     for prob in validate_mission(mission, str(path)):
         if prob.severity == "error":
             out.append(f"fleet.mission: {prob}")
+    obl, m_obl = fleet.fleet.failsafes.offboard_loss_action, mission.safety.offboard_loss_action
+    if obl is not None and m_obl != "keep" and obl != m_obl:
+        out.append(
+            f"fleet.failsafes.offboard_loss_action: {obl!r} disagrees with the mission's "
+            f"safety.offboard_loss_action {m_obl!r}, which the agent sets before arming: drop "
+            "one, or set the mission's to 'keep'"
+        )
     mission_ids = set(mission.ids)
     fleet_ids = {v.id for v in fleet.vehicles}
     if mission_ids - fleet_ids:

@@ -34,12 +34,14 @@ from pathlib import Path
 from string import Template
 
 from companion.mission import load_mission
-
-from . import fields
-from .fleet import (
+from companion.vehicle.px4_actions import (
     DATALINK_LOSS_ACTIONS,
     GEOFENCE_ACTIONS,
     OFFBOARD_LOSS_ACTIONS,
+)
+
+from . import fields
+from .fleet import (
     Fleet,
     FleetError,
     FleetVehicle,
@@ -146,7 +148,11 @@ def px4_params(fleet: Fleet, v: FleetVehicle, mission) -> list[ParamRow]:
         i("MAV_1_RATE", f.telemetry_rate),
         i("SER_TEL2_BAUD", v.serial.baud),
         r("COM_OF_LOSS_T", fs.offboard_loss_timeout),
-        i("COM_OBL_RC_ACT", OFFBOARD_LOSS_ACTIONS[fs.offboard_loss_action]),
+    ]
+    obl = fs.offboard_loss_action or mission.safety.offboard_loss_action
+    if obl != "keep":  # the mission's "keep": the vehicle's own setting stays
+        rows.append(i("COM_OBL_RC_ACT", OFFBOARD_LOSS_ACTIONS[obl]))
+    rows += [
         i("NAV_DLL_ACT", DATALINK_LOSS_ACTIONS[fs.datalink_loss_action]),
         i("COM_DL_LOSS_T", fs.datalink_loss_timeout),
         i("GF_ACTION", GEOFENCE_ACTIONS[fs.geofence_action]),

@@ -284,6 +284,12 @@ class Safety(Strict):
     neighbour_lost_action: Literal["widen", "hold"] = Field(
         "widen", description="when a neighbour goes stale: widen the gap or hold"
     )
+    offboard_loss_action: Literal["hold", "land", "return", "keep"] = Field(
+        "hold",
+        description="what PX4 does when this vehicle's agent stops (COM_OBL_RC_ACT, set by the "
+        "agent before arming): hold stays where the swarm last saw it; return flies home unseen "
+        "by the others; keep leaves the vehicle's own setting",
+    )
     filter: SafetyFilter = Field(
         default_factory=SafetyFilter,
         description="separation filter: on, off or its parameters",

@@ -24,11 +24,14 @@ class VehicleError(Exception):
 
 
 class CommandTimeout(VehicleError, TimeoutError):
-    def __init__(self, command: int, sysid: int, attempts: int, timeout_s: float) -> None:
+    def __init__(
+        self, command: int, sysid: int, attempts: int, timeout_s: float, silence: str = ""
+    ) -> None:
         self.command, self.sysid = command, sysid
+        tail = f" ({silence})" if silence else ""  # Tries.silence(): what ended the wait
         super().__init__(
             f"{command_name(command)} to sysid {sysid}: no COMMAND_ACK after "
-            f"{attempts} attempts x {timeout_s:g} s"
+            f"{attempts} attempts x {timeout_s:g} s{tail}"
         )
 
 

@@ -32,6 +32,7 @@ from companion.vehicle.errors import (
 from companion.vehicle.modes import FlightMode, main_sub, parse_mode
 from companion.vehicle.reasons import Reasons
 from companion.vehicle.telemetry import UPDATERS, Telemetry
+from companion.vehicle.tries import Tries
 from companion.vehicle.waiting import wait_future
 
 log = logging.getLogger(__name__)
@@ -39,9 +40,11 @@ log = logging.getLogger(__name__)
 NAN = math.nan
 # Over the worst links the campaign draws (30 % loss each way, 300 ms latency, 100 ms jitter) a
 # parameter round trip succeeds about half the time: 11 attempts fail together about once in
-# 1500 reads, 6 (MAVSDK's count) once in 60. A state PX4 reports at 1 Hz (armed, the mode) is
-# awaited 6 s: four HEARTBEATs lost in a row are not rare there.
-PARAM_RETRIES = 10
+# 1500 sets (the agent campaign met it: scenario 00851), 6 (MAVSDK's count) once in 60; 21 once
+# in 1.4 million. Windows in which the vehicle sent nothing at all are not counted (tries.py). A
+# state PX4 reports at 1 Hz (armed, the mode) is awaited 6 s: four HEARTBEATs lost in a row are
+# not rare there.
+PARAM_RETRIES = 20
 CONFIRM_S = 6.0
 HEARTBEAT_PERIOD_S = 1.0  # PX4's HEARTBEAT rate on every link
 # commands likewise: 10 attempts of 0.5 s (6 failed an ARM about once in 300 scenarios there)
@@ -136,6 +139,7 @@ class Vehicle:
         self._sp_last = -math.inf
         self._stream_task: asyncio.Task[None] | None = None
         self.setpoints_sent = 0
+        self.t_heard = -math.inf  # when this vehicle last sent anything (tries.Tries)
         self._remove = link.add_handler(self._on_message, sysid)
 
     def close(self) -> None:
@@ -148,6 +152,7 @@ class Vehicle:
     # --- receive -----------------------------------------------------------------------
     def _on_message(self, msg: Any) -> None:
         now = self.clock.now()
+        self.t_heard = now
         mid = msg.get_msgId()
         upd = UPDATERS.get(mid)
         if upd is not None:
@@ -280,7 +285,6 @@ class Vehicle:
         """
         timeout_s = self.command_timeout_s if timeout_s is None else timeout_s
         retries = self.command_retries if retries is None else retries
-        attempts = retries + 1
         match = self._ack_match(command)
         acks: list[Any] = []
         t_ack = [0.0]
@@ -304,13 +308,16 @@ class Vehicle:
 
         remove = self.on_message(collect)
         try:
-            for attempt in range(attempts):
+            tries = self._tries(retries)
+            while tries.more():
+                attempt = tries.counted  # the confirmation field counts real tries only
                 seen = len(acks)
                 if send is not None:
                     send(attempt)
                 else:
                     self._send_command_long(command, params, attempt)
                 if len(acks) == seen and not await next_ack(timeout_s):
+                    tries.timed_out()
                     continue
                 while acks[-1].result == mavlink.MAV_RESULT_IN_PROGRESS:
                     if not await next_ack(10 * timeout_s):
@@ -323,7 +330,7 @@ class Vehicle:
                     mode = {"mode": self.telemetry.flight_mode.value}  # which hints apply
                     raise CommandDenied(command, self.sysid, result, said, context=mode)
                 return result
-            raise CommandTimeout(command, self.sysid, attempts, timeout_s)
+            raise CommandTimeout(command, self.sysid, tries.counted, timeout_s, tries.silence())
         finally:
             remove()
 
@@ -644,7 +651,8 @@ class Vehicle:
         pid = name.encode()[:16]
         if not pid:
             raise ParamError("parameter name is empty")
-        for _ in range(retries + 1):
+        tries = self._tries(retries)
+        while tries.more():
             fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
             self.link.send(
                 self.link.codec.param_request_read_encode(self.sysid, self.compid, pid, -1)
@@ -652,12 +660,11 @@ class Vehicle:
             try:
                 m = await wait_future(fut, timeout_s, self.clock)
             except TimeoutError:
+                tries.timed_out()
                 continue
             self._param_types[name] = m.param_type
             return _decode_param(m)
-        raise ParamError(
-            f"sysid {self.sysid}: no PARAM_VALUE for {name!r} after {retries + 1} requests"
-        )
+        raise ParamError(f"sysid {self.sysid}: no PARAM_VALUE for {name!r} {tries.why()}")
 
     async def set_param(
         self,
@@ -704,7 +711,8 @@ class Vehicle:
 
         remove = self.on_message(note)
         try:
-            for _ in range(retries + 1):
+            tries = self._tries(retries)
+            while tries.more():
                 fut = self.expect(
                     mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name and echoes(m)
                 )
@@ -715,17 +723,20 @@ class Vehicle:
                     await wait_future(fut, timeout_s, self.clock)
                     return
                 except TimeoutError:
+                    tries.timed_out()
                     continue
         finally:
             remove()
-        tries = retries + 1
         if others:
             raise ParamError(
                 f"sysid {self.sysid}: {name} set to {value!r} but the vehicle kept answering "
-                f"{others[-1]!r} ({len(others)} PARAM_VALUE over {tries} tries): refused or out "
+                f"{others[-1]!r} ({len(others)} PARAM_VALUE, {tries.why()}): refused or out "
                 "of range"
             )
-        raise ParamError(f"sysid {self.sysid}: no echo for PARAM_SET {name} after {tries} tries")
+        raise ParamError(f"sysid {self.sysid}: no echo for PARAM_SET {name} {tries.why()}")
+
+    def _tries(self, retries: int) -> Tries:
+        return Tries(retries + 1, lambda: self.t_heard, self.clock)
 
     # --- missions (delegates to mission_transfer) ---------------------------------------
     async def upload_mission(self, items: Iterable[Any], mission_type: int = 0, **kw: Any) -> None:

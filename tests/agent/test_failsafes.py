@@ -347,3 +347,29 @@ def test_follower_without_leader_holds() -> None:
     verdict = agent._tick(0.0)
     assert verdict is not None and verdict.action is Action.HOLD and "leader 1" in verdict.reason
     assert v.setpoints == []
+
+
+def test_a_neighbour_unheard_past_the_forget_time_stays_in_the_filter() -> None:
+    """Campaign finding 00961: a killed agent's vehicle hovers (offboard-loss hold) for as
+    long as the mission lasts. After neighbour_forget_s the law no longer uses it, but the
+    filter keeps it at its last state, non-cooperative: it may still be there."""
+    mission, clock, swarms, v, agent = make()
+    fly_ready(mission, clock, swarms, v)
+    assert agent.filter is not None
+    seen: list = []
+    real = agent.filter.filter
+
+    def spy(p, vel, cmd, nb, now, acc):
+        seen.append(nb)
+        return real(p, vel, cmd, nb, now, acc)
+
+    agent.filter.filter = spy  # type: ignore[method-assign]
+    forget = agent.fs.neighbour_forget_s
+    clock._now += forget + 5.0  # vehicle 3 said nothing since; the leader and we go on
+    place(v, mission.origin.geo(), (0.0, 6.0, -4.0), clock.now())
+    publish(swarms, 1, (0.0, 0.0, -4.0))
+    assert agent._tick(clock.now()) is None
+    nb = seen[-1]
+    k = [i for i, p in enumerate(nb.pos) if np.allclose(p, (0.0, -6.0, -4.0))]
+    assert len(k) == 1, nb.pos  # vehicle 3, at its last position
+    assert nb.age[k[0]] == pytest.approx(forget + 5.0) and not nb.cooperative[k[0]]

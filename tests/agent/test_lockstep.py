@@ -129,3 +129,31 @@ async def test_an_agent_killed_before_the_start_gate_does_not_hold_the_others() 
     by_vid = {r.vehicle_id: r.outcome for r in rep.results}
     assert by_vid == {1: "completed", 2: "completed"}
     assert rep.unfinished == [3]
+
+
+# the killed agent's last hold command gets no ACK: logged, on purpose
+@pytest.mark.logged_errors
+@pytest.mark.parametrize(("action", "mode", "code"), [("hold", "HOLD", 5), ("return", "RTL", 3)])
+async def test_a_killed_agents_vehicle_takes_the_missions_offboard_loss_action(
+    action, mode, code
+) -> None:
+    """Campaign finding 00961: PX4's default offboard-loss action (Position, without RC:
+    RTL) flew a killed agent's vehicle home through a formation, unseen by the others. The
+    agent sets COM_OBL_RC_ACT from safety.offboard_loss_action before arming; hold leaves the
+    vehicle where the swarm bus last put it."""
+    from companion.launch.lockstep import LinkFaults, LockstepFleet
+
+    mission = load_mission(MISSION)
+    mission.safety.offboard_loss_action = action
+    fleet = LockstepFleet(mission)
+    rep = await fly_lockstep(
+        mission, max_time_s=40.0, fleet=fleet, link_faults={3: LinkFaults(kill_at=14.0)}
+    )
+    mock = fleet.sims[3].mock
+    assert int(mock.p("COM_OBL_RC_ACT")) == code
+    assert mock.state.mode.name == mode and mock.state.failsafe
+    i = rep.positions.shape[0] - 1
+    k = int(np.searchsorted(rep.times, 14.0))
+    moved = np.linalg.norm(rep.positions[i, 2, :2] - rep.positions[k, 2, :2])
+    if action == "hold":
+        assert moved < 5.0  # braked where it was last seen (3 m/s, 1 s COM_OF_LOSS_T)

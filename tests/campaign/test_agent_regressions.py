@@ -35,6 +35,17 @@ agent engine too; a partial run of 267 scenarios):
   took the ACCEPTED, and its next tick read the old mode from the last HEARTBEAT as an
   operator's takeover. A mode seen only in a HEARTBEAT from before offboard was confirmed no
   longer counts.
+
+From the full run of that SPEC (6e08ce2):
+- 00961 (head-on swap, vehicle 5's agent killed at 22.8 s; 1.28 m at 48 s): PX4's offboard
+  loss took its default action, RTL, and the vehicle flew home and descended through the
+  crossing rows, unseen on the swarm bus. The agent now sets COM_OBL_RC_ACT before arming from
+  the mission's safety.offboard_loss_action (default hold: the vehicle stays where the others
+  last saw it), and a neighbour unheard for longer than the law's forget time stays in the
+  filter.
+- 00851 (27 % loss, then vehicle 6 silent for 3.4 s): no echo for PARAM_SET MIS_TAKEOFF_ALT in
+  11 tries (5 sets reached the mock, all 5 echoes were lost). Parameter requests try 21 times
+  now, and a window in which the vehicle sent nothing at all is not counted as a try.
 """
 
 from __future__ import annotations
@@ -60,7 +71,10 @@ DATA = Path(__file__).parent / "data"
         "agent_intrusion_00495",
         "agent_gust_intrusion_00146",
         "agent_gust_intrusion_00243",
-        "agent_stall_intrusion_00200",
+        # vehicle 5 stalls in its own take-off: its agent reports "takeoff not reached"
+        pytest.param("agent_stall_intrusion_00200", marks=pytest.mark.logged_errors),
+        # the killed agent's last hold command gets no ACK: logged, on purpose
+        pytest.param("agent_killed_intrusion_00961", marks=pytest.mark.logged_errors),
     ],
 )
 def test_exported_agent_intrusion_keeps_out(name):
@@ -77,7 +91,13 @@ def test_exported_agent_intrusion_keeps_out(name):
 
 
 @pytest.mark.parametrize(
-    "name", ["agent_incomplete_00200", "agent_incomplete_00896", "agent_gap_incomplete_00227"]
+    "name",
+    [
+        "agent_incomplete_00200",
+        "agent_incomplete_00896",
+        "agent_gap_incomplete_00227",
+        "agent_silent_incomplete_00851",
+    ],
 )
 def test_exported_agent_incomplete_completes(name):
     path = DATA / f"{name}.yaml"

@@ -14,11 +14,12 @@ from typing import get_args
 import pytest
 import yaml
 
-from companion.deploy import fleet
 from companion.deploy.fleet import load_fleet
 from companion.deploy.render import render_fleet
+from companion.mission.schema import Safety
+from companion.vehicle import px4_actions as px4
 
-from .conftest import fleet_dict, param_rows, write_fleet
+from .conftest import MISSION, fleet_dict, param_rows, write_fleet
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -87,7 +88,7 @@ def test_params_file_has_vehicle_settings(fleet_dir, tmp_path):
     assert rows["MAV_1_MODE"].value == 2  # Onboard
     assert rows["SER_TEL2_BAUD"].value == 921600
     assert rows["COM_OF_LOSS_T"].value == pytest.approx(1.0) and rows["COM_OF_LOSS_T"].type == 9
-    assert rows["COM_OBL_RC_ACT"].value == 3  # return
+    assert rows["COM_OBL_RC_ACT"].value == 5  # hold: the mission's safety.offboard_loss_action
     assert rows["NAV_DLL_ACT"].value == 2  # return
     assert rows["MPC_XY_VEL_MAX"].value == pytest.approx(6.0)  # mission's safety limit
     assert rows["GF_MAX_VER_DIST"].value == pytest.approx(60.0)
@@ -201,10 +202,36 @@ def test_fleet_dir_is_marked_before_anything_is_written_into_it(fleet_dir, tmp_p
 @pytest.mark.parametrize(
     ("names", "table"),
     [
-        (fleet.OffboardLossAction, fleet.OFFBOARD_LOSS_ACTIONS),
-        (fleet.DatalinkLossAction, fleet.DATALINK_LOSS_ACTIONS),
-        (fleet.GeofenceAction, fleet.GEOFENCE_ACTIONS),
+        (px4.OffboardLossAction, px4.OFFBOARD_LOSS_ACTIONS),
+        (px4.DatalinkLossAction, px4.DATALINK_LOSS_ACTIONS),
+        (px4.GeofenceAction, px4.GEOFENCE_ACTIONS),
     ],
 )
 def test_every_failsafe_action_the_schema_accepts_has_a_px4_value(names, table) -> None:
     assert list(get_args(names)) == list(table)  # a name without a value would fail at render
+
+
+def test_every_offboard_loss_action_a_mission_names_has_a_px4_value() -> None:
+    names = get_args(Safety.model_fields["offboard_loss_action"].annotation)
+    assert "hold" in names and "keep" in names
+    assert all(n in px4.OFFBOARD_LOSS_ACTIONS for n in names if n != "keep")
+
+
+def test_a_fleet_offboard_loss_action_may_not_disagree_with_the_mission(tmp_path) -> None:
+    from companion.deploy.fleet import FleetError
+
+    (tmp_path / "mission.yaml").write_text(yaml.safe_dump(MISSION))  # hold, by default
+    data = fleet_dict("mission.yaml")
+    data["fleet"]["failsafes"] = {"offboard_loss_action": "return"}
+    with pytest.raises(FleetError, match="offboard_loss_action: 'return' disagrees"):
+        render(tmp_path, write_fleet(tmp_path, data))
+    # the mission's "keep" leaves the vehicle's parameter to the fleet file
+    mission = {**MISSION, "safety": {"offboard_loss_action": "keep"}}
+    (tmp_path / "mission.yaml").write_text(yaml.safe_dump(mission))
+    bundles = render(tmp_path, write_fleet(tmp_path, data))
+    rows = {r.name: r for r in param_rows(bundles[0].directory / "px4-vehicle-1.params")}
+    assert rows["COM_OBL_RC_ACT"].value == 3
+    del data["fleet"]["failsafes"]  # keep, and no fleet setting: no row at all
+    bundles = render(tmp_path, write_fleet(tmp_path, data))
+    rows = {r.name: r for r in param_rows(bundles[0].directory / "px4-vehicle-1.params")}
+    assert "COM_OBL_RC_ACT" not in rows

@@ -62,6 +62,7 @@ class FakePx4(asyncio.DatagramProtocol):
         self._event_seq = 0
         self.heartbeats_to: set[Any] = set()
         self.gcs_heartbeats = 0
+        self.mute_until = -math.inf  # loop time: sends nothing before it (a telemetry freeze)
         self._task: asyncio.Task[None] | None = None
 
     async def start(self) -> FakePx4:
@@ -81,6 +82,8 @@ class FakePx4(asyncio.DatagramProtocol):
     # --- io --------------------------------------------------------------------------
     def send(self, msg: Any) -> None:
         if self.peer is None or self.tr is None:
+            return
+        if asyncio.get_running_loop().time() < self.mute_until:
             return
         if self.loss and self.rng.random() < self.loss:
             return

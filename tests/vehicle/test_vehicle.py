@@ -152,7 +152,7 @@ async def test_a_refused_set_names_the_value_the_vehicle_keeps(px4) -> None:
     fake, v = px4
     await v.get_param("MIS_TAKEOFF_ALT")
     fake.refuse_params.add("MIS_TAKEOFF_ALT")
-    with pytest.raises(ParamError, match=r"kept answering 2\.5 .* over 3 tries"):
+    with pytest.raises(ParamError, match=r"kept answering 2\.5 .* after 3 tries"):
         await v.set_param("MIS_TAKEOFF_ALT", 10.0, timeout_s=0.2, retries=2)
     assert fake.params["MIS_TAKEOFF_ALT"][0] == pytest.approx(2.5)
 
