@@ -61,6 +61,9 @@ def dask_client(workers: int, scheduler: str | None):
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # no dashboard; the scheduler's HTTP routes still get a server: an ephemeral
+            # localhost port, not 8787, which a second campaign (or a test) would collide on
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=40,
         ) as cluster,
         Client(cluster) as client,
