@@ -28,6 +28,11 @@ SECTIONS: dict[tuple[str, str], str | list[tuple[str, str]]] = {
     ("campaign.md", "sample-agent"): "campaign/sample-agent",
     ("campaign.md", "default-filter-on"): "campaign/default-filter-on",
     ("campaign.md", "agent-filter-on"): "campaign/agent-filter-on",
+    ("campaign.md", "agent-filter-off"): "campaign/agent-filter-off",
+    ("campaign.md", "agent-on-vs-off"): [
+        ("filter on", "campaign/agent-filter-on"),
+        ("filter off", "campaign/agent-filter-off"),
+    ],
     ("campaign.md", "agent-v1-filter-on"): "campaign/agent-v1-filter-on",
     ("campaign.md", "agent-v1-filter-off"): "campaign/agent-v1-filter-off",
     ("campaign.md", "agent-v1-on-vs-off"): [
