@@ -22,7 +22,6 @@ import time
 from collections import deque
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
-from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +29,8 @@ import numpy as np
 
 from companion.agent.csvlog import TickCsv
 from companion.agent.frames import ScalarFrame
+from companion.agent.neighbour_table import NeighbourTable, TableRules, build_table
+from companion.agent.phase import Phase
 from companion.agent.swarm import ROLE_FOLLOWER, ROLE_LEADER, Swarm, SwarmState
 from companion.clock import Clock
 from companion.link.tlog import TlogWriter
@@ -43,7 +44,7 @@ from companion.safety.failsafe import (
     check_neighbours,
     check_own_telemetry,
 )
-from companion.safety.filter import Neighbours, SeparationFilter
+from companion.safety.filter import SeparationFilter
 from companion.safety.limits import SetpointLimits
 from companion.safety.plausibility import OwnTelemetryGate
 from companion.safety.tracking import TrackingMonitor
@@ -67,19 +68,6 @@ _OWN_MODES = frozenset(
 
 class OperatorTookOver(Exception):
     """The flight mode changed to one the agent did not command."""
-
-
-class Phase(IntEnum):
-    CONNECT = 0
-    UPLOAD = 1
-    ARM = 2
-    TAKEOFF = 3
-    WAIT = 4
-    FORMATION = 5
-    ENDING = 6
-    DONE = 7
-    FAILSAFE = 8
-    OPERATOR = 9
 
 
 @dataclass
@@ -150,7 +138,7 @@ class Agent:
         self.runtime = MissionRuntime(mission, config.law, config.law_params)
         self._mission_order = [int(i) for i in self.runtime.ids]
         self._law_prepared = False
-        self._mission_id_set = set(self._mission_order)
+        self._mission_id_set = frozenset(self._mission_order)
         self._own_row = self._mission_order.index(self.vid)
         self.limits = SetpointLimits.from_mission(mission)
         self.own_gate = OwnTelemetryGate.for_mission(mission, self.vid, self._frame.to_ned)
@@ -164,7 +152,7 @@ class Agent:
             if use_filter and self.mv.airframe == "multicopter"
             else None
         )
-        self._filters_too = {v.id for v in mission.vehicles if v.airframe == "multicopter"}
+        self._filters_too = frozenset(v.id for v in mission.vehicles if v.airframe == "multicopter")
         self.fs = config.failsafe
         self.fault_hold = FaultHold.of(self.fs)
         self._last_tick_at = -math.inf  # own samples refused after this are this tick's fault
@@ -434,6 +422,20 @@ class Agent:
                 deadline += missed * period
             await self.clock.sleep_until(deadline)
 
+    @property
+    def _rules(self) -> TableRules:
+        fs = self.fs
+        return TableRules(
+            stale_s=fs.neighbour_stale_s,
+            keep_s=fs.neighbour_keep_s,
+            forget_s=fs.neighbour_forget_s,
+            guard_r=self.limits.guard_radius_m,
+            widened_r=fs.widen_factor * self.mission.safety.min_separation,
+            known=self._mission_id_set,
+            filters_too=self._filters_too,
+            leader_id=self.leader_id,
+        )
+
     def _tick(self, t: float) -> Verdict | None:
         """One control step; returns a verdict when the loop must end."""
         self.ticks += 1
@@ -457,50 +459,15 @@ class Agent:
             why = v.reason if v.stop else "own telemetry refused by the plausibility gate"
             return self._hold_through(now, self.fault_hold.update(now, why), why, None)
         self._check_tracking(now, vel)
-        lost: str | None = None  # a lost leader (or, with "hold", neighbour): hover, rejoin
-        # neighbours: rows in mission order so a complete table needs no id lookup
-        rows: dict[int, tuple[np.ndarray, np.ndarray, float]] = {self.vid: (pos, vel, age)}
-        guard_pos: list[np.ndarray] = []
-        guard_r: list[float] = []
-        ages: dict[int, float] = {}
-        nb_rows: list[tuple[np.ndarray, np.ndarray, float, bool, float]] = []
+        # neighbours: the law's rows, the limiter's guards, the filter's rows
         if self.swarm is not None:
-            widened = self.fs.widen_factor * self.mission.safety.min_separation
-            normal = self.limits.guard_radius_m
-            stale_s, keep_s, forget_s = (
-                self.fs.neighbour_stale_s,
-                self.fs.neighbour_keep_s,
-                self.fs.neighbour_forget_s,
-            )
-            known = self._mission_id_set
-            for sid, n in self.swarm.neighbours.items():
-                if sid not in known:
-                    continue
-                a = now - n.t_pos
-                if a > forget_s:  # gone from the law, never from the filter: it may be there
-                    nb_rows.append((n.pos, n.vel, a, False, n.accuracy))
-                    continue
-                ages[sid] = a
-                if sid == self.leader_id:
-                    if a > keep_s:
-                        lost = f"leader {sid} lost for {a:.1f} s"
-                    elif n.phase in (Phase.ENDING, Phase.DONE):
-                        return Verdict(Action.CONTINUE, f"leader {sid} finished the route")
-                # stale: its last known state, not extrapolated
-                rows[sid] = (n.pos, _ZERO3 if a > stale_s else n.vel, a)
-                guard_pos.append(n.pos)
-                guard_r.append(widened if a > keep_s else normal)
-                # cooperative: flying its law with the same filter on fresh data the
-                # plausibility gate has not refused lately; any other stays in the filter at
-                # its last state with a growing uncertainty, and this vehicle avoids it alone
-                coop = (
-                    a <= stale_s
-                    and n.phase == Phase.FORMATION
-                    and n.health > 0
-                    and sid in self._filters_too
-                    and now - n.t_refused > stale_s
-                )
-                nb_rows.append((n.pos, n.vel, a, coop, n.accuracy))
+            tab = build_table(self.vid, (pos, vel, age), self.swarm.neighbours, now, self._rules)
+            if tab.leader_done:
+                return Verdict(Action.CONTINUE, tab.leader_done)
+        else:
+            tab = NeighbourTable(rows={self.vid: (pos, vel, age)})
+        # a lost leader (or, with "hold", neighbour): hover, rejoin
+        lost, rows, ages = tab.leader_lost, tab.rows, tab.ages
         if self.leader_id is not None and self.leader_id != self.vid and self.leader_id not in ages:
             return Verdict(Action.HOLD, f"leader {self.leader_id} not heard on the swarm bus")
         if len(rows) == len(self._mission_order):
@@ -533,14 +500,14 @@ class Agent:
                 yaw = y if math.isfinite(y) else None
             if self.filter is not None:
                 cmd = self.filter.filter(
-                    pos, vel, cmd, _neighbours(nb_rows), now, self.position_accuracy()
+                    pos, vel, cmd, tab.filter_neighbours(), now, self.position_accuracy()
                 ).velocity
             cmd, rep = self.limits.apply(
                 now,
                 pos,
                 cmd,
-                np.array(guard_pos) if guard_pos else None,
-                np.array(guard_r) if guard_r else None,
+                np.array(tab.guard_pos) if tab.guard_pos else None,
+                np.array(tab.guard_r) if tab.guard_r else None,
             )
         except Exception as exc:  # the law (or its inputs) failed: never send a guess
             act = Action.HOLD if self.fs.law_error_action == "hold" else Action.LAND
@@ -700,15 +667,3 @@ class Agent:
             self._tlog.close()
         if self._csv is not None:
             self._csv.close()
-
-
-def _neighbours(rows: list[tuple[np.ndarray, np.ndarray, float, bool, float]]) -> Neighbours:
-    if not rows:
-        return Neighbours.none()
-    return Neighbours(
-        np.array([r[0] for r in rows], dtype=float),
-        np.array([r[1] for r in rows], dtype=float),
-        np.array([r[2] for r in rows], dtype=float),
-        np.array([r[3] for r in rows], dtype=bool),
-        np.array([r[4] for r in rows], dtype=float),
-    )

@@ -29,6 +29,7 @@ from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError, command_name
 from companion.vehicle.reasons import Said, attach, describe_said
+from companion.vehicle.tries import QUIET_S, SILENT_MAX_S, Tries
 from companion.vehicle.waiting import wait_future
 
 Progress = Callable[[int, int], None]
@@ -98,6 +99,7 @@ class _Session:
         self.clock: Clock = link.clock
         self.queue: asyncio.Queue[Any] = asyncio.Queue()
         self.other_requests: set[int] = set()  # mission types the vehicle asked items of
+        self.t_heard = self.clock.now()  # last message of any kind from the vehicle (tries.py)
         self._remove = link.add_handler(self._on_message, sysid)
         if isinstance(target, MavLink):
             self.reasons, self._remove_reasons = attach(link, sysid)
@@ -105,6 +107,7 @@ class _Session:
             self.reasons, self._remove_reasons = target.reasons, lambda: None
 
     def _on_message(self, m: Any) -> None:
+        self.t_heard = self.clock.now()
         if m.get_msgId() in _IDS:
             ts = getattr(m, "target_system", 0)
             if ts in (0, self.link.sysid):
@@ -128,6 +131,9 @@ class _Session:
 
     def send(self, msg: Any) -> None:
         self.link.send(msg)
+
+    def tries(self, retries: int) -> Tries:
+        return Tries(retries + 1, lambda: self.t_heard, self.clock)
 
     def close(self) -> None:
         self._remove()
@@ -229,7 +235,14 @@ async def upload(
                     said=await s.said_around_now(),
                 )
             if m is None:
-                budget -= 1
+                silent = s.clock.now() - s.t_heard
+                if silent > SILENT_MAX_S:
+                    raise MissionTransferError(
+                        f"{what} upload to sysid {s.sysid}: the vehicle sent nothing for "
+                        f"{silent:.1f} s (last item sent: {last_sent})"
+                    )
+                if silent <= QUIET_S:  # a window while the vehicle says nothing is no try
+                    budget -= 1
                 if budget < 0:
                     raise MissionTransferError(
                         f"{what} upload to sysid {s.sysid}: no answer after {retries + 1} tries"
@@ -333,7 +346,8 @@ async def download(
     with _Session(target, sysid, compid) as s:
         req = s.link.codec.mission_request_list_encode(s.sysid, s.compid, mission_type)
         n: int | None = None
-        for _ in range(retries + 1):
+        tries = s.tries(retries)
+        while tries.more():
             s.send(req)
             m = await s.next(timeout_s, mission_type)
             while m is not None and m.get_msgId() != mavlink.MAVLINK_MSG_ID_MISSION_COUNT:
@@ -347,13 +361,17 @@ async def download(
             if m is not None:
                 n = int(m.count)
                 break
+            tries.timed_out()
         if n is None:
-            raise MissionTransferError(f"{what} download from sysid {s.sysid}: no MISSION_COUNT")
+            raise MissionTransferError(
+                f"{what} download from sysid {s.sysid}: no MISSION_COUNT {tries.why()}"
+            )
         out: list[MissionItem] = []
         for seq in range(n):
             ask = s.link.codec.mission_request_int_encode(s.sysid, s.compid, seq, mission_type)
             got = None
-            for _ in range(retries + 1):
+            tries = s.tries(retries)
+            while tries.more():
                 s.send(ask)
                 m = await s.next(timeout_s, mission_type)
                 while m is not None and not (
@@ -370,9 +388,11 @@ async def download(
                 if m is not None:
                     got = m
                     break
+                tries.timed_out()
             if got is None:
                 raise MissionTransferError(
-                    f"{what} download from sysid {s.sysid}: item {seq} of {n} never came"
+                    f"{what} download from sysid {s.sysid}: item {seq} of {n} never came "
+                    f"({tries.why()})"
                 )
             out.append(_to_item(got))
             if progress:
@@ -396,19 +416,21 @@ async def clear(
     what = MISSION_TYPE_NAMES[mission_type]
     with _Session(target, sysid, compid) as s:
         msg = s.link.codec.mission_clear_all_encode(s.sysid, s.compid, mission_type)
-        for _ in range(retries + 1):
+        tries = s.tries(retries)
+        while tries.more():
             s.send(msg)
             m = await s.next(timeout_s, mission_type)
             while m is not None and m.get_msgId() != mavlink.MAVLINK_MSG_ID_MISSION_ACK:
                 m = await s.next(timeout_s, mission_type)
             if m is None:
+                tries.timed_out()
                 continue
             if m.type == mavlink.MAV_MISSION_ACCEPTED:
                 return
             raise MissionTransferError(
                 f"{what} clear on sysid {s.sysid}", code=m.type, said=await s.said_around_now()
             )
-        raise MissionTransferError(f"{what} clear on sysid {s.sysid}: no MISSION_ACK")
+        raise MissionTransferError(f"{what} clear on sysid {s.sysid}: no MISSION_ACK {tries.why()}")
 
 
 def verify(

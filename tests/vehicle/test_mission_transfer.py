@@ -141,3 +141,30 @@ def test_verify_compares_what_px4_keeps_per_mission_type() -> None:
     ]
     rally = mission(1, 2)
     assert mt.verify(rally, [dataclasses.replace(rally[0], frame=5)])
+
+
+async def test_upload_and_download_survive_a_silence_longer_than_their_tries() -> None:
+    """The vehicle says nothing for 4 s in the middle of a transfer (a telemetry freeze):
+    11 windows of 0.25 s all fall in it, which used to end the transfer; a window in which
+    the vehicle sent nothing for 1.5 s is not a try (companion/vehicle/tries.py)."""
+    import asyncio
+
+    fake, link, v = await setup(free_port())
+    try:
+        items = mission(8)
+        loop = asyncio.get_running_loop()
+
+        def mute(done: int, _n: int) -> None:
+            if done == 3 and fake.mute_until < 0:
+                fake.mute_until = loop.time() + 4.0
+
+        await mt.upload(v, items, 0, timeout_s=0.25, progress=mute)
+        assert len(fake.mission[0]) == 8
+        fake.mute_until = loop.time() + 4.0
+        back = await mt.download(v, 0, timeout_s=0.25)
+        assert mt.verify(items, back) == []
+        assert loop.time() >= fake.mute_until
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
