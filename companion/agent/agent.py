@@ -286,18 +286,21 @@ class Agent:
                 return await self._stopped_early()
         airborne = v.telemetry.armed and v.telemetry.in_air  # e.g. the agent was restarted
         try:
+            obl = self.mission.safety.offboard_loss_action
+            if obl != "keep":
+                # if this agent dies, PX4 acts without it: hold keeps the vehicle where the
+                # swarm last saw it (an unseen RTL flew through a formation: 00961). Set in
+                # the air too: a restarted agent's vehicle may carry PX4's default
+                code = OFFBOARD_LOSS_ACTIONS[obl]
+                await self._interruptible(v.set_param("COM_OBL_RC_ACT", code))
+                if self._stop_reason:
+                    return await self._stopped_early()
             if not airborne:
                 # the take-off altitude is set before arming: PX4 disarms COM_DISARM_PRFLT
                 # (10 s) after arming without a take-off, and over a lossy link the parameter
                 # round trips alone can take that long (a campaign finding)
                 alt = float(self.mission.takeoff_altitude)
                 await self._interruptible(v.set_param("MIS_TAKEOFF_ALT", alt))
-                obl = self.mission.safety.offboard_loss_action
-                if obl != "keep" and not self._stop_reason:
-                    # if this agent dies, PX4 acts without it: hold keeps the vehicle where
-                    # the swarm last saw it (an unseen RTL flew through a formation: 00961)
-                    code = OFFBOARD_LOSS_ACTIONS[obl]
-                    await self._interruptible(v.set_param("COM_OBL_RC_ACT", code))
                 if self._stop_reason:
                     return await self._stopped_early()
                 self._enter(Phase.ARM)
@@ -587,8 +590,9 @@ class Agent:
         braking is outside the separation filter (campaign finding: a vehicle still closing
         at 2.5 m/s when the route ended stopped 2.9 m from its neighbour, inside keep-out).
         The zero setpoint is streamed every tick: a gap longer than COM_OF_LOSS_T is PX4's
-        offboard loss, whose failsafe (RTL: a climb to the return altitude) is outside the
-        filter too (campaign finding: two vehicles stacked 3 m apart climbed into each other)."""
+        offboard loss, whose failsafe (then PX4's default RTL: a climb to the return altitude;
+        now the mission's offboard_loss_action) is outside the filter too (campaign finding:
+        two vehicles stacked 3 m apart climbed into each other)."""
         v = self.vehicle
         deadline = self.clock.now() + BRAKE_S
         while True:

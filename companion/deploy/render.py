@@ -34,6 +34,7 @@ from pathlib import Path
 from string import Template
 
 from companion.mission import load_mission
+from companion.mission.schema import Mission
 from companion.vehicle.px4_actions import (
     DATALINK_LOSS_ACTIONS,
     GEOFENCE_ACTIONS,
@@ -131,7 +132,7 @@ def exec_start(fleet: Fleet) -> str:
     )
 
 
-def px4_params(fleet: Fleet, v: FleetVehicle, mission) -> list[ParamRow]:
+def px4_params(fleet: Fleet, v: FleetVehicle, mission: Mission) -> list[ParamRow]:
     f = fleet.fleet
     fs = f.failsafes
 

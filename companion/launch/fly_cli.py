@@ -48,7 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="mock fleet parameter override (repeatable)",
+        help="mock fleet parameter override (repeatable); COM_OBL_RC_ACT is set again by each "
+        "agent from the mission's safety.offboard_loss_action unless that is 'keep'",
     )
     p.add_argument(
         "--no-upload",

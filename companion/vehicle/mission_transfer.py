@@ -29,7 +29,7 @@ from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError, command_name
 from companion.vehicle.reasons import Said, attach, describe_said
-from companion.vehicle.tries import QUIET_S, SILENT_MAX_S, Tries
+from companion.vehicle.tries import Tries
 from companion.vehicle.waiting import wait_future
 
 Progress = Callable[[int, int], None]
@@ -132,8 +132,8 @@ class _Session:
     def send(self, msg: Any) -> None:
         self.link.send(msg)
 
-    def tries(self, retries: int) -> Tries:
-        return Tries(retries + 1, lambda: self.t_heard, self.clock)
+    def tries(self, retries: int, window_s: float) -> Tries:
+        return Tries(retries + 1, lambda: self.t_heard, self.clock, window_s)
 
     def close(self) -> None:
         self._remove()
@@ -203,12 +203,13 @@ async def upload(
         s.send(count_msg)
         last_sent: int | None = None
         highest = -1
-        budget = retries
+        tries = s.tries(retries, timeout_s)  # renewed whenever the vehicle makes progress
+        tries.more()  # the COUNT just sent
         busy_left = 3
         pending: Any = None  # a generic ERROR ACK mid-upload, held until the vehicle goes quiet
         while True:
             m = await s.next(timeout_s, mission_type)
-            if m is None and s.other_requests and highest < 0 and budget > 0:
+            if m is None and s.other_requests and highest < 0 and tries.counted < retries:
                 # The vehicle is receiving a list of another type that nobody sends: a late
                 # duplicate COUNT of an upload that had already finished started it, and PX4
                 # answers our COUNT with that list's item 0 request. Cancel it, ask again.
@@ -217,7 +218,7 @@ async def upload(
                 s.other_requests.clear()
                 s.send(count_msg)
                 last_sent, pending = None, None
-                budget -= 1
+                tries.counted += 1
                 continue
             if m is None and pending is not None and highest == n - 1:
                 # Every item went out: the ERROR may answer a late duplicate item that reached
@@ -235,22 +236,15 @@ async def upload(
                     said=await s.said_around_now(),
                 )
             if m is None:
-                silent = s.clock.now() - s.t_heard
-                if silent > SILENT_MAX_S:
+                tries.timed_out()  # a window while the vehicle says nothing is no try
+                if not tries.more():
                     raise MissionTransferError(
-                        f"{what} upload to sysid {s.sysid}: the vehicle sent nothing for "
-                        f"{silent:.1f} s (last item sent: {last_sent})"
-                    )
-                if silent <= QUIET_S:  # a window while the vehicle says nothing is no try
-                    budget -= 1
-                if budget < 0:
-                    raise MissionTransferError(
-                        f"{what} upload to sysid {s.sysid}: no answer after {retries + 1} tries"
+                        f"{what} upload to sysid {s.sysid}: no answer {tries.why()}"
                         f" (last item sent: {last_sent})"
                     )
                 if last_sent is None:
                     s.send(count_msg)
-                elif last_sent == n - 1 and budget < retries - 2:
+                elif last_sent == n - 1 and tries.counted > 2:
                     # the final ACK was probably lost: read the count back to decide
                     got = await _read_count(s, mission_type, timeout_s, 3)
                     if got == n:
@@ -279,7 +273,8 @@ async def upload(
                 last_sent = m.seq
                 if m.seq > highest:
                     highest = m.seq
-                    budget = retries
+                    tries = s.tries(retries, timeout_s)
+                    tries.more()  # the item just sent
                     if progress:
                         progress(m.seq, n)
             elif mid == mavlink.MAVLINK_MSG_ID_MISSION_ACK:
@@ -346,7 +341,7 @@ async def download(
     with _Session(target, sysid, compid) as s:
         req = s.link.codec.mission_request_list_encode(s.sysid, s.compid, mission_type)
         n: int | None = None
-        tries = s.tries(retries)
+        tries = s.tries(retries, timeout_s)
         while tries.more():
             s.send(req)
             m = await s.next(timeout_s, mission_type)
@@ -370,7 +365,7 @@ async def download(
         for seq in range(n):
             ask = s.link.codec.mission_request_int_encode(s.sysid, s.compid, seq, mission_type)
             got = None
-            tries = s.tries(retries)
+            tries = s.tries(retries, timeout_s)
             while tries.more():
                 s.send(ask)
                 m = await s.next(timeout_s, mission_type)
@@ -416,7 +411,7 @@ async def clear(
     what = MISSION_TYPE_NAMES[mission_type]
     with _Session(target, sysid, compid) as s:
         msg = s.link.codec.mission_clear_all_encode(s.sysid, s.compid, mission_type)
-        tries = s.tries(retries)
+        tries = s.tries(retries, timeout_s)
         while tries.more():
             s.send(msg)
             m = await s.next(timeout_s, mission_type)

@@ -11,6 +11,7 @@ talking (heard within ``quiet_s``, more than a HEARTBEAT period), and a silence 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -27,17 +28,31 @@ class Tries:
     limit: int  # tries that may be counted (retries + 1)
     heard: Callable[[], float]
     clock: Clock
+    window_s: float  # the wait after each send
     silent_max_s: float = SILENT_MAX_S
     quiet_s: float = QUIET_S
     counted: int = 0
+    sends: int = 0  # every send, counted or not
     _start: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
         self._start = self.clock.now()
 
     def more(self) -> bool:
-        """True while another try may be sent (called before each send)."""
-        return self.counted < self.limit and self.silent_for() <= self.silent_max_s
+        """True while another try may be sent (called before each send, which it counts).
+
+        The first send always goes; the whole request is bounded too (its tries' windows
+        plus one longest silence), so a vehicle that talks only every few seconds cannot
+        keep it alive."""
+        budget = self.limit * self.window_s + self.silent_max_s
+        if self.sends and not (
+            self.counted < self.limit
+            and self.clock.now() - self._start < budget
+            and self.silent_for() <= self.silent_max_s
+        ):
+            return False
+        self.sends += 1
+        return True
 
     def timed_out(self) -> None:
         """The window after the last send passed without the answer: a try, unless silent."""
@@ -45,14 +60,19 @@ class Tries:
             self.counted += 1
 
     def silent_for(self) -> float:
-        """Seconds since the vehicle last sent anything (counted from this request's start)."""
-        return self.clock.now() - max(self.heard(), self._start)
+        """Seconds since the vehicle last sent anything (from this request's start if it never
+        did)."""
+        heard = self.heard()
+        return self.clock.now() - (heard if heard > -math.inf else self._start)
 
     def silence(self) -> str:
         """Empty when the tries ran out; else what ended the request: the vehicle's silence."""
         if self.counted >= self.limit:
             return ""
-        return f"the vehicle sent nothing for {self.silent_for():.1f} s"
+        if self.silent_for() > self.silent_max_s:
+            return f"the vehicle sent nothing for {self.silent_for():.1f} s ({self.sends} sends)"
+        took = self.clock.now() - self._start
+        return f"the vehicle was mostly silent: {self.sends} sends in {took:.1f} s"
 
     def why(self) -> str:
         """The end of an error message: how many tries, and the silence if that ended it."""

@@ -40,7 +40,7 @@ log = logging.getLogger(__name__)
 NAN = math.nan
 # Over the worst links the campaign draws (30 % loss each way, 300 ms latency, 100 ms jitter) a
 # parameter round trip succeeds about half the time: 11 attempts fail together about once in
-# 1500 sets (the agent campaign met it: scenario 00851), 6 (MAVSDK's count) once in 60; 21 once
+# 1600 sets (the agent campaign met it: scenario 00851), 6 (MAVSDK's count) once in 60; 21 once
 # in 1.4 million. Windows in which the vehicle sent nothing at all are not counted (tries.py). A
 # state PX4 reports at 1 Hz (armed, the mode) is awaited 6 s: four HEARTBEATs lost in a row are
 # not rare there.
@@ -308,7 +308,7 @@ class Vehicle:
 
         remove = self.on_message(collect)
         try:
-            tries = self._tries(retries)
+            tries = self._tries(retries, timeout_s)
             while tries.more():
                 attempt = tries.counted  # the confirmation field counts real tries only
                 seen = len(acks)
@@ -330,7 +330,7 @@ class Vehicle:
                     mode = {"mode": self.telemetry.flight_mode.value}  # which hints apply
                     raise CommandDenied(command, self.sysid, result, said, context=mode)
                 return result
-            raise CommandTimeout(command, self.sysid, tries.counted, timeout_s, tries.silence())
+            raise CommandTimeout(command, self.sysid, tries.sends, timeout_s, tries.silence())
         finally:
             remove()
 
@@ -368,13 +368,11 @@ class Vehicle:
         the effect is seen, it succeeded. A real refusal (CommandDenied) is never masked."""
         try:
             await self.command(command, *params)
-        except CommandTimeout:
+        except CommandTimeout as exc:
             try:  # PX4 HEARTBEATs come at 1 Hz: 2.5 s at the default 0.5 s command timeout
                 await self.wait_until(effect, 5 * self.command_timeout_s, what)
             except TimeoutError:
-                raise CommandTimeout(
-                    command, self.sysid, self.command_retries + 1, self.command_timeout_s
-                ) from None
+                raise exc from None
             log.info("sysid %d: %s seen although its ACK was lost", self.sysid, what)
 
     async def arm(self) -> None:
@@ -651,7 +649,7 @@ class Vehicle:
         pid = name.encode()[:16]
         if not pid:
             raise ParamError("parameter name is empty")
-        tries = self._tries(retries)
+        tries = self._tries(retries, timeout_s)
         while tries.more():
             fut = self.expect(mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name)
             self.link.send(
@@ -711,7 +709,7 @@ class Vehicle:
 
         remove = self.on_message(note)
         try:
-            tries = self._tries(retries)
+            tries = self._tries(retries, timeout_s)
             while tries.more():
                 fut = self.expect(
                     mavlink.MAVLINK_MSG_ID_PARAM_VALUE, lambda m: _pid(m) == name and echoes(m)
@@ -735,8 +733,8 @@ class Vehicle:
             )
         raise ParamError(f"sysid {self.sysid}: no echo for PARAM_SET {name} {tries.why()}")
 
-    def _tries(self, retries: int) -> Tries:
-        return Tries(retries + 1, lambda: self.t_heard, self.clock)
+    def _tries(self, retries: int, window_s: float) -> Tries:
+        return Tries(retries + 1, lambda: self.t_heard, self.clock, window_s)
 
     # --- missions (delegates to mission_transfer) ---------------------------------------
     async def upload_mission(self, items: Iterable[Any], mission_type: int = 0, **kw: Any) -> None:

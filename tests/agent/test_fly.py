@@ -208,8 +208,9 @@ async def test_killed_agent_px4_failsafe_operator_takeover_and_sigterm(tmp_path)
     assert "vehicle 1: signal" in cli["text"]
     assert cli["mode"] == "HOLD" and cli["armed"]  # held in the air, as --on-signal hold says
     assert cli["tlog"] > 0
-    # COM_OF_LOSS_T = 1 s, then COM_OBL_RC_ACT (Position, no RC -> RTL)
-    assert killed["mode"] != "OFFBOARD" and killed["failsafe"]
+    # COM_OF_LOSS_T = 1 s, then COM_OBL_RC_ACT, which the agent set to the mission's
+    # safety.offboard_loss_action (hold) before arming
+    assert killed["mode"] == "HOLD" and killed["failsafe"]
     assert 0.9 <= killed["after_s"] <= 4.0
     assert operator["outcome"] == "operator"
     assert operator["mode_after"] == "HOLD"  # the agent did not fight for offboard

@@ -21,7 +21,7 @@ from tests.vehicle.fake_px4 import FakePx4
 
 
 def _tries(clock: ManualClock, heard: list[float], limit: int = 3) -> Tries:
-    return Tries(limit, lambda: heard[0], clock)
+    return Tries(limit, lambda: heard[0], clock, 0.5)
 
 
 async def test_timeouts_while_the_vehicle_talks_are_counted() -> None:
@@ -58,6 +58,29 @@ async def test_a_long_silence_ends_the_request_with_its_own_reason() -> None:
     assert clock.now() == pytest.approx(SILENT_MAX_S + 0.5)
     assert t.counted == int(QUIET_S / 0.5)  # only the first windows, before it was quiet
     assert "the vehicle sent nothing for 10.5 s" in t.why()
+
+
+async def test_windows_that_do_not_count_are_bounded_too() -> None:
+    """A vehicle that talks too rarely for any window to count cannot keep a request alive:
+    the request lasts at most its tries' windows plus one longest silence (3 x 0.5 + 10 s)."""
+    clock = ManualClock()
+    heard = [0.0]
+    t = Tries(3, lambda: heard[0], clock, 0.5, quiet_s=0.1)
+    while t.more():
+        await clock.advance(0.5)
+        t.timed_out()
+        heard[0] = clock.now() - 0.2  # it talked, but never within quiet_s of a timeout
+    assert t.counted == 0 and clock.now() == pytest.approx(3 * 0.5 + SILENT_MAX_S)
+    assert "the vehicle was mostly silent: 23 sends in 11.5 s" in t.why()
+
+
+async def test_the_first_send_always_goes_even_after_a_long_silence() -> None:
+    clock = ManualClock(100.0)
+    t = Tries(3, lambda: 0.0, clock, 0.5)  # last heard 100 s ago
+    assert t.more() and t.sends == 1
+    await clock.advance(0.5)
+    t.timed_out()
+    assert not t.more() and "sent nothing for 100.5 s" in t.why()
 
 
 @pytest.fixture
