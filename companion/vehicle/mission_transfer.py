@@ -29,6 +29,7 @@ from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError, command_name
 from companion.vehicle.reasons import Said, attach, describe_said
+from companion.vehicle.tries import Tries
 from companion.vehicle.waiting import wait_future
 
 Progress = Callable[[int, int], None]
@@ -98,6 +99,7 @@ class _Session:
         self.clock: Clock = link.clock
         self.queue: asyncio.Queue[Any] = asyncio.Queue()
         self.other_requests: set[int] = set()  # mission types the vehicle asked items of
+        self.t_heard = self.clock.now()  # last message of any kind from the vehicle (tries.py)
         self._remove = link.add_handler(self._on_message, sysid)
         if isinstance(target, MavLink):
             self.reasons, self._remove_reasons = attach(link, sysid)
@@ -105,6 +107,7 @@ class _Session:
             self.reasons, self._remove_reasons = target.reasons, lambda: None
 
     def _on_message(self, m: Any) -> None:
+        self.t_heard = self.clock.now()
         if m.get_msgId() in _IDS:
             ts = getattr(m, "target_system", 0)
             if ts in (0, self.link.sysid):
@@ -128,6 +131,9 @@ class _Session:
 
     def send(self, msg: Any) -> None:
         self.link.send(msg)
+
+    def tries(self, retries: int, window_s: float) -> Tries:
+        return Tries(retries + 1, lambda: self.t_heard, self.clock, window_s)
 
     def close(self) -> None:
         self._remove()
@@ -197,12 +203,13 @@ async def upload(
         s.send(count_msg)
         last_sent: int | None = None
         highest = -1
-        budget = retries
+        tries = s.tries(retries, timeout_s)  # renewed whenever the vehicle makes progress
+        tries.more()  # the COUNT just sent
         busy_left = 3
         pending: Any = None  # a generic ERROR ACK mid-upload, held until the vehicle goes quiet
         while True:
             m = await s.next(timeout_s, mission_type)
-            if m is None and s.other_requests and highest < 0 and budget > 0:
+            if m is None and s.other_requests and highest < 0 and tries.counted < retries:
                 # The vehicle is receiving a list of another type that nobody sends: a late
                 # duplicate COUNT of an upload that had already finished started it, and PX4
                 # answers our COUNT with that list's item 0 request. Cancel it, ask again.
@@ -211,7 +218,7 @@ async def upload(
                 s.other_requests.clear()
                 s.send(count_msg)
                 last_sent, pending = None, None
-                budget -= 1
+                tries.counted += 1
                 continue
             if m is None and pending is not None and highest == n - 1:
                 # Every item went out: the ERROR may answer a late duplicate item that reached
@@ -229,15 +236,15 @@ async def upload(
                     said=await s.said_around_now(),
                 )
             if m is None:
-                budget -= 1
-                if budget < 0:
+                tries.timed_out()  # a window while the vehicle says nothing is no try
+                if not tries.more():
                     raise MissionTransferError(
-                        f"{what} upload to sysid {s.sysid}: no answer after {retries + 1} tries"
+                        f"{what} upload to sysid {s.sysid}: no answer {tries.why()}"
                         f" (last item sent: {last_sent})"
                     )
                 if last_sent is None:
                     s.send(count_msg)
-                elif last_sent == n - 1 and budget < retries - 2:
+                elif last_sent == n - 1 and tries.counted > 2:
                     # the final ACK was probably lost: read the count back to decide
                     got = await _read_count(s, mission_type, timeout_s, 3)
                     if got == n:
@@ -266,7 +273,8 @@ async def upload(
                 last_sent = m.seq
                 if m.seq > highest:
                     highest = m.seq
-                    budget = retries
+                    tries = s.tries(retries, timeout_s)
+                    tries.more()  # the item just sent
                     if progress:
                         progress(m.seq, n)
             elif mid == mavlink.MAVLINK_MSG_ID_MISSION_ACK:
@@ -333,7 +341,8 @@ async def download(
     with _Session(target, sysid, compid) as s:
         req = s.link.codec.mission_request_list_encode(s.sysid, s.compid, mission_type)
         n: int | None = None
-        for _ in range(retries + 1):
+        tries = s.tries(retries, timeout_s)
+        while tries.more():
             s.send(req)
             m = await s.next(timeout_s, mission_type)
             while m is not None and m.get_msgId() != mavlink.MAVLINK_MSG_ID_MISSION_COUNT:
@@ -347,13 +356,17 @@ async def download(
             if m is not None:
                 n = int(m.count)
                 break
+            tries.timed_out()
         if n is None:
-            raise MissionTransferError(f"{what} download from sysid {s.sysid}: no MISSION_COUNT")
+            raise MissionTransferError(
+                f"{what} download from sysid {s.sysid}: no MISSION_COUNT {tries.why()}"
+            )
         out: list[MissionItem] = []
         for seq in range(n):
             ask = s.link.codec.mission_request_int_encode(s.sysid, s.compid, seq, mission_type)
             got = None
-            for _ in range(retries + 1):
+            tries = s.tries(retries, timeout_s)
+            while tries.more():
                 s.send(ask)
                 m = await s.next(timeout_s, mission_type)
                 while m is not None and not (
@@ -370,9 +383,11 @@ async def download(
                 if m is not None:
                     got = m
                     break
+                tries.timed_out()
             if got is None:
                 raise MissionTransferError(
-                    f"{what} download from sysid {s.sysid}: item {seq} of {n} never came"
+                    f"{what} download from sysid {s.sysid}: item {seq} of {n} never came "
+                    f"({tries.why()})"
                 )
             out.append(_to_item(got))
             if progress:
@@ -396,19 +411,21 @@ async def clear(
     what = MISSION_TYPE_NAMES[mission_type]
     with _Session(target, sysid, compid) as s:
         msg = s.link.codec.mission_clear_all_encode(s.sysid, s.compid, mission_type)
-        for _ in range(retries + 1):
+        tries = s.tries(retries, timeout_s)
+        while tries.more():
             s.send(msg)
             m = await s.next(timeout_s, mission_type)
             while m is not None and m.get_msgId() != mavlink.MAVLINK_MSG_ID_MISSION_ACK:
                 m = await s.next(timeout_s, mission_type)
             if m is None:
+                tries.timed_out()
                 continue
             if m.type == mavlink.MAV_MISSION_ACCEPTED:
                 return
             raise MissionTransferError(
                 f"{what} clear on sysid {s.sysid}", code=m.type, said=await s.said_around_now()
             )
-        raise MissionTransferError(f"{what} clear on sysid {s.sysid}: no MISSION_ACK")
+        raise MissionTransferError(f"{what} clear on sysid {s.sysid}: no MISSION_ACK {tries.why()}")
 
 
 def verify(
