@@ -108,11 +108,19 @@ def test_mission_current_streams_without_a_mission(port_block):
     base = port_block(1)
     with fleet_in_thread(1, base) as ft, Probe(ft.config.offboard_peer_base) as p:
         p.heartbeat()
-        t0 = time.monotonic()
-        time.sleep(2.2)
-        none = [m for _, m in p.messages("MISSION_CURRENT", t0)]
-        assert len(none) >= 2, f"{len(none)} MISSION_CURRENT in 2.2 s without a mission"
-        assert (none[-1].seq, none[-1].total, none[-1].mission_state) == (0, 65535, 1)
+        # the stream starts once the mock has heard us: time it from its first message, not
+        # from our HEARTBEAT (on a loaded machine the first one came late: a flaky count)
+        first = p.wait("MISSION_CURRENT", None, 3.0, time.monotonic())
+        assert first is not None, "no MISSION_CURRENT within 3 s without a mission"
+        deadline = time.monotonic() + 5.0
+        while len(p.messages("MISSION_CURRENT", first[0])) < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        got = p.messages("MISSION_CURRENT", first[0])
+        assert len(got) >= 3, f"{len(got)} MISSION_CURRENT in 5 s after the first"
+        gaps = [b[0] - a[0] for a, b in zip(got, got[1:], strict=False)]
+        assert all(0.6 <= g <= 1.5 for g in gaps), gaps  # 1 Hz
+        m = got[-1][1]
+        assert (m.seq, m.total, m.mission_state) == (0, 65535, 1)
 
 
 def test_unknown_item_command_aborts_upload_with_unsupported(port_block):
