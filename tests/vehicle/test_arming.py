@@ -8,26 +8,10 @@ import struct
 import pytest
 
 from companion.dialect import mavlink
-from companion.link import MavLink
-from companion.vehicle import ArmRefused, CommandDenied, FlightMode, Vehicle, arm_when_ready
-from tests.agent.ports import free_port
+from companion.vehicle import ArmRefused, CommandDenied, FlightMode, arm_when_ready
 from tests.vehicle import fake_px4
-from tests.vehicle.fake_px4 import FakePx4
 
 ARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
-
-
-@pytest.fixture
-async def px4():
-    port = free_port(22120, 22139)
-    fake = await FakePx4(port).start()
-    link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
-    v = Vehicle(link, 1)
-    await v.wait_connected(timeout=3.0)
-    yield fake, v
-    v.close()
-    await link.close()
-    fake.close()
 
 
 async def test_second_sortie_trap_old_way_refused_new_way_arms(px4) -> None:

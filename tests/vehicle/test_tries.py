@@ -13,11 +13,8 @@ import math
 import pytest
 
 from companion.clock import ManualClock
-from companion.link.mavlink_link import MavLink
-from companion.vehicle import ParamError, Vehicle
+from companion.vehicle import ParamError
 from companion.vehicle.tries import QUIET_S, SILENT_MAX_S, Tries
-from tests.agent.ports import free_port
-from tests.vehicle.fake_px4 import FakePx4
 
 
 def _tries(clock: ManualClock, heard: list[float], limit: int = 3) -> Tries:
@@ -81,19 +78,6 @@ async def test_the_first_send_always_goes_even_after_a_long_silence() -> None:
     await clock.advance(0.5)
     t.timed_out()
     assert not t.more() and "sent nothing for 100.5 s" in t.why()
-
-
-@pytest.fixture
-async def px4():
-    port = free_port()
-    fake = await FakePx4(port).start()
-    link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
-    v = Vehicle(link, 1)
-    await v.wait_connected(timeout=3.0)
-    yield fake, v
-    v.close()
-    await link.close()
-    fake.close()
 
 
 async def test_a_set_survives_a_silence_longer_than_all_its_tries(px4) -> None:

@@ -13,20 +13,6 @@ from companion.vehicle import CommandDenied, CommandTimeout, FlightMode, ParamEr
 from companion.vehicle.modes import decode_custom_mode, encode_custom_mode, parse_mode
 from companion.vehicle.vehicle import COMMAND_RETRIES, int32_to_param_float, param_float_to_int32
 from tests.agent.ports import free_port
-from tests.vehicle.fake_px4 import FakePx4
-
-
-@pytest.fixture
-async def px4():
-    port = free_port()
-    fake = await FakePx4(port).start()
-    link = await MavLink(f"udpout://127.0.0.1:{port}", sysid=1, heartbeat_hz=2.0).start()
-    v = Vehicle(link, 1)
-    await v.wait_connected(timeout=3.0)
-    yield fake, v
-    v.close()
-    await link.close()
-    fake.close()
 
 
 def test_px4_mode_table() -> None:
