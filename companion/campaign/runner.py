@@ -105,6 +105,7 @@ def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     rep = asyncio.run(
         fly_lockstep(
             mission,
+            dt=sc.step_s,
             max_time_s=sc.duration_s + AGENT_SETUP_S,
             seed=sc.seed % (2**31),
             link_faults=_link_faults(sc),

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .spec import CampaignError, CampaignSpec
+from .spec import CONTROL_PERIOD_S, CampaignError, CampaignSpec
 
 ALTITUDE_M = 15.0  # m above the origin, the formation's cruise height
 FENCE_USE = 0.55  # waypoints lie within this share of the fence radius
@@ -100,6 +100,7 @@ class Scenario:
     # with swap_at_s the swap's time after the formation starts
     changes: tuple[tuple[int, str, float], ...] = ()
     swap_at_s: float | None = None
+    step_s: float = 0.02  # the agent engine's lockstep step (files exported before it: 0.02)
 
     def as_row(self) -> dict[str, Any]:
         """The drawn parameters as flat JSON columns (faults as 'fault_<kind>_<param>')."""
@@ -222,6 +223,7 @@ def draw(spec: CampaignSpec, k: int) -> Scenario:
         faults=faults,
         changes=changes,
         swap_at_s=swap_at,
+        step_s=spec.step_s,
     )
 
 
@@ -292,7 +294,11 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
             "inclusion": [{"circle": {"center": [0.0, 0.0], "radius": sc.fence_radius_m}}],
             "max_alt": 40.0,
         },
-        "guidance": {"law": sc.law, "params": dict(LAW_PARAMS.get(sc.law, {}))},
+        "guidance": {
+            "law": sc.law,
+            "params": dict(LAW_PARAMS.get(sc.law, {})),
+            "rate_hz": round(1.0 / CONTROL_PERIOD_S, 6),  # the rate step_s is bounded by
+        },
         "safety": safety,
         "takeoff_altitude": ALTITUDE_M,
         "end_action": "hold",

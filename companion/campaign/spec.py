@@ -18,6 +18,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from companion.guidance import law_names
 
 Range = tuple[float, float]
+# The agent engine's lockstep step: the mock vehicles' physics, streams and link releases run
+# at this period, and every message waits for the next step (a request and its reply: one
+# step). 0.05 s cost 13 % less CPU but slowed each set-up exchange 2.5 times (the formation
+# came up a second later) and added 30 ms to every command: not kept as the default.
+AGENT_STEP_S = 0.02
+CONTROL_PERIOD_S = 0.05  # 1 / the missions' guidance.rate_hz (the schema's default)
 SHAPES = ("line_abreast", "line_astern", "wedge", "column", "circle", "grid")
 TEMPLATES = ("route", "crossing", "head_on", "formation_change")
 
@@ -130,6 +136,14 @@ class CampaignSpec(_Strict):
     spacing_m: Range = Field((4.0, 8.0), description="m between formation slots")
     speed: Range = Field((2.0, 5.0), description="m/s cruise")
     fence_radius_m: float = Field(120.0, gt=0, description="m, circular inclusion fence")
+    step_s: float = Field(
+        AGENT_STEP_S,
+        gt=0,
+        le=CONTROL_PERIOD_S,
+        description="s, the agent engine's lockstep step (mock physics, streams, link "
+        "release): at most the agents' 20 Hz control period (they tick at the first step at "
+        "or after each deadline)",
+    )
     faults: Faults = Field(default_factory=Faults)
 
     _r = field_validator("duration_s", "spacing_m", "speed")(_ordered)

@@ -308,7 +308,7 @@ class ConsensusShowAPF(GuidanceLaw[ShowAPFParams]):
         cached KD-tree; a row farther than d_max_o + SAMPLE from every sample is out of range.
         """
         p = self.params
-        if len(pos) < 64 or len(obs.cyl_radii) or not obs.prisms:
+        if len(obs.cyl_radii) or not obs.prisms:
             return np.ones(len(pos), dtype=bool)
         key = id(obs)
         cached = self._sample_cache.get(key)

@@ -66,9 +66,27 @@ def neighbour_uncertainty(
     return np.minimum(unc, s.uncertainty_max)
 
 
-def dead_reckoned(s: BarrierShape, pos: np.ndarray, vel: np.ndarray, age: np.ndarray):
-    """Neighbour positions extrapolated to now, for at most ``dead_reckon_s``."""
-    return pos + vel * np.minimum(age, s.dead_reckon_s)[:, None]
+def dead_reckoned(
+    s: BarrierShape, pos: np.ndarray, vel: np.ndarray, age: np.ndarray, p: np.ndarray
+) -> np.ndarray:
+    """Where each neighbour is taken to be now, as seen from ``p``: its last position
+    extrapolated along its last velocity while ``age <= dead_reckon_s``. Older, it may have
+    stopped anywhere along that track (PX4 holds when offboard stops): the track's point
+    nearest ``p``, so a neighbour last heard receding is not assumed to have gone on."""
+    fresh = age <= s.dead_reckon_s
+    ahead = pos + vel * np.minimum(age, s.dead_reckon_s)[:, None]
+    if fresh.all():
+        return ahead
+    w = vel * s.dead_reckon_s
+    ww = (w * w).sum(axis=1)
+    t = np.clip(((p[None, :] - pos) * w).sum(axis=1) / np.maximum(ww, 1e-12), 0.0, 1.0)
+    return np.where(fresh[:, None], ahead, pos + t[:, None] * w)
+
+
+def trusted_velocity(s: BarrierShape, vel: np.ndarray, age: np.ndarray) -> np.ndarray:
+    """Each neighbour's velocity as the rows use it: its last one while ``age <= dead_reckon_s``,
+    then zero (its bubble stands still, ``dead_reckoned``)."""
+    return np.where((age <= s.dead_reckon_s)[:, None], vel, 0.0)
 
 
 def neighbour_rows(
@@ -86,8 +104,8 @@ def neighbour_rows(
     ``noise`` (K,) or scalar, m: the position uncertainty of this vehicle plus each
     neighbour's (their reported 1-std accuracies); None is both at ``position_noise``.
 
-    Each neighbour is dead-reckoned to now (``pos + vel * age``, at most ``dead_reckon_s``)
-    and surrounded by its reach uncertainty (at most ``uncertainty_max``: a neighbour silent
+    Each neighbour is dead-reckoned to now (``pos + vel * age`` up to ``dead_reckon_s``; older,
+    the nearest point of that track and no velocity: ``dead_reckoned``) and surrounded by its reach uncertainty (at most ``uncertainty_max``: a neighbour silent
     for long is taken to hold near its last state, as PX4 does when offboard stops); a
     non-cooperative one's uncertainty also covers this vehicle's lag (it will not react
     meanwhile). The current closing speed flown for ``lag_s`` is taken off ``h``.
@@ -96,13 +114,15 @@ def neighbour_rows(
     """
     coop = cooperative.astype(bool)
     unc = neighbour_uncertainty(s, vel, age, coop)
-    diff = p[None, :] - dead_reckoned(s, pos, vel, age)
+    diff = p[None, :] - dead_reckoned(s, pos, vel, age, p)
     d = np.sqrt((diff * diff).sum(axis=1))
     n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
     coincident = d < 1e-9
     if coincident.any():
         n[coincident] = (1.0, 0.0, 0.0)  # any fixed direction (never NaN)
-    nv_j = (n * vel).sum(axis=1)
+    # past dead_reckon_s the bubble stands still: a neighbour last heard receding must not
+    # keep opening the way (b = beta - n.v_j) after it may have stopped
+    nv_j = (n * trusted_velocity(s, vel, age)).sum(axis=1)
     closing = np.maximum(0.0, nv_j - n @ v)  # -n.(v_i - v_j)
     pair_noise = 2.0 * s.position_noise if noise is None else noise
     h = d - s.keep_out - pair_noise - unc - s.lag_s * closing

@@ -340,11 +340,23 @@ class SeparationFilter:
     def _solve(
         self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray
     ) -> tuple[np.ndarray | None, str]:
+        if self._inside(want, a_rows, b_rows):  # the usual tick: the QP's optimum is want
+            return np.append(want, 0.0), "solved"
         h, f, a, hi, lo = self.qp(want, a_rows, b_rows)
         x, _, exitflag, _ = daqp.solve(h, f, a, hi, lo, np.zeros(len(hi), dtype=np.intc))
         if exitflag < 1:
             return None, _EXIT.get(exitflag, f"exit flag {exitflag}")
         return np.asarray(x, dtype=float), "solved"
+
+    def _inside(self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray) -> bool:
+        """Whether ``want`` already meets every row and the speed box (then it is the QP's
+        unique optimum, with no slack: no solver call)."""
+        c = self.config
+        if len(b_rows) and not (a_rows @ want <= b_rows).all():
+            return False
+        if not -c.max_speed_up <= want[2] <= c.max_speed_down:
+            return False
+        return bool((_OCTAGON @ want[:2] <= c.max_speed_xy * math.cos(math.pi / 8)).all())
 
     def _log(self, now: float, msg: str) -> None:
         if now - self._last_log >= 1.0:

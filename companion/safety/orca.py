@@ -23,7 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.safety.barriers import BarrierShape, dead_reckoned, neighbour_uncertainty
+from companion.safety.barriers import (
+    BarrierShape,
+    dead_reckoned,
+    neighbour_uncertainty,
+    trusted_velocity,
+)
 
 
 def orca_rows(
@@ -42,8 +47,8 @@ def orca_rows(
     coop = cooperative.astype(bool)
     pair_noise = 2.0 * s.position_noise if noise is None else noise
     radius = s.keep_out + pair_noise + neighbour_uncertainty(s, vel, age, coop)
-    rel = dead_reckoned(s, pos, vel, age) - p[None, :]
-    x = v[None, :] - vel  # relative velocity, self minus neighbour
+    rel = dead_reckoned(s, pos, vel, age, p) - p[None, :]
+    x = v[None, :] - trusted_velocity(s, vel, age)  # relative velocity, self minus neighbour
     d = np.linalg.norm(rel, axis=1)
     inside = d <= radius
     tau = np.where(inside, max(dt, 1e-3), horizon_s)

@@ -18,6 +18,7 @@ from companion.campaign.cli import main
 from companion.campaign.execute import read_rows, run_campaign
 from companion.campaign.runner import OUTCOMES, deterministic_part, wind_function
 from companion.campaign.scenarios import (
+    Scenario,
     build_mission,
     filter_supported,
     mission_dict,
@@ -59,12 +60,34 @@ def _tiny(**over):
         ({"laws": ["vvf", "warp"]}, "laws"),
         ({"faults": {"gps_noise": {"probability": 1.5}}}, "faults.gps_noise.probability"),
         ({"faults": {"packet_loss": {"probability": 0.2}}}, "packet_loss"),  # sim has no links
+        ({"step_s": 0.06}, "step_s"),  # longer than the agents' 0.05 s control period
+        ({"step_s": 0.0}, "step_s"),
     ],
 )
 def test_bad_spec_names_the_field(change, field):
     with pytest.raises(CampaignError) as exc:
         parse_spec({**TINY, **change})
     assert field in str(exc.value)
+
+
+def test_step_is_the_scenarios_lockstep_step(monkeypatch):
+    """step_s reaches the agent engine's fly_lockstep as its dt (a SPEC can trade fidelity for
+    speed); a scenario exported before the field existed keeps 0.02 s."""
+    import companion.launch.lockstep as lockstep
+
+    seen: list[float] = []
+
+    async def spy(mission, **kw):
+        seen.append(kw["dt"])
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(lockstep, "fly_lockstep", spy)
+    sc = draw(parse_spec({**AGENT, "step_s": 0.025}), 0)
+    row = run_scenario(sc)
+    assert seen == [0.025] and row["outcome"] == "error" and "stop here" in row["traceback"]
+    assert draw(parse_spec(AGENT), 0).step_s == 0.02
+    legacy = {k: v for k, v in dataclasses.asdict(sc).items() if k != "step_s"}
+    assert Scenario(**legacy).step_s == 0.02
 
 
 def test_shipped_specs_load():
@@ -300,7 +323,9 @@ def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles(no_logged_errors
     # killed agent
     kill_only = run_scenario(dataclasses.replace(sc, faults={"agent_killed": faulty.faults["agent_killed"]}))  # fmt: skip
     assert outcomes["1"] == "completed" and row["outcome"] == "ok"
-    assert row["sim_seconds"] > kill_only["sim_seconds"] + 20.0
+    # the 30 s freeze from 5 s held its flight back by most of that (20 s: it had been in
+    # its set-up waits, which the freeze overlaps)
+    assert row["sim_seconds"] > kill_only["sim_seconds"] + 15.0
     # the only errors are the ones these faults cause (the suite fails on any other)
     for r in no_logged_errors:
         assert r.name == "companion.agent.agent", r.getMessage()

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from companion.core.dynamics import KinematicState, MulticopterModel
 from companion.core.geometry import Polygon
 from companion.safety.fence import FenceZones
 from companion.safety.filter import FilterConfig, FilterInputError, Neighbours, SeparationFilter
@@ -128,6 +129,33 @@ def test_stale_neighbour_grows_its_keep_out():
     away = f.filter(me, np.zeros(3), law, stale).velocity[0]
     assert away < 0.0
     assert f.filter(me, np.zeros(3), law, ancient).velocity[0] == pytest.approx(away)
+
+
+@pytest.mark.parametrize("formulation", ["cbf", "orca"])
+@pytest.mark.parametrize("last_speed", [4.0, 8.0, 12.0])
+def test_stale_neighbour_last_moving_away_is_not_trusted_to_go_on(
+    last_speed: float, formulation: str
+):
+    """A neighbour last heard receding fast, then silent (it stopped where it was, as PX4 holds
+    when offboard stops): its old velocity must not keep opening the bubble. A vehicle
+    commanded at it, on the shared dynamics, stops outside keep_out whatever that velocity
+    was (before the fix: 0.01 m at 12 m/s)."""
+    model = MulticopterModel()
+    nb_pos = np.array([[12.0, 0.0, ALT]])
+    nb_vel = np.array([[last_speed, 0.0, 0.0]])  # last heard flying north, away from us
+    f = SeparationFilter(FilterConfig(formulation=formulation))
+    state = KinematicState.create(np.array([[0.0, 0.0, ALT]]))
+    closest, dt, age = math.inf, 0.01, 5.0  # silent 5 s when this vehicle sets off
+    cmd = np.zeros((1, 3))
+    for k in range(int(20.0 / dt)):
+        if k % 5 == 0:  # 20 Hz control
+            nbs = Neighbours(nb_pos, nb_vel, np.array([age]), np.zeros(1, bool))
+            law = np.array([6.0, 0.0, 0.0])
+            cmd[0] = f.filter(state.pos[0], state.vel[0], law, nbs).velocity
+        model.step(state, cmd, dt)
+        age += dt
+        closest = min(closest, float(np.linalg.norm(state.pos[0] - nb_pos[0])))
+    assert closest >= CFG.keep_out
 
 
 def _square_fence(half: float) -> FenceZones:
