@@ -94,15 +94,13 @@ AGENT_SETUP_S = 40.0  # s of lockstep time allowed for connect, upload, arm and 
 
 def _run_agent(sc: Scenario, mission) -> dict[str, Any]:
     """companion.launch.lockstep.fly_lockstep: agents, swarm bus, mock vehicles, faulty links."""
-    import asyncio
-
-    from companion.launch.lockstep import fly_lockstep
+    from companion.launch.lockstep import fly_lockstep, run_lockstep
     from companion.sim.metrics import compute_metrics
 
     gps = sc.faults.get("gps_noise")
     wind = sc.faults.get("wind")
     dead = sc.faults.get("dead_neighbour")
-    rep = asyncio.run(
+    rep = run_lockstep(
         fly_lockstep(
             mission,
             dt=sc.step_s,

@@ -18,9 +18,11 @@ from __future__ import annotations
 import asyncio
 import heapq
 import random
-from collections.abc import Callable, Iterable
+import selectors
+import time
+from collections.abc import Callable, Coroutine, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -96,6 +98,8 @@ class LinkFaults:
         self._count += 1
         heapq.heappush(queue, (at, self._count, data))
 
+
+T = TypeVar("T")
 
 LOCKSTEP_EPOCH_S = 1_700_000_000.0  # the mocks' Unix time at t = 0: no wall clock in lockstep
 
@@ -404,6 +408,27 @@ async def fly_lockstep(
         setpoints={a.vid: s.setpoints for a, s in zip(agents, sims, strict=True)},
         rejections={a.vid: _refused(a, link) for a, link in zip(agents, links, strict=True)},
     )
+
+
+class _NoIoSelector(selectors.SelectSelector):
+    """The selector of a lockstep event loop: nothing in lockstep does I/O (memory transports,
+    a ManualClock), so polling the loop's self-pipe each turn is a wasted system call (3 % of
+    an agent campaign's CPU). Registrations are kept; a wait for a real timer (none in
+    lockstep) sleeps it out in 1 ms slices."""
+
+    def select(self, timeout: float | None = None) -> list:
+        wait = 0.001 if timeout is None else min(timeout, 0.001)
+        if wait > 0:
+            time.sleep(wait)
+        return []
+
+
+def run_lockstep(coro: Coroutine[Any, Any, T]) -> T:
+    """``asyncio.run`` for a lockstep flight (``fly_lockstep`` and the like), on a loop with
+    no I/O polling. Anything that needs real sockets or threads' wake-ups belongs on
+    ``asyncio.run`` instead."""
+    with asyncio.Runner(loop_factory=lambda: asyncio.SelectorEventLoop(_NoIoSelector())) as r:
+        return r.run(coro)
 
 
 def _refused(agent: Agent, link: MavLink) -> Rejections:
