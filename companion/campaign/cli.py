@@ -45,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--formulation", choices=("cbf", "orca"), help="override the filter's formulation"
     )
     r.add_argument("--scenarios", type=int, help="override the SPEC's scenario count")
+    r.add_argument(
+        "--step-s", type=float, help="override the SPEC's step_s (agent engine's lockstep step)"
+    )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-report", action="store_true", help="results only, no summary/plots")
     r.add_argument(
@@ -79,6 +82,8 @@ def _spec(args) -> CampaignSpec:
         update["engine"] = args.engine
     if getattr(args, "formulation", None) is not None:
         update["formulation"] = args.formulation
+    if getattr(args, "step_s", None) is not None:
+        update["step_s"] = args.step_s
     if getattr(args, "scenarios", None) is not None:
         if args.scenarios < 1:
             raise CampaignError("--scenarios", [f"--scenarios: must be >= 1, got {args.scenarios}"])

@@ -252,7 +252,10 @@ def test_cli_run_report_and_rejection(tmp_path, capsys):
     args = ["run", agent_spec, "--out", str(tmp_path / "y"), "--engine", "sim", "--filter", "off"]
     assert main(args) == 2
     assert "cannot model fault(s)" in capsys.readouterr().err
-    assert not (tmp_path / "x").exists()  # nothing ran, nothing written
+    args = ["run", agent_spec, "--out", str(tmp_path / "z"), "--step-s", "0.2"]
+    assert main(args) == 2
+    assert "step_s" in capsys.readouterr().err  # longer than the agents' control period
+    assert not (tmp_path / "x").exists() and not (tmp_path / "z").exists()  # nothing ran
 
 
 AGENT = {
