@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from companion.launch.lockstep import fly_lockstep
+from companion.launch.lockstep import fly_lockstep, run_lockstep
 from companion.mission.loader import load_mission
 from companion.vehicle.vehicle import COMMAND_RETRIES
 
@@ -157,3 +157,21 @@ async def test_a_killed_agents_vehicle_takes_the_missions_offboard_loss_action(
     moved = np.linalg.norm(rep.positions[i, 2, :2] - rep.positions[k, 2, :2])
     if action == "hold":
         assert moved < 5.0  # braked where it was last seen (3 m/s, 1 s COM_OF_LOSS_T)
+
+
+def test_run_lockstep_flies_the_same_as_asyncio_run() -> None:
+    """run_lockstep's loop polls no I/O: a lockstep flight on it is bit for bit the flight on
+    asyncio.run's loop, and a real timer (none in lockstep, but allowed) still fires."""
+    mission = load_mission(MISSION)
+    a = run_lockstep(fly_lockstep(mission, max_time_s=40.0))
+    b = asyncio.run(fly_lockstep(mission, max_time_s=40.0))
+    assert a.setpoints == b.setpoints and np.array_equal(a.positions, b.positions)
+    assert all(len(v) > 100 for v in a.setpoints.values())
+
+    async def timer() -> float:
+        loop = asyncio.get_running_loop()
+        t0 = loop.time()
+        await asyncio.sleep(0.02)
+        return loop.time() - t0
+
+    assert run_lockstep(timer()) >= 0.02
