@@ -35,6 +35,10 @@ from companion.vehicle.waiting import wait_future
 Progress = Callable[[int, int], None]
 
 MISSION_TYPE_NAMES = {0: "mission", 1: "geofence", 2: "rally"}
+# A COUNT (and a final ACK) is retried by this side alone: with 30 % loss each way a round
+# trip succeeds about half the time, and 11 tries all failed an empty rally upload in the
+# agent campaign (scenario 00423, 24 % loss). 21, as for parameters: once in 1.4 million.
+TRANSFER_RETRIES = 20  # vehicle.PARAM_RETRIES
 _REQUEST_IDS = {mavlink.MAVLINK_MSG_ID_MISSION_REQUEST, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT}
 CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
 _IDS = {
@@ -191,7 +195,7 @@ async def upload(
     sysid: int | None = None,
     compid: int = 1,
     timeout_s: float = 0.6,
-    retries: int = 10,
+    retries: int = TRANSFER_RETRIES,
 ) -> None:
     """Upload ``items`` (seq 0..n-1) of ``mission_type``; returns once the vehicle ACKs it."""
     items = list(items)
@@ -332,7 +336,7 @@ async def download(
     sysid: int | None = None,
     compid: int = 1,
     timeout_s: float = 0.6,
-    retries: int = 10,
+    retries: int = TRANSFER_RETRIES,
 ) -> list[MissionItem]:
     """Download every item of ``mission_type`` (empty list when none)."""
     if mission_type not in MISSION_TYPE_NAMES:
@@ -403,7 +407,7 @@ async def clear(
     sysid: int | None = None,
     compid: int = 1,
     timeout_s: float = 0.6,
-    retries: int = 10,
+    retries: int = TRANSFER_RETRIES,
 ) -> None:
     """MISSION_CLEAR_ALL for ``mission_type``; returns on ACCEPTED."""
     if mission_type not in MISSION_TYPE_NAMES:

@@ -63,6 +63,7 @@ class FakePx4(asyncio.DatagramProtocol):
         self.heartbeats_to: set[Any] = set()
         self.gcs_heartbeats = 0
         self.mute_until = -math.inf  # loop time: sends nothing before it (a telemetry freeze)
+        self.drop: dict[str, int] = {}  # message name -> how many of its next sends are lost
         self._task: asyncio.Task[None] | None = None
 
     async def start(self) -> FakePx4:
@@ -86,6 +87,10 @@ class FakePx4(asyncio.DatagramProtocol):
         if asyncio.get_running_loop().time() < self.mute_until:
             return
         if self.loss and self.rng.random() < self.loss:
+            return
+        name = msg.get_type()
+        if self.drop.get(name, 0) > 0:
+            self.drop[name] -= 1
             return
         buf = msg.pack(self.codec)
         self.codec.seq = (self.codec.seq + 1) % 256

@@ -168,3 +168,23 @@ async def test_upload_and_download_survive_a_silence_longer_than_their_tries() -
         v.close()
         await link.close()
         fake.close()
+
+
+async def test_an_empty_upload_outlasts_fifteen_lost_acks() -> None:
+    """An empty list (the campaign's rally points) is one COUNT answered by one ACK: nothing
+    else retries it. At 24 % loss each way 11 tries all failed once in about 12000 (campaign
+    scenario 00423: "rally upload to sysid 6: no answer after 11 tries"); transfers try 21
+    times now, as parameter requests do (each window the vehicle talked in counts)."""
+    fake, link, v = await setup(free_port())
+    try:
+        fake.mission[2] = mission(2, 2)
+        fake.drop["MISSION_ACK"] = 15
+        await mt.upload(v, [], 2, timeout_s=0.1)
+        assert fake.mission[2] == [] and fake.drop["MISSION_ACK"] == 0
+        fake.drop["MISSION_ACK"] = 21  # more than every try: a clear error, not a hang
+        with pytest.raises(MissionTransferError, match="rally upload to sysid 1: no answer"):
+            await mt.upload(v, [], 2, timeout_s=0.1)
+    finally:
+        v.close()
+        await link.close()
+        fake.close()
