@@ -105,8 +105,9 @@ def neighbour_rows(
     neighbour's (their reported 1-std accuracies); None is both at ``position_noise``.
 
     Each neighbour is dead-reckoned to now (``pos + vel * age`` up to ``dead_reckon_s``; older,
-    the nearest point of that track and no velocity: ``dead_reckoned``) and surrounded by its reach uncertainty (at most ``uncertainty_max``: a neighbour silent
-    for long is taken to hold near its last state, as PX4 does when offboard stops); a
+    the nearest point of that track and no velocity: ``dead_reckoned``) and surrounded by its
+    reach uncertainty (at most ``uncertainty_max``: a neighbour silent for long is taken to
+    hold near its last state, as PX4 does when offboard stops); a
     non-cooperative one's uncertainty also covers this vehicle's lag (it will not react
     meanwhile). The current closing speed flown for ``lag_s`` is taken off ``h``.
     A cooperative neighbour takes half of the approach budget; otherwise this vehicle takes it

@@ -33,6 +33,10 @@ SECTIONS: dict[tuple[str, str], str | list[tuple[str, str]]] = {
         ("filter on", "campaign/agent-filter-on"),
         ("filter off", "campaign/agent-filter-off"),
     ],
+    ("campaign.md", "agent-step"): [
+        ("step 0.05", "campaign/agent-filter-on"),
+        ("step 0.02", "campaign/agent-step-0.02"),
+    ],
     ("campaign.md", "agent-v1-filter-on"): "campaign/agent-v1-filter-on",
     ("campaign.md", "agent-v1-filter-off"): "campaign/agent-v1-filter-off",
     ("campaign.md", "agent-v1-on-vs-off"): [

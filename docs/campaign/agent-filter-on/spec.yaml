@@ -36,6 +36,7 @@ speed:
 - 2.0
 - 5.0
 fence_radius_m: 120.0
+step_s: 0.05
 faults:
   gps_noise:
     probability: 0.3
