@@ -20,9 +20,9 @@ from companion.guidance import law_names
 Range = tuple[float, float]
 # The agent engine's lockstep step: the mock vehicles' physics, streams and link releases run
 # at this period, and every message waits for the next step (a request and its reply: one
-# step). 0.05 s (campaigns/agent.yaml) costs 13 % less CPU, but each set-up exchange takes
-# 2.5 times as long (the formation comes up about a second later) and every command 30 ms
-# more: the default stays at the closer 0.02 s.
+# step). 0.05 s (campaigns/agent.yaml) steps the mocks 2.5 times less often, but each set-up
+# exchange takes 2.5 times as long (the formation comes up about a second later) and every
+# command up to 30 ms more: the default stays at the closer 0.02 s.
 AGENT_STEP_S = 0.02
 CONTROL_PERIOD_S = 0.05  # 1 / the missions' guidance.rate_hz (the schema's default)
 SHAPES = ("line_abreast", "line_astern", "wedge", "column", "circle", "grid")
