@@ -246,11 +246,18 @@ def test_set_message_interval_stop_default_and_custom(vehicle):
     _, p = vehicle
     vfr = M.MAVLINK_MSG_ID_VFR_HUD
 
-    def rate(seconds: float = 1.0) -> float:
+    def rate(seconds: float = 1.5) -> float:
+        """The stream's rate from the median gap between its messages: a mock process the
+        loaded machine starved for a while sends late, not slower (a count over a 1 s window
+        read 7 Hz for 10 in .ci/run)."""
         time.sleep(0.15)  # let the change take effect
         t0 = time.monotonic()
         time.sleep(seconds)
-        return len(p.messages("VFR_HUD", t0, t0 + seconds, src=(1, 1))) / seconds
+        times = [t for t, _ in p.messages("VFR_HUD", t0, t0 + seconds, src=(1, 1))]
+        if len(times) < 3:
+            return 0.0 if not times else 1.0 / seconds
+        gaps = sorted(b - a for a, b in zip(times, times[1:], strict=False))
+        return 1.0 / gaps[len(gaps) // 2]
 
     assert [a.result for a in p.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, vfr, -1)] == [ACC]
     assert rate() == 0.0
