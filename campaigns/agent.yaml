@@ -16,8 +16,8 @@ spacing_m: [4.0, 8.0]
 speed: [2.0, 5.0]
 fence_radius_m: 120.0
 # the mock vehicles step at 20 Hz, once per agent tick (the agents fly at 20 Hz): 2.5 times
-# fewer mock steps than the engine's 50 Hz default, for up to 50 ms instead of 20 ms per
-# message hop (docs/campaign.md, "The lockstep step" and "Step check")
+# fewer mock steps than the engine's 50 Hz default, for a coarser wait on each message hop
+# (docs/campaign.md, "The lockstep step" and "Step check")
 step_s: 0.05
 faults:
   gps_noise: {probability: 0.3, std_m: [0.1, 0.5]}

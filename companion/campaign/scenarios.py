@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .spec import CONTROL_PERIOD_S, CampaignError, CampaignSpec
+from .spec import CampaignError, CampaignSpec
 
 ALTITUDE_M = 15.0  # m above the origin, the formation's cruise height
 FENCE_USE = 0.55  # waypoints lie within this share of the fence radius
@@ -294,11 +294,7 @@ def mission_dict(sc: Scenario) -> dict[str, Any]:
             "inclusion": [{"circle": {"center": [0.0, 0.0], "radius": sc.fence_radius_m}}],
             "max_alt": 40.0,
         },
-        "guidance": {
-            "law": sc.law,
-            "params": dict(LAW_PARAMS.get(sc.law, {})),
-            "rate_hz": round(1.0 / CONTROL_PERIOD_S, 6),  # the rate step_s is bounded by
-        },
+        "guidance": {"law": sc.law, "params": dict(LAW_PARAMS.get(sc.law, {}))},
         "safety": safety,
         "takeoff_altitude": ALTITUDE_M,
         "end_action": "hold",

@@ -16,15 +16,17 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from companion.guidance import law_names
+from companion.mission.schema import Guidance
 
 Range = tuple[float, float]
 # The agent engine's lockstep step: the mock vehicles' physics, streams and link releases run
 # at this period, and every message waits for the next step (a request and its reply: one
 # step). 0.05 s (campaigns/agent.yaml) steps the mocks 2.5 times less often, but each set-up
-# exchange takes 2.5 times as long (the formation comes up about a second later) and every
-# command up to 30 ms more: the default stays at the closer 0.02 s.
+# exchange and each command waits up to one longer step: the default stays at the closer
+# 0.02 s.
 AGENT_STEP_S = 0.02
-CONTROL_PERIOD_S = 0.05  # 1 / the missions' guidance.rate_hz (the schema's default)
+# the agents' control period: the generated missions fly the schema's default guidance rate
+CONTROL_PERIOD_S = 1.0 / Guidance.model_fields["rate_hz"].default
 SHAPES = ("line_abreast", "line_astern", "wedge", "column", "circle", "grid")
 TEMPLATES = ("route", "crossing", "head_on", "formation_change")
 

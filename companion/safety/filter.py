@@ -350,13 +350,12 @@ class SeparationFilter:
 
     def _inside(self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray) -> bool:
         """Whether ``want`` already meets every row and the speed box (then it is the QP's
-        unique optimum, with no slack: no solver call)."""
-        c = self.config
+        unique optimum, with no slack: no solver call). The box is the QP template's own."""
         if len(b_rows) and not (a_rows @ want <= b_rows).all():
             return False
-        if not -c.max_speed_up <= want[2] <= c.max_speed_down:
-            return False
-        return bool((_OCTAGON @ want[:2] <= c.max_speed_xy * math.cos(math.pi / 8)).all())
+        a, hi, lo = self._qp_template(0)
+        box = a[:9, :3] @ want  # the octagon's 8 rows and the vertical one
+        return bool(((lo[:9] <= box) & (box <= hi[:9])).all())
 
     def _log(self, now: float, msg: str) -> None:
         if now - self._last_log >= 1.0:

@@ -29,16 +29,14 @@ from companion.dialect import mavlink
 from companion.link.mavlink_link import MavLink
 from companion.vehicle.errors import VehicleError, command_name
 from companion.vehicle.reasons import Said, attach, describe_said
-from companion.vehicle.tries import Tries
+from companion.vehicle.tries import REQUEST_RETRIES, Tries
 from companion.vehicle.waiting import wait_future
 
 Progress = Callable[[int, int], None]
 
 MISSION_TYPE_NAMES = {0: "mission", 1: "geofence", 2: "rally"}
-# A COUNT (and a final ACK) is retried by this side alone: with 30 % loss each way a round
-# trip succeeds about half the time, and 11 tries all failed an empty rally upload in the
-# agent campaign (scenario 00423, 24 % loss). 21, as for parameters: once in 1.4 million.
-TRANSFER_RETRIES = 20  # vehicle.PARAM_RETRIES
+# A COUNT (and a final ACK) is retried by this side alone, as a PARAM_SET is
+TRANSFER_RETRIES = REQUEST_RETRIES
 _REQUEST_IDS = {mavlink.MAVLINK_MSG_ID_MISSION_REQUEST, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT}
 CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
 _IDS = {

@@ -19,6 +19,12 @@ from companion.clock import Clock
 
 SILENT_MAX_S = 10.0  # PX4's COM_DL_LOSS_T: a link silent this long is lost, not slow
 QUIET_S = 1.5  # no byte for longer than a 1 Hz HEARTBEAT period and a half: silent, not lossy
+# Retries of a request only this side repeats (a PARAM_SET's echo, a mission transfer's COUNT).
+# Over the worst links the campaign draws (30 % loss each way, 300 ms latency, 100 ms jitter) a
+# round trip succeeds about half the time: 11 attempts fail together about once in 1600 (the
+# agent campaign met it: a PARAM_SET in scenario 00851, an empty rally upload in 00423), 6
+# (MAVSDK's count) once in 60; 21 once in 1.4 million.
+REQUEST_RETRIES = 20
 
 
 @dataclass

@@ -32,19 +32,16 @@ from companion.vehicle.errors import (
 from companion.vehicle.modes import FlightMode, main_sub, parse_mode
 from companion.vehicle.reasons import Reasons
 from companion.vehicle.telemetry import UPDATERS, Telemetry
-from companion.vehicle.tries import Tries
+from companion.vehicle.tries import REQUEST_RETRIES, Tries
 from companion.vehicle.waiting import wait_future
 
 log = logging.getLogger(__name__)
 
 NAN = math.nan
-# Over the worst links the campaign draws (30 % loss each way, 300 ms latency, 100 ms jitter) a
-# parameter round trip succeeds about half the time: 11 attempts fail together about once in
-# 1600 sets (the agent campaign met it: scenario 00851), 6 (MAVSDK's count) once in 60; 21 once
-# in 1.4 million. Windows in which the vehicle sent nothing at all are not counted (tries.py). A
-# state PX4 reports at 1 Hz (armed, the mode) is awaited 6 s: four HEARTBEATs lost in a row are
-# not rare there.
-PARAM_RETRIES = 20
+# Parameters retry as every self-repeated request does (tries.REQUEST_RETRIES); windows in which
+# the vehicle sent nothing at all are not counted. A state PX4 reports at 1 Hz (armed, the
+# mode) is awaited 6 s: four HEARTBEATs lost in a row are not rare there.
+PARAM_RETRIES = REQUEST_RETRIES
 CONFIRM_S = 6.0
 HEARTBEAT_PERIOD_S = 1.0  # PX4's HEARTBEAT rate on every link
 # commands likewise: 10 attempts of 0.5 s (6 failed an ARM about once in 300 scenarios there)
