@@ -130,6 +130,11 @@ class MissionRuntime:
         )
         self.progress = RouteProgress()
         self.change_log: list[tuple[float, str]] = []
+        # fixed per mission, read every tick
+        fixed_wing = any(v.airframe == "fixed_wing" for v in mission.vehicles)
+        self._airframe = "fixed_wing" if fixed_wing else "multicopter"
+        self._max_speed = mission.safety.max_speed_xy or (250.0 if fixed_wing else 12.0)
+        self._all_rows = np.arange(len(self.ids))
         if self.leader_id is None:
             start = mission.route.start
             if start is None:
@@ -163,7 +168,8 @@ class MissionRuntime:
                 pr.hold_until = None
                 self._next_waypoint(t)
             return
-        if np.linalg.norm(self.waypoints[pr.index] - ref_pos) <= wp.acceptance_radius:
+        gap = self.waypoints[pr.index] - ref_pos
+        if math.sqrt(gap @ gap) <= wp.acceptance_radius:  # np.linalg.norm's own formula
             if wp.hold > 0:
                 pr.hold_until = t + wp.hold
             else:
@@ -187,7 +193,7 @@ class MissionRuntime:
             pr.vl_speed = 0.0
             return
         d = wp - pr.vl_pos
-        dist = float(np.linalg.norm(d))
+        dist = math.sqrt(d @ d)  # np.linalg.norm's own formula, without its overhead
         speed = self._wp_speed()
         step = min(speed * dt, dist)
         if dist > 1e-9:
@@ -251,7 +257,7 @@ class MissionRuntime:
         """
         if ids is None:  # the whole fleet in mission order (the simulator): no id lookup
             ids = self.ids
-            rows = np.arange(len(self.ids))
+            rows = self._all_rows
         else:
             ids = np.asarray(ids, dtype=int)
             rows = np.array([self._row[int(i)] for i in ids], dtype=int)
@@ -289,8 +295,6 @@ class MissionRuntime:
         if leader >= 0:
             slots[leader] = ref_pos
         goal = self.goal[rows] if self.goal is not None else None
-        fixed_wing = any(v.airframe == "fixed_wing" for v in self.mission.vehicles)
-        s = self.mission.safety
         return FormationState(
             t=t,
             dt=dt,
@@ -310,6 +314,6 @@ class MissionRuntime:
             age=age,
             obstacles=self.obstacles,
             fence_walls=self.fence_walls,
-            airframe="fixed_wing" if fixed_wing else "multicopter",
-            max_speed=s.max_speed_xy or (12.0 if not fixed_wing else 250.0),
+            airframe=self._airframe,
+            max_speed=self._max_speed,
         )

@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from companion.core.arrays import every
 from companion.guidance.base import Obstacles
 from companion.safety.fence import FenceZones
 
@@ -40,12 +42,21 @@ class BarrierShape:
     fence_margin: float
     speed_bound: float  # |u| can never exceed this (the speed box): rows with b >= it are idle
 
+    @cached_property
+    def reach(self) -> float:
+        """Beyond this distance a boundary row can never bind (beta >= the speed bound)."""
+        return (
+            self.fence_margin
+            + self.lag_s * self.speed_bound
+            + max(self.speed_bound / self.alpha, self.speed_bound**2 / (2.0 * self.accel_max))
+        )
+
 
 def approach_bound(h: np.ndarray, alpha: float, accel_max: float) -> np.ndarray:
-    """Largest allowed approach speed at barrier value ``h`` (negative inside: must recede)."""
+    """Largest allowed approach speed at barrier value ``h`` (negative inside: must recede).
+    For ``h <= 0`` the braking term is 0, so the minimum is ``alpha * h`` there too."""
     h = np.asarray(h, dtype=float)
-    brake = np.sqrt(2.0 * accel_max * np.maximum(h, 0.0))
-    return np.where(h > 0, np.minimum(alpha * h, brake), alpha * h)
+    return np.minimum(alpha * h, np.sqrt(2.0 * accel_max * np.maximum(h, 0.0)))
 
 
 def reach_uncertainty(t: np.ndarray, speed: np.ndarray, accel: float, vmax: float) -> np.ndarray:
@@ -60,8 +71,8 @@ def neighbour_uncertainty(
 ) -> np.ndarray:
     """Each neighbour's reach uncertainty (K,), capped at ``uncertainty_max``; a
     non-cooperative one's also covers this vehicle's lag (it will not react meanwhile)."""
-    t_unc = np.where(coop, age, age + s.lag_s)
-    speed = np.sqrt((vel * vel).sum(axis=1))
+    t_unc = age if every(coop) else np.where(coop, age, age + s.lag_s)
+    speed = np.sqrt(np.add.reduce(vel * vel, axis=1))
     unc = reach_uncertainty(t_unc, speed, s.neighbour_accel_max, s.neighbour_speed_max)
     return np.minimum(unc, s.uncertainty_max)
 
@@ -75,18 +86,19 @@ def dead_reckoned(
     nearest ``p``, so a neighbour last heard receding is not assumed to have gone on."""
     fresh = age <= s.dead_reckon_s
     ahead = pos + vel * np.minimum(age, s.dead_reckon_s)[:, None]
-    if fresh.all():
+    if every(fresh):
         return ahead
     w = vel * s.dead_reckon_s
-    ww = (w * w).sum(axis=1)
-    t = np.clip(((p[None, :] - pos) * w).sum(axis=1) / np.maximum(ww, 1e-12), 0.0, 1.0)
+    ww = np.add.reduce(w * w, axis=1)
+    t = np.clip(np.add.reduce((p[None, :] - pos) * w, axis=1) / np.maximum(ww, 1e-12), 0.0, 1.0)
     return np.where(fresh[:, None], ahead, pos + t[:, None] * w)
 
 
 def trusted_velocity(s: BarrierShape, vel: np.ndarray, age: np.ndarray) -> np.ndarray:
     """Each neighbour's velocity as the rows use it: its last one while ``age <= dead_reckon_s``,
     then zero (its bubble stands still, ``dead_reckoned``)."""
-    return np.where((age <= s.dead_reckon_s)[:, None], vel, 0.0)
+    fresh = age <= s.dead_reckon_s
+    return vel if every(fresh) else np.where(fresh[:, None], vel, 0.0)
 
 
 def neighbour_rows(
@@ -116,20 +128,21 @@ def neighbour_rows(
     coop = cooperative.astype(bool)
     unc = neighbour_uncertainty(s, vel, age, coop)
     diff = p[None, :] - dead_reckoned(s, pos, vel, age, p)
-    d = np.sqrt((diff * diff).sum(axis=1))
+    d = np.sqrt(np.add.reduce(diff * diff, axis=1))
     n = diff / np.maximum(d, 1e-9)[:, None]  # from the neighbour toward us
-    coincident = d < 1e-9
-    if coincident.any():
-        n[coincident] = (1.0, 0.0, 0.0)  # any fixed direction (never NaN)
+    if min(d.tolist(), default=1.0) < 1e-9:
+        n[d < 1e-9] = (1.0, 0.0, 0.0)  # coincident: any fixed direction (never NaN)
     # past dead_reckon_s the bubble stands still: a neighbour last heard receding must not
     # keep opening the way (b = beta - n.v_j) after it may have stopped
-    nv_j = (n * trusted_velocity(s, vel, age)).sum(axis=1)
+    nv_j = np.add.reduce(n * trusted_velocity(s, vel, age), axis=1)
     closing = np.maximum(0.0, nv_j - n @ v)  # -n.(v_i - v_j)
     pair_noise = 2.0 * s.position_noise if noise is None else noise
     h = d - s.keep_out - pair_noise - unc - s.lag_s * closing
     beta = approach_bound(h, s.alpha, s.accel_max)
-    b = np.where(coop, 0.5 * beta, beta - nv_j)
+    b = 0.5 * beta if every(coop) else np.where(coop, 0.5 * beta, beta - nv_j)
     keep = b < s.speed_bound
+    if every(keep):
+        return -n, b
     return -n[keep], b[keep]
 
 
@@ -215,9 +228,4 @@ def obstacle_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, obstacles: Obst
 
 
 def _reach(s: BarrierShape) -> float:
-    """Beyond this distance a boundary row can never bind (beta >= the speed bound)."""
-    return (
-        s.fence_margin
-        + s.lag_s * s.speed_bound
-        + max(s.speed_bound / s.alpha, s.speed_bound**2 / (2.0 * s.accel_max))
-    )
+    return s.reach

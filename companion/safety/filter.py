@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import daqp
 import numpy as np
 
+from companion.core.arrays import all_finite, every, some
 from companion.guidance.base import Obstacles
 from companion.mission.schema import Mission
 from companion.safety.barriers import (
@@ -160,6 +161,9 @@ class SeparationFilter:
     _last_log: float = field(default=-math.inf, repr=False)
 
     _n_nb: int = field(default=0, init=False, repr=False)  # neighbour rows come first
+    _box_rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, init=False, repr=False
+    )
     _templates: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(
         default_factory=dict, init=False, repr=False
     )
@@ -219,7 +223,7 @@ class SeparationFilter:
         nb_pos = _finite("neighbour positions", nb.pos, (k, 3))
         nb_vel = _finite("neighbour velocities", nb.vel, (k, 3))
         nb_age = np.asarray(nb.age, dtype=float).reshape(k)
-        if not (nb_age >= 0).all():  # NaN fails the comparison too
+        if not every(nb_age >= 0):  # NaN fails the comparison too
             raise FilterInputError(f"safety filter: neighbour ages must be >= 0, got {nb_age}")
         nb_age = np.minimum(nb_age, _BIG)  # inf: unknown for ever; a huge finite bubble
         coop = np.asarray(nb.cooperative, dtype=bool).reshape(k)
@@ -231,7 +235,7 @@ class SeparationFilter:
         except Exception:  # numerics must never reach the control loop: brake
             log.exception("safety filter failed; braking")
             x, status = None, "exception"
-        if x is None or not np.isfinite(x).all():
+        if x is None or not all_finite(x):
             self.failures += 1
             self._log(now, f"safety filter: solver {status}; braking")
             return FilterResult(np.zeros(3), True, True, 0.0, 0)
@@ -251,7 +255,7 @@ class SeparationFilter:
         never above ``uncertainty_max``."""
         c = self.config
         acc = np.atleast_1d(np.asarray(np.nan if accuracy is None else accuracy, dtype=float))
-        if (acc < 0).any():
+        if some(acc < 0):
             raise FilterInputError(f"safety filter: accuracies must be >= 0, got {acc.tolist()}")
         if not c.reported_accuracy:
             return np.zeros(acc.shape)
@@ -312,9 +316,9 @@ class SeparationFilter:
         a, lo = a0.copy(), lo0.copy()  # copies: the solver gets buffers it may write
         a[:k, :3] = a_rows
         hi = hi0.copy()
-        hi[:k] = np.clip(b_rows, -_BIG, _BIG)
+        hi[:k] = np.minimum(np.maximum(b_rows, -_BIG), _BIG)  # np.clip, without its overhead
         f = np.zeros(4)
-        f[:3] = -2.0 * np.clip(want, -_BIG, _BIG)
+        f[:3] = -2.0 * np.minimum(np.maximum(want, -_BIG), _BIG)
         return _H, f, a, hi, lo
 
     def _qp_template(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -341,7 +345,9 @@ class SeparationFilter:
         self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray
     ) -> tuple[np.ndarray | None, str]:
         if self._inside(want, a_rows, b_rows):  # the usual tick: the QP's optimum is want
-            return np.append(want, 0.0), "solved"
+            x = np.zeros(4)
+            x[:3] = want
+            return x, "solved"
         h, f, a, hi, lo = self.qp(want, a_rows, b_rows)
         x, _, exitflag, _ = daqp.solve(h, f, a, hi, lo, np.zeros(len(hi), dtype=np.intc))
         if exitflag < 1:
@@ -351,11 +357,19 @@ class SeparationFilter:
     def _inside(self, want: np.ndarray, a_rows: np.ndarray, b_rows: np.ndarray) -> bool:
         """Whether ``want`` already meets every row and the speed box (then it is the QP's
         unique optimum, with no slack: no solver call). The box is the QP template's own."""
-        if len(b_rows) and not (a_rows @ want <= b_rows).all():
+        if len(b_rows) and not every(a_rows @ want <= b_rows):
             return False
-        a, hi, lo = self._qp_template(0)
-        box = a[:9, :3] @ want  # the octagon's 8 rows and the vertical one
-        return bool(((lo[:9] <= box) & (box <= hi[:9])).all())
+        box_a, box_hi, box_lo = self._box
+        box = box_a @ want  # the octagon's 8 rows and the vertical one
+        return every((box_lo <= box) & (box <= box_hi))
+
+    @property
+    def _box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The speed box's rows (9, 3) and bounds, as the QP template has them."""
+        if self._box_rows is None:
+            a, hi, lo = self._qp_template(0)
+            self._box_rows = (a[:9, :3].copy(), hi[:9].copy(), lo[:9].copy())
+        return self._box_rows
 
     def _log(self, now: float, msg: str) -> None:
         if now - self._last_log >= 1.0:
@@ -368,11 +382,13 @@ def _keep_right(want: np.ndarray, v: np.ndarray, a_nb: np.ndarray, b_nb: np.ndar
     a neighbour whose barrier binds and has already all but stopped the vehicle, aim the QP a
     little to the right of it (both sides do, so they pass right to right). Only the QP's
     target moves: the barriers are unchanged."""
+    if len(b_nb) == 0:
+        return want
     speed = math.hypot(want[0], want[1])
-    if len(b_nb) == 0 or speed < 0.1:
+    if speed < 0.1:
         return want
     toward = a_nb @ want  # approach speed toward each neighbour
-    if not (toward > b_nb).any():  # no barrier binds: no deadlock (the usual tick)
+    if not some(toward > b_nb):  # no barrier binds: no deadlock (the usual tick)
         return want
     horizontal = np.hypot(a_nb[:, 0], a_nb[:, 1])
     lateral = np.sqrt(np.maximum(0.0, want @ want - toward**2))
@@ -387,12 +403,14 @@ def _keep_right(want: np.ndarray, v: np.ndarray, a_nb: np.ndarray, b_nb: np.ndar
 
 def _finite(what: str, value, shape: tuple[int, ...]) -> np.ndarray:
     try:
-        arr = np.asarray(value, dtype=float).reshape(shape)
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != shape:
+            arr = arr.reshape(shape)
     except (TypeError, ValueError):
         raise FilterInputError(
             f"safety filter: {what} must be numbers of shape {shape}, got {value!r}"
         ) from None
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise FilterInputError(f"safety filter: non-finite {what}: {arr.tolist()}")
     return arr
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.core.arrays import every, some
 from companion.mission.schema import Mission
 
 from .fence import FenceZones
@@ -39,12 +40,12 @@ class CommandLimiter:
         """Limited commands (N, 3) and which rows (N,) were changed by the fence clip."""
         v = np.array(vel_cmd, dtype=float, copy=True).reshape(-1, 3)
         finite = np.isfinite(v)
-        if not finite.all():
+        if not every(finite):
             v[~finite] = 0.0  # a NaN from a law must never reach the dynamics
         if self.max_speed_xy is not None:
             h = np.hypot(v[:, 0], v[:, 1])
             fast = h > self.max_speed_xy
-            if fast.any():
+            if some(fast):
                 v[fast, :2] *= (self.max_speed_xy / h[fast])[:, None]
         vz = v[:, 2]  # a view: clipped in place
         if self.max_speed_up is not None:
@@ -60,7 +61,7 @@ class CommandLimiter:
             allowed = margin / self.lookahead_s
             v_out = (v[:, :2] * normal).sum(axis=1)
             over = v_out > allowed
-            if over.any():
+            if some(over):
                 v[over, :2] -= ((v_out - allowed)[over])[:, None] * normal[over]
                 clipped |= over
         if f.max_alt is not None or f.min_alt is not None:
@@ -68,13 +69,13 @@ class CommandLimiter:
             if f.max_alt is not None:
                 max_climb = (f.max_alt - alt) / self.lookahead_s
                 over = -vz > max_climb
-                if over.any():
+                if some(over):
                     vz[over] = -max_climb[over]
                     clipped |= over
             if f.min_alt is not None:
                 max_sink = (alt - f.min_alt) / self.lookahead_s
                 over = vz > max_sink
-                if over.any():
+                if some(over):
                     vz[over] = max_sink[over]
                     clipped |= over
         return v, clipped

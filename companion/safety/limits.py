@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from companion.core.arrays import all_finite, some
 from companion.mission.schema import Mission
 from companion.safety.limiter import CommandLimiter
 
@@ -70,7 +71,7 @@ class SetpointLimits:
         Raises ValueError when the command is not finite (the caller stops and holds).
         """
         v = np.asarray(vel_cmd, dtype=float).reshape(3)
-        if not np.all(np.isfinite(v)):
+        if not all_finite(v):
             raise ValueError(f"non-finite velocity command {v.tolist()}")
         p = np.asarray(pos, dtype=float).reshape(1, 3)
         rep = ClipReport()
@@ -110,10 +111,10 @@ class SetpointLimits:
         if nb is None or len(nb) == 0:
             return v, False
         diff = p[None, :] - np.asarray(nb, dtype=float).reshape(-1, 3)
-        d = np.linalg.norm(diff, axis=1)
+        d = np.sqrt(np.add.reduce(diff * diff, axis=1))
         r = np.full(len(d), self.guard_radius_m) if radius is None else np.asarray(radius)
         close = d < r
-        if not np.any(close):
+        if not some(close):
             return v, False
         v = v.copy()
         for k in np.flatnonzero(close):
