@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Generic, TypeVar, cast
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
+from companion.core.arrays import all_finite, some
 from companion.core.geometry import Polygon, distance_to_prism
 
 
@@ -305,7 +306,7 @@ def rows(state: FormationState, who: np.ndarray | None) -> np.ndarray:
 
 def check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndarray) -> None:
     """NaN/inf positions would poison every neighbour sum: name the vehicles instead."""
-    if np.isfinite(pos).all() and np.isfinite(vel).all():
+    if all_finite(pos) and all_finite(vel):
         return
     bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1))
     ids = [int(x) for x in np.asarray(state.ids)[bad]]
@@ -314,8 +315,11 @@ def check_finite(law: str, state: FormationState, pos: np.ndarray, vel: np.ndarr
 
 def saturate(v: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
     """Scale rows of ``v`` down to at most ``max_norm``."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))  # np.linalg.norm's formula
     m = np.asarray(max_norm, dtype=float)
     if m.ndim == 1:
         m = m[:, None]
-    return np.where(n > m, v * (m / np.maximum(n, 1e-12)), v)
+    over = n > m
+    if not some(over):  # the usual call: nothing to scale (a copy, as np.where returns)
+        return np.array(v, dtype=float)
+    return np.where(over, v * (m / np.maximum(n, 1e-12)), v)

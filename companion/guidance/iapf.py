@@ -288,9 +288,11 @@ class _VirtualLeaderLaw(GuidanceLaw[LP]):
         out = np.zeros((len(w), 3))
         if len(pairs.i) == 0:
             return out
+        vec = _repulsion_vectors(pairs.diff, pairs.dist, alpha3, d_safe, form)
+        if len(w) == 1:  # an agent's own row: every pair is its
+            return pairs.sum_into(vec, 1)
         index = np.full(len(pos), -1, dtype=int)
         index[w] = np.arange(len(w))
-        vec = _repulsion_vectors(pairs.diff, pairs.dist, alpha3, d_safe, form)
         return pairs.sum_into(vec, len(w), index)
 
     def id_index(self, state: FormationState) -> _IdIndex:

@@ -35,6 +35,11 @@ class Pairs:
 
         ``row_index`` maps a vehicle row to its output row (for a subset ``who``).
         """
+        if n_rows == 1:  # one agent's own row: every pair is its (bincount's sequential sum)
+            out = np.zeros((1, values.shape[1]))
+            if len(values):
+                np.add.reduce(values, axis=0, out=out[0])
+            return out
         idx = self.i if row_index is None else row_index[self.i]
         out = np.zeros((n_rows, values.shape[1]))
         for k in range(values.shape[1]):
