@@ -17,13 +17,13 @@ _SMALL = 32  # elements: above this the list costs more than numpy's reduction
 
 
 def every(mask: np.ndarray) -> bool:
-    """``mask.all()``, cheaper for small arrays."""
-    return all(mask.tolist())
+    """``mask.all()``, cheaper for small arrays (any shape: flattened first)."""
+    return all(mask.ravel().tolist())
 
 
 def some(mask: np.ndarray) -> bool:
-    """``mask.any()``, cheaper for small arrays."""
-    return any(mask.tolist())
+    """``mask.any()``, cheaper for small arrays (any shape: flattened first)."""
+    return any(mask.ravel().tolist())
 
 
 def all_finite(arr: np.ndarray) -> bool:

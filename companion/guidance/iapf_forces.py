@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from companion.core.arrays import every, some
+
 
 def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.ndarray:
     """Variable-gain function sal(x, p, a, b), element-wise.
@@ -22,9 +24,13 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
     outer = x * x > b
     ax = np.abs(x)
     if form == "fal":
-        lin = p * x * b ** ((a - 1.0) / 2.0)
+        # one piece when every element is on it (the usual tick): the same values, fewer calls
+        if not some(outer):
+            return p * x * b ** ((a - 1.0) / 2.0)
         far = p * np.sign(x) * ax**a
-        return np.where(outer, far, lin)
+        if every(outer):
+            return far
+        return np.where(outer, far, p * x * b ** ((a - 1.0) / 2.0))
     if form == "printed":
         with np.errstate(divide="ignore", invalid="ignore"):
             far = np.sign(x) * ax**a / (2.0 * p * np.where(x == 0, 1.0, x))
@@ -62,7 +68,10 @@ def balance_force(x: np.ndarray, x_b: np.ndarray, alpha2: float, d_bmin: float) 
     """F_b = alpha2*d*n_bi for d >= d_bmin, else 0 (as printed)."""
     diff = np.asarray(x_b, dtype=float) - np.asarray(x, dtype=float)
     n, d = _unit(diff)
-    return np.where(d >= d_bmin, alpha2 * d, 0.0)[..., None] * n
+    far = d >= d_bmin
+    if every(far):
+        return (alpha2 * d)[..., None] * n
+    return np.where(far, alpha2 * d, 0.0)[..., None] * n
 
 
 def repulsion_magnitude(

@@ -19,6 +19,22 @@ def test_every_and_some_match_numpy(values):
 
 
 @pytest.mark.parametrize(
+    "mask",
+    [
+        np.array(True),
+        np.array(False),
+        np.array([[True, True, False]]),  # a nested list is truthy: the flattening matters
+        np.array([[False, False], [False, True]]),
+        np.ones((4, 3), dtype=bool),
+        np.zeros((0, 3), dtype=bool),
+    ],
+)
+def test_every_and_some_match_numpy_for_any_shape(mask):
+    assert every(mask) is bool(mask.all())
+    assert some(mask) is bool(mask.any())
+
+
+@pytest.mark.parametrize(
     "values, finite",
     [
         ([1.0, 2.0, 3.0], True),
