@@ -10,6 +10,7 @@ the same ``run_scenario``, so the rows agree whichever runs them.
 Rows are appended to ``results.jsonl`` as they arrive (flushed per row: an interrupted run
 leaves every finished row readable), then rewritten in id order with a CSV and a Parquet file
 (the ``campaign`` extra's pyarrow; without it a warning says the Parquet file is missing).
+``run.json`` records the run's own elapsed time (also when it was interrupted).
 """
 
 from __future__ import annotations
@@ -19,11 +20,13 @@ import importlib.util
 import json
 import logging
 import os
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from .run_record import RunRecord, write_run
 from .runner import run_scenario
 from .scenarios import Scenario
 
@@ -137,6 +140,8 @@ def run_campaign(
     rows: list[dict[str, Any]] = []
     bar = _progress(progress, len(scenarios))
     n_workers = workers or default_workers()
+    started, t0 = time.time(), time.perf_counter()
+    complete = False
     try:
         with path.open("w") as fh:
             for row in EXECUTORS[executor](scenarios, n_workers, scheduler):
@@ -146,9 +151,12 @@ def run_campaign(
                 if bar is not None:
                     bad = sum(r["outcome"] != "ok" for r in rows)
                     bar.update(bar.task_ids[0], advance=1, failed=bad)
+        complete = True
     finally:
         if bar is not None:
             bar.stop()
+        write_run(out, RunRecord(started, time.perf_counter() - t0, len(scenarios), len(rows),
+                                 executor, n_workers, complete))  # fmt: skip
     rows.sort(key=lambda r: r["id"])
     write_rows(rows, out)
     return rows

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .run_record import RunRecord, read_run
 from .spec import FAULT_KINDS
 
 
@@ -90,8 +91,11 @@ def _filter_effect(rows: list[dict[str, Any]]) -> list[str]:
     return [words, ""]
 
 
-def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str:
-    """The summary page: what ran, outcomes, tables per law, fault level and fault kind."""
+def summary_markdown(
+    rows: list[dict[str, Any]], figures: dict[str, str], run: RunRecord | None = None
+) -> str:
+    """The summary page: what ran, outcomes, tables per law, fault level and fault kind;
+    ``run`` (the run record) adds the campaign's elapsed time."""
     if not rows:
         return "No scenarios in the results.\n"
     c = Counter(r["outcome"] for r in rows)
@@ -116,6 +120,7 @@ def summary_markdown(rows: list[dict[str, Any]], figures: dict[str, str]) -> str
         f"{1000 * np.mean(wall) / 120:.0f} min at this run's wall time per scenario "
         "(a shared machine).",
         "",
+        *([run.words(), ""] if run is not None else []),
         *(_filter_effect(rows) if first.get("filter") else []),
         "### Per law",
         "",
@@ -229,11 +234,12 @@ def plot_figures(rows: list[dict[str, Any]], out: Path, prefix: str = "") -> dic
 
 
 def write_report(rows: list[dict[str, Any]], out_dir: str | Path, prefix: str = "") -> str:
-    """summary.md and the figures in ``out_dir``; returns the summary text."""
+    """summary.md and the figures in ``out_dir`` (with its run record, if any); returns the
+    summary text."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures = plot_figures(rows, out, prefix)
-    text = summary_markdown(rows, figures)
+    text = summary_markdown(rows, figures, read_run(out))
     (out / f"{prefix}summary.md").write_text(text)
     return text
 

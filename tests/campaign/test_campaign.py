@@ -373,3 +373,36 @@ def test_orca_formulation_reaches_the_mission_and_compare_sets_runs_side_by_side
     assert "| | CBF | orca | part |" in doc.read_text()
     assert main(["compare", str(tmp_path)]) == 2  # not a campaign directory: named
     assert "no results.jsonl" in capsys.readouterr().err
+
+
+def test_the_run_records_its_elapsed_time_and_the_report_prints_it(tmp_path):
+    from companion.campaign.report import write_report
+    from companion.campaign.run_record import read_run
+
+    rows = run_campaign(generate(_tiny(scenarios=2)), tmp_path, executor="serial")
+    run = read_run(tmp_path)
+    assert run is not None and run.complete
+    assert (run.scenarios, run.finished, run.executor) == (2, 2, "serial")
+    cpu = sum(r["cpu_time_s"] for r in rows)
+    assert 0.5 * cpu < run.elapsed_s < cpu + 30.0  # serial: about the rows' own time
+    text = write_report(rows, tmp_path)
+    assert f"Elapsed: {run.elapsed_s / 60:.1f} min for 2 of 2 scenarios" in text
+    (tmp_path / "run.json").write_text("{not json")
+    assert read_run(tmp_path) is None  # a broken record leaves the line out, never crashes
+    assert "Elapsed:" not in write_report(rows, tmp_path)
+
+
+def test_an_interrupted_run_still_writes_its_record(tmp_path, monkeypatch):
+    from companion.campaign import execute
+    from companion.campaign.run_record import read_run
+
+    def interrupted(scenarios, workers, scheduler):
+        yield execute.run_scenario(scenarios[0])
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(execute.EXECUTORS, "serial", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(generate(_tiny(scenarios=3)), tmp_path, executor="serial")
+    run = read_run(tmp_path)
+    assert run is not None and not run.complete and (run.finished, run.scenarios) == (1, 3)
+    assert "(interrupted)" in run.words()
