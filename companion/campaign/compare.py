@@ -3,7 +3,9 @@ outcomes, safety figures, what the filter did and what it cost, one column per r
 
 Made for choosing by measurement (the filter's ``cbf`` against its ``orca`` formulation,
 docs/safety-filter.md); any two result directories of the same SPEC compare. Only the
-scenarios both contain are counted, so a run cut short compares on what it finished.
+scenarios both contain are counted, so a run cut short compares on what it finished. The last
+row counts the scenarios whose rows equal the first run's in every field but the timings: two
+commits that fly the same (a speed change) show every scenario there.
 """
 
 from __future__ import annotations
@@ -74,4 +76,19 @@ def compare_markdown(runs: Sequence[tuple[str, Sequence[Row]]]) -> str:
     ]
     for name, key, cell in ROWS:
         lines.append(f"| {name} | " + " | ".join(cell(rows, key) for _, rows in picked) + " |")
+    base = {r["id"]: _outcome_fields(r) for r in picked[0][1]}
+    same = [sum(_outcome_fields(r) == base[r["id"]] for r in rows) for _, rows in picked[1:]]
+    lines.append(
+        f"| rows equal to {picked[0][0]}'s, every field but the timings | - | "
+        + " | ".join(str(n) for n in same)
+        + " |"
+    )
     return "\n".join(lines) + "\n"
+
+
+TIMINGS = ("cpu_time_s", "wall_time_s")  # the machine's, not the flight's
+
+
+def _outcome_fields(row: Row) -> Row:
+    """A row without its timings: equal for two runs of a scenario that flew the same."""
+    return {k: v for k, v in row.items() if k not in TIMINGS}

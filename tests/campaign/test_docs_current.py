@@ -13,6 +13,7 @@ import pytest
 from companion.campaign.compare import compare_markdown
 from companion.campaign.execute import read_rows
 from companion.campaign.report import summary_markdown
+from companion.campaign.run_record import read_run
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
@@ -77,7 +78,7 @@ def test_section_matches_its_committed_results(key):
     if isinstance(source, str):
         rows = read_rows(DOCS / source)
         rel = os.path.relpath(DOCS / source, page.parent)
-        want = summary_markdown(rows, FIGURES).replace("](", f"]({rel}/")
+        want = summary_markdown(rows, FIGURES, read_run(DOCS / source)).replace("](", f"]({rel}/")
     else:
         want = compare_markdown([(label, read_rows(DOCS / d)) for label, d in source])
         want = want.replace("](", "](./")
