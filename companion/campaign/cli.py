@@ -208,15 +208,17 @@ def _compare(args) -> int:
     from .compare import compare_markdown
     from .execute import read_rows
     from .report import splice
+    from .run_record import read_run
 
-    runs = []
+    runs, records = [], []
     for item in args.dirs:
         label, _, d = item.rpartition("=")
         path = Path(d)
         if not (path / "results.jsonl").exists():
             raise CampaignError(d, [f"{d}: no results.jsonl (not a campaign --out directory)"])
         runs.append((label or path.name, read_rows(path)))
-    text = compare_markdown(runs)
+        records.append(read_run(path))
+    text = compare_markdown(runs, records)
     print(text)
     if args.docs:
         try:

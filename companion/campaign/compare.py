@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from .run_record import RunRecord
+
 Row = dict[str, Any]
 
 
@@ -64,8 +66,13 @@ ROWS: list[tuple[str, str, Callable[[Sequence[Row], str], str]]] = [
 ]
 
 
-def compare_markdown(runs: Sequence[tuple[str, Sequence[Row]]]) -> str:
-    """A table with one column per (label, rows), over the scenario ids all runs share."""
+def compare_markdown(
+    runs: Sequence[tuple[str, Sequence[Row]]],
+    records: Sequence[RunRecord | None] | None = None,
+) -> str:
+    """A table with one column per (label, rows), over the scenario ids all runs share;
+    ``records`` (each run's ``run.json``, None where there is none) add the runs' elapsed
+    times, which are over all of each run's scenarios."""
     common = set.intersection(*({r["id"] for r in rows} for _, rows in runs))
     picked = [(label, [r for r in rows if r["id"] in common]) for label, rows in runs]
     lines = [
@@ -76,6 +83,9 @@ def compare_markdown(runs: Sequence[tuple[str, Sequence[Row]]]) -> str:
     ]
     for name, key, cell in ROWS:
         lines.append(f"| {name} | " + " | ".join(cell(rows, key) for _, rows in picked) + " |")
+    if records is not None and any(rec is not None for rec in records):
+        cells = [_elapsed(rec) for rec in records]
+        lines.append("| campaign elapsed, whole run (min) | " + " | ".join(cells) + " |")
     base = {r["id"]: _outcome_fields(r) for r in picked[0][1]}
     same = [sum(_outcome_fields(r) == base[r["id"]] for r in rows) for _, rows in picked[1:]]
     lines.append(
@@ -87,6 +97,13 @@ def compare_markdown(runs: Sequence[tuple[str, Sequence[Row]]]) -> str:
 
 
 TIMINGS = ("cpu_time_s", "wall_time_s")  # the machine's, not the flight's
+
+
+def _elapsed(rec: RunRecord | None) -> str:
+    if rec is None:
+        return "-"
+    done = "" if rec.complete else " (interrupted)"
+    return f"{rec.elapsed_s / 60:.1f} for {rec.finished}{done}"
 
 
 def _outcome_fields(row: Row) -> Row:

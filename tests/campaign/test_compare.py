@@ -24,3 +24,17 @@ def test_only_shared_scenarios_are_compared():
     )
     assert text.startswith("1 scenarios flown by every run")
     assert text.splitlines()[-1].endswith("| - | 1 |")
+
+
+def test_run_records_add_each_runs_elapsed_time():
+    from companion.campaign.run_record import RunRecord
+
+    rows = [_row(0, 3.0, 1.0)]
+    rec = RunRecord(0.0, 1710.0, 1000, 1000, "pool", 2, True)
+    cut = RunRecord(0.0, 60.0, 1000, 37, "pool", 2, False)
+    text = compare_markdown([("a", rows), ("b", rows), ("c", rows)], [rec, None, cut])
+    assert (
+        "| campaign elapsed, whole run (min) | 28.5 for 1000 | - | 1.0 for 37 (interrupted) |"
+        in text
+    )
+    assert "campaign elapsed" not in compare_markdown([("a", rows), ("b", rows)], [None, None])
