@@ -34,6 +34,11 @@ SECTIONS: dict[tuple[str, str], str | list[tuple[str, str]]] = {
         ("filter on", "campaign/agent-filter-on"),
         ("filter off", "campaign/agent-filter-off"),
     ],
+    ("campaign.md", "agent-speed"): [
+        ("run 4", "campaign/agent-filter-on-run4"),
+        ("run 5", "campaign/agent-filter-on-run5"),
+        ("run 6", "campaign/agent-filter-on"),
+    ],
     ("campaign.md", "agent-step"): [
         ("step 0.05", "campaign/agent-filter-on"),
         ("step 0.02", "campaign/agent-step-0.02"),
@@ -80,6 +85,9 @@ def test_section_matches_its_committed_results(key):
         rel = os.path.relpath(DOCS / source, page.parent)
         want = summary_markdown(rows, FIGURES, read_run(DOCS / source)).replace("](", f"]({rel}/")
     else:
-        want = compare_markdown([(label, read_rows(DOCS / d)) for label, d in source])
+        want = compare_markdown(
+            [(label, read_rows(DOCS / d)) for label, d in source],
+            [read_run(DOCS / d) for _, d in source],
+        )
         want = want.replace("](", "](./")
     assert _section(page, key[1]) == want, f"{key}: stale; rerun the command {key[0]} names"
