@@ -19,8 +19,7 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class RunRecord:
-    """How the run itself went (``run.json``): the campaign's elapsed wall time is its own
-    figure, not the rows' sum (workers overlap), and the report prints it."""
+    """One run's record, as ``run.json`` holds it."""
 
     started: float  # Unix time
     elapsed_s: float  # from the first scenario handed out to the last row written

@@ -1,7 +1,7 @@
 """Predicates over the few-element arrays of one control tick.
 
-numpy's reductions (``.all()``, ``.any()``, ``np.isfinite(a).all()``) cost about 1.5 us each
-whatever the size, more than the arithmetic of a tick's handful of rows; converting the
+numpy's reductions (``.all()``, ``.any()``, ``np.isfinite(a).all()``) cost the same whatever
+the size, more than the arithmetic of a tick's handful of rows; converting the
 boolean array to a list and using Python's ``all``/``any`` is several times cheaper up to
 hundreds of elements. The agent's tick makes dozens of such tests (the separation filter, the
 setpoint limits), so they share these.

@@ -64,7 +64,7 @@ class KinematicState:
         else:
             yaw_arr = np.broadcast_to(np.asarray(yaw, dtype=float), (n,)).copy()
         h = np.hypot(vel[:, 0], vel[:, 1])
-        speed = np.sqrt(np.add.reduce(vel * vel, axis=1))
+        speed = np.linalg.norm(vel, axis=1)
         track = np.where(h > 1e-6, np.arctan2(vel[:, 1], vel[:, 0]), yaw_arr)
         gamma = np.where(speed > 1e-6, np.arctan2(-vel[:, 2], np.maximum(h, 1e-9)), 0.0)
         return cls(pos=pos, vel=vel, yaw=yaw_arr, airspeed=speed, track=track, gamma=gamma)
@@ -152,7 +152,7 @@ class MulticopterModel:
         # leaves no drift; a gust, a change of wind or a take-off into wind a transient one
         # of about tau / drag_tau of the unlearnt wind (PX4's velocity PID over EKF velocity).
         acc = (target - state.vel) / max(self.tau, dt)
-        norm = np.sqrt(np.add.reduce(acc * acc, axis=1))
+        norm = np.sqrt((acc * acc).sum(axis=1))
         over = norm > self.max_acc
         if over.any():
             acc[over] *= (self.max_acc / norm[over])[:, None]
@@ -170,7 +170,7 @@ class MulticopterModel:
             state.vel[below, 2] = np.minimum(state.vel[below, 2], 0.0)
         _step_yaw(state, yaw_cmd, yaw_rate_cmd, dt, self.max_yaw_rate, self.yaw_gain)
         h = np.hypot(state.vel[:, 0], state.vel[:, 1])
-        state.airspeed = np.sqrt(np.add.reduce(state.vel * state.vel, axis=1))
+        state.airspeed = np.sqrt((state.vel * state.vel).sum(axis=1))
         state.track = np.where(h > 0.05, np.arctan2(state.vel[:, 1], state.vel[:, 0]), state.yaw)
         state.gamma = np.where(
             state.airspeed > 0.05, np.arctan2(-state.vel[:, 2], np.maximum(h, 1e-9)), 0.0
@@ -222,7 +222,7 @@ class FixedWingModel:
 
     def limit_velocity(self, vel_cmd: np.ndarray) -> np.ndarray:
         v = np.array(vel_cmd, dtype=float, copy=True).reshape(-1, 3)
-        speed = np.sqrt(np.add.reduce(v * v, axis=1))
+        speed = np.linalg.norm(v, axis=1)
         target = np.clip(speed, self.v_min, self.v_max)
         scale = np.where(speed > 1e-9, target / np.maximum(speed, 1e-12), 0.0)
         return v * scale[:, None]
@@ -238,7 +238,7 @@ class FixedWingModel:
     ) -> None:
         v_cmd = np.asarray(vel_cmd, dtype=float).reshape(-1, 3)
         h = np.hypot(v_cmd[:, 0], v_cmd[:, 1])
-        speed_cmd = np.sqrt(np.add.reduce(v_cmd * v_cmd, axis=1))
+        speed_cmd = np.linalg.norm(v_cmd, axis=1)
         v_d = np.clip(speed_cmd, self.v_min, self.v_max)
         psi_d = np.where(h > 1e-6, np.arctan2(v_cmd[:, 1], v_cmd[:, 0]), state.track)
         gamma_d = np.clip(
@@ -292,7 +292,7 @@ def position_hold_velocity(
     err = np.asarray(target, dtype=float) - np.asarray(pos, dtype=float)
     v = gain * err
     if max_speed is not None:
-        n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
         v = np.where(n > max_speed, v * (max_speed / np.maximum(n, 1e-12)), v)
     return v
 

@@ -97,14 +97,14 @@ class Obstacles:
         dists, aways, vels = [], [], []
         if len(self.sphere_radii):
             diff = pos[:, None, :] - self.sphere_centers[None, :, :]
-            n = np.sqrt(np.add.reduce(diff * diff, axis=2))
+            n = np.linalg.norm(diff, axis=2)
             dists.append(n - self.sphere_radii[None, :])
             aways.append(diff / np.maximum(n, 1e-9)[..., None])
             vels.append(self.sphere_vel if len(self.sphere_vel) else np.zeros((len(n[0]), 3)))
         if len(self.cyl_radii):
             diff = np.zeros((len(pos), len(self.cyl_radii), 3))
             diff[..., :2] = pos[:, None, :2] - self.cyl_centers[None, :, :]
-            n = np.sqrt(np.add.reduce(diff[..., :2] * diff[..., :2], axis=2))
+            n = np.linalg.norm(diff[..., :2], axis=2)
             d = n - self.cyl_radii[None, :]
             above = pos[:, None, 2] < self.cyl_top_down[None, :]
             # above a capped cylinder: distance to the cap
@@ -145,7 +145,7 @@ class Obstacles:
         for pg, top in zip(self.prism_polygons(), self.prism_top_down, strict=True):
             lo, hi = pg.a.min(axis=0), pg.a.max(axis=0)
             gap = np.maximum(np.maximum(lo - pos[:, :2], pos[:, :2] - hi), 0.0)
-            near = np.flatnonzero(ok & (np.sqrt(np.add.reduce(gap * gap, axis=1)) < margin))
+            near = np.flatnonzero(ok & (np.sqrt((gap * gap).sum(1)) < margin))
             if len(near) == 0:
                 continue
             ok[near] = distance_to_prism(pos[near], pg, top)[0] >= clearance

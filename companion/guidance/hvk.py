@@ -134,7 +134,7 @@ class PathTracker:
         self._win = np.arange(WINDOW)
         # per-segment constants so a tick does no more than gather and a few products
         self.ab = self.pts[:, 1:] - self.pts[:, :-1]  # (n, pmax-1, 3)
-        self.len2 = np.maximum(np.add.reduce(self.ab * self.ab, axis=-1), 1e-12)
+        self.len2 = np.maximum((self.ab * self.ab).sum(-1), 1e-12)
         self.seglen = np.sqrt(self.len2)
 
     def _window(self, k: np.ndarray) -> np.ndarray:
@@ -147,11 +147,9 @@ class PathTracker:
         a = self.pts[rows_, idx]
         ab = self.ab[rows_, idx]
         ap = pos[:, None, :] - a
-        t = np.minimum(
-            np.maximum(np.add.reduce(ap * ab, axis=-1) / self.len2[rows_, idx], 0.0), 1.0
-        )
+        t = np.minimum(np.maximum((ap * ab).sum(-1) / self.len2[rows_, idx], 0.0), 1.0)
         off = ap - t[..., None] * ab
-        d2 = np.add.reduce(off * off, axis=-1)
+        d2 = (off * off).sum(-1)
         j = np.argmin(d2, axis=1)
         r = np.arange(len(k))
         seg = idx[r, j]
@@ -164,7 +162,7 @@ class PathTracker:
         """Points at arc lengths ``s`` on tracks ``k`` (searched from the current segment)."""
         idx = self._window(k)
         s = np.minimum(s, self.total[k])
-        j = np.maximum(np.add.reduce(self.cum[k[:, None], idx] <= s[:, None], axis=1) - 1, 0)
+        j = np.maximum((self.cum[k[:, None], idx] <= s[:, None]).sum(axis=1) - 1, 0)
         seg = idx[np.arange(len(k)), j]
         t = np.minimum(np.maximum((s - self.cum[k, seg]) / self.seglen[k, seg], 0.0), 1.0)
         return self.pts[k, seg] + t[:, None] * self.ab[k, seg]
@@ -257,7 +255,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw[HVKParams]):
             )
             out = out + res.dv[r]
             cap = res.speed_cap[r]
-            h = np.sqrt(np.add.reduce(out[:, :2] * out[:, :2], axis=1))
+            h = np.linalg.norm(out[:, :2], axis=1)
             scale = np.where(h > cap, cap / np.maximum(h, 1e-12), 1.0)
             out[:, :2] *= scale[:, None]
             rule = [res.rule[i] for i in r]
@@ -294,7 +292,7 @@ class HierarchicalVoronoiPlanner(GuidanceLaw[HVKParams]):
             done = (remaining <= speed * state.dt) | (remaining < 1.0)
             carrot = tr.point_at(k, s_now + np.maximum(speed * p.lookahead_time, 1.0))
             d = carrot - pos
-            nrm = np.sqrt(np.add.reduce(d * d, axis=1))
+            nrm = np.sqrt((d * d).sum(1))
             cmd = d * (speed / np.maximum(nrm, 1e-9))[:, None]
             cmd[nrm <= 1e-9] = 0.0
             for q in np.flatnonzero(done):

@@ -83,7 +83,7 @@ def resolve_conflicts(
 
 def _reach(vel: np.ndarray, s: RuleSettings) -> float:
     """Pairs farther apart than this cannot come within ``radius`` inside the horizon."""
-    return s.radius + s.horizon * 2.0 * float(np.sqrt(np.add.reduce(vel * vel, axis=1).max()))
+    return s.radius + s.horizon * 2.0 * float(np.sqrt((vel * vel).sum(1).max()))
 
 
 @dataclass
@@ -119,8 +119,8 @@ def _conflicts(
         return None
     r = pos[jj] - pos[ii]
     v = vel[jj] - vel[ii]
-    vv = np.maximum(np.add.reduce(v * v, axis=1), 1e-12)
-    t_cpa = np.minimum(np.maximum(-np.add.reduce(r * v, axis=1) / vv, 0.0), s.horizon)
+    vv = np.maximum((v * v).sum(1), 1e-12)
+    t_cpa = np.minimum(np.maximum(-(r * v).sum(1) / vv, 0.0), s.horizon)
     miss = _norm(r + v * t_cpa[:, None])
     now = _norm(r)
     conflict = (miss < s.radius) | (now < s.radius)
@@ -129,7 +129,7 @@ def _conflicts(
     a, b, r, v = ii[conflict], jj[conflict], r[conflict], v[conflict]
     miss, now = miss[conflict], now[conflict]
     va, vb = vel[a], vel[b]
-    cos = np.add.reduce(va * vb, axis=1) / np.maximum(_norm(va) * _norm(vb), 1e-12)
+    cos = (va * vb).sum(1) / np.maximum(_norm(va) * _norm(vb), 1e-12)
     prio = np.asarray(priority, dtype=float)
     ids = np.asarray(ids)
     head = cos <= HEAD_ON_COS
@@ -140,8 +140,8 @@ def _conflicts(
         head_on=head,
         overtaking=~head & (cos >= OVERTAKE_COS),
         a_has_way=(prio[a] > prio[b]) | ((prio[a] == prio[b]) & (ids[a] < ids[b])),
-        a_behind=np.add.reduce(r * va, axis=1) > 0,
-        overtake_now=(np.add.reduce(v * r, axis=1) < 0) | (now < s.radius),
+        a_behind=(r * va).sum(1) > 0,
+        overtake_now=((v * r).sum(1) < 0) | (now < s.radius),
         blocked=_right_blocked(pos, vel, threats, s, a[head], b[head]),
         right_a=_right_of(va),
         right_b=_right_of(vb),
@@ -201,7 +201,7 @@ def _unordered_pairs(
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.add.reduce(x * x, axis=1))
+    return np.sqrt((x * x).sum(1))
 
 
 def _right_of(v: np.ndarray) -> np.ndarray:

@@ -318,9 +318,7 @@ class _VirtualLeaderLaw(GuidanceLaw[LP]):
         slots) and its virtual leader, which the simulator acts on."""
         err = pos - x_b
         info = {
-            "slot_error_m": np.sqrt(
-                np.add.reduce(err * err, axis=1)
-            ),  # |x_i - x_b| per row (= norm)
+            "slot_error_m": np.sqrt((err * err).sum(axis=1)),  # |x_i - x_b| per row (= norm)
             "leader_vel": led.v.copy(),
             "loop_force": led.loop_active,
         }

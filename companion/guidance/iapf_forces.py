@@ -40,7 +40,7 @@ def sal(x: np.ndarray, p: float, a: float, b: float, form: str = "fal") -> np.nd
 
 
 def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    d = np.sqrt(np.add.reduce(v * v, axis=-1))
+    d = np.sqrt((v * v).sum(axis=-1))
     return v / np.maximum(d, 1e-12)[..., None], d
 
 

@@ -61,7 +61,7 @@ def pairs_within(
         # one agent's own row (the per-tick hot path): the dense row without the 3-D broadcast
         w = int(who_arr[0])
         diff = pos[w] - pos
-        dist = np.sqrt(np.add.reduce(diff * diff, axis=1))
+        dist = np.sqrt((diff * diff).sum(1))
         mask = dist < radius
         mask[w] = False
         jj = np.flatnonzero(mask)
@@ -69,7 +69,7 @@ def pairs_within(
     if n < KDTREE_MIN or len(who_arr) * 8 < n and tree is None and len(who_arr) <= 4:
         # dense over the requested rows only: O(len(who) * N)
         diff = pos[who_arr, None, :] - pos[None, :, :]
-        dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+        dist = np.linalg.norm(diff, axis=2)
         mask = dist < radius
         mask[np.arange(len(who_arr)), who_arr] = False
         ii, jj = np.nonzero(mask)
@@ -89,7 +89,7 @@ def pairs_within(
         keep = i != j
         i, j = i[keep], j[keep]
     diff = pos[i] - pos[j]
-    dist = np.sqrt(np.add.reduce(diff * diff, axis=1))
+    dist = np.linalg.norm(diff, axis=1)
     keep = dist < radius
     return Pairs(i[keep], j[keep], diff[keep], dist[keep])
 
@@ -116,14 +116,14 @@ def pairs_from(
     if len(rows) == 1:
         w = int(rows[0])
         diff = points[0] - pos
-        dist = np.sqrt(np.add.reduce(diff * diff, axis=1))
+        dist = np.sqrt((diff * diff).sum(1))
         mask = dist < radius
         mask[w] = False
         jj = np.flatnonzero(mask)
         return Pairs(np.full(len(jj), w), jj, diff[jj], dist[jj])
     if tree is None and n < KDTREE_MIN:
         diff = points[:, None, :] - pos[None, :, :]
-        dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+        dist = np.sqrt((diff * diff).sum(2))
         mask = dist < radius
         mask[np.arange(len(rows)), rows] = False
         kk, jj = np.nonzero(mask)
@@ -137,7 +137,7 @@ def pairs_from(
     keep = rows[kk] != jj
     kk, jj = kk[keep], jj[keep]
     diff = points[kk] - pos[jj]
-    dist = np.sqrt(np.add.reduce(diff * diff, axis=1))
+    dist = np.sqrt((diff * diff).sum(1))
     keep = dist < radius
     return Pairs(rows[kk[keep]], jj[keep], diff[keep], dist[keep])
 
@@ -146,7 +146,7 @@ def pairs_naive(pos: np.ndarray, radius: float) -> Pairs:
     """Dense O(N^2) reference (tests and the benchmark's naive baseline)."""
     pos = np.asarray(pos, dtype=float)
     diff = pos[:, None, :] - pos[None, :, :]
-    dist = np.sqrt(np.add.reduce(diff * diff, axis=2))
+    dist = np.linalg.norm(diff, axis=2)
     mask = dist < radius
     np.fill_diagonal(mask, False)
     ii, jj = np.nonzero(mask)

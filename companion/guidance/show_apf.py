@@ -204,7 +204,7 @@ class ConsensusShowAPF(GuidanceLaw[ShowAPFParams]):
                 "v_nominal": v_nom,
                 "neighbours": n_pairs,
                 "closest_m": closest,
-                "avoiding": np.add.reduce(v_obs * v_obs, axis=1) > 0.05**2,
+                "avoiding": (v_obs * v_obs).sum(axis=1) > 0.05**2,
             },
         )
 
@@ -294,7 +294,7 @@ class ConsensusShowAPF(GuidanceLaw[ShowAPFParams]):
         stalled = np.flatnonzero(~healthy)
         if len(stalled):
             diff = pos[w, None, :] - pos[None, stalled, :]
-            cd = np.sqrt(np.add.reduce(diff * diff, axis=2))
+            cd = np.linalg.norm(diff, axis=2)
             away = diff / np.maximum(cd, 1e-9)[..., None]
             dist = cd - p.stalled_radius
             dist[np.equal.outer(w, stalled)] = np.inf  # not from itself
@@ -344,7 +344,7 @@ class ConsensusShowAPF(GuidanceLaw[ShowAPFParams]):
 
 def _cap(v: np.ndarray, limit: float) -> np.ndarray:
     """Scale rows of ``v`` down to at most ``limit`` (base.saturate without its generality)."""
-    n2 = np.add.reduce(v * v, axis=1)
+    n2 = (v * v).sum(axis=1)
     over = n2 > limit * limit
     if over.any():
         v = v.copy()

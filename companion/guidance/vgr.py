@@ -399,7 +399,7 @@ class VirtualGuidanceRoute(GuidanceLaw[VGRParams]):
         pos = np.asarray(state.pos, dtype=float)
         vel = np.asarray(state.vel, dtype=float)
         track = np.arctan2(vel[:, 1], vel[:, 0])
-        speed = np.sqrt(np.add.reduce(vel * vel, axis=1))  # linalg.norm costs more on few rows
+        speed = np.sqrt((vel * vel).sum(axis=1))  # linalg.norm costs more on few rows
         rates = self._update_rates(state, track)
         omega = self._ref_turn_rate(state)
         psi_max, gamma_max = self._psi_max, self._gamma_max

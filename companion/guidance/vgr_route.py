@@ -135,7 +135,7 @@ def guidance_route(
         g1 = base + delta * u
         return g1, g1 + delta * u
     if form == "blended":
-        lead = np.maximum(np.add.reduce((p - pd) * u, axis=-1), 0.0)[..., None]
+        lead = np.maximum(((p - pd) * u).sum(axis=-1), 0.0)[..., None]
         return base, pd + (delta + lead) * u
     raise ValueError(f"guidance_route: form must be 'blended' or 'printed', got {form!r}")
 
@@ -149,7 +149,7 @@ def route_errors(
     turn closes it); heading error psi_route - psi_i wrapped to [-pi, pi).
     """
     d = np.asarray(g2, dtype=float) - np.asarray(g1, dtype=float)
-    n = np.sqrt(np.add.reduce(d * d, axis=-1))
+    n = np.linalg.norm(d, axis=-1)
     fb = np.broadcast_to(np.asarray(fallback_psi, dtype=float), n.shape)
     psi_r = np.where(n > 1e-9, np.arctan2(d[..., 1], d[..., 0]), fb)
     e_ct = ((np.asarray(g1) - np.asarray(pos_xy)) * right_unit(psi_r)).sum(axis=-1)

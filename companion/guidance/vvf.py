@@ -83,7 +83,7 @@ def leader_traction(
     smooth: speed k1 beyond S1, k1*d1/S1 inside (brakes linearly onto the waypoint).
     """
     e = np.asarray(target, dtype=float) - np.asarray(pos, dtype=float)
-    d = np.sqrt(np.add.reduce(e * e, axis=-1))
+    d = np.linalg.norm(e, axis=-1)
     safe = np.maximum(d, 1e-12)
     if printed:
         scale = np.where(
@@ -110,7 +110,7 @@ def follower_traction(
     paper defines it), k2 along the error beyond, plus ``ref_vel`` (the leader's velocity).
     """
     e = np.asarray(slot, dtype=float) - np.asarray(pos, dtype=float)
-    d = np.sqrt(np.add.reduce(e * e, axis=-1))
+    d = np.sqrt((e * e).sum(-1))
     safe = np.maximum(d, 1e-12)
     if printed:
         scale = np.where(d > 0, k2 / safe, 0.0)

@@ -168,7 +168,7 @@ def fence_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, fence: FenceZones)
     zone, and the altitude limits."""
     rows: list[tuple[np.ndarray, float]] = []
     xy = p[:2]
-    reach = _reach(s)
+    reach = s.reach
     best: tuple[float, list] | None = None  # (margin, rows) of the best inclusion zone
     for poly in fence.inclusion_polys:
         to_wall, dist, inside = poly.edges(xy)
@@ -221,11 +221,7 @@ def obstacle_rows(s: BarrierShape, p: np.ndarray, v: np.ndarray, obstacles: Obst
         return []
     dist, away, ovel = obstacles.nearest(p.reshape(1, 3))
     rows = []
-    for k in np.flatnonzero(dist[0] < _reach(s)):
+    for k in np.flatnonzero(dist[0] < s.reach):
         nrm = -away[0, k]
         rows.append(_row(nrm, float(dist[0, k]), s, v, float(nrm @ ovel[k])))
     return rows
-
-
-def _reach(s: BarrierShape) -> float:
-    return s.reach

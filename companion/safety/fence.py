@@ -76,7 +76,7 @@ class FenceZones:
             inc_n.append(away)
         for c, r in self.inclusion_circles:
             diff = p - c
-            dn = np.sqrt(np.add.reduce(diff * diff, axis=1))
+            dn = np.sqrt((diff * diff).sum(axis=1))
             inc_m.append(r - dn)
             inc_n.append(diff / np.maximum(dn, 1e-9)[:, None])
         if len(inc_m) == 1:  # one zone (the usual fence): no choice to make
@@ -93,7 +93,7 @@ class FenceZones:
             normals.append(-away)  # out of the allowed region = into the exclusion zone
         for c, r in self.exclusion_circles:
             diff = p - c
-            dn = np.sqrt(np.add.reduce(diff * diff, axis=1))
+            dn = np.sqrt((diff * diff).sum(axis=1))
             margins.append(dn - r)
             normals.append(-diff / np.maximum(dn, 1e-9)[:, None])
         if not margins:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import daqp
 import numpy as np
@@ -161,9 +162,6 @@ class SeparationFilter:
     _last_log: float = field(default=-math.inf, repr=False)
 
     _n_nb: int = field(default=0, init=False, repr=False)  # neighbour rows come first
-    _box_rows: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(
-        default=None, init=False, repr=False
-    )
     _templates: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(
         default_factory=dict, init=False, repr=False
     )
@@ -363,13 +361,11 @@ class SeparationFilter:
         box = box_a @ want  # the octagon's 8 rows and the vertical one
         return every((box_lo <= box) & (box <= box_hi))
 
-    @property
+    @cached_property
     def _box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The speed box's rows (9, 3) and bounds, as the QP template has them."""
-        if self._box_rows is None:
-            a, hi, lo = self._qp_template(0)
-            self._box_rows = (a[:9, :3].copy(), hi[:9].copy(), lo[:9].copy())
-        return self._box_rows
+        a, hi, lo = self._qp_template(0)
+        return a[:9, :3].copy(), hi[:9].copy(), lo[:9].copy()
 
     def _log(self, now: float, msg: str) -> None:
         if now - self._last_log >= 1.0:

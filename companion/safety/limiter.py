@@ -59,7 +59,7 @@ class CommandLimiter:
         if f.has_horizontal:
             margin, normal = f.horizontal_margin(pos)
             allowed = margin / self.lookahead_s
-            v_out = np.add.reduce(v[:, :2] * normal, axis=1)
+            v_out = (v[:, :2] * normal).sum(axis=1)
             over = v_out > allowed
             if some(over):
                 v[over, :2] -= ((v_out - allowed)[over])[:, None] * normal[over]

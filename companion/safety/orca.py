@@ -55,7 +55,7 @@ def orca_rows(
     normal, push = _closest_boundary(rel, x, d, radius, tau, inside)
     point = v[None, :] + np.where(coop, 0.5, 1.0)[:, None] * push
     a = -normal
-    b = np.add.reduce(a * point, axis=1)
+    b = (a * point).sum(axis=1)
     keep = b < s.speed_bound  # a row no velocity in the speed box can violate is idle
     return a[keep], b[keep]
 
@@ -70,7 +70,7 @@ def _closest_boundary(
     centre = rel / tau[:, None]  # the cut-off sphere, radius R / tau
     w = x - centre
     wl = np.linalg.norm(w, axis=1)
-    wr = np.add.reduce(w * rel, axis=1)
+    wr = (w * rel).sum(axis=1)
     # on the cap when the sphere's normal at the closest point faces the apex more steeply
     # than the cone's legs do: w . r < -R |w| (and always when the pair is already inside)
     cap = inside | (wr < -radius * wl)
@@ -81,7 +81,7 @@ def _closest_boundary(
     axis = rel / np.maximum(d, 1e-9)[:, None]
     sin_t = np.clip(radius / np.maximum(d, 1e-9), 0.0, 1.0)
     cos_t = np.sqrt(1.0 - sin_t * sin_t)
-    x_par = np.add.reduce(x * axis, axis=1)
+    x_par = (x * axis).sum(axis=1)
     perp = x - x_par[:, None] * axis
     pl = np.linalg.norm(perp, axis=1)
     e_perp = perp / np.maximum(pl, 1e-9)[:, None]
