@@ -3,7 +3,8 @@
 1. Receive: another process blasts GLOBAL_POSITION_INT datagrams at a ``MavLink`` on
    ``udpin://127.0.0.1``; messages decoded and dispatched per second, for asyncio with its
    default 256 KiB datagram buffer, asyncio with our 2048-byte buffer, and uvloop.
-2. Parse: whole datagrams through ``parse_buffer`` vs byte-at-a-time ``parse_char``.
+2. Parse: whole datagrams through ``companion.dialect.datagram.parse_buffer`` (frames split by
+   their length bytes) and pymavlink's ``parse_buffer``, vs byte-at-a-time ``parse_char``.
 3. Send: packed + sent SET_POSITION_TARGET_LOCAL_NED per second through ``MavLink.send``.
 
 Shared 2-core machine: compare the ratios between rows, not the absolute numbers.
@@ -21,7 +22,7 @@ import textwrap
 import time
 
 from bench import results
-from companion.dialect import mavlink
+from companion.dialect import datagram, mavlink
 from companion.link.loop import uvloop_available
 from companion.link.mavlink_link import MavLink
 
@@ -79,7 +80,7 @@ async def receive_rate(
     return rate, sent / seconds
 
 
-def parse_rates(n: int = 20000) -> tuple[float, float]:
+def parse_rates(n: int = 20000) -> tuple[float, float, float]:
     enc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     pkts = [
         mavlink.MAVLink_global_position_int_message(i, 473977420, 85455940, 1, 2, 3, 4, 5, 0).pack(
@@ -95,13 +96,19 @@ def parse_rates(n: int = 20000) -> tuple[float, float]:
     whole = n / (time.perf_counter() - t0)
     p = mavlink.MAVLink(None)
     p.robust_parsing = True
+    t0 = time.perf_counter()
+    for b in pkts:
+        datagram.parse_buffer(p, b)
+    split = n / (time.perf_counter() - t0)
+    p = mavlink.MAVLink(None)
+    p.robust_parsing = True
     m = n // 4
     t0 = time.perf_counter()
     for b in pkts[:m]:
         for i in range(len(b)):
             p.parse_char(b[i : i + 1])
     bytewise = m / (time.perf_counter() - t0)
-    return whole, bytewise
+    return split, whole, bytewise
 
 
 async def send_rate(n: int = 20000) -> float:
@@ -156,10 +163,13 @@ def main() -> None:
                 # PX4's onboard streams are ~395 msgs/s per vehicle (reference section 9)
                 target=(">=", 100 * 395.0),
             )
-    whole, bytewise = parse_rates()
+    split, whole, bytewise = parse_rates()
     print("\n2. parsing (CPU only)")
-    print(f"  parse_buffer per datagram: {whole:>8.0f} msgs/s")
-    print(f"  parse_char byte at a time: {bytewise:>8.0f} msgs/s  ({whole / bytewise:.1f}x slower)")
+    print(f"  datagram.parse_buffer (ours):  {split:>8.0f} msgs/s")
+    print(f"  pymavlink parse_buffer:        {whole:>8.0f} msgs/s")
+    print(
+        f"  pymavlink parse_char per byte: {bytewise:>8.0f} msgs/s  ({whole / bytewise:.1f}x slower)"
+    )
     print("\n3. pack + send SET_POSITION_TARGET_LOCAL_NED through MavLink.send")
     print(f"  {asyncio.run(send_rate()):>8.0f} msgs/s")  # fmt: skip
 

@@ -1,9 +1,9 @@
 """One MAVLink link of a mock vehicle, without sockets.
 
 Parses whole datagrams with pymavlink's ``parse_buffer`` (robust mode: bad bytes become
-counted BAD_DATA, never exceptions), frames outgoing messages with the link's own
-sequence counter, and packs queued frames into datagrams the way PX4's UDP transport
-does (several messages per datagram, up to an MTU). Replies go to whoever spoke last;
+counted BAD_DATA, never exceptions; plain ones split by ``companion.dialect.datagram``),
+frames outgoing messages with the link's own sequence counter, and packs queued frames into
+datagrams the way PX4's UDP transport does (several messages per datagram, up to an MTU). Replies go to whoever spoke last;
 before anyone has, to the configured peer on 127.0.0.1 (PX4 SITL's behaviour).
 """
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
+from companion.dialect import datagram
 from companion.dialect import mavlink as mavlink2
 
 from . import input_checks
@@ -99,7 +100,7 @@ class VehicleLink:
         if addr is not None:
             self.peer = addr
         try:
-            msgs = self.mav.parse_buffer(data) or []
+            msgs = datagram.parse_buffer(self.mav, data) or []
         except Exception as exc:  # pymavlink can still raise on pathological input
             self._bad(f"parser error {exc!r}")
             self.mav.buf = bytearray()

@@ -3,7 +3,7 @@
 One ``MavLink`` is a small router endpoint: it remembers which transport address each
 remote sysid speaks from and sends messages addressed to that sysid only there, so several
 vehicles can share one link. Whole datagrams go through ``parse_buffer`` (never byte at a
-time); on datagram links a truncated tail is dropped so it cannot swallow the next
+time; ``companion.dialect.datagram`` splits plain datagrams without pymavlink's state machine); on datagram links a truncated tail is dropped so it cannot swallow the next
 datagram. Garbage is counted, never raised.
 
 Nothing from the network is trusted: each sysid is pinned to the address it was first heard
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from companion.clock import Clock, MonotonicClock
-from companion.dialect import mavlink
+from companion.dialect import datagram, mavlink
 from companion.link.pinning import AddressPins
 from companion.link.rejections import Rejections
 from companion.link.signing import Signing, count_refusal
@@ -225,7 +225,7 @@ class MavLink:
         self.stats.rx_bytes += len(data)
         parser = self._parser
         try:
-            msgs = parser.parse_buffer(data)
+            msgs = datagram.parse_buffer(parser, data)
         except Exception:  # robust_parsing should prevent this; never let bytes crash us
             self.stats.rx_bad += 1
             msgs = None
