@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 from companion.dialect import datagram
 from companion.dialect import mavlink as mavlink2
+from companion.dialect.framing import Framer, MessageSpec
 
 from . import input_checks
-from .encoder import Framer, MessageSpec
 from .streams import StreamScheduler
 
 log = logging.getLogger(__name__)

@@ -8,8 +8,8 @@ from __future__ import annotations
 import struct
 
 from companion.dialect import mavlink as mavlink2
+from companion.dialect.framing import spec_for
 
-from .encoder import spec_for
 from .params import MAV_PARAM_TYPE_UINT32
 
 M = mavlink2

@@ -22,8 +22,8 @@ from collections.abc import Callable
 from typing import Any
 
 from companion.dialect import mavlink as M
+from companion.dialect.framing import MessageSpec
 
-from .encoder import MessageSpec
 from .geofence import FenceChecker
 from .link import VehicleLink
 from .messages import S_MISSION_CURRENT

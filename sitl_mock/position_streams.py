@@ -12,8 +12,8 @@ import random
 from collections.abc import Callable
 
 from companion.dialect import mavlink as mavlink2
+from companion.dialect.framing import MessageSpec
 
-from .encoder import MessageSpec
 from .messages import (
     S_ALTITUDE,
     S_ATT_TARGET,

@@ -10,8 +10,8 @@ import struct
 from typing import Any, Protocol
 
 from companion.dialect import mavlink as M
+from companion.dialect.framing import MessageSpec
 
-from .encoder import MessageSpec
 from .link import VehicleLink
 from .messages import CAPABILITIES, PX4_VERSION
 from .telemetry import Telemetry

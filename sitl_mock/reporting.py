@@ -12,8 +12,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from companion.dialect import mavlink as M
+from companion.dialect.framing import MessageSpec
 
-from .encoder import MessageSpec
 from .link import VehicleLink
 from .messages import S_COMMAND_ACK, S_STATUSTEXT
 from .state import GCS_LINK, SEV_INFO, VehicleState

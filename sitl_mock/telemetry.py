@@ -1,7 +1,7 @@
 """Telemetry of the mock vehicle: the message streams PX4 sends, built from its state.
 
 ``Telemetry`` owns one generator per stream message (each turns the plain-float
-``VehicleState`` into an encoded payload, ``encoder.MessageSpec``; the navigation ones are
+``VehicleState`` into an encoded payload, ``framing.MessageSpec``; the navigation ones are
 in ``position_streams.PositionStreams``), the per-tick payload cache both links share and
 the stream emission per link. What it reads from other parts
 (battery, event sequence, the arming verdict, MISSION_CURRENT) is passed in.
@@ -14,9 +14,9 @@ import random
 from collections.abc import Callable, Mapping
 
 from companion.dialect import mavlink as mavlink2
+from companion.dialect.framing import MessageSpec
 
 from .battery import Battery
-from .encoder import MessageSpec
 from .events import EventReporter
 from .link import VehicleLink
 from .messages import (

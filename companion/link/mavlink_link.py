@@ -25,6 +25,7 @@ from typing import Any
 
 from companion.clock import Clock, MonotonicClock
 from companion.dialect import datagram, mavlink
+from companion.dialect.framing import Framer
 from companion.link.pinning import AddressPins
 from companion.link.rejections import Rejections
 from companion.link.signing import Signing, count_refusal
@@ -98,6 +99,7 @@ class MavLink:
         self.mav_type = mav_type
         self.link_timeout_s = link_timeout_s
         self.codec = new_codec(sysid, compid)
+        self._framer = Framer(self.codec)
         self.stats = LinkStats()
         self.systems: dict[int, RemoteSystem] = {}
         self.signing = signing
@@ -198,8 +200,7 @@ class MavLink:
         """Pack with our ids and send: to the sender address of ``target_system`` if known."""
         if self.signing is not None:
             self.signing.before_send()
-        buf = msg.pack(self.codec)
-        self.codec.seq = (self.codec.seq + 1) % 256
+        buf = self._framer.pack(msg)  # pymavlink's bytes, its sequence counter
         target = getattr(msg, "target_system", 0)
         addr = None
         if target:

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from companion.dialect import mavlink as M
-from sitl_mock.encoder import Framer, spec_for
+from companion.dialect.framing import Framer, spec_for
 from sitl_mock.geo import ScalarProjection
 from sitl_mock.modes import FlightMode
 from sitl_mock.params import (
@@ -104,7 +104,7 @@ def test_bytewise_int_wire_bytes_are_exact(v):
 
 
 def test_param_set_of_snan_pattern_int_is_bit_exact():
-    from sitl_mock.encoder import MessageSpec
+    from companion.dialect.framing import MessageSpec
     from sitl_mock.testing import VehicleHarness
 
     h = VehicleHarness()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from companion.dialect import mavlink as M
-from sitl_mock.encoder import Framer, spec_for
+from companion.dialect.framing import Framer, spec_for
 from sitl_mock.testing import VehicleHarness
 
 KEY = bytes(range(1, 33))

@@ -1,17 +1,23 @@
-"""Fast MAVLink 2 framing for the mock's hot telemetry path.
+"""Fast MAVLink 2 framing for the hot send paths: the mock's telemetry, the agent's setpoints.
 
-pymavlink builds a message object per send; at ~400 messages/s per vehicle and 100+
-vehicles that object churn dominates. ``Framer`` packs the same bytes from plain value
-tuples: payload with the dialect's own ``struct`` (trailing zeros trimmed as MAVLink 2
-requires), header, and the X.25 CRC with crc_extra through pymavlink's CRC (fastcrc).
-``tests/mock/test_encoder.py`` checks byte-identity with ``MAVLink_message.pack``.
+pymavlink's ``pack`` builds a header object, a bytearray and a CRC object per message; at
+~400 messages/s per mock vehicle, and a setpoint per agent tick, that churn dominates.
+``Framer`` packs the same bytes from plain value tuples: payload with the dialect's own
+``struct`` (trailing zeros trimmed as MAVLink 2 requires), header, and the X.25 CRC with
+crc_extra through pymavlink's CRC (fastcrc). ``Framer.pack`` frames a message object of a
+plain type (no arrays, no strings) that way and leaves the others to pymavlink.
+``tests/mock/test_encoding_params.py`` and ``tests/link/test_framing.py`` check byte
+identity with ``MAVLink_message.pack``, signed frames included.
 """
 
 from __future__ import annotations
 
 import hashlib
+import operator
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from pymavlink.generator import mavcrc
@@ -35,15 +41,40 @@ class MessageSpec:
     crc_extra_byte: bytes
     order: tuple[int, ...]  # index into constructor order for each wire field
     flatten: tuple[bool, ...]  # wire field is a numeric array to splat
+    wire_names: tuple[str, ...] = ()  # field names in wire order (``spec_for`` fills them)
+    plain: bool = False  # no arrays, no strings: the wire fields are the attributes as they are
 
-    @property
+    @cached_property
     def msgid_bytes(self) -> bytes:
-        return _MSGID_BYTES.setdefault(self.msgid, self.msgid.to_bytes(3, "little"))
+        """The id's 3 wire bytes (little-endian)."""
+        return self.msgid.to_bytes(3, "little")
+
+    @cached_property
+    def _wire_values(self) -> Callable[[Any], tuple[Any, ...]]:
+        """The attributes in wire order as a tuple, in one C call (attrgetter)."""
+        if len(self.wire_names) == 1:  # attrgetter of one name returns the value itself
+            name = self.wire_names[0]
+            return lambda msg: (getattr(msg, name),)
+        return operator.attrgetter(*self.wire_names)
+
+    def message_payload(self, msg: mavlink2.MAVLink_message) -> bytes:
+        """The payload of a message object of a plain type (its attributes in wire order)."""
+        raw = self.packer.pack(*self._wire_values(msg))
+        trimmed = raw.rstrip(b"\x00")
+        return trimmed if trimmed else raw[:1]
+
+    @cached_property
+    def _in_wire_order(self) -> Callable[[tuple[Any, ...]], tuple[Any, ...]]:
+        """Constructor-order values in wire order, in one C call (itemgetter)."""
+        if len(self.order) == 1:  # itemgetter of one index returns the value itself
+            i = self.order[0]
+            return lambda values: (values[i],)
+        return operator.itemgetter(*self.order)
 
     def payload(self, values: tuple[Any, ...]) -> bytes:
         """Pack values given in constructor (``fieldnames``) order; trailing zeros trimmed."""
         if not any(self.flatten):
-            raw = self.packer.pack(*[values[i] for i in self.order])
+            raw = self.packer.pack(*self._in_wire_order(values))
         else:
             args: list[Any] = []
             for i, flat in zip(self.order, self.flatten, strict=True):
@@ -57,7 +88,6 @@ class MessageSpec:
 
 
 _SPECS: dict[type[mavlink2.MAVLink_message], MessageSpec] = {}
-_MSGID_BYTES: dict[int, bytes] = {}
 
 
 def spec_for(cls: type[mavlink2.MAVLink_message]) -> MessageSpec:
@@ -76,6 +106,8 @@ def spec_for(cls: type[mavlink2.MAVLink_message]) -> MessageSpec:
             crc_extra_byte=bytes((cls.crc_extra,)),
             order=order,
             flatten=flatten,
+            wire_names=tuple(cls.ordered_fieldnames),
+            plain=sum(cls.lengths) == len(cls.lengths) and "char" not in cls.fieldtypes,
         )
         _SPECS[cls] = spec
     return spec
@@ -111,6 +143,14 @@ class Framer:
         signing.timestamp += 1
         sig = hashlib.sha256(signing.secret_key + frame + tail).digest()[:6]
         return frame + tail + sig
+
+    def pack(self, msg: mavlink2.MAVLink_message) -> bytes:
+        """``msg`` framed with this channel's ids and sequence: a plain type here, others by
+        pymavlink (``pack_message``). The message object is not modified."""
+        spec = spec_for(type(msg))
+        if spec.plain:
+            return self.frame(spec, spec.message_payload(msg))
+        return self.pack_message(msg)
 
     def pack_message(self, msg: mavlink2.MAVLink_message) -> bytes:
         """Slow path for rare messages: pymavlink's own pack, same sequence counter."""
