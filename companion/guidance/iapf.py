@@ -371,6 +371,7 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
         # tick's start (an agent knows no more of them). The fleet's computation does the same
         # for every row, so an agent's own row is exactly its row of the fleet's (simulator's).
         s0 = (pos - x_star) + p.gamma * vel  # neighbours' consensus terms, fixed in the tick
+        ring_s0 = None if ring is None else s0[ring]  # the ring neighbours' terms, likewise
         x_w = pos[sel].copy()
         v_w = vel[sel].copy()
         v_start = v_w.copy()
@@ -379,7 +380,7 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
         a_d = led.a[None, :]
         for k in range(n_sub):
             u = self._accel(
-                state, pos, s0, x_w, v_w, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring
+                state, pos, s0, x_w, v_w, w, sel, x_star, x_d, v_d, a_d, adj, lead_w, ring_s0
             )
             if p.max_accel is not None:
                 u = saturate(u, p.max_accel)
@@ -407,15 +408,16 @@ class ImprovedAPF(_VirtualLeaderLaw[IAPFParams]):
         a_d: np.ndarray,
         adj: np.ndarray | None,
         lead_w: float,
-        ring: np.ndarray | None,
+        ring_s0: np.ndarray | None,
     ) -> np.ndarray:
-        """u_i for rows ``w`` at their predicted (x_w, v_w); neighbours at ``pos`` / ``s0``."""
+        """u_i for rows ``w`` at their predicted (x_w, v_w); neighbours at ``pos`` / ``s0``
+        (``ring_s0``: the ring neighbours' rows of ``s0``, ``_graph_sum``)."""
         p = self.params
         xs_w = x_star[sel]
         e_x = (x_w - xs_w) - x_d  # z_i - x_d, z_i = x_i - x*_i
         e_v = v_w - v_d
         s_w = (x_w - xs_w) + p.gamma * v_w
-        coupling = _graph_sum(adj, s0, s_w, w, sel, p.topology, ring)
+        coupling = _graph_sum(adj, s0, s_w, w, sel, p.topology, ring_s0)
         coupling += lead_w * (e_x + p.gamma * e_v)
         f_b = balance_force(x_w, x_d + xs_w, p.alpha2, p.d_bmin)
         f_k = damping_force(v_w, p.alpha5)
@@ -504,13 +506,14 @@ def _graph_sum(
     w: np.ndarray,
     sel: np.ndarray | slice,
     topology: str,
-    ring: np.ndarray | None,
+    ring_s0: np.ndarray | None,
 ) -> np.ndarray:
     """sum_{j != i} a_ij (s_i - s_j), s = (x - x*) + gamma v, for rows ``w`` (followers).
 
     ``s_w``: the rows' own (predicted) terms; ``s0``: every vehicle's term as measured at the
-    tick's start (what a row knows of its neighbours). ``ring``: the rows' previous and next
-    rows in id order (``_IdIndex.ring``), for ``ring``.
+    tick's start (what a row knows of its neighbours). ``ring_s0``: for ``ring``, ``s0`` of
+    the rows' previous and next rows in id order (``s0[_IdIndex.ring(w)]``, (2, len(w), 3)),
+    taken once per tick: it does not change over the sub-steps.
     """
     n = len(s0)
     if adj is not None:
@@ -522,8 +525,8 @@ def _graph_sum(
     if topology == "all":
         return (n - 1) * s_w - (s0.sum(axis=0)[None, :] - s0[sel])
     # ring over the vehicles in id order: each hears the previous and the next
-    assert ring is not None
-    s_prev, s_next = s0[ring]
+    assert ring_s0 is not None
+    s_prev, s_next = ring_s0
     if n == 2:
         return s_w - s_next
     return 2 * s_w - s_prev - s_next

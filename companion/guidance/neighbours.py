@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from companion.core.arrays import some
+
 KDTREE_MIN = 96
 
 
@@ -47,6 +49,12 @@ class Pairs:
         return out
 
 
+def _no_pairs(dim: int) -> Pairs:
+    """No pairs, shaped as the one-row search returns them (int index arrays, (0, dim))."""
+    e = np.zeros(0, dtype=np.intp)
+    return Pairs(e, e, np.zeros((0, dim)), np.zeros(0))
+
+
 def pairs_within(
     pos: np.ndarray, radius: float, who: np.ndarray | None = None, tree: cKDTree | None = None
 ) -> Pairs:
@@ -64,6 +72,8 @@ def pairs_within(
         dist = np.sqrt((diff * diff).sum(1))
         mask = dist < radius
         mask[w] = False
+        if not some(mask):  # nobody in range (the usual tick): no index arrays to build
+            return _no_pairs(diff.shape[1])
         jj = np.flatnonzero(mask)
         return Pairs(np.full(len(jj), w), jj, diff[jj], dist[jj])
     if n < KDTREE_MIN or len(who_arr) * 8 < n and tree is None and len(who_arr) <= 4:
@@ -119,6 +129,8 @@ def pairs_from(
         dist = np.sqrt((diff * diff).sum(1))
         mask = dist < radius
         mask[w] = False
+        if not some(mask):
+            return _no_pairs(diff.shape[1])
         jj = np.flatnonzero(mask)
         return Pairs(np.full(len(jj), w), jj, diff[jj], dist[jj])
     if tree is None and n < KDTREE_MIN:
