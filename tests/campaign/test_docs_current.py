@@ -37,7 +37,8 @@ SECTIONS: dict[tuple[str, str], str | list[tuple[str, str]]] = {
     ("campaign.md", "agent-speed"): [
         ("run 4", "campaign/agent-filter-on-run4"),
         ("run 5", "campaign/agent-filter-on-run5"),
-        ("run 6", "campaign/agent-filter-on"),
+        ("run 6", "campaign/agent-filter-on-run6"),
+        ("run 7", "campaign/agent-filter-on"),
     ],
     ("campaign.md", "agent-step"): [
         ("step 0.05", "campaign/agent-filter-on"),
