@@ -10,6 +10,8 @@ neighbour table -> ``MissionRuntime.formation_state`` -> guidance law -> ``Setpo
 the separation filter (``companion.safety.filter``, unless ``safety.filter`` is off) -> one
 SET_POSITION_TARGET_LOCAL_NED. Any failsafe stops the stream first, then commands
 hold/land; an operator's mode change makes the agent stand down without commanding anything.
+The vehicle steps around the formation (upload, take-off, braking, the end action, the
+failsafe stop) are ``steps``; what the agent is told and reports, ``config``.
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ import math
 import time
 from collections import deque
 from collections.abc import Awaitable, Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from companion.agent import steps
+from companion.agent.config import AgentConfig, AgentResult, OperatorTookOver
 from companion.agent.csvlog import TickCsv
 from companion.agent.frames import ScalarFrame
 from companion.agent.neighbour_table import NeighbourTable, TableRules, build_table
@@ -38,7 +41,6 @@ from companion.mission.runtime import MissionRuntime
 from companion.mission.schema import Mission
 from companion.safety.failsafe import (
     Action,
-    FailsafeConfig,
     FaultHold,
     Verdict,
     check_neighbours,
@@ -48,7 +50,6 @@ from companion.safety.filter import SeparationFilter
 from companion.safety.limits import SetpointLimits
 from companion.safety.plausibility import OwnTelemetryGate
 from companion.safety.tracking import TrackingMonitor
-from companion.vehicle import mission_transfer
 from companion.vehicle.arming import arm_when_ready
 from companion.vehicle.errors import VehicleError
 from companion.vehicle.modes import FlightMode
@@ -58,54 +59,7 @@ from companion.vehicle.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 _ZERO3 = np.zeros(3)
-BRAKE_S, BRAKED_MPS = 4.0, 0.3  # at the end of the formation: brake to this, this long at most
 ACCURACY_FRESH_S = 5.0  # s: an older ESTIMATOR_STATUS accuracy is not used (PX4 sends 1 Hz)
-# modes the agent itself puts the vehicle in before the formation (anything else: hands off)
-_OWN_MODES = frozenset(
-    {FlightMode.TAKEOFF, FlightMode.HOLD, FlightMode.READY, FlightMode.OFFBOARD, FlightMode.UNKNOWN}
-)
-
-
-class OperatorTookOver(Exception):
-    """The flight mode changed to one the agent did not command."""
-
-
-@dataclass
-class AgentConfig:
-    vehicle_id: int
-    rate_hz: float | None = None  # None: the mission's guidance.rate_hz
-    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
-    upload: bool = True
-    ready_timeout_s: float = 30.0
-    takeoff_timeout_s: float = 60.0
-    land_timeout_s: float = 90.0
-    prestream_s: float = 1.0
-    log_dir: Path | None = None
-    duration_s: float | None = None  # formation phase cap; None: mission.duration
-    law: str | None = None
-    law_params: dict[str, Any] | None = None
-    phase_offset_s: float = 0.0  # shift of the tick grid (spreads agents sharing a process)
-    streams: str = "lean"  # companion.vehicle.streams profile: lean | px4
-    safety_filter: bool | None = None  # None: the mission's safety.filter.enabled
-
-
-@dataclass
-class AgentResult:
-    vehicle_id: int
-    outcome: str  # completed | failsafe | operator | signal | error
-    reason: str = ""
-    ticks: int = 0
-    overruns: int = 0
-    clips: int = 0
-    formation_time_s: float = 0.0
-    landed: bool = False  # disarmed when the agent finished
-    max_altitude_m: float = 0.0
-    changes: list[tuple[float, str]] = field(default_factory=list)  # formation changes seen
-    filter_interventions: int = 0  # ticks the separation filter changed the law's command
-    filter_infeasible: int = 0  # ticks it was boxed in (flew the most-clearance velocity)
-    fault_holds: int = 0  # brief data faults hovered through (failsafe.FaultHold)
-    rejoins: int = 0  # ... of which the vehicle rejoined the formation afterwards
-    not_tracking: int = 0  # times the vehicle was found deaf to its setpoints (TrackingMonitor)
 
 
 class Agent:
@@ -251,12 +205,14 @@ class Agent:
         try:
             result = await self._run()
         except asyncio.CancelledError:
-            await self._safe_stop(Action.HOLD if self.fs.on_signal == "hold" else Action.LAND)
+            await steps.safe_stop(
+                self.vehicle, Action.HOLD if self.fs.on_signal == "hold" else Action.LAND, self.vid
+            )
             result = self._result("signal", "cancelled")
             raise
         except (VehicleError, TimeoutError, OSError) as exc:
             log.error("vehicle %d: %s", self.vid, exc)
-            await self._safe_stop(Action.HOLD)
+            await steps.safe_stop(self.vehicle, Action.HOLD, self.vid)
             result = self._result("error", str(exc))
         finally:
             if pub is not None:
@@ -281,7 +237,7 @@ class Agent:
             return await self._stopped_early()
         if self.config.upload:
             self._enter(Phase.UPLOAD)
-            await self._interruptible(self._upload())
+            await self._interruptible(steps.upload(v, self.mission, self.vid))
             if self._stop_reason:
                 return await self._stopped_early()
         airborne = v.telemetry.armed and v.telemetry.in_air  # e.g. the agent was restarted
@@ -309,7 +265,10 @@ class Agent:
                 if self._stop_reason:
                     return await self._stopped_early()
                 self._enter(Phase.TAKEOFF)
-                await self._interruptible(self._takeoff(), watch_mode=True)
+                alt, tmo = float(self.mission.takeoff_altitude), self.config.takeoff_timeout_s
+                await self._interruptible(
+                    steps.takeoff(v, self.clock, alt, tmo, self.vid), watch_mode=True
+                )
                 if self._stop_reason:
                     return await self._stopped_early()
             self._enter(Phase.WAIT)
@@ -337,7 +296,11 @@ class Agent:
         """
         task = asyncio.ensure_future(aw)
         stop = asyncio.ensure_future(self._stop_event.wait())
-        watch = asyncio.ensure_future(self._watch_mode()) if watch_mode else None
+        watch = (
+            asyncio.ensure_future(steps.watch_mode(self.vehicle, self.clock))
+            if watch_mode
+            else None
+        )
         waiting = {task, stop} | ({watch} if watch is not None else set())
         try:
             done, _ = await asyncio.wait(waiting, return_when=asyncio.FIRST_COMPLETED)
@@ -357,42 +320,10 @@ class Agent:
             raise OperatorTookOver(watch.result())
         return None
 
-    async def _watch_mode(self) -> str:
-        while True:
-            mode = self.vehicle.telemetry.flight_mode
-            if mode not in _OWN_MODES:
-                return f"mode changed to {mode.value} by operator/PX4 before the formation"
-            await self.clock.sleep(0.05)
-
     async def _gate(self) -> None:
         # keep publishing while we wait so the others see us
         assert self.start_gate is not None
         await self.start_gate()
-
-    async def _upload(self) -> None:
-        from companion.mission.items import vehicle_items
-
-        items = vehicle_items(self.mission, self.vid)
-        # an empty list uploads a count of 0, which clears what an earlier mission left behind
-        for mtype, lst in ((0, items.mission), (1, items.fence), (2, items.rally)):
-            await mission_transfer.upload(self.vehicle, lst, mtype)
-
-    async def _takeoff(self) -> None:
-        alt = float(self.mission.takeoff_altitude)
-        v = self.vehicle
-        await v.takeoff()  # MIS_TAKEOFF_ALT was set before arming
-        deadline = self.clock.now() + self.config.takeoff_timeout_s
-        while True:
-            t = v.telemetry
-            if t.relative_alt_m >= alt - 0.7 or (
-                t.flight_mode is FlightMode.HOLD and t.in_air and t.relative_alt_m >= 0.6 * alt
-            ):
-                return
-            if self.clock.now() > deadline:
-                raise TimeoutError(f"vehicle {self.vid}: takeoff to {alt} m not reached")
-            if not t.armed and self.clock.now() > deadline - self.config.takeoff_timeout_s + 3.0:
-                raise VehicleError(f"vehicle {self.vid}: disarmed during takeoff")
-            await self.clock.sleep(0.1)
 
     # --- control loop --------------------------------------------------------------------
     async def _formation_loop(self) -> Verdict:
@@ -564,8 +495,10 @@ class Agent:
     async def _finish(self, verdict: Verdict) -> AgentResult:
         if verdict.action is Action.CONTINUE:  # normal end of the formation phase
             self._enter(Phase.ENDING)
-            await self._brake()
-            await self._end_action()
+            await steps.brake(self.vehicle, self.clock, self.period)
+            await steps.end_action(
+                self.vehicle, self.mission.end_action, self.config.land_timeout_s
+            )
             self._enter(Phase.DONE)
             return self._result("completed", verdict.reason)
         if verdict.action is Action.YIELD:
@@ -574,65 +507,17 @@ class Agent:
             return self._result("operator", verdict.reason)
         self._enter(Phase.FAILSAFE)
         log.warning("vehicle %d failsafe: %s -> %s", self.vid, verdict.reason, verdict.action.value)
-        await self._safe_stop(verdict.action)
+        await steps.safe_stop(self.vehicle, verdict.action, self.vid)
         outcome = "signal" if self._stop_reason else "failsafe"
         return self._result(outcome, verdict.reason)
 
     async def _stopped_early(self) -> AgentResult:
-        await self._safe_stop(Action.HOLD if self.fs.on_signal == "hold" else Action.LAND)
+        await steps.safe_stop(
+            self.vehicle, Action.HOLD if self.fs.on_signal == "hold" else Action.LAND, self.vid
+        )
         return self._result(
             "signal", f"stop requested ({self._stop_reason}) in phase {self.phase.name}"
         )
-
-    async def _brake(self) -> None:
-        """Stop under offboard before handing over: the setpoint stream would otherwise keep
-        flying the last (filtered) velocity until PX4 takes the end mode, and PX4's own
-        braking is outside the separation filter (campaign finding: a vehicle still closing
-        at 2.5 m/s when the route ended stopped 2.9 m from its neighbour, inside keep-out).
-        The zero setpoint is streamed every tick: a gap longer than COM_OF_LOSS_T is PX4's
-        offboard loss, whose failsafe (then PX4's default RTL: a climb to the return altitude;
-        now the mission's offboard_loss_action) is outside the filter too (campaign finding:
-        two vehicles stacked 3 m apart climbed into each other)."""
-        v = self.vehicle
-        deadline = self.clock.now() + BRAKE_S
-        while True:
-            v.set_velocity_ned(0.0, 0.0, 0.0)
-            if self.clock.now() >= deadline:
-                return
-            vel = v.telemetry.velocity_ned
-            if math.isfinite(vel[0]) and math.hypot(vel[0], vel[1]) < BRAKED_MPS:
-                return
-            await self.clock.sleep(self.period)
-
-    async def _end_action(self) -> None:
-        v = self.vehicle
-        end = self.mission.end_action
-        if end == "hold":
-            await v.hold()
-            return
-        if end == "rtl":
-            await v.return_to_launch()
-        else:
-            await v.land()
-        with contextlib.suppress(TimeoutError):
-            await v.wait_until(
-                lambda t: not t.armed, self.config.land_timeout_s, "disarmed after landing"
-            )
-
-    async def _safe_stop(self, action: Action) -> None:
-        """Streaming has already stopped (the loop ended); command hold/land, best effort."""
-        v = self.vehicle
-        if not v.telemetry.armed:
-            return
-        try:
-            if action is Action.LAND:
-                await v.land()
-            elif action is Action.RTL:
-                await v.return_to_launch()
-            else:
-                await v.hold()
-        except (VehicleError, TimeoutError) as exc:
-            log.error("vehicle %d: failsafe %s command failed: %s", self.vid, action.value, exc)
 
     def _result(self, outcome: str, reason: str) -> AgentResult:
         return AgentResult(

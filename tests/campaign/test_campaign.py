@@ -331,7 +331,7 @@ def test_agent_kill_and_telemetry_freeze_hit_the_named_vehicles(no_logged_errors
     assert row["sim_seconds"] > kill_only["sim_seconds"] + 15.0
     # the only errors are the ones these faults cause (the suite fails on any other)
     for r in no_logged_errors:
-        assert r.name == "companion.agent.agent", r.getMessage()
+        assert r.name == "companion.agent.steps", r.getMessage()  # the failsafe stop
         assert "command failed" in r.getMessage() and "no COMMAND_ACK" in r.getMessage()
 
 
