@@ -3,8 +3,9 @@
 Parses whole datagrams with pymavlink's ``parse_buffer`` (robust mode: bad bytes become
 counted BAD_DATA, never exceptions; plain ones split by ``companion.dialect.datagram``),
 frames outgoing messages with the link's own sequence counter, and packs queued frames into
-datagrams the way PX4's UDP transport does (several messages per datagram, up to an MTU). Replies go to whoever spoke last;
-before anyone has, to the configured peer on 127.0.0.1 (PX4 SITL's behaviour).
+datagrams the way PX4's UDP transport does (several messages per datagram, up to an MTU).
+Replies go to whoever spoke last; before anyone has, to the configured peer on 127.0.0.1
+(PX4 SITL's behaviour).
 """
 
 from __future__ import annotations

@@ -141,6 +141,11 @@ class Agent:
         log.info("vehicle %d: %s at %.2f s", self.vid, phase.name, self.clock.now())
 
     # --- external control ----------------------------------------------------------------
+    @property
+    def _signal_action(self) -> Action:
+        """What a stop request (SIGINT/SIGTERM, a cancelled agent) commands: failsafe.on_signal."""
+        return Action.HOLD if self.fs.on_signal == "hold" else Action.LAND
+
     def request_stop(self, reason: str = "signal") -> None:
         """Ask the agent to stop (SIGINT/SIGTERM): it holds or lands per failsafe.on_signal."""
         self._stop_reason = reason
@@ -205,9 +210,7 @@ class Agent:
         try:
             result = await self._run()
         except asyncio.CancelledError:
-            await steps.safe_stop(
-                self.vehicle, Action.HOLD if self.fs.on_signal == "hold" else Action.LAND, self.vid
-            )
+            await steps.safe_stop(self.vehicle, self._signal_action, self.vid)
             result = self._result("signal", "cancelled")
             raise
         except (VehicleError, TimeoutError, OSError) as exc:
@@ -375,7 +378,7 @@ class Agent:
         self.ticks += 1
         now = self.clock.now()
         if self._stop_reason:
-            act = Action.HOLD if self.fs.on_signal == "hold" else Action.LAND
+            act = self._signal_action
             return Verdict(act, f"stop requested ({self._stop_reason})")
         tel = self.vehicle.telemetry
         # a mode seen only in a HEARTBEAT from before offboard was confirmed is no evidence of
@@ -512,9 +515,7 @@ class Agent:
         return self._result(outcome, verdict.reason)
 
     async def _stopped_early(self) -> AgentResult:
-        await steps.safe_stop(
-            self.vehicle, Action.HOLD if self.fs.on_signal == "hold" else Action.LAND, self.vid
-        )
+        await steps.safe_stop(self.vehicle, self._signal_action, self.vid)
         return self._result(
             "signal", f"stop requested ({self._stop_reason}) in phase {self.phase.name}"
         )

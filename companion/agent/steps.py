@@ -41,11 +41,10 @@ async def upload(vehicle: Vehicle, mission: Mission, vid: int) -> None:
 async def takeoff(vehicle: Vehicle, clock: Clock, alt: float, timeout_s: float, vid: int) -> None:
     """PX4's take-off to ``alt`` m (MIS_TAKEOFF_ALT was set before arming), until it is
     (nearly) there or PX4 holds in the air at most of it."""
-    v = vehicle
-    await v.takeoff()
+    await vehicle.takeoff()
     deadline = clock.now() + timeout_s
     while True:
-        t = v.telemetry
+        t = vehicle.telemetry
         if t.relative_alt_m >= alt - 0.7 or (
             t.flight_mode is FlightMode.HOLD and t.in_air and t.relative_alt_m >= 0.6 * alt
         ):
@@ -75,13 +74,12 @@ async def brake(vehicle: Vehicle, clock: Clock, period: float) -> None:
     offboard loss, whose failsafe (then PX4's default RTL: a climb to the return altitude;
     now the mission's offboard_loss_action) is outside the filter too (campaign finding:
     two vehicles stacked 3 m apart climbed into each other)."""
-    v = vehicle
     deadline = clock.now() + BRAKE_S
     while True:
-        v.set_velocity_ned(0.0, 0.0, 0.0)
+        vehicle.set_velocity_ned(0.0, 0.0, 0.0)
         if clock.now() >= deadline:
             return
-        vel = v.telemetry.velocity_ned
+        vel = vehicle.telemetry.velocity_ned
         if math.isfinite(vel[0]) and math.hypot(vel[0], vel[1]) < BRAKED_MPS:
             return
         await clock.sleep(period)
@@ -89,29 +87,27 @@ async def brake(vehicle: Vehicle, clock: Clock, period: float) -> None:
 
 async def end_action(vehicle: Vehicle, end: str, land_timeout_s: float) -> None:
     """The mission's end action (hold, rtl or land); waits for the disarm after landing."""
-    v = vehicle
     if end == "hold":
-        await v.hold()
+        await vehicle.hold()
         return
     if end == "rtl":
-        await v.return_to_launch()
+        await vehicle.return_to_launch()
     else:
-        await v.land()
+        await vehicle.land()
     with contextlib.suppress(TimeoutError):
-        await v.wait_until(lambda t: not t.armed, land_timeout_s, "disarmed after landing")
+        await vehicle.wait_until(lambda t: not t.armed, land_timeout_s, "disarmed after landing")
 
 
 async def safe_stop(vehicle: Vehicle, action: Action, vid: int) -> None:
     """Streaming has already stopped (the loop ended); command hold/land, best effort."""
-    v = vehicle
-    if not v.telemetry.armed:
+    if not vehicle.telemetry.armed:
         return
     try:
         if action is Action.LAND:
-            await v.land()
+            await vehicle.land()
         elif action is Action.RTL:
-            await v.return_to_launch()
+            await vehicle.return_to_launch()
         else:
-            await v.hold()
+            await vehicle.hold()
     except (VehicleError, TimeoutError) as exc:
         log.error("vehicle %d: failsafe %s command failed: %s", vid, action.value, exc)

@@ -21,14 +21,9 @@ import struct
 from dataclasses import dataclass
 from typing import Any
 
-from pymavlink.generator import mavcrc
-
 from companion.dialect import formation as M
+from companion.dialect.framing import crc16, spec_for
 
-if mavcrc.mcrf4xx is None:  # pragma: no cover - fastcrc is a hard dependency
-    raise ImportError("pymavlink's fastcrc speed-up is not available; install 'fastcrc'")
-
-_crc16 = mavcrc.mcrf4xx
 _MAGIC = M.PROTOCOL_MARKER_V2
 _HEAD = M.HEADER_LEN_V2  # 10: magic, len, incompat, compat, seq, sysid, compid, msgid[3]
 _FRAME_MIN = _HEAD + 2  # header and CRC, empty payload
@@ -43,7 +38,8 @@ class _Plan:
     unpacker: struct.Struct
     size: int
     order: tuple[int, ...]
-    plain: bool  # no arrays and no strings: fields are the unpacked values in ``order``
+    plain: bool  # no arrays and no strings (``MessageSpec.plain``): fields are the unpacked
+    # values in ``order``
 
 
 _PLANS: dict[int, _Plan | None] = {}
@@ -54,14 +50,9 @@ def _plan(msgid: int) -> _Plan | None:
     if cls is None:
         _PLANS[msgid] = None
         return None
-    plain = sum(cls.lengths) == len(cls.lengths) and "char" not in cls.fieldtypes
+    spec = spec_for(cls)  # the wire layout the framer packs with: one definition of plain
     p = _Plan(
-        cls,
-        bytes((cls.crc_extra,)),
-        cls.unpacker,
-        cls.unpacker.size,
-        tuple(cls.orders),
-        plain,
+        cls, spec.crc_extra_byte, spec.packer, spec.packer.size, tuple(cls.orders), spec.plain
     )
     _PLANS[msgid] = p
     return p
@@ -88,7 +79,7 @@ def _frames(mav: M.MAVLink, data: bytes) -> list[M.MAVLink_message] | None:
         if p is None:
             return None
         crc = data[end - 2] | (data[end - 1] << 8)
-        if _crc16(data[i + 1 : end - 2] + p.crc_extra, 0xFFFF) != crc:
+        if crc16(data[i + 1 : end - 2] + p.crc_extra, 0xFFFF) != crc:
             return None
         msgbuf = bytearray(data[i:end])
         if p.plain:

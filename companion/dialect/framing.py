@@ -27,7 +27,7 @@ from companion.dialect import mavlink as mavlink2
 if mavcrc.mcrf4xx is None:  # pragma: no cover - fastcrc is a hard dependency
     raise ImportError("pymavlink's fastcrc speed-up is not available; install 'fastcrc'")
 
-_crc16 = mavcrc.mcrf4xx
+crc16 = mavcrc.mcrf4xx  # MAVLink's CRC-16/MCRF4XX (fastcrc): (data, init) -> crc
 _CRC = struct.Struct("<H")
 
 
@@ -131,12 +131,12 @@ class Framer:
             return self._signed(spec, payload, seq, signing)
         # header without the 0xFD magic: len, incompat, compat, seq, sysid, compid, msgid[3]
         body = bytes((len(payload), 0, 0, seq)) + self._ids + spec.msgid_bytes + payload
-        return b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
+        return b"\xfd" + body + _CRC.pack(crc16(body + spec.crc_extra_byte, 0xFFFF))
 
     def _signed(self, spec: MessageSpec, payload: bytes, seq: int, signing) -> bytes:
         """MAVLink 2 signed frame, as pymavlink's sign_packet builds it."""
         body = bytes((len(payload), 1, 0, seq)) + self._ids + spec.msgid_bytes + payload
-        frame = b"\xfd" + body + _CRC.pack(_crc16(body + spec.crc_extra_byte, 0xFFFF))
+        frame = b"\xfd" + body + _CRC.pack(crc16(body + spec.crc_extra_byte, 0xFFFF))
         tail = bytes((signing.link_id & 0xFF,)) + (signing.timestamp & 0xFFFFFFFFFFFF).to_bytes(
             6, "little"
         )

@@ -50,7 +50,7 @@ class Pairs:
 
 
 def _no_pairs(dim: int) -> Pairs:
-    """No pairs, shaped as the one-row search returns them (int index arrays, (0, dim))."""
+    """No pairs: empty int index arrays, ``diff`` of shape (0, dim)."""
     e = np.zeros(0, dtype=np.intp)
     return Pairs(e, e, np.zeros((0, dim)), np.zeros(0))
 
@@ -63,8 +63,7 @@ def pairs_within(
     n = len(pos)
     who_arr = np.arange(n) if who is None else np.asarray(who, dtype=int)
     if n < 2 or len(who_arr) == 0 or radius <= 0:
-        e = np.zeros(0, dtype=int)
-        return Pairs(e, e, np.zeros((0, pos.shape[1] if pos.ndim == 2 else 3)), np.zeros(0))
+        return _no_pairs(pos.shape[1] if pos.ndim == 2 else 3)
     if len(who_arr) == 1 and tree is None:
         # one agent's own row (the per-tick hot path): the dense row without the 3-D broadcast
         w = int(who_arr[0])
@@ -121,8 +120,7 @@ def pairs_from(
     rows = np.asarray(rows, dtype=int)
     n = len(pos)
     if n < 2 or len(rows) == 0 or radius <= 0:
-        e = np.zeros(0, dtype=int)
-        return Pairs(e, e, np.zeros((0, 3)), np.zeros(0))
+        return _no_pairs(3)
     if len(rows) == 1:
         w = int(rows[0])
         diff = points[0] - pos

@@ -3,7 +3,8 @@
 One ``MavLink`` is a small router endpoint: it remembers which transport address each
 remote sysid speaks from and sends messages addressed to that sysid only there, so several
 vehicles can share one link. Whole datagrams go through ``parse_buffer`` (never byte at a
-time; ``companion.dialect.datagram`` splits plain datagrams without pymavlink's state machine); on datagram links a truncated tail is dropped so it cannot swallow the next
+time; ``companion.dialect.datagram`` splits plain datagrams without pymavlink's state
+machine); on datagram links a truncated tail is dropped so it cannot swallow the next
 datagram. Garbage is counted, never raised.
 
 Nothing from the network is trusted: each sysid is pinned to the address it was first heard
